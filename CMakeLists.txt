@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(tangle VERSION 0.1.0 DESCRIPTION "Mechanics of entangled fibrous materials" LANGUAGES CXX)
+
+option(TANGLE_BUILD_TESTS "Build the doctest suites" ${PROJECT_IS_TOP_LEVEL})
+option(TANGLE_BUILD_BENCH "Build the Google Benchmark suite" OFF)
+option(TANGLE_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
+option(TANGLE_INSTALL "Generate the install target" ${PROJECT_IS_TOP_LEVEL})
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+file(GLOB_RECURSE tangle_headers CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/include/tangle/*.hpp")
+
+add_library(tangle INTERFACE)
+add_library(tangle::tangle ALIAS tangle)
+target_compile_features(tangle INTERFACE cxx_std_20)
+target_link_libraries(tangle INTERFACE Eigen3::Eigen)
+target_sources(tangle INTERFACE
+  FILE_SET HEADERS BASE_DIRS "${PROJECT_SOURCE_DIR}/include" FILES ${tangle_headers})
+
+# Warnings for the project's own translation units only (tests, benches, examples), never on
+# the library target itself, so that users' builds are not affected.
+add_library(tangle_warnings INTERFACE)
+target_compile_options(tangle_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror>)
+
+if(TANGLE_INSTALL)
+  install(TARGETS tangle EXPORT tangleTargets FILE_SET HEADERS)
+  install(EXPORT tangleTargets NAMESPACE tangle::
+    DESTINATION "${CMAKE_INSTALL_DATADIR}/cmake/tangle")
+  configure_package_config_file(cmake/tangleConfig.cmake.in
+    "${PROJECT_BINARY_DIR}/tangleConfig.cmake"
+    INSTALL_DESTINATION "${CMAKE_INSTALL_DATADIR}/cmake/tangle")
+  write_basic_package_version_file("${PROJECT_BINARY_DIR}/tangleConfigVersion.cmake"
+    COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES "${PROJECT_BINARY_DIR}/tangleConfig.cmake"
+    "${PROJECT_BINARY_DIR}/tangleConfigVersion.cmake"
+    DESTINATION "${CMAKE_INSTALL_DATADIR}/cmake/tangle")
+endif()
+
+if(TANGLE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TANGLE_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(TANGLE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,480 @@
+#pragma once
+/// @file
+/// @brief The enriched-kinematics 3D beam element (9 DOF per node) of Durville (2004).
+
+#include <tangle/beam/concepts.hpp>
+#include <tangle/beam/disk_rule.hpp>
+#include <tangle/beam/gauss_legendre.hpp>
+#include <tangle/beam/lagrange_shape.hpp>
+#include <tangle/beam/two_law_kirchhoff.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+
+#include <Eigen/Dense>
+
+#include <array>
+#include <cmath>
+
+namespace tangle::beam {
+
+/// Setup-time integration choices of an EnrichedBeam. They only affect the construction of the
+/// element's constant operator; the run-time kernels do not depend on them.
+struct BeamIntegration {
+    /// Gauss points along the axis for the energy; 0 means 2 P + 2, exact for a straight
+    /// element of order P (the energy density is a polynomial of degree 4 P in zeta).
+    int axial_points = 0;
+    /// Polynomial degree integrated exactly over the disk; 4 is exact for a straight reference,
+    /// the default 6 also resolves the (r kappa)^2 terms of a curved one.
+    int section_degree = 6;
+    /// Integrate the transverse shear of the section-constant strain with P Gauss points
+    /// (selective reduced integration), which removes shear locking of slender beams.
+    bool reduced_shear = true;
+};
+
+/// Enriched-kinematics beam element of order P (Durville 2004, "3D beam model with deformable
+/// sections"). A particle of the section at axial parent coordinate zeta is at
+/// \f[ x = x_0(\zeta) + \xi_1 g_1(\zeta) + \xi_2 g_2(\zeta), \f]
+/// x0, g1, g2 interpolated by Lagrange polynomials of order P from the nodal values, stored
+/// node by node as q = (x0, g1, g2)_k. No rotations, no constraints on g1, g2.
+///
+/// Strain: Green-Lagrange from the covariant bases a = (g1, g2, x0' + xi1 g1' + xi2 g2') and
+/// A (the same in the reference), in the local orthonormal frame R = (e1, e2, e3) with e3 the
+/// reference tangent: \f$ E = \tfrac12 (Q^T a^T a Q - I),\ Q = A^{-1} R \f$.
+///
+/// Implementation: every covariant vector a_i is a linear combination, with coefficients fixed
+/// by the reference, of the element's 3n - 1 independent vectors V = (x0_k - x0_1 (k >= 2),
+/// g1_k, g2_k). Hence E at every material point is linear in the Gram matrix
+/// \f$ \Gamma = V^T V \f$, and the St Venant-Kirchhoff energy is exactly quadratic in it:
+/// \f[ W = \tfrac12\, \delta\gamma^T \mathcal{K}\, \delta\gamma, \quad
+///     \delta\gamma = \mathrm{vech}(\Gamma - \Gamma_0). \f]
+/// The constant matrix K is integrated once at construction (any quadrature, any curvature of
+/// the reference) and stored as its eigen-factors; the kernels then cost two small dense
+/// products, with no quadrature loop and no heap allocation. Forces are 2 V S with S the
+/// symmetric matrix of dW/dGamma, and the tangent is the material part sum_r s_r b_r b_r^T plus
+/// the geometric part 2 S (x) I3. Using x0 differences makes W exactly translation invariant
+/// and avoids the cancellation of |x0|^2 terms far from the origin.
+template <ShapeFunctions Shape, BeamMaterial Material = TwoLawKirchhoff<typename Shape::Scalar>>
+class EnrichedBeam {
+  public:
+    using Scalar = typename Shape::Scalar;
+    using S = Scalar;
+    using ShapeType = Shape;
+    using MaterialType = Material;
+    static constexpr int order = Shape::order;
+    static constexpr int nodes = Shape::nodes;
+    static constexpr int dofs_per_node = 9;
+    static constexpr int dofs = 9 * nodes;
+    /// Independent vectors of the element: n - 1 centre-line differences, n g1, n g2.
+    static constexpr int blocks = 3 * nodes - 1;
+    /// Independent entries of the Gram matrix.
+    static constexpr int gram = blocks * (blocks + 1) / 2;
+
+    using NodalVector = Vec<S, dofs>;
+    using NodalMatrix = Mat<S, dofs, dofs>;
+    using Strain = Vec<S, 6>;
+
+    /// @param reference nodal vector of the reference placement (x0, g1, g2 per node); g1, g2
+    ///        orthonormal and normal to the tangent (use make_fibre for that).
+    /// @param radius fibre radius r > 0; the section is the disk |xi| <= r.
+    EnrichedBeam(
+        const NodalVector& reference, S radius, const Material& material, BeamIntegration opt = {})
+        : m_reference(reference), m_radius(radius), m_material(material) {
+        require(std::isfinite(radius) && radius > 0, "EnrichedBeam: radius", radius, "> 0");
+        require_all_finite("EnrichedBeam: reference coordinates", reference);
+        build(opt);
+    }
+
+    // ---- kinematics -------------------------------------------------------------------------
+
+    /// Centre of the section at parent coordinate zeta in [-1, 1].
+    Vec3<S> centreline(const NodalVector& q, S zeta) const noexcept {
+        return interpolate(q, Shape::values(zeta), 0);
+    }
+    /// d x0 / d zeta.
+    Vec3<S> centreline_derivative(const NodalVector& q, S zeta) const noexcept {
+        return interpolate(q, Shape::derivatives(zeta), 0);
+    }
+    /// Section vector g_c (c = 1 or 2) at zeta.
+    Vec3<S> section_vector(const NodalVector& q, S zeta, int c) const noexcept {
+        return interpolate(q, Shape::values(zeta), 3 * c);
+    }
+
+    /// Green-Lagrange strain in Voigt form (E11, E22, E33, 2E23, 2E13, 2E12), local frame,
+    /// at (zeta, xi1, xi2). For tests and post-processing; the kernels never call it.
+    Strain strain(const NodalVector& q, S zeta, S xi1, S xi2) const {
+        const PointMap pm = point_map(zeta, xi1, xi2);
+        const Mat<S, 3, blocks> v = reduce(q);
+        const Mat<S, blocks, blocks> dg = v.transpose() * v - m_gram0;
+        Strain e;
+        const auto& psi = pm.psi;
+        e << S(0.5) * psi.col(0).dot(dg * psi.col(0)), S(0.5) * psi.col(1).dot(dg * psi.col(1)),
+            S(0.5) * psi.col(2).dot(dg * psi.col(2)), psi.col(1).dot(dg * psi.col(2)),
+            psi.col(0).dot(dg * psi.col(2)), psi.col(0).dot(dg * psi.col(1));
+        return e;
+    }
+
+    // ---- kernels ----------------------------------------------------------------------------
+
+    /// Strain energy W(q).
+    S energy(const NodalVector& q) const noexcept {
+        const Mat<S, 3, blocks> v = reduce(q);
+        const Vec<S, gram> t = factors_t(v);
+        return S(0.5) * (m_sign.array() * t.array().square()).sum();
+    }
+
+    /// Internal forces f = dW/dq.
+    void internal_forces(const NodalVector& q, NodalVector& f) const noexcept {
+        const Mat<S, 3, blocks> v = reduce(q);
+        const Vec<S, gram> t = factors_t(v);
+        const Mat<S, blocks, blocks> s = stress_matrix(t);
+        const Mat<S, 3, blocks> fv = S(2) * v * s;
+        expand_forces(fv, f);
+    }
+
+    /// Internal forces f and consistent tangent k = d f / d q (symmetric).
+    void tangent(const NodalVector& q, NodalVector& f, NodalMatrix& k) const noexcept {
+        const Mat<S, 3, blocks> v = reduce(q);
+        const Vec<S, gram> t = factors_t(v);
+        const Mat<S, blocks, blocks> s = stress_matrix(t);
+        const Mat<S, 3, blocks> fv = S(2) * v * s;
+        expand_forces(fv, f);
+
+        // Material part: b_r = 2 vec(V U_r); K = sum_r sign_r b_r b_r^T.
+        Mat<S, 3, blocks * gram> b;
+        b.noalias() = S(2) * v * m_factors;
+        const Eigen::Map<const Mat<S, 3 * blocks, gram>> bm(b.data());
+        Mat<S, 3 * blocks, gram> bs = bm;
+        bs.array().rowwise() *= m_sign.transpose().array();
+        Mat<S, 3 * blocks, 3 * blocks> kr;
+        kr.noalias() = bs * bm.transpose();
+        // Geometric part: 2 S (x) I3.
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = 0; c < blocks; ++c) {
+                kr.template block<3, 3>(3 * a, 3 * c).diagonal().array() += S(2) * s(a, c);
+            }
+        }
+        expand_matrix(kr, k);
+    }
+
+    /// Consistent mass matrix \f$ \int \rho N^T N \, dV \f$ (constant).
+    NodalMatrix mass_matrix() const {
+        NodalMatrix m = NodalMatrix::Zero();
+        for (int a = 0; a < 3 * nodes; ++a) {
+            for (int c = 0; c < 3 * nodes; ++c) {
+                m.template block<3, 3>(3 * a, 3 * c).diagonal().setConstant(m_mass(a, c));
+            }
+        }
+        return m;
+    }
+
+    const NodalVector& reference() const noexcept { return m_reference; }
+    S radius() const noexcept { return m_radius; }
+    const Material& material() const noexcept { return m_material; }
+    /// Reference arc length of the centre line.
+    S length() const noexcept { return m_length; }
+    /// Number of non-zero eigen-factors of the Gram operator (<= gram).
+    int rank() const noexcept { return m_rank; }
+
+  private:
+    struct PointMap {
+        Mat<S, blocks, 3> psi; ///< psi_I = sum_i Q_iI phi_i: E_IJ = psi_I^T dGamma psi_J / 2
+        S det;                 ///< det A (reference volume per d zeta d xi1 d xi2)
+    };
+
+    using GramRow = Vec<S, gram>;
+
+    static constexpr int full_block(int c) noexcept {
+        // Reduced block -> full block index (3 k + component).
+        if (c < nodes - 1) {
+            return 3 * (c + 1);
+        }
+        if (c < 2 * nodes - 1) {
+            return 3 * (c - (nodes - 1)) + 1;
+        }
+        return 3 * (c - (2 * nodes - 1)) + 2;
+    }
+    static constexpr bool is_difference(int c) noexcept { return c < nodes - 1; }
+
+    static Vec3<S> interpolate(const NodalVector& q, const Vec<S, nodes>& n, int offset) noexcept {
+        Vec3<S> x = Vec3<S>::Zero();
+        for (int k = 0; k < nodes; ++k) {
+            x += n[k] * q.template segment<3>(9 * k + offset);
+        }
+        return x;
+    }
+
+    static Mat<S, 3, blocks> reduce(const NodalVector& q) noexcept {
+        Mat<S, 3, blocks> v;
+        for (int c = 0; c < blocks; ++c) {
+            const int fb = full_block(c);
+            v.col(c) = q.template segment<3>(3 * fb);
+            if (is_difference(c)) {
+                v.col(c) -= q.template segment<3>(0);
+            }
+        }
+        return v;
+    }
+
+    static void expand_forces(const Mat<S, 3, blocks>& fv, NodalVector& f) noexcept {
+        f.setZero();
+        for (int c = 0; c < blocks; ++c) {
+            f.template segment<3>(3 * full_block(c)) += fv.col(c);
+            if (is_difference(c)) {
+                f.template segment<3>(0) -= fv.col(c);
+            }
+        }
+    }
+
+    static void
+    expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) noexcept {
+        k.setZero();
+        for (int a = 0; a < blocks; ++a) {
+            const int fa = 3 * full_block(a);
+            const bool da = is_difference(a);
+            for (int c = 0; c < blocks; ++c) {
+                const int fc = 3 * full_block(c);
+                const bool dc = is_difference(c);
+                const Mat3<S> blk = kr.template block<3, 3>(3 * a, 3 * c);
+                k.template block<3, 3>(fa, fc) += blk;
+                if (da) {
+                    k.template block<3, 3>(0, fc) -= blk;
+                }
+                if (dc) {
+                    k.template block<3, 3>(fa, 0) -= blk;
+                }
+                if (da && dc) {
+                    k.template block<3, 3>(0, 0) += blk;
+                }
+            }
+        }
+    }
+
+    /// t_r = <U_r, Gamma - Gamma0>_F for every factor r.
+    Vec<S, gram> factors_t(const Mat<S, 3, blocks>& v) const noexcept {
+        Mat<S, blocks, blocks> dg;
+        dg.noalias() = v.transpose() * v;
+        dg -= m_gram0;
+        const Eigen::Map<const Mat<S, blocks * blocks, gram>> u(m_factors.data());
+        const Eigen::Map<const Vec<S, blocks * blocks>> dgv(dg.data());
+        Vec<S, gram> t;
+        t.noalias() = u.transpose() * dgv;
+        return t;
+    }
+
+    /// S = dW/dGamma = sum_r sign_r t_r U_r (symmetric).
+    Mat<S, blocks, blocks> stress_matrix(const Vec<S, gram>& t) const noexcept {
+        const Eigen::Map<const Mat<S, blocks * blocks, gram>> u(m_factors.data());
+        const Vec<S, gram> st = m_sign.cwiseProduct(t);
+        Mat<S, blocks, blocks> s;
+        Eigen::Map<Vec<S, blocks * blocks>> sv(s.data());
+        sv.noalias() = u * st;
+        return s;
+    }
+
+    static constexpr std::array<std::array<int, blocks>, blocks> gram_index_table() noexcept {
+        std::array<std::array<int, blocks>, blocks> idx{};
+        int n = 0;
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = a; c < blocks; ++c) {
+                idx[a][c] = n;
+                idx[c][a] = n;
+                ++n;
+            }
+        }
+        return idx;
+    }
+    static constexpr auto gram_index = gram_index_table();
+
+    /// Coefficient vectors phi_i (i = 1, 2, 3) of a_i = V phi_i at (zeta, xi1, xi2).
+    static Mat<S, blocks, 3> phi(S zeta, S xi1, S xi2) noexcept {
+        const Vec<S, nodes> n = Shape::values(zeta);
+        const Vec<S, nodes> dn = Shape::derivatives(zeta);
+        Mat<S, blocks, 3> p = Mat<S, blocks, 3>::Zero();
+        for (int k = 0; k < nodes; ++k) {
+            const int g1 = nodes - 1 + k;
+            const int g2 = 2 * nodes - 1 + k;
+            p(g1, 0) = n[k];
+            p(g2, 1) = n[k];
+            if (k >= 1) {
+                p(k - 1, 2) = dn[k];
+            }
+            p(g1, 2) = xi1 * dn[k];
+            p(g2, 2) = xi2 * dn[k];
+        }
+        return p;
+    }
+
+    PointMap point_map(S zeta, S xi1, S xi2) const {
+        const Mat<S, 3, blocks> v0 = reduce(m_reference);
+        const Mat<S, 3, 3> a = v0 * phi(zeta, xi1, xi2);
+        const Mat<S, 3, 3> ac = v0 * phi(zeta, S(0), S(0));
+        // Local orthonormal frame at the centre of the section.
+        const S lt = ac.col(2).norm();
+        if (!(lt > S(0))) {
+            throw InvalidArgument(detail::concat(
+                "EnrichedBeam: reference tangent |dX0/dzeta| = ",
+                lt,
+                " at zeta = ",
+                zeta,
+                ": expected > 0 (degenerate element of zero length?)"));
+        }
+        const Vec3<S> e3 = ac.col(2) / lt;
+        Vec3<S> e1 = ac.col(0) - ac.col(0).dot(e3) * e3;
+        const S l1 = e1.norm();
+        if (!(l1 > S(1e-8) * ac.col(0).norm()) || !(l1 > S(0))) {
+            throw InvalidArgument(detail::concat(
+                "EnrichedBeam: reference section vector G1 component normal to the tangent = ",
+                l1,
+                " at zeta = ",
+                zeta,
+                ": expected > 0 (G1 parallel to the tangent?)"));
+        }
+        e1 /= l1;
+        Mat3<S> r;
+        r.col(0) = e1;
+        r.col(1) = e3.cross(e1);
+        r.col(2) = e3;
+        const S det = a.determinant();
+        if (!(det > S(0))) {
+            throw InvalidArgument(detail::concat(
+                "EnrichedBeam: reference volume ratio det(A) = ",
+                det,
+                " at (zeta, xi1, xi2) = (",
+                zeta,
+                ", ",
+                xi1,
+                ", ",
+                xi2,
+                "): expected > 0 (degenerate element, or radius larger than the radius of "
+                "curvature?)"));
+        }
+        PointMap pm;
+        pm.psi = phi(zeta, xi1, xi2) * (a.inverse() * r);
+        pm.det = det;
+        return pm;
+    }
+
+    /// Rows of the Voigt strain in the vech(dGamma) space.
+    static Mat<S, 6, gram> strain_rows(const Mat<S, blocks, 3>& psi) noexcept {
+        Mat<S, 6, gram> l = Mat<S, 6, gram>::Zero();
+        // (row, I, J): E_II rows carry 1/2, engineering shears 2 E_IJ carry 1.
+        constexpr std::array<std::array<int, 2>, 6> ij{{{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
+        for (int row = 0; row < 6; ++row) {
+            const int i = ij[row][0];
+            const int j = ij[row][1];
+            const S scale = (i == j) ? S(0.5) : S(1);
+            for (int a = 0; a < blocks; ++a) {
+                for (int c = a; c < blocks; ++c) {
+                    // Symmetric L = scale (psi_i psi_j^T + psi_j psi_i^T) / 2 ... in vech form the
+                    // off-diagonal entry counts twice.
+                    const S sym = S(0.5) * (psi(a, i) * psi(c, j) + psi(a, j) * psi(c, i));
+                    l(row, gram_index[a][c]) += scale * ((a == c) ? sym : S(2) * sym);
+                }
+            }
+        }
+        return l;
+    }
+
+    void build(const BeamIntegration& opt) {
+        const int na = opt.axial_points > 0 ? opt.axial_points : 2 * order + 2;
+        const GaussLegendre<S> axial(na);
+        const DiskRule<S> disk(m_radius, opt.section_degree);
+        const Mat<S, 6, 6>& c_full = m_material.full();
+        const Mat<S, 6, 6>& d_law = m_material.higher_order();
+        const Mat<S, 6, 6> c_minus_d = c_full - d_law;
+        const S g_mod = d_law(3, 3);
+        const S rho = m_material.density();
+
+        const Mat<S, 3, blocks> v0 = reduce(m_reference);
+        m_gram0 = v0.transpose() * v0;
+
+        Mat<S, gram, gram> kk = Mat<S, gram, gram>::Zero();
+        m_mass.setZero();
+        m_length = 0;
+        auto add_shear0 = [&](const Mat<S, 6, gram>& l0, S w) {
+            kk.noalias() += (w * g_mod) * l0.row(3).transpose() * l0.row(3);
+            kk.noalias() += (w * g_mod) * l0.row(4).transpose() * l0.row(4);
+        };
+        for (const auto& ap : axial.points()) {
+            const PointMap centre = point_map(ap.zeta, 0, 0);
+            const Mat<S, 6, gram> l0 = strain_rows(centre.psi);
+            m_length += ap.weight * centreline_derivative(m_reference, ap.zeta).norm();
+            const Vec<S, nodes> n = Shape::values(ap.zeta);
+            for (const auto& sp : disk.points()) {
+                const PointMap pm = point_map(ap.zeta, sp.xi1, sp.xi2);
+                const S w = ap.weight * sp.weight * pm.det;
+                const Mat<S, 6, gram> l = strain_rows(pm.psi);
+                kk.noalias() += w * l.transpose() * d_law * l;
+                kk.noalias() += w * l0.transpose() * c_minus_d * l0;
+                if (opt.reduced_shear) {
+                    add_shear0(l0, -w);
+                }
+                // Mass: x = sum_k N_k (x0_k + xi1 g1_k + xi2 g2_k).
+                Vec<S, 3 * nodes> nu;
+                for (int k = 0; k < nodes; ++k) {
+                    nu[3 * k] = n[k];
+                    nu[3 * k + 1] = sp.xi1 * n[k];
+                    nu[3 * k + 2] = sp.xi2 * n[k];
+                }
+                m_mass.noalias() += (w * rho) * nu * nu.transpose();
+            }
+        }
+        if (opt.reduced_shear) {
+            const GaussLegendre<S> reduced(order);
+            for (const auto& ap : reduced.points()) {
+                const PointMap centre = point_map(ap.zeta, 0, 0);
+                const Mat<S, 6, gram> l0 = strain_rows(centre.psi);
+                S area = 0;
+                for (const auto& sp : disk.points()) {
+                    area += sp.weight * point_map(ap.zeta, sp.xi1, sp.xi2).det;
+                }
+                add_shear0(l0, ap.weight * area);
+            }
+        }
+        kk = S(0.5) * (kk + kk.transpose()).eval();
+
+        // Eigen-factors of K, stored as symmetric matrices U_r (off-diagonals halved) so that
+        // t_r = <U_r, dGamma>_F, scaled by sqrt|lambda_r|.
+        const Eigen::SelfAdjointEigenSolver<Mat<S, gram, gram>> eig(kk);
+        const Vec<S, gram> lambda = eig.eigenvalues();
+        const S lmax = lambda.cwiseAbs().maxCoeff();
+        m_factors.setZero();
+        m_sign.setZero();
+        m_rank = 0;
+        for (int r = 0; r < gram; ++r) {
+            if (!(std::abs(lambda[r]) > S(1e-13) * lmax)) {
+                continue;
+            }
+            const S scale = std::sqrt(std::abs(lambda[r]));
+            for (int a = 0; a < blocks; ++a) {
+                for (int c = 0; c < blocks; ++c) {
+                    const S u = eig.eigenvectors()(gram_index[a][c], r);
+                    m_factors(a, blocks * m_rank + c) = scale * ((a == c) ? u : S(0.5) * u);
+                }
+            }
+            m_sign[m_rank] = lambda[r] > 0 ? S(1) : S(-1);
+            ++m_rank;
+        }
+    }
+
+    NodalVector m_reference;
+    S m_radius;
+    Material m_material;
+    S m_length = 0;
+    int m_rank = 0;
+    Mat<S, blocks, blocks> m_gram0;
+    /// [U_0 U_1 ... U_{gram-1}], each blocks x blocks; unused factors are zero.
+    Mat<S, blocks, blocks * gram> m_factors;
+    Vec<S, gram> m_sign;
+    Mat<S, 3 * nodes, 3 * nodes> m_mass;
+};
+
+using LinearBeam = EnrichedBeam<LagrangeShape<1>>;
+using QuadraticBeam = EnrichedBeam<LagrangeShape<2>>;
+using CubicBeam = EnrichedBeam<LagrangeShape<3>>;
+
+static_assert(BeamElement<LinearBeam>);
+static_assert(BeamElement<QuadraticBeam>);
+static_assert(BeamElement<CubicBeam>);
+
+} // namespace tangle::beam
