@@ -26,9 +26,15 @@ struct BeamIntegration {
     /// Polynomial degree integrated exactly over the disk; 4 is exact for a straight reference,
     /// the default 6 also resolves the (r kappa)^2 terms of a curved one.
     int section_degree = 6;
-    /// Integrate the transverse shear of the section-constant strain with P Gauss points
-    /// (selective reduced integration), which removes shear locking of slender beams.
-    bool reduced_shear = true;
+    /// Which part of the section-constant strain energy is integrated along the axis with P
+    /// Gauss points instead of the full rule (selective reduced integration).
+    enum class Reduced {
+        none,           ///< full integration everywhere (locks in shear and membrane)
+        shear,          ///< transverse shears 2E13, 2E23: removes shear locking
+        constant_part,  ///< the whole 1/2 E0 : C : E0: also removes membrane locking of
+                        ///< curved (deformed or reference) elements
+    };
+    Reduced reduced = Reduced::constant_part;
 };
 
 /// Enriched-kinematics beam element of order P (Durville 2004, "3D beam model with deformable
@@ -391,10 +397,15 @@ class EnrichedBeam {
         Mat<S, gram, gram> kk = Mat<S, gram, gram>::Zero();
         m_mass.setZero();
         m_length = 0;
-        auto add_shear0 = [&](const Mat<S, 6, gram>& l0, S w) {
-            kk.noalias() += (w * g_mod) * l0.row(3).transpose() * l0.row(3);
-            kk.noalias() += (w * g_mod) * l0.row(4).transpose() * l0.row(4);
-        };
+        using R = BeamIntegration::Reduced;
+        // Part of 1/2 E0 : C : E0 moved to the reduced rule: none, the shears, or all of it.
+        Mat<S, 6, 6> c_reduced = Mat<S, 6, 6>::Zero();
+        if (opt.reduced == R::shear) {
+            c_reduced(3, 3) = g_mod;
+            c_reduced(4, 4) = g_mod;
+        } else if (opt.reduced == R::constant_part) {
+            c_reduced = c_full;
+        }
         for (const auto& ap : axial.points()) {
             const PointMap centre = point_map(ap.zeta, 0, 0);
             const Mat<S, 6, gram> l0 = strain_rows(centre.psi);
@@ -404,11 +415,11 @@ class EnrichedBeam {
                 const PointMap pm = point_map(ap.zeta, sp.xi1, sp.xi2);
                 const S w = ap.weight * sp.weight * pm.det;
                 const Mat<S, 6, gram> l = strain_rows(pm.psi);
-                kk.noalias() += w * l.transpose() * d_law * l;
-                kk.noalias() += w * l0.transpose() * c_minus_d * l0;
-                if (opt.reduced_shear) {
-                    add_shear0(l0, -w);
-                }
+                // 1/2 E:D:E + 1/2 E0:(C - D):E0 - (the reduced part, added back below).
+                const Mat<S, 6, gram> dl = w * (d_law * l);
+                const Mat<S, 6, gram> cl = w * ((c_minus_d - c_reduced) * l0);
+                kk.noalias() += l.transpose() * dl;
+                kk.noalias() += l0.transpose() * cl;
                 // Mass: x = sum_k N_k (x0_k + xi1 g1_k + xi2 g2_k).
                 Vec<S, 3 * nodes> nu;
                 for (int k = 0; k < nodes; ++k) {
@@ -419,7 +430,7 @@ class EnrichedBeam {
                 m_mass.noalias() += (w * rho) * nu * nu.transpose();
             }
         }
-        if (opt.reduced_shear) {
+        if (opt.reduced != R::none) {
             const GaussLegendre<S> reduced(order);
             for (const auto& ap : reduced.points()) {
                 const PointMap centre = point_map(ap.zeta, 0, 0);
@@ -428,7 +439,8 @@ class EnrichedBeam {
                 for (const auto& sp : disk.points()) {
                     area += sp.weight * point_map(ap.zeta, sp.xi1, sp.xi2).det;
                 }
-                add_shear0(l0, ap.weight * area);
+                const Mat<S, 6, gram> cl = (ap.weight * area) * (c_reduced * l0);
+                kk.noalias() += l0.transpose() * cl;
             }
         }
         kk = S(0.5) * (kk + kk.transpose()).eval();

@@ -1,0 +1,40 @@
+#pragma once
+/// @file
+/// @brief Concepts of the assembly module.
+
+#include <tangle/assembly/sparse_system.hpp>
+#include <tangle/core/types.hpp>
+
+#include <concepts>
+
+namespace tangle::assembly {
+
+/// A contribution to the residual r = f_int - f_ext and its tangent dr/dq.
+/// declare() registers its DOF blocks in the pattern (once per pattern build); add_to() adds
+/// its residual, and its tangent when sys.wants_matrix(), at the full configuration q and load
+/// factor lambda; energy() is its potential (0 for non-conservative terms).
+/// Semantic: the residual is the gradient of energy() for conservative terms and the tangent
+/// the Jacobian of the residual. Models: ElasticFibres, NodalLoads, EndMoment.
+template <class T>
+concept AssemblyTerm = requires(T& t, const T& ct, SparseSystem& sys, const Vector& q, double lambda) {
+    t.declare(sys);
+    ct.add_to(q, lambda, sys);
+    { ct.energy(q, lambda) } -> std::convertible_to<double>;
+};
+
+/// A term with a state that follows the converged increments (e.g. the winding count of an end
+/// moment, or friction history): commit() after convergence, revert() to the last commit.
+template <class T>
+concept HistoryTerm = requires(T& t, const Vector& q, double lambda) {
+    t.commit(q, lambda);
+    t.revert();
+};
+
+/// A term whose blocks may change from one assembly to the next (e.g. contact elements): the
+/// model rebuilds the pattern whenever pattern_changed() says so.
+template <class T>
+concept DynamicPatternTerm = requires(const T& t) {
+    { t.pattern_changed() } -> std::convertible_to<bool>;
+};
+
+} // namespace tangle::assembly

@@ -1,0 +1,154 @@
+#pragma once
+/// @file
+/// @brief A static model composed at compile time from assembly terms over one DOF map.
+
+#include <tangle/assembly/concepts.hpp>
+#include <tangle/assembly/dof_map.hpp>
+#include <tangle/assembly/sparse_system.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+
+#include <tuple>
+#include <utility>
+
+namespace tangle::assembly {
+
+/// The reduced static problem r(q, lambda) = 0 of a set of terms (elastic fibres, loads,
+/// contact, ...). The unknowns are the free DOFs of the DOF map; prescribed and tied DOFs are
+/// filled in by the map at load factor lambda. Satisfies solver::StaticProblem.
+template <AssemblyTerm... Terms>
+class Model {
+  public:
+    Model(DofMap dofs, Vector reference, Terms... terms)
+        : m_dofs(std::move(dofs)), m_reference(std::move(reference)),
+          m_terms(std::move(terms)...) {
+        require(
+            m_reference.size() == m_dofs.full_size(),
+            "Model: reference vector size",
+            m_reference.size(),
+            "the DOF map's full size");
+        require_all_finite("Model: reference vector", m_reference);
+    }
+
+    DofMap& dofs() noexcept {
+        m_pattern_stale = true;
+        return m_dofs;
+    }
+    const DofMap& dofs() const noexcept { return m_dofs; }
+    const Vector& reference() const noexcept { return m_reference; }
+
+    template <class T>
+    T& term() noexcept {
+        return std::get<T>(m_terms);
+    }
+    template <class T>
+    const T& term() const noexcept {
+        return std::get<T>(m_terms);
+    }
+    template <std::size_t I>
+    auto& term() noexcept {
+        return std::get<I>(m_terms);
+    }
+
+    /// Number of unknowns.
+    Index size() const { return m_dofs.free_size(); }
+
+    /// The free unknowns of the reference placement.
+    Vector initial_guess() const {
+        Vector q;
+        m_dofs.restrict_to_free(m_reference, q);
+        return q;
+    }
+
+    /// Full configuration at (q_red, lambda).
+    void expand(const Vector& q_red, double lambda, Vector& q_full) const {
+        m_dofs.expand(q_red, lambda, q_full);
+    }
+
+    /// Residual (and tangent when @p matrix) at (q_red, lambda).
+    void assemble(const Vector& q_red, double lambda, bool matrix) {
+        ensure_pattern();
+        m_dofs.expand(q_red, lambda, m_full);
+        m_system.set_zero(matrix);
+        std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
+    }
+
+    const SparseSystem::Matrix& matrix() const noexcept { return m_system.matrix(); }
+    const Vector& residual() const noexcept { return m_system.residual(); }
+    const SparseSystem& system() const noexcept { return m_system; }
+
+    /// Total potential energy (meaningful for conservative terms).
+    double energy(const Vector& q_red, double lambda) {
+        m_dofs.expand(q_red, lambda, m_full);
+        double e = 0;
+        std::apply([&](const auto&... t) { ((e += t.energy(m_full, lambda)), ...); }, m_terms);
+        return e;
+    }
+
+    /// Commits the history of every HistoryTerm at a converged state.
+    void commit(const Vector& q_red, double lambda) {
+        m_dofs.expand(q_red, lambda, m_full);
+        std::apply(
+            [&](auto&... t) {
+                (
+                    [&](auto& term) {
+                        if constexpr (HistoryTerm<std::decay_t<decltype(term)>>) {
+                            term.commit(m_full, lambda);
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+    }
+
+    /// Returns every HistoryTerm to its last committed state.
+    void revert() {
+        std::apply(
+            [&](auto&... t) {
+                (
+                    [&](auto& term) {
+                        if constexpr (HistoryTerm<std::decay_t<decltype(term)>>) {
+                            term.revert();
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+    }
+
+    /// Forces a rebuild of the sparsity pattern at the next assembly.
+    void invalidate_pattern() noexcept { m_pattern_stale = true; }
+
+  private:
+    void ensure_pattern() {
+        bool changed = m_pattern_stale;
+        std::apply(
+            [&](const auto&... t) {
+                (
+                    [&](const auto& term) {
+                        if constexpr (DynamicPatternTerm<std::decay_t<decltype(term)>>) {
+                            changed = changed || term.pattern_changed();
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+        if (!changed) {
+            return;
+        }
+        m_dofs.finalize();
+        m_system.reset(m_dofs);
+        std::apply([&](auto&... t) { (t.declare(m_system), ...); }, m_terms);
+        m_system.finalize_pattern();
+        m_pattern_stale = false;
+    }
+
+    DofMap m_dofs;
+    Vector m_reference;
+    std::tuple<Terms...> m_terms;
+    SparseSystem m_system;
+    Vector m_full;
+    bool m_pattern_stale = true;
+};
+
+} // namespace tangle::assembly

@@ -1,0 +1,107 @@
+#pragma once
+/// @file
+/// @brief Factorisation with singularity checks around any LinearSolver.
+
+#include <tangle/core/error.hpp>
+#include <tangle/solver/concepts.hpp>
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseLU>
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+namespace tangle::solver {
+
+/// The default solver for symmetric tangents.
+using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+/// The default solver for unsymmetric tangents.
+using Lu = Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>>;
+
+static_assert(LinearSolver<Ldlt>);
+static_assert(LinearSolver<Lu>);
+
+/// Factorises a with solver s, reusing the symbolic analysis while the pattern version is
+/// unchanged (for solvers that split analyzePattern/factorize), and throws SingularSystem when
+/// the matrix is singular: the solver reports it, or (for LDLT) a pivot is below
+/// pivot_tolerance times its row's diagonal entry, the signature of an unconstrained
+/// rigid-body mode.
+template <LinearSolver L>
+class Factorization {
+  public:
+    explicit Factorization(double pivot_tolerance = 1e-12) : m_pivot_tolerance(pivot_tolerance) {}
+
+    void factorize(const SparseMatrix& a, std::size_t pattern_version) {
+        if (a.rows() == 0) {
+            m_empty = true;
+            return;
+        }
+        m_empty = false;
+        if constexpr (requires(L& s) {
+                          s.analyzePattern(a);
+                          s.factorize(a);
+                      }) {
+            if (!m_analyzed || pattern_version != m_version || a.rows() != m_rows) {
+                m_solver.analyzePattern(a);
+                m_analyzed = true;
+                m_version = pattern_version;
+                m_rows = a.rows();
+            }
+            m_solver.factorize(a);
+        } else {
+            m_solver.compute(a);
+        }
+        if (m_solver.info() != Eigen::Success) {
+            throw SingularSystem(
+                "linear solve: the factorisation failed (singular tangent: missing supports, or "
+                "an unconstrained rigid-body mode)");
+        }
+        if constexpr (requires(L& s) { s.vectorD(); }) {
+            const Vector d = m_solver.vectorD();
+            const auto& perm = m_solver.permutationP().indices();
+            m_inverse.resize(static_cast<std::size_t>(perm.size()));
+            for (Index k = 0; k < perm.size(); ++k) {
+                m_inverse[static_cast<std::size_t>(perm[k])] = k;
+            }
+            for (Index i = 0; i < d.size(); ++i) {
+                // Row of the original matrix that pivot i eliminates.
+                const Index row = m_inverse[static_cast<std::size_t>(i)];
+                const double aii = std::abs(a.coeff(row, row));
+                const double scale = aii > 0 ? aii : 1.0;
+                if (!(std::abs(d[i]) > m_pivot_tolerance * scale)) {
+                    throw SingularSystem(tangle::detail::concat(
+                        "linear solve: pivot ", d[i], " of unknown ", row, " (diagonal ", aii,
+                        ") is below ", m_pivot_tolerance,
+                        " x its diagonal: singular tangent (missing supports, or an "
+                        "unconstrained rigid-body mode)"));
+                }
+            }
+        }
+    }
+
+    /// x = A^-1 b; throws SingularSystem when the result is not finite.
+    void solve(const Vector& b, Vector& x) {
+        if (m_empty) {
+            x.resize(0);
+            return;
+        }
+        x = m_solver.solve(b);
+        if (m_solver.info() != Eigen::Success || !x.allFinite()) {
+            throw SingularSystem("linear solve: the solution is not finite (singular tangent)");
+        }
+    }
+
+    L& solver() noexcept { return m_solver; }
+
+  private:
+    L m_solver;
+    double m_pivot_tolerance;
+    bool m_analyzed = false;
+    bool m_empty = false;
+    std::size_t m_version = 0;
+    Index m_rows = 0;
+    std::vector<Index> m_inverse;
+};
+
+} // namespace tangle::solver

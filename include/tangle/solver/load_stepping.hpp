@@ -1,0 +1,148 @@
+#pragma once
+/// @file
+/// @brief Incremental loading with adaptive increments: cut on failure, grow when easy.
+
+#include <tangle/core/error.hpp>
+#include <tangle/solver/concepts.hpp>
+#include <tangle/solver/newton.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace tangle::solver {
+
+/// Settings of solve_incremental().
+struct SteppingOptions {
+    double lambda_end = 1.0;
+    double initial_step = 0.1;
+    double min_step = 1e-6;
+    double max_step = 1.0;
+    /// Step growth after an increment that took at most easy_iterations Newton iterations.
+    double growth = 1.5;
+    int easy_iterations = 5;
+    /// Step cut after a failed increment.
+    double cut = 0.5;
+    int max_increments = 100000;
+    /// Start each increment from the secant extrapolation of the last two converged states.
+    bool extrapolate = true;
+};
+
+/// One converged increment.
+struct IncrementRecord {
+    int index = 0;
+    double lambda = 0;
+    double step = 0;
+    int iterations = 0;
+    int cuts = 0; ///< failed attempts before this one converged
+    double residual = 0;
+    double seconds = 0; ///< wall time of the increment, failed attempts included
+};
+
+/// Outcome of solve_incremental().
+struct SteppingReport {
+    bool completed = false;
+    double lambda = 0;
+    int total_iterations = 0;
+    std::vector<IncrementRecord> increments;
+    std::string message;
+};
+
+/// Drives lambda from its current value to opt.lambda_end. After each converged increment the
+/// problem's history is committed and on_increment(record, q) is called (progress lines,
+/// output written as the run goes). A failed increment (no convergence, singular tangent) is
+/// retried from the last converged state with a cut step; below opt.min_step the run stops
+/// cleanly with completed = false, q and the problem at the last converged state.
+template <StaticProblem Problem, LinearSolver L, class OnIncrement>
+SteppingReport solve_incremental(
+    Problem& problem,
+    Vector& q,
+    double lambda0,
+    Factorization<L>& linear,
+    const SteppingOptions& opt,
+    const NewtonOptions& newton,
+    OnIncrement&& on_increment) {
+    require(
+        opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
+        "solve_incremental: steps (initial, min, max)",
+        opt.initial_step,
+        "initial > 0, min > 0, max >= min");
+    require(opt.cut > 0 && opt.cut < 1, "solve_incremental: cut factor", opt.cut, "in (0, 1)");
+    using clock = std::chrono::steady_clock;
+    SteppingReport rep;
+    double lambda = lambda0;
+    double step = std::min(opt.initial_step, opt.max_step);
+    Vector q_prev = q;
+    double lambda_prev = lambda;
+    bool have_prev = false;
+    int cuts = 0;
+    auto t_start = clock::now();
+    Vector trial;
+    while (lambda < opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end))) {
+        if (static_cast<int>(rep.increments.size()) >= opt.max_increments) {
+            rep.message = "maximum number of increments reached";
+            break;
+        }
+        const double h = std::min(step, opt.lambda_end - lambda);
+        const double target = lambda + h;
+        trial = q;
+        if (opt.extrapolate && have_prev && lambda > lambda_prev) {
+            trial += (q - q_prev) * (h / (lambda - lambda_prev));
+        }
+        NewtonReport nr;
+        bool ok = false;
+        std::string why;
+        try {
+            nr = newton_solve(problem, trial, target, linear, newton);
+            ok = nr.converged;
+            why = nr.message;
+        } catch (const SingularSystem& e) {
+            ok = false;
+            why = e.what();
+        }
+        if (!ok) {
+            problem.revert();
+            ++cuts;
+            step = h * opt.cut;
+            if (step < opt.min_step) {
+                rep.message = tangle::detail::concat(
+                    "increment to lambda = ", target, " failed (", why, ") with step ", h,
+                    " and the next step would be below the minimum ", opt.min_step);
+                break;
+            }
+            continue;
+        }
+        q_prev = q;
+        lambda_prev = lambda;
+        have_prev = true;
+        q = trial;
+        lambda = target;
+        problem.commit(q, lambda);
+        IncrementRecord rec;
+        rec.index = static_cast<int>(rep.increments.size()) + 1;
+        rec.lambda = lambda;
+        rec.step = h;
+        rec.iterations = nr.iterations;
+        rec.cuts = cuts;
+        rec.residual = nr.residual;
+        const auto now = clock::now();
+        rec.seconds = std::chrono::duration<double>(now - t_start).count();
+        t_start = now;
+        rep.total_iterations += nr.iterations;
+        rep.increments.push_back(rec);
+        on_increment(rec, static_cast<const Vector&>(q));
+        cuts = 0;
+        if (nr.iterations <= opt.easy_iterations) {
+            step = std::min(h * opt.growth, opt.max_step);
+        } else {
+            step = h;
+        }
+    }
+    rep.lambda = lambda;
+    rep.completed = lambda >= opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end));
+    return rep;
+}
+
+} // namespace tangle::solver

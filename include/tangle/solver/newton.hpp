@@ -1,0 +1,178 @@
+#pragma once
+/// @file
+/// @brief Newton-Raphson with a line search on the directional derivative of the residual.
+
+#include <tangle/core/error.hpp>
+#include <tangle/solver/concepts.hpp>
+#include <tangle/solver/linear_solvers.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <string>
+
+namespace tangle::solver {
+
+/// Version of the problem's sparsity pattern (0 if it does not say).
+template <class P>
+std::size_t problem_pattern_version(const P& p) {
+    if constexpr (requires { p.system().pattern_version(); }) {
+        return p.system().pattern_version();
+    } else {
+        return 0;
+    }
+}
+
+/// Settings of newton_solve().
+struct NewtonOptions {
+    int max_iterations = 30;
+    /// Residual criterion: ||r|| <= residual_tolerance * max(||r_0||, force_scale), or below the
+    /// round-off floor roundoff_factor * eps * max|K_ii| * max(1, ||q||_inf).
+    double residual_tolerance = 1e-9;
+    /// Force scale of the problem (0: use ||r_0||, the out-of-balance at the start).
+    double force_scale = 0.0;
+    /// Energy criterion: |du_k . r_k| <= energy_tolerance * |du_1 . r_0|.
+    double energy_tolerance = 1e-18;
+    double roundoff_factor = 1e3;
+    /// Line search (Crisfield / Matthies-Strang): accept a step length alpha when
+    /// |du . r(q + alpha du)| <= line_search_ratio |du . r(q)|; otherwise regula falsi on alpha.
+    bool line_search = true;
+    double line_search_ratio = 0.8;
+    int line_search_max = 6;
+    double min_step = 0.05;
+    /// Give up when ||r|| exceeds this factor times ||r_0||.
+    double divergence_factor = 1e8;
+    /// Print one line per iteration (residual, energy ratio, step length) to std::clog.
+    bool verbose = false;
+};
+
+/// Outcome of newton_solve().
+struct NewtonReport {
+    bool converged = false;
+    int iterations = 0;
+    double residual = 0;       ///< final ||r||
+    double residual0 = 0;      ///< initial ||r||
+    double energy_ratio = 0;   ///< final |du . r| / |du_1 . r_0|
+    int line_searches = 0;     ///< iterations that shortened the step
+    std::string message;
+};
+
+/// Solves r(q, lambda) = 0 for q at fixed lambda, starting from q (updated in place).
+/// Convergence needs both the residual criterion and the energy criterion of NewtonOptions (a
+/// first iteration with zero residual converges at once). Throws SingularSystem when a tangent
+/// cannot be factorised; a non-finite residual or divergence ends with converged = false.
+template <StaticProblem Problem, LinearSolver L>
+NewtonReport newton_solve(
+    Problem& problem,
+    Vector& q,
+    double lambda,
+    Factorization<L>& linear,
+    const NewtonOptions& opt = {}) {
+    NewtonReport rep;
+    problem.assemble(q, lambda, true);
+    Vector r = problem.residual();
+    rep.residual0 = r.norm();
+    rep.residual = rep.residual0;
+    if (!std::isfinite(rep.residual0)) {
+        rep.message = "non-finite residual at the start";
+        return rep;
+    }
+    const double ref = std::max(rep.residual0, opt.force_scale);
+    double energy0 = -1;
+    Vector du;
+    Vector trial;
+    for (int it = 0;; ++it) {
+        rep.iterations = it;
+        const auto& k = problem.matrix();
+        double kmax = 0;
+        for (Index i = 0; i < k.outerSize(); ++i) {
+            kmax = std::max(kmax, std::abs(k.coeff(i, i)));
+        }
+        const double floor = opt.roundoff_factor * std::numeric_limits<double>::epsilon() * kmax
+                             * std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
+        const double tol = std::max(opt.residual_tolerance * ref, floor);
+        if ((it > 0 && rep.residual <= tol && rep.energy_ratio <= opt.energy_tolerance)
+            || rep.residual <= floor) {
+            rep.converged = true;
+            return rep;
+        }
+        if (it == opt.max_iterations) {
+            break;
+        }
+        linear.factorize(k, problem_pattern_version(problem));
+        linear.solve(-r, du);
+        const double g0 = du.dot(r);
+        if (energy0 < 0) {
+            energy0 = std::abs(g0);
+        }
+        double alpha = 1.0;
+        trial = q + du;
+        problem.assemble(trial, lambda, !opt.line_search);
+        double g1 = du.dot(problem.residual());
+        if (opt.line_search && std::abs(g1) > opt.line_search_ratio * std::abs(g0)
+            && std::isfinite(g1)) {
+            // Regula falsi on g(alpha) = du . r(q + alpha du), g(0) = g0 < 0 for a descent step.
+            double a_lo = 0.0;
+            double g_lo = g0;
+            double a_hi = 1.0;
+            double g_hi = g1;
+            double best_a = 1.0;
+            double best_g = std::abs(g1);
+            for (int ls = 0; ls < opt.line_search_max; ++ls) {
+                double a = (g_lo * g_hi < 0) ? a_lo - g_lo * (a_hi - a_lo) / (g_hi - g_lo)
+                                             : 0.5 * a_hi;
+                a = std::clamp(a, opt.min_step, 1.0);
+                trial = q + a * du;
+                problem.assemble(trial, lambda, false);
+                const double ga = du.dot(problem.residual());
+                if (!std::isfinite(ga)) {
+                    a_hi = a;
+                    g_hi = ga;
+                    continue;
+                }
+                if (std::abs(ga) < best_g) {
+                    best_g = std::abs(ga);
+                    best_a = a;
+                }
+                if (std::abs(ga) <= opt.line_search_ratio * std::abs(g0)) {
+                    break;
+                }
+                if (ga * g_lo < 0) {
+                    a_hi = a;
+                    g_hi = ga;
+                } else {
+                    a_lo = a;
+                    g_lo = ga;
+                }
+            }
+            alpha = best_a;
+            ++rep.line_searches;
+        }
+        q += alpha * du;
+        problem.assemble(q, lambda, true);
+        r = problem.residual();
+        rep.residual = r.norm();
+        // Energy of the step: |du . r| at the new point, relative to the first step's.
+        rep.energy_ratio = energy0 > 0 ? std::abs(alpha * du.dot(r)) / energy0 : 0.0;
+        if (opt.verbose) {
+            std::clog << "  newton " << it + 1 << ": |r| = " << rep.residual
+                      << ", energy ratio = " << rep.energy_ratio << ", step = " << alpha
+                      << ", |du| = " << du.norm() << '\n';
+        }
+        if (!std::isfinite(rep.residual)) {
+            rep.message = "non-finite residual";
+            return rep;
+        }
+        if (rep.residual > opt.divergence_factor * std::max(ref, 1e-300)) {
+            rep.message = "residual diverged";
+            return rep;
+        }
+    }
+    rep.message = tangle::detail::concat(
+        "no convergence in ", opt.max_iterations, " iterations (|r| = ", rep.residual,
+        ", |r0| = ", rep.residual0, ")");
+    return rep;
+}
+
+} // namespace tangle::solver
