@@ -1,6 +1,7 @@
 #include <tangle/beam/enriched_beam.hpp>
 #include <tangle/beam/fibre.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <doctest/doctest.h>
 #include <support/random.hpp>
 
@@ -128,6 +129,40 @@ TEST_CASE_TEMPLATE(
             }
             CHECK((gfd - f).norm() <= 1e-6 * f.norm());
             CHECK((kfd - k).norm() <= 1e-6 * k.norm());
+        }
+    }
+}
+
+TEST_CASE_TEMPLATE(
+    "EnrichedBeam: the reference tangent has exactly the six rigid-body zero modes",
+    Element,
+    LinearBeam,
+    QuadraticBeam,
+    CubicBeam) {
+    using R = BeamIntegration::Reduced;
+    for (R reduced : {R::none, R::shear, R::constant_part}) {
+        for (bool curved : {false, true}) {
+            CAPTURE(curved);
+            CAPTURE(static_cast<int>(reduced));
+            BeamIntegration in;
+            in.reduced = reduced;
+            auto line = [&](double t) -> Vec3<double> {
+                return curved ? Vec3<double>(std::cos(0.3 * t), std::sin(0.3 * t), 0.1 * t)
+                              : Vec3<double>(0.3 * t, 0, 0);
+            };
+            const auto f = make_fibre<Element>(line, 1, 0.02, steel, Vec3<double>::UnitZ(), in);
+            const Element& e = f.element(0);
+            typename Element::NodalVector fv;
+            typename Element::NodalMatrix k;
+            e.tangent(e.reference(), fv, k);
+            const Eigen::SelfAdjointEigenSolver<typename Element::NodalMatrix> es(k);
+            const auto ev = es.eigenvalues();
+            int zeros = 0;
+            for (int i = 0; i < ev.size(); ++i) {
+                zeros += std::abs(ev[i]) < 1e-10 * ev.maxCoeff() ? 1 : 0;
+            }
+            CHECK(zeros == 6);
+            CHECK(ev.minCoeff() > -1e-10 * ev.maxCoeff());
         }
     }
 }

@@ -121,4 +121,25 @@ TEST_CASE_TEMPLATE(
     }
 }
 
+TEST_CASE("EnrichedBeam: full integration locks, selective reduced integration does not") {
+    // The locking that BeamIntegration::reduced removes is real: with full integration two
+    // quadratic elements are 6 % too stiff at L / r = 100.
+    const TwoLawKirchhoff<double> mat(1.0e3, 0.3);
+    const double r = 0.01;
+    const double ei = mat.young() * pi * std::pow(r, 4) / 4;
+    auto ratio = [&](BeamIntegration::Reduced red) {
+        BeamIntegration in;
+        in.reduced = red;
+        auto model = make_cantilever<QuadraticBeam>(1.0, r, 2, mat, true, Vec3<double>::UnitZ(), 0.0, in);
+        auto& fibres = model.term<assembly::ElasticFibres<QuadraticBeam>>();
+        const double p = 1e-5 * 3 * ei;
+        model.term<bc::NodalLoads>().add(fibres.dof(0, test::tip_node(model), bc::y), p);
+        const Vector q = test::solve_to_end(model);
+        return q[fibres.dof(0, test::tip_node(model), bc::y)] / (p / (3 * ei));
+    };
+    CHECK(ratio(BeamIntegration::Reduced::none) < 0.95);
+    CHECK(ratio(BeamIntegration::Reduced::shear) == doctest::Approx(1.0).epsilon(1e-3));
+    CHECK(ratio(BeamIntegration::Reduced::constant_part) == doctest::Approx(1.0).epsilon(1e-3));
+}
+
 TEST_SUITE_END();

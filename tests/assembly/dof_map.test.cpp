@@ -1,0 +1,99 @@
+#include <tangle/assembly/dof_map.hpp>
+#include <tangle/assembly/sparse_system.hpp>
+
+#include <doctest/doctest.h>
+
+#include <array>
+
+using namespace tangle;
+using assembly::DofMap;
+
+TEST_SUITE_BEGIN("assembly");
+
+TEST_CASE("DofMap: fixed, tied and chained DOFs expand and reduce consistently") {
+    DofMap m(6);
+    m.fix(0, 1.0, 2.0);      // q0 = 1 + 2 lambda
+    m.tie(1, 2, 0.5);        // q1 = q2 + 0.5
+    m.tie(3, 1, 0.25, 1.0);  // q3 = q1 + 0.25 + lambda = q2 + 0.75 + lambda
+    m.tie(4, 0, -1.0);       // q4 = q0 - 1: fixed through its root
+    CHECK(m.free_size() == 2); // q2 and q5
+    CHECK(m.reduced(1) == m.reduced(2));
+    CHECK(m.reduced(3) == m.reduced(2));
+    CHECK(m.reduced(0) == -1);
+    CHECK(m.reduced(4) == -1);
+    Vector red(2);
+    red << 10.0, 20.0;
+    Vector full;
+    m.expand(red, 0.5, full);
+    CHECK(full[0] == doctest::Approx(2.0));
+    CHECK(full[1] == doctest::Approx(10.5));
+    CHECK(full[2] == doctest::Approx(10.0));
+    CHECK(full[3] == doctest::Approx(11.25));
+    CHECK(full[4] == doctest::Approx(1.0));
+    CHECK(full[5] == doctest::Approx(20.0));
+    Vector back;
+    m.restrict_to_free(full, back);
+    CHECK((back - red).norm() == doctest::Approx(0.0));
+    // T^T r: tied entries add into their master's unknown.
+    Vector r = Vector::Ones(6);
+    Vector rr = Vector::Zero(2);
+    m.reduce_add(r, rr);
+    CHECK(rr[m.reduced(2)] == doctest::Approx(3.0));
+    CHECK(rr[m.reduced(5)] == doctest::Approx(1.0));
+}
+
+TEST_CASE("DofMap: bad constraints are rejected with the DOF named") {
+    DofMap m(3);
+    CHECK_THROWS_WITH_AS(m.fix(3, 0.0), doctest::Contains("DOF index = 3"), InvalidArgument);
+    CHECK_THROWS_AS(m.tie(1, 1), InvalidArgument);
+    m.tie(0, 1);
+    CHECK_THROWS_WITH_AS(m.fix(0, 1.0), doctest::Contains("already tied"), InvalidArgument);
+    m.tie(1, 2);
+    m.tie(2, 0); // 0 -> 1 -> 2 -> 0
+    CHECK_THROWS_WITH_AS(m.finalize(), doctest::Contains("cycle"), InvalidArgument);
+    DofMap n(2);
+    CHECK_THROWS_AS(n.fix(0, std::nan("")), InvalidArgument);
+}
+
+TEST_CASE("SparseSystem: reused pattern assembles the same matrix as dense scatter") {
+    DofMap m(5);
+    m.fix(4, 0.0);
+    m.tie(3, 0);
+    assembly::SparseSystem sys;
+    sys.reset(m);
+    const std::array<Index, 3> b0{0, 1, 2};
+    const std::array<Index, 3> b1{2, 3, 4};
+    const auto id0 = sys.add_block(b0);
+    const auto id1 = sys.add_block(b1);
+    sys.finalize_pattern();
+    Eigen::Matrix3d k0;
+    k0 << 4, 1, 2, 1, 5, 3, 2, 3, 6;
+    Eigen::Matrix3d k1;
+    k1 << 7, 1, 1, 1, 8, 2, 1, 2, 9;
+    const Eigen::Vector3d f0(1, 2, 3);
+    const Eigen::Vector3d f1(4, 5, 6);
+    for (int pass = 0; pass < 2; ++pass) {
+        sys.set_zero(true);
+        sys.add(id0, f0, k0);
+        sys.add(id1, f1, k1);
+        // Dense reference: T^T K T with T mapping full -> reduced (q3 = q0, q4 fixed).
+        Eigen::MatrixXd t = Eigen::MatrixXd::Zero(5, 3);
+        t(0, 0) = t(1, 1) = t(2, 2) = t(3, 0) = 1;
+        Eigen::MatrixXd kf = Eigen::MatrixXd::Zero(5, 5);
+        Eigen::VectorXd ff = Eigen::VectorXd::Zero(5);
+        for (int i = 0; i < 3; ++i) {
+            ff[b0[i]] += f0[i];
+            ff[b1[i]] += f1[i];
+            for (int j = 0; j < 3; ++j) {
+                kf(b0[i], b0[j]) += k0(i, j);
+                kf(b1[i], b1[j]) += k1(i, j);
+            }
+        }
+        const Eigen::MatrixXd kr = t.transpose() * kf * t;
+        CHECK((Eigen::MatrixXd(sys.matrix()) - kr).norm() == doctest::Approx(0.0));
+        CHECK((sys.residual() - t.transpose() * ff).norm() == doctest::Approx(0.0));
+    }
+    CHECK_THROWS_AS(sys.add_block(std::array<Index, 1>{7}), InvalidArgument);
+}
+
+TEST_SUITE_END();

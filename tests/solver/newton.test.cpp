@@ -1,0 +1,83 @@
+#include <tangle/solver/load_stepping.hpp>
+#include <tangle/solver/newton.hpp>
+
+#include <doctest/doctest.h>
+#include <support/cantilever.hpp>
+
+#include <cmath>
+#include <numbers>
+
+using namespace tangle;
+
+TEST_SUITE_BEGIN("solver");
+
+TEST_CASE("Newton: a cantilever without supports is a singular system, named as such") {
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    auto model = test::make_cantilever<beam::QuadraticBeam>(1.0, 0.01, 4, mat, false);
+    auto& fibres = model.term<assembly::ElasticFibres<beam::QuadraticBeam>>();
+    model.term<bc::NodalLoads>().add(fibres.dof(0, 8, bc::y), 1e-9);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Ldlt> lin;
+    CHECK_THROWS_WITH_AS(
+        solver::newton_solve(model, q, 1.0, lin), doctest::Contains("singular"),
+        SingularSystem);
+    // The load stepper stops cleanly at the last converged state instead of throwing.
+    Vector q2 = model.initial_guess();
+    auto rep = solver::solve_incremental(
+        model, q2, 0.0, lin, solver::SteppingOptions{}, solver::NewtonOptions{},
+        [](const auto&, const auto&) {});
+    CHECK_FALSE(rep.completed);
+    CHECK(rep.message.find("singular") != std::string::npos);
+    CHECK((q2 - model.initial_guess()).norm() == doctest::Approx(0.0));
+}
+
+TEST_CASE_TEMPLATE(
+    "Newton: SimplicialLDLT and SparseLU give the same large-deflection solution",
+    Linear,
+    solver::Ldlt,
+    solver::Lu) {
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    const double r = 0.01;
+    const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+    auto model = test::make_cantilever<beam::QuadraticBeam>(1.0, r, 8, mat);
+    auto& fibres = model.term<assembly::ElasticFibres<beam::QuadraticBeam>>();
+    const int tip = test::tip_node(model);
+    model.term<bc::NodalLoads>().add(fibres.dof(0, tip, bc::y), 2.0 * ei);
+    Vector q = model.initial_guess();
+    solver::Factorization<Linear> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.5;
+    solver::NewtonOptions no;
+    no.line_search = false;
+    std::vector<int> iterations;
+    auto rep = solver::solve_incremental(
+        model, q, 0.0, lin, so, no, [&](const auto& rec, const auto&) { iterations.push_back(rec.iterations); });
+    REQUIRE(rep.completed);
+    CHECK(iterations.size() == rep.increments.size());
+    Vector full;
+    model.expand(q, 1.0, full);
+    // Elastica at lambda = 2: v / L = 0.49346 (Mattiasson 1981).
+    CHECK(full[fibres.dof(0, tip, bc::y)] == doctest::Approx(0.49346).epsilon(3e-3));
+}
+
+TEST_CASE("Load stepping: a failed increment is cut and retried, then grows when easy") {
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    const double r = 0.01;
+    const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+    auto model = test::make_cantilever<beam::QuadraticBeam>(1.0, r, 8, mat);
+    auto& fibres = model.term<assembly::ElasticFibres<beam::QuadraticBeam>>();
+    model.term<bc::NodalLoads>().add(fibres.dof(0, test::tip_node(model), bc::y), 10.0 * ei);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Ldlt> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 1.0; // one step to lambda = 10 is too much for 4 Newton iterations
+    solver::NewtonOptions no;
+    no.max_iterations = 6;
+    no.line_search = false;
+    auto rep = solver::solve_incremental(model, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
+    REQUIRE(rep.completed);
+    CHECK(rep.increments.front().cuts > 0);
+    CHECK(rep.increments.front().step < 1.0);
+}
+
+TEST_SUITE_END();
