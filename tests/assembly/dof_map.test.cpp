@@ -12,10 +12,10 @@ TEST_SUITE_BEGIN("assembly");
 
 TEST_CASE("DofMap: fixed, tied and chained DOFs expand and reduce consistently") {
     DofMap m(6);
-    m.fix(0, 1.0, 2.0);      // q0 = 1 + 2 lambda
-    m.tie(1, 2, 0.5);        // q1 = q2 + 0.5
-    m.tie(3, 1, 0.25, 1.0);  // q3 = q1 + 0.25 + lambda = q2 + 0.75 + lambda
-    m.tie(4, 0, -1.0);       // q4 = q0 - 1: fixed through its root
+    m.fix(0, 1.0, 2.0);        // q0 = 1 + 2 lambda
+    m.tie(1, 2, 0.5);          // q1 = q2 + 0.5
+    m.tie(3, 1, 0.25, 1.0);    // q3 = q1 + 0.25 + lambda = q2 + 0.75 + lambda
+    m.tie(4, 0, -1.0);         // q4 = q0 - 1: fixed through its root
     CHECK(m.free_size() == 2); // q2 and q5
     CHECK(m.reduced(1) == m.reduced(2));
     CHECK(m.reduced(3) == m.reduced(2));

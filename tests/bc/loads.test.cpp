@@ -1,17 +1,18 @@
 #include <tangle/bc/loads.hpp>
 
 #include <doctest/doctest.h>
-#include <support/cantilever.hpp>
-#include <support/random.hpp>
 
 #include <cmath>
 #include <numbers>
+#include <support/cantilever.hpp>
+#include <support/random.hpp>
 
 using namespace tangle;
 
 TEST_SUITE_BEGIN("bc");
 
-TEST_CASE("Model: assembled tangent equals finite differences of the residual, end moment included") {
+TEST_CASE(
+    "Model: assembled tangent equals finite differences of the residual, end moment included") {
     const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
     auto model = test::make_cantilever<beam::QuadraticBeam>(
         1.0, 0.01, 3, mat, true, Vec3<double>(0.3, 0.2, 1.0), 1e-6);
@@ -82,7 +83,8 @@ TEST_CASE("EndMoment: stiffness equals finite differences of its force") {
             // Force = -dE/dq.
             CHECK(
                 f[i]
-                == doctest::Approx((m.energy(qp, 1.0) - m.energy(qm, 1.0)) / (2 * h)).epsilon(1e-6));
+                == doctest::Approx((m.energy(qp, 1.0) - m.energy(qm, 1.0)) / (2 * h))
+                       .epsilon(1e-6));
         }
         CHECK((kfd - k).norm() <= 1e-6 * k.norm());
     }

@@ -3,10 +3,10 @@
 
 #include <Eigen/Eigenvalues>
 #include <doctest/doctest.h>
-#include <support/random.hpp>
 
 #include <cmath>
 #include <numbers>
+#include <support/random.hpp>
 
 using namespace tangle;
 using namespace tangle::beam;
@@ -18,7 +18,7 @@ namespace {
 const TwoLawKirchhoff<double> steel(2.0e5, 0.3, 7.8e-9);
 
 /// One element on a curved (helical) or straight centre line, built with the fibre builder.
-template <class Element>
+template<class Element>
 Element make_element(bool curved, double radius = 0.05) {
     auto helix = [&](double t) -> Vec3<double> {
         if (!curved) {
@@ -33,7 +33,7 @@ Element make_element(bool curved, double radius = 0.05) {
     return fibre.element(0);
 }
 
-template <class Element>
+template<class Element>
 typename Element::NodalVector perturbed(const Element& e, double amplitude) {
     typename Element::NodalVector q = e.reference();
     for (int i = 0; i < Element::dofs; ++i) {
@@ -104,7 +104,8 @@ TEST_CASE_TEMPLATE(
         const Element e = make_element<Element>(curved);
         for (int trial = 0; trial < 3; ++trial) {
             // Large deformation: rotate, stretch and bend the element.
-            auto q = test::rigid_motion(perturbed(e, 0.05), test::random_rotation(), Vec3<double>(1, 2, 3));
+            auto q = test::rigid_motion(
+                perturbed(e, 0.05), test::random_rotation(), Vec3<double>(1, 2, 3));
             typename Element::NodalVector f;
             typename Element::NodalMatrix k;
             e.tangent(q, f, k);

@@ -3,13 +3,13 @@
 #include <tangle/beam/enriched_beam.hpp>
 
 #include <doctest/doctest.h>
-#include <support/cantilever.hpp>
-#include <support/elastica.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <support/cantilever.hpp>
+#include <support/elastica.hpp>
 #include <vector>
 
 using namespace tangle;
@@ -35,7 +35,10 @@ TEST_CASE("Elastica reference solver reproduces Mattiasson's table") {
 }
 
 TEST_CASE_TEMPLATE(
-    "EnrichedBeam: roll-up into a full circle under M = 2 pi E I / L", Element, QuadraticBeam, CubicBeam) {
+    "EnrichedBeam: roll-up into a full circle under M = 2 pi E I / L",
+    Element,
+    QuadraticBeam,
+    CubicBeam) {
     const double length = 1.0;
     const double r = length / 1000; // slender: the SVK bending nonlinearity is O((r kappa)^2)
     const TwoLawKirchhoff<double> mat(1.0, 0.3);
@@ -60,8 +63,9 @@ TEST_CASE_TEMPLATE(
     CHECK(std::acos(std::min(1.0, g1.normalized().dot(Vec3<double>::UnitY()))) < turn_tolerance);
     CHECK(std::acos(std::min(1.0, g2.normalized().dot(Vec3<double>::UnitZ()))) < turn_tolerance);
     // The end section turned by one full turn (to O((r kappa)^2) of the SVK bending law).
-    CHECK(model.template term<bc::EndMoment>().angle(q) / (2 * std::numbers::pi)
-          == doctest::Approx(1.0).epsilon(1e-3));
+    CHECK(
+        model.template term<bc::EndMoment>().angle(q) / (2 * std::numbers::pi)
+        == doctest::Approx(1.0).epsilon(1e-3));
 }
 
 TEST_CASE("EnrichedBeam: large-deflection cantilever against the elastica, converging in h") {
@@ -78,7 +82,8 @@ TEST_CASE("EnrichedBeam: large-deflection cantilever against the elastica, conve
             auto model = test::make_cantilever<QuadraticBeam>(length, r, n_el, mat);
             auto& fibres = model.term<assembly::ElasticFibres<QuadraticBeam>>();
             const int tip = test::tip_node(model);
-            model.term<bc::NodalLoads>().add(fibres.dof(0, tip, bc::y), lambda * ei / (length * length));
+            model.term<bc::NodalLoads>().add(
+                fibres.dof(0, tip, bc::y), lambda * ei / (length * length));
             solver::SteppingOptions so;
             so.initial_step = 0.25;
             solver::NewtonOptions no;
@@ -90,8 +95,9 @@ TEST_CASE("EnrichedBeam: large-deflection cantilever against the elastica, conve
             const double u = 1.0 - q[fibres.dof(0, tip, bc::x)] / length;
             errors.push_back(std::max(std::abs(v / ref.v - 1), std::abs(u / ref.u - 1)));
         }
-        MESSAGE("lambda = ", lambda, ": relative tip errors (4, 8, 16 elements) = ", errors[0], ", ",
-                errors[1], ", ", errors[2]);
+        MESSAGE(
+            "lambda = ", lambda, ": relative tip errors (4, 8, 16 elements) = ", errors[0], ", ",
+            errors[1], ", ", errors[2]);
         CHECK(errors.back() < 2e-3);
         CHECK(errors[1] < 0.5 * errors[0]);
         CHECK(errors[2] < 0.5 * errors[1]);

@@ -4,10 +4,10 @@
 #include <tangle/beam/enriched_beam.hpp>
 
 #include <doctest/doctest.h>
-#include <support/cantilever.hpp>
 
 #include <cmath>
 #include <numbers>
+#include <support/cantilever.hpp>
 
 using namespace tangle;
 using namespace tangle::beam;
@@ -37,7 +37,8 @@ TEST_CASE_TEMPLATE(
         const int tip = test::tip_node(model);
         auto& dofs = model.dofs();
         // Rigid modes only: root centre, twist and tilt of the root section, tip centre y, z.
-        bc::fix_components(dofs, fibres, ref, 0, 0, {bc::x, bc::y, bc::z, bc::g1x, bc::g1z, bc::g2x});
+        bc::fix_components(
+            dofs, fibres, ref, 0, 0, {bc::x, bc::y, bc::z, bc::g1x, bc::g1z, bc::g2x});
         bc::fix_components(dofs, fibres, ref, 0, tip, {bc::y, bc::z});
         const double area = pi * r * r;
         const double eps = 1e-5;
@@ -70,7 +71,8 @@ TEST_CASE_TEMPLATE(
         const TwoLawKirchhoff<double> mat(young, nu);
         const double ei = young * pi * std::pow(r, 4) / 4;
         const double moment = 1e-4 * ei / length; // tip rotation 1e-4 rad
-        auto model = make_cantilever<Element>(length, r, 4, mat, true, Vec3<double>::UnitZ(), moment);
+        auto model =
+            make_cantilever<Element>(length, r, 4, mat, true, Vec3<double>::UnitZ(), moment);
         auto& fibres = model.template term<assembly::ElasticFibres<Element>>();
         const int tip = test::tip_node(model);
         const Vector q = test::solve_to_end(model);
@@ -130,7 +132,8 @@ TEST_CASE("EnrichedBeam: full integration locks, selective reduced integration d
     auto ratio = [&](BeamIntegration::Reduced red) {
         BeamIntegration in;
         in.reduced = red;
-        auto model = make_cantilever<QuadraticBeam>(1.0, r, 2, mat, true, Vec3<double>::UnitZ(), 0.0, in);
+        auto model =
+            make_cantilever<QuadraticBeam>(1.0, r, 2, mat, true, Vec3<double>::UnitZ(), 0.0, in);
         auto& fibres = model.term<assembly::ElasticFibres<QuadraticBeam>>();
         const double p = 1e-5 * 3 * ei;
         model.term<bc::NodalLoads>().add(fibres.dof(0, test::tip_node(model), bc::y), p);

@@ -1,11 +1,11 @@
 #include <tangle/io/vtk_writer.hpp>
 
 #include <doctest/doctest.h>
-#include <support/cantilever.hpp>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <support/cantilever.hpp>
 
 using namespace tangle;
 
@@ -30,10 +30,11 @@ TEST_CASE("VtkWriter: a series of fibres is read back by VTK's own reader") {
         }
         const io::PolyData data = io::fibres_polydata(fibres, q, model.reference());
         series.add(0.5 * step, data);
-        expected << (step ? "," : "") << "{\"time\": " << 0.5 * step << ", \"lines\": 1, \"points\": [";
+        expected << (step ? "," : "") << "{\"time\": " << 0.5 * step
+                 << ", \"lines\": 1, \"points\": [";
         for (std::size_t p = 0; p < data.points.size(); ++p) {
-            expected << (p ? "," : "") << "[" << data.points[p].x() << "," << data.points[p].y() << ","
-                     << data.points[p].z() << "]";
+            expected << (p ? "," : "") << "[" << data.points[p].x() << "," << data.points[p].y()
+                     << "," << data.points[p].z() << "]";
         }
         expected << "], \"arrays\": {";
         for (std::size_t a = 0; a < data.point_data.size(); ++a) {
@@ -50,7 +51,8 @@ TEST_CASE("VtkWriter: a series of fibres is read back by VTK's own reader") {
     CHECK(series.size() == 2);
     CHECK(fs::exists(dir / "cantilever_000001.vtp"));
     const std::string cmd = "/usr/bin/python3 " TANGLE_SOURCE_DIR "/tests/io/read_vtp.py "
-                            + (dir / "cantilever.pvd").string() + " " + (dir / "expected.json").string();
+                            + (dir / "cantilever.pvd").string() + " "
+                            + (dir / "expected.json").string();
     CHECK(std::system(cmd.c_str()) == 0);
     // Changing the expectation must make the reader fail (the check can fail).
     {
@@ -58,8 +60,8 @@ TEST_CASE("VtkWriter: a series of fibres is read back by VTK's own reader") {
         bad << "{\"steps\": [{\"time\": 0, \"lines\": 2, \"points\": [], \"arrays\": {}}]}\n";
     }
     const std::string bad_cmd = "/usr/bin/python3 " TANGLE_SOURCE_DIR "/tests/io/read_vtp.py "
-                                + (dir / "cantilever.pvd").string() + " " + (dir / "bad.json").string()
-                                + " 2>/dev/null";
+                                + (dir / "cantilever.pvd").string() + " "
+                                + (dir / "bad.json").string() + " 2>/dev/null";
     CHECK(std::system(bad_cmd.c_str()) != 0);
 }
 

@@ -2,10 +2,10 @@
 #include <tangle/solver/newton.hpp>
 
 #include <doctest/doctest.h>
-#include <support/cantilever.hpp>
 
 #include <cmath>
 #include <numbers>
+#include <support/cantilever.hpp>
 
 using namespace tangle;
 
@@ -19,8 +19,7 @@ TEST_CASE("Newton: a cantilever without supports is a singular system, named as 
     Vector q = model.initial_guess();
     solver::Factorization<solver::Ldlt> lin;
     CHECK_THROWS_WITH_AS(
-        solver::newton_solve(model, q, 1.0, lin), doctest::Contains("singular"),
-        SingularSystem);
+        solver::newton_solve(model, q, 1.0, lin), doctest::Contains("singular"), SingularSystem);
     // The load stepper stops cleanly at the last converged state instead of throwing.
     Vector q2 = model.initial_guess();
     auto rep = solver::solve_incremental(
@@ -50,8 +49,10 @@ TEST_CASE_TEMPLATE(
     solver::NewtonOptions no;
     no.line_search = false;
     std::vector<int> iterations;
-    auto rep = solver::solve_incremental(
-        model, q, 0.0, lin, so, no, [&](const auto& rec, const auto&) { iterations.push_back(rec.iterations); });
+    auto rep =
+        solver::solve_incremental(model, q, 0.0, lin, so, no, [&](const auto& rec, const auto&) {
+            iterations.push_back(rec.iterations);
+        });
     REQUIRE(rep.completed);
     CHECK(iterations.size() == rep.increments.size());
     Vector full;
@@ -74,7 +75,8 @@ TEST_CASE("Load stepping: a failed increment is cut and retried, then grows when
     solver::NewtonOptions no;
     no.max_iterations = 6;
     no.line_search = false;
-    auto rep = solver::solve_incremental(model, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
+    auto rep =
+        solver::solve_incremental(model, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
     REQUIRE(rep.completed);
     CHECK(rep.increments.front().cuts > 0);
     CHECK(rep.increments.front().step < 1.0);

@@ -11,11 +11,12 @@
 
 namespace tangle::test {
 
-template <class Element>
-using CantileverModel = assembly::Model<assembly::ElasticFibres<Element>, bc::NodalLoads, bc::EndMoment>;
+template<class Element>
+using CantileverModel =
+    assembly::Model<assembly::ElasticFibres<Element>, bc::NodalLoads, bc::EndMoment>;
 
 /// Builds the model; the end moment (about @p moment_axis, on the tip's g1 or g2) starts at 0.
-template <class Element>
+template<class Element>
 CantileverModel<Element> make_cantilever(
     double length,
     double radius,
@@ -42,13 +43,13 @@ CantileverModel<Element> make_cantilever(
     return CantileverModel<Element>(std::move(dofs), ref, std::move(fibres), bc::NodalLoads{}, m);
 }
 
-template <class Element>
+template<class Element>
 int tip_node(const CantileverModel<Element>& m) {
     return m.template term<assembly::ElasticFibres<Element>>().fibre(0).nodes() - 1;
 }
 
 /// Solves from the reference to lambda = 1; returns the full final configuration.
-template <class Model>
+template<class Model>
 Vector solve_to_end(
     Model& model,
     solver::SteppingOptions stepping = {},

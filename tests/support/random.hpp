@@ -30,7 +30,7 @@ inline Mat3<double> random_rotation() {
 }
 
 /// Rigid motion of a nodal vector laid out as (x0, g1, g2) per node.
-template <class V>
+template<class V>
 V rigid_motion(const V& q, const Mat3<double>& r, const Vec3<double>& t) {
     V out = q;
     for (Eigen::Index k = 0; k < q.size() / 9; ++k) {

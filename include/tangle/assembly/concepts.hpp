@@ -15,16 +15,17 @@ namespace tangle::assembly {
 /// factor lambda; energy() is its potential (0 for non-conservative terms).
 /// Semantic: the residual is the gradient of energy() for conservative terms and the tangent
 /// the Jacobian of the residual. Models: ElasticFibres, NodalLoads, EndMoment.
-template <class T>
-concept AssemblyTerm = requires(T& t, const T& ct, SparseSystem& sys, const Vector& q, double lambda) {
-    t.declare(sys);
-    ct.add_to(q, lambda, sys);
-    { ct.energy(q, lambda) } -> std::convertible_to<double>;
-};
+template<class T>
+concept AssemblyTerm =
+    requires(T& t, const T& ct, SparseSystem& sys, const Vector& q, double lambda) {
+        t.declare(sys);
+        ct.add_to(q, lambda, sys);
+        { ct.energy(q, lambda) } -> std::convertible_to<double>;
+    };
 
 /// A term with a state that follows the converged increments (e.g. the winding count of an end
 /// moment, or friction history): commit() after convergence, revert() to the last commit.
-template <class T>
+template<class T>
 concept HistoryTerm = requires(T& t, const Vector& q, double lambda) {
     t.commit(q, lambda);
     t.revert();
@@ -32,7 +33,7 @@ concept HistoryTerm = requires(T& t, const Vector& q, double lambda) {
 
 /// A term whose blocks may change from one assembly to the next (e.g. contact elements): the
 /// model rebuilds the pattern whenever pattern_changed() says so.
-template <class T>
+template<class T>
 concept DynamicPatternTerm = requires(const T& t) {
     { t.pattern_changed() } -> std::convertible_to<bool>;
 };

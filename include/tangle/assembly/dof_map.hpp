@@ -54,9 +54,7 @@ class DofMap {
     void set_fixed_value(Index i, double value, double rate = 0.0) {
         check_index(i, "set_fixed_value");
         require(
-            m_kind[static_cast<std::size_t>(i)] == Kind::fixed,
-            "DofMap::set_fixed_value: DOF",
-            i,
+            m_kind[static_cast<std::size_t>(i)] == Kind::fixed, "DofMap::set_fixed_value: DOF", i,
             "a fixed DOF");
         m_value[static_cast<std::size_t>(i)] = value;
         m_rate[static_cast<std::size_t>(i)] = rate;
@@ -110,7 +108,8 @@ class DofMap {
                 if (++steps > n) {
                     throw InvalidArgument(detail::concat(
                         "DofMap: the ties starting at DOF ", i,
-                        " form a cycle: expected each chain of ties to end at a free or fixed DOF"));
+                        " form a cycle: expected each chain of ties to end at a free or fixed "
+                        "DOF"));
                 }
             }
             const auto uj = static_cast<std::size_t>(j);
@@ -148,7 +147,8 @@ class DofMap {
     /// q_full from the free unknowns at load factor lambda.
     void expand(const Vector& q_red, double lambda, Vector& q_full) const {
         ensure();
-        require(q_red.size() == m_n_free, "DofMap::expand: reduced size", q_red.size(), "free_size()");
+        require(
+            q_red.size() == m_n_free, "DofMap::expand: reduced size", q_red.size(), "free_size()");
         q_full.resize(full_size());
         for (std::size_t i = 0; i < m_kind.size(); ++i) {
             const Index r = m_reduced[i];

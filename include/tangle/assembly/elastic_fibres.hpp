@@ -17,7 +17,7 @@ namespace tangle::assembly {
 
 /// The fibres of a model. Node n of fibre f is global node first_node(f) + n; its 9 DOFs
 /// (x0, g1, g2) are 9 (first_node(f) + n) + 0..8.
-template <beam::BeamElement Element>
+template<beam::BeamElement Element>
 class ElasticFibres {
   public:
     using FibreType = beam::Fibre<Element>;
@@ -46,7 +46,8 @@ class ElasticFibres {
     Vector reference() const {
         Vector q(dofs());
         for (std::size_t f = 0; f < m_fibres.size(); ++f) {
-            q.segment(9 * m_first_node[f], m_fibres[f].reference().size()) = m_fibres[f].reference();
+            q.segment(9 * m_first_node[f], m_fibres[f].reference().size()) =
+                m_fibres[f].reference();
         }
         return q;
     }

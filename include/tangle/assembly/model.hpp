@@ -16,17 +16,14 @@ namespace tangle::assembly {
 /// The reduced static problem r(q, lambda) = 0 of a set of terms (elastic fibres, loads,
 /// contact, ...). The unknowns are the free DOFs of the DOF map; prescribed and tied DOFs are
 /// filled in by the map at load factor lambda. Satisfies solver::StaticProblem.
-template <AssemblyTerm... Terms>
+template<AssemblyTerm... Terms>
 class Model {
   public:
     Model(DofMap dofs, Vector reference, Terms... terms)
-        : m_dofs(std::move(dofs)), m_reference(std::move(reference)),
-          m_terms(std::move(terms)...) {
+        : m_dofs(std::move(dofs)), m_reference(std::move(reference)), m_terms(std::move(terms)...) {
         require(
-            m_reference.size() == m_dofs.full_size(),
-            "Model: reference vector size",
-            m_reference.size(),
-            "the DOF map's full size");
+            m_reference.size() == m_dofs.full_size(), "Model: reference vector size",
+            m_reference.size(), "the DOF map's full size");
         require_all_finite("Model: reference vector", m_reference);
     }
 
@@ -37,15 +34,15 @@ class Model {
     const DofMap& dofs() const noexcept { return m_dofs; }
     const Vector& reference() const noexcept { return m_reference; }
 
-    template <class T>
+    template<class T>
     T& term() noexcept {
         return std::get<T>(m_terms);
     }
-    template <class T>
+    template<class T>
     const T& term() const noexcept {
         return std::get<T>(m_terms);
     }
-    template <std::size_t I>
+    template<std::size_t I>
     auto& term() noexcept {
         return std::get<I>(m_terms);
     }

@@ -122,8 +122,9 @@ class SparseSystem {
         m_rhs.setZero();
         m_want_matrix = matrix;
         if (matrix) {
-            require(m_pattern_ready, "SparseSystem::set_zero: pattern", "not finalized",
-                    "finalize_pattern() first");
+            require(
+                m_pattern_ready, "SparseSystem::set_zero: pattern", "not finalized",
+                "finalize_pattern() first");
             std::fill_n(m_matrix.valuePtr(), m_matrix.nonZeros(), 0.0);
         }
     }
@@ -132,7 +133,7 @@ class SparseSystem {
     bool wants_matrix() const noexcept { return m_want_matrix; }
 
     /// Adds a block's residual contribution fe (and its tangent ke when the matrix is wanted).
-    template <class VecE, class MatE>
+    template<class VecE, class MatE>
     void add(BlockId b, const VecE& fe, const MatE& ke) {
         const auto d = block(b);
         const auto n = static_cast<Index>(d.size());
@@ -156,7 +157,7 @@ class SparseSystem {
     }
 
     /// Adds a residual contribution only.
-    template <class VecE>
+    template<class VecE>
     void add_vector(BlockId b, const VecE& fe) {
         const auto d = block(b);
         for (std::size_t a = 0; a < d.size(); ++a) {
@@ -184,8 +185,9 @@ class SparseSystem {
   private:
     std::span<const Index> block(Index b) const noexcept {
         const auto ub = static_cast<std::size_t>(b);
-        return {m_block_dofs.data() + m_block_start[ub],
-                static_cast<std::size_t>(m_block_start[ub + 1] - m_block_start[ub])};
+        return {
+            m_block_dofs.data() + m_block_start[ub],
+            static_cast<std::size_t>(m_block_start[ub + 1] - m_block_start[ub])};
     }
 
     const DofMap* m_dofs = nullptr;

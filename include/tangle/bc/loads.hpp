@@ -82,8 +82,7 @@ class EndMoment {
         m_p_committed = project(g_reference);
         require(
             m_p_committed.norm() > 1e-8 * g_reference.norm(),
-            "EndMoment: |section vector normal to the axis|",
-            m_p_committed.norm(),
+            "EndMoment: |section vector normal to the axis|", m_p_committed.norm(),
             "> 0 (the section vector must not be parallel to the axis)");
     }
 
@@ -113,9 +112,7 @@ class EndMoment {
         sys.add(m_block, f, k);
     }
 
-    double energy(const Vector& q, double lambda) const {
-        return -lambda * m_moment * angle(q);
-    }
+    double energy(const Vector& q, double lambda) const { return -lambda * m_moment * angle(q); }
 
     void commit(const Vector& q, double /*lambda*/) {
         m_theta_committed = angle(q);

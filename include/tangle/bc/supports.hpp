@@ -14,7 +14,7 @@ namespace tangle::bc {
 enum Component : int { x = 0, y = 1, z = 2, g1x = 3, g1y = 4, g1z = 5, g2x = 6, g2y = 7, g2z = 8 };
 
 /// Fixes the listed components of node @p node of fibre @p f at their reference values.
-template <class Element>
+template<class Element>
 void fix_components(
     assembly::DofMap& dofs,
     const assembly::ElasticFibres<Element>& fibres,
@@ -29,7 +29,7 @@ void fix_components(
 }
 
 /// Clamps a node: its centre and both section vectors keep their reference values.
-template <class Element>
+template<class Element>
 void clamp(
     assembly::DofMap& dofs,
     const assembly::ElasticFibres<Element>& fibres,

@@ -18,7 +18,7 @@ namespace tangle::beam {
 /// degree <= k: n_theta = d + 1 equally spaced angles integrate it exactly (the trapezoidal rule
 /// is exact for trigonometric degree < n_theta), and the radial integrand rho^(k+1) on [0, r] is
 /// integrated exactly by Gauss-Legendre with ceil((d + 2) / 2) points.
-template <std::floating_point S = double>
+template<std::floating_point S = double>
 class DiskRule {
   public:
     using Scalar = S;

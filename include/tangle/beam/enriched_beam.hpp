@@ -29,10 +29,10 @@ struct BeamIntegration {
     /// Which part of the section-constant strain energy is integrated along the axis with P
     /// Gauss points instead of the full rule (selective reduced integration).
     enum class Reduced {
-        none,           ///< full integration everywhere (locks in shear and membrane)
-        shear,          ///< transverse shears 2E13, 2E23: removes shear locking
-        constant_part,  ///< the whole 1/2 E0 : C : E0: also removes membrane locking of
-                        ///< curved (deformed or reference) elements
+        none,          ///< full integration everywhere (locks in shear and membrane)
+        shear,         ///< transverse shears 2E13, 2E23: removes shear locking
+        constant_part, ///< the whole 1/2 E0 : C : E0: also removes membrane locking of
+                       ///< curved (deformed or reference) elements
     };
     Reduced reduced = Reduced::constant_part;
 };
@@ -59,7 +59,7 @@ struct BeamIntegration {
 /// symmetric matrix of dW/dGamma, and the tangent is the material part sum_r s_r b_r b_r^T plus
 /// the geometric part 2 S (x) I3. Using x0 differences makes W exactly translation invariant
 /// and avoids the cancellation of |x0|^2 terms far from the origin.
-template <ShapeFunctions Shape, BeamMaterial Material = TwoLawKirchhoff<typename Shape::Scalar>>
+template<ShapeFunctions Shape, BeamMaterial Material = TwoLawKirchhoff<typename Shape::Scalar>>
 class EnrichedBeam {
   public:
     using Scalar = typename Shape::Scalar;
@@ -231,8 +231,7 @@ class EnrichedBeam {
         }
     }
 
-    static void
-    expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) noexcept {
+    static void expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) noexcept {
         k.setZero();
         for (int a = 0; a < blocks; ++a) {
             const int fa = 3 * full_block(a);
@@ -318,10 +317,7 @@ class EnrichedBeam {
         const S lt = ac.col(2).norm();
         if (!(lt > S(0))) {
             throw InvalidArgument(detail::concat(
-                "EnrichedBeam: reference tangent |dX0/dzeta| = ",
-                lt,
-                " at zeta = ",
-                zeta,
+                "EnrichedBeam: reference tangent |dX0/dzeta| = ", lt, " at zeta = ", zeta,
                 ": expected > 0 (degenerate element of zero length?)"));
         }
         const Vec3<S> e3 = ac.col(2) / lt;
@@ -329,11 +325,8 @@ class EnrichedBeam {
         const S l1 = e1.norm();
         if (!(l1 > S(1e-8) * ac.col(0).norm()) || !(l1 > S(0))) {
             throw InvalidArgument(detail::concat(
-                "EnrichedBeam: reference section vector G1 component normal to the tangent = ",
-                l1,
-                " at zeta = ",
-                zeta,
-                ": expected > 0 (G1 parallel to the tangent?)"));
+                "EnrichedBeam: reference section vector G1 component normal to the tangent = ", l1,
+                " at zeta = ", zeta, ": expected > 0 (G1 parallel to the tangent?)"));
         }
         e1 /= l1;
         Mat3<S> r;
@@ -343,14 +336,8 @@ class EnrichedBeam {
         const S det = a.determinant();
         if (!(det > S(0))) {
             throw InvalidArgument(detail::concat(
-                "EnrichedBeam: reference volume ratio det(A) = ",
-                det,
-                " at (zeta, xi1, xi2) = (",
-                zeta,
-                ", ",
-                xi1,
-                ", ",
-                xi2,
+                "EnrichedBeam: reference volume ratio det(A) = ", det, " at (zeta, xi1, xi2) = (",
+                zeta, ", ", xi1, ", ", xi2,
                 "): expected > 0 (degenerate element, or radius larger than the radius of "
                 "curvature?)"));
         }
@@ -364,7 +351,8 @@ class EnrichedBeam {
     static Mat<S, 6, gram> strain_rows(const Mat<S, blocks, 3>& psi) noexcept {
         Mat<S, 6, gram> l = Mat<S, 6, gram>::Zero();
         // (row, I, J): E_II rows carry 1/2, engineering shears 2 E_IJ carry 1.
-        constexpr std::array<std::array<int, 2>, 6> ij{{{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
+        constexpr std::array<std::array<int, 2>, 6> ij{
+            {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
         for (int row = 0; row < 6; ++row) {
             const int i = ij[row][0];
             const int j = ij[row][1];

@@ -23,7 +23,7 @@ namespace tangle::beam {
 /// (G1, G2, T) is right-handed.
 /// @param g1_start first section vector; projected normal to t_0 (any vector not parallel
 ///        to t_0). A zero vector picks one.
-template <class S>
+template<class S>
 std::vector<std::pair<Vec3<S>, Vec3<S>>>
 parallel_transport(std::span<const Vec3<S>> tangents, Vec3<S> g1_start = Vec3<S>::Zero()) {
     std::vector<std::pair<Vec3<S>, Vec3<S>>> frames;
@@ -46,8 +46,9 @@ parallel_transport(std::span<const Vec3<S>> tangents, Vec3<S> g1_start = Vec3<S>
         const Vec3<S>& tb = tangents[k];
         const Vec3<S> v = ta.cross(tb);
         const S c = ta.dot(tb);
-        require(c > S(-1) + S(1e-12), "parallel_transport: cosine between successive tangents", c,
-                "> -1 (a cusp: the centre line turns back on itself)");
+        require(
+            c > S(-1) + S(1e-12), "parallel_transport: cosine between successive tangents", c,
+            "> -1 (a cusp: the centre line turns back on itself)");
         // Rodrigues: R x = c x + v x x + v (v . x) / (1 + c).
         g1 = c * g1 + v.cross(g1) + v * (v.dot(g1) / (S(1) + c));
         g1 -= g1.dot(tb) * tb;
@@ -59,7 +60,7 @@ parallel_transport(std::span<const Vec3<S>> tangents, Vec3<S> g1_start = Vec3<S>
 
 /// A chain of elements of one order sharing end nodes: element e has the fibre's nodes
 /// e P, ..., e P + P. Holds the reference nodal vector of the whole fibre.
-template <BeamElement Element>
+template<BeamElement Element>
 class Fibre {
   public:
     using Scalar = typename Element::Scalar;
@@ -70,9 +71,7 @@ class Fibre {
         : m_elements(std::move(elements)), m_reference(std::move(reference)), m_radius(radius) {
         require(!m_elements.empty(), "Fibre: number of elements", 0, ">= 1");
         require(
-            m_reference.size() == 9 * nodes(),
-            "Fibre: reference vector size",
-            m_reference.size(),
+            m_reference.size() == 9 * nodes(), "Fibre: reference vector size", m_reference.size(),
             "9 x nodes");
     }
 
@@ -103,7 +102,7 @@ class Fibre {
 /// Builds a fibre whose nodes are the given points (n_elements P + 1 of them), tangents
 /// from the element interpolation (averaged at shared end nodes), section vectors by
 /// parallel transport starting from g1_start.
-template <BeamElement Element, class Material>
+template<BeamElement Element, class Material>
 Fibre<Element> make_fibre_from_nodes(
     std::span<const Vec3<typename Element::Scalar>> points,
     typename Element::Scalar radius,
@@ -115,9 +114,7 @@ Fibre<Element> make_fibre_from_nodes(
     constexpr int P = Element::order;
     const auto n = static_cast<int>(points.size());
     require(
-        n >= P + 1 && (n - 1) % P == 0,
-        "make_fibre_from_nodes: number of points",
-        n,
+        n >= P + 1 && (n - 1) % P == 0, "make_fibre_from_nodes: number of points", n,
         "n_elements x order + 1");
     require(std::isfinite(radius) && radius > 0, "make_fibre_from_nodes: radius", radius, "> 0");
     for (int k = 0; k < n; ++k) {
@@ -135,10 +132,7 @@ Fibre<Element> make_fibre_from_nodes(
             const S lt = t.norm();
             if (!(lt > S(0))) {
                 throw InvalidArgument(detail::concat(
-                    "make_fibre_from_nodes: element ",
-                    e,
-                    " has a zero tangent at its node ",
-                    a,
+                    "make_fibre_from_nodes: element ", e, " has a zero tangent at its node ", a,
                     " (coincident nodes?): expected distinct nodes"));
             }
             tangents[static_cast<std::size_t>(e * P + a)] += t / lt;
@@ -166,7 +160,7 @@ Fibre<Element> make_fibre_from_nodes(
 
 /// Builds a fibre along a parametric curve c(t), t in [0, 1], with n_elements elements of
 /// equal arc length (the arc length is integrated numerically on a fine sampling).
-template <BeamElement Element, class Material, class Curve>
+template<BeamElement Element, class Material, class Curve>
 Fibre<Element> make_fibre(
     const Curve& curve,
     int n_elements,
@@ -213,7 +207,7 @@ Fibre<Element> make_fibre(
 }
 
 /// A straight fibre from a to b.
-template <BeamElement Element, class Material>
+template<BeamElement Element, class Material>
 Fibre<Element> make_straight_fibre(
     const Vec3<typename Element::Scalar>& a,
     const Vec3<typename Element::Scalar>& b,

@@ -16,7 +16,7 @@ namespace tangle::beam {
 /// n-point Gauss-Legendre rule, exact for polynomials of degree 2n - 1.
 /// Nodes by Newton iteration on the Legendre polynomial from Chebyshev-like guesses
 /// (Abramowitz & Stegun 25.4.29); weights 2 / ((1 - x^2) P_n'(x)^2).
-template <std::floating_point S = double>
+template<std::floating_point S = double>
 class GaussLegendre {
   public:
     using Scalar = S;

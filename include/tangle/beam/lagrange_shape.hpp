@@ -11,7 +11,7 @@ namespace tangle::beam {
 
 /// Lagrange polynomials of order P (P + 1 nodes at zeta_k = -1 + 2k/P).
 /// N_k(z) = prod_{j != k} (z - z_j) / (z_k - z_j).
-template <int P, std::floating_point S = double>
+template<int P, std::floating_point S = double>
 struct LagrangeShape {
     static_assert(P >= 1 && P <= 3, "LagrangeShape: order 1, 2 or 3");
     using Scalar = S;

@@ -23,7 +23,7 @@ namespace tangle::beam {
 /// we drop only the Poisson coupling of the normal strains and keep G. C - D then only acts on
 /// the normal strains: the constant part keeps the full 3D response (section contraction
 /// nu * eps under tension) and bending is free of Poisson locking.
-template <std::floating_point S = double>
+template<std::floating_point S = double>
 class TwoLawKirchhoff {
   public:
     using Scalar = S;
@@ -33,13 +33,13 @@ class TwoLawKirchhoff {
     /// @param density mass per unit reference volume (>= 0).
     TwoLawKirchhoff(S young, S poisson, S density = S(1))
         : m_young(young), m_poisson(poisson), m_density(density) {
-        require(std::isfinite(young) && young > 0, "TwoLawKirchhoff: Young's modulus", young, "> 0");
+        require(
+            std::isfinite(young) && young > 0, "TwoLawKirchhoff: Young's modulus", young, "> 0");
         require(
             std::isfinite(poisson) && poisson > S(-1) && poisson < S(0.5),
-            "TwoLawKirchhoff: Poisson's ratio",
-            poisson,
-            "a value in (-1, 0.5)");
-        require(std::isfinite(density) && density >= 0, "TwoLawKirchhoff: density", density, ">= 0");
+            "TwoLawKirchhoff: Poisson's ratio", poisson, "a value in (-1, 0.5)");
+        require(
+            std::isfinite(density) && density >= 0, "TwoLawKirchhoff: density", density, ">= 0");
         const S lambda = young * poisson / ((S(1) + poisson) * (S(1) - S(2) * poisson));
         const S mu = shear_modulus();
         m_full.setZero();

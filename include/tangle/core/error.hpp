@@ -33,7 +33,7 @@ class ConvergenceFailure : public std::runtime_error {
 
 namespace detail {
 
-template <class... Parts>
+template<class... Parts>
 std::string concat(const Parts&... parts) {
     std::ostringstream os;
     os.precision(17);
@@ -44,7 +44,7 @@ std::string concat(const Parts&... parts) {
 } // namespace detail
 
 /// Throws InvalidArgument "<what> = <value>: expected <expectation>" unless @p ok.
-template <class T>
+template<class T>
 void require(bool ok, std::string_view what, const T& value, std::string_view expectation) {
     if (!ok) {
         throw InvalidArgument(detail::concat(what, " = ", value, ": expected ", expectation));
@@ -52,13 +52,13 @@ void require(bool ok, std::string_view what, const T& value, std::string_view ex
 }
 
 /// Throws InvalidArgument unless @p value is finite.
-template <class T>
+template<class T>
 void require_finite(std::string_view what, const T& value) {
     require(std::isfinite(value), what, value, "a finite number");
 }
 
 /// Throws InvalidArgument unless every coefficient of an Eigen object is finite.
-template <class Derived>
+template<class Derived>
 void require_all_finite(std::string_view what, const Derived& m) {
     for (Eigen::Index j = 0; j < m.cols(); ++j) {
         for (Eigen::Index i = 0; i < m.rows(); ++i) {

@@ -37,8 +37,10 @@ inline void open_for_writing(std::ofstream& out, const std::filesystem::path& pa
         std::filesystem::create_directories(path.parent_path(), ec);
         if (ec) {
             throw InvalidArgument(tangle::detail::concat(
-                "io: output folder = ", path.parent_path().string(), ": expected a folder that "
-                "can be created (", ec.message(), ")"));
+                "io: output folder = ", path.parent_path().string(),
+                ": expected a folder that "
+                "can be created (",
+                ec.message(), ")"));
         }
     }
     out.open(path, std::ios::out | std::ios::trunc);
@@ -59,9 +61,7 @@ inline void write_vtp(const std::filesystem::path& path, const PolyData& data) {
     for (const auto& a : data.point_data) {
         require(
             static_cast<Index>(a.values.size()) == n * a.components,
-            "write_vtp: size of point array " + a.name,
-            a.values.size(),
-            "points x components");
+            "write_vtp: size of point array " + a.name, a.values.size(), "points x components");
     }
     for (const auto& l : data.lines) {
         for (const Index i : l) {
@@ -111,7 +111,8 @@ inline void write_vtp(const std::filesystem::path& path, const PolyData& data) {
         }
         out << "\n        </DataArray>\n      </Lines>\n    </Piece>\n  </PolyData>\n</VTKFile>\n";
         if (!out) {
-            throw InvalidArgument(tangle::detail::concat("write_vtp: writing ", tmp.string(), " failed"));
+            throw InvalidArgument(
+                tangle::detail::concat("write_vtp: writing ", tmp.string(), " failed"));
         }
     }
     std::filesystem::rename(tmp, path);
@@ -165,10 +166,11 @@ class PvdSeries {
 
 /// Fibres of a configuration q as polylines through their nodes, with point data: radius,
 /// displacement of the centre (q - reference), section vectors g1 and g2.
-template <class Element>
+template<class Element>
 PolyData fibres_polydata(
     const assembly::ElasticFibres<Element>& fibres, const Vector& q, const Vector& reference) {
-    require(q.size() == fibres.dofs(), "fibres_polydata: configuration size", q.size(), "9 x nodes");
+    require(
+        q.size() == fibres.dofs(), "fibres_polydata: configuration size", q.size(), "9 x nodes");
     PolyData d;
     PointArray radius{"radius", 1, {}};
     PointArray disp{"displacement", 3, {}};

@@ -16,7 +16,7 @@ using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 /// Semantic: after compute(a) with info() == Success, solve(b) returns x with a x = b.
 /// Models: Eigen::SimplicialLDLT (symmetric; the default), Eigen::SparseLU (unsymmetric),
 /// Eigen::ConjugateGradient; CHOLMOD's wrappers where available.
-template <class L, class Matrix = SparseMatrix, class Vec = Vector>
+template<class L, class Matrix = SparseMatrix, class Vec = Vector>
 concept LinearSolver = requires(L& s, const Matrix& a, const Vec& b, Vec& x) {
     s.compute(a);
     { s.info() } -> std::same_as<Eigen::ComputationInfo>;
@@ -26,7 +26,7 @@ concept LinearSolver = requires(L& s, const Matrix& a, const Vec& b, Vec& x) {
 /// A static problem r(q, lambda) = 0 in reduced unknowns q at load factor lambda.
 /// assemble() computes the residual, and the tangent dr/dq when asked.
 /// Models: assembly::Model.
-template <class P>
+template<class P>
 concept StaticProblem = requires(P& p, const Vector& q, double lambda, bool matrix) {
     { p.size() } -> std::convertible_to<Index>;
     p.assemble(q, lambda, matrix);

@@ -27,7 +27,7 @@ static_assert(LinearSolver<Lu>);
 /// the matrix is singular: the solver reports it, or (for LDLT) a pivot is below
 /// pivot_tolerance times its row's diagonal entry, the signature of an unconstrained
 /// rigid-body mode.
-template <LinearSolver L>
+template<LinearSolver L>
 class Factorization {
   public:
     explicit Factorization(double pivot_tolerance = 1e-12) : m_pivot_tolerance(pivot_tolerance) {}

@@ -55,7 +55,7 @@ struct SteppingReport {
 /// output written as the run goes). A failed increment (no convergence, singular tangent) is
 /// retried from the last converged state with a cut step; below opt.min_step the run stops
 /// cleanly with completed = false, q and the problem at the last converged state.
-template <StaticProblem Problem, LinearSolver L, class OnIncrement>
+template<StaticProblem Problem, LinearSolver L, class OnIncrement>
 SteppingReport solve_incremental(
     Problem& problem,
     Vector& q,
@@ -66,8 +66,7 @@ SteppingReport solve_incremental(
     OnIncrement&& on_increment) {
     require(
         opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
-        "solve_incremental: steps (initial, min, max)",
-        opt.initial_step,
+        "solve_incremental: steps (initial, min, max)", opt.initial_step,
         "initial > 0, min > 0, max >= min");
     require(opt.cut > 0 && opt.cut < 1, "solve_incremental: cut factor", opt.cut, "in (0, 1)");
     using clock = std::chrono::steady_clock;

@@ -15,7 +15,7 @@
 namespace tangle::solver {
 
 /// Version of the problem's sparsity pattern (0 if it does not say).
-template <class P>
+template<class P>
 std::size_t problem_pattern_version(const P& p) {
     if constexpr (requires { p.system().pattern_version(); }) {
         return p.system().pattern_version();
@@ -51,10 +51,10 @@ struct NewtonOptions {
 struct NewtonReport {
     bool converged = false;
     int iterations = 0;
-    double residual = 0;       ///< final ||r||
-    double residual0 = 0;      ///< initial ||r||
-    double energy_ratio = 0;   ///< final |du . r| / |du_1 . r_0|
-    int line_searches = 0;     ///< iterations that shortened the step
+    double residual = 0;     ///< final ||r||
+    double residual0 = 0;    ///< initial ||r||
+    double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
+    int line_searches = 0;   ///< iterations that shortened the step
     std::string message;
 };
 
@@ -62,7 +62,7 @@ struct NewtonReport {
 /// Convergence needs both the residual criterion and the energy criterion of NewtonOptions (a
 /// first iteration with zero residual converges at once). Throws SingularSystem when a tangent
 /// cannot be factorised; a non-finite residual or divergence ends with converged = false.
-template <StaticProblem Problem, LinearSolver L>
+template<StaticProblem Problem, LinearSolver L>
 NewtonReport newton_solve(
     Problem& problem,
     Vector& q,
@@ -120,8 +120,8 @@ NewtonReport newton_solve(
             double best_a = 1.0;
             double best_g = std::abs(g1);
             for (int ls = 0; ls < opt.line_search_max; ++ls) {
-                double a = (g_lo * g_hi < 0) ? a_lo - g_lo * (a_hi - a_lo) / (g_hi - g_lo)
-                                             : 0.5 * a_hi;
+                double a =
+                    (g_lo * g_hi < 0) ? a_lo - g_lo * (a_hi - a_lo) / (g_hi - g_lo) : 0.5 * a_hi;
                 a = std::clamp(a, opt.min_step, 1.0);
                 trial = q + a * du;
                 problem.assemble(trial, lambda, false);

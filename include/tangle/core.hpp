@@ -1,0 +1,6 @@
+#pragma once
+/// @file
+/// @brief Umbrella header of the core module.
+
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>

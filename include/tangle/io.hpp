@@ -1,0 +1,5 @@
+#pragma once
+/// @file
+/// @brief Umbrella header of the io module.
+
+#include <tangle/io/vtk_writer.hpp>

@@ -1,0 +1,10 @@
+#pragma once
+/// @file
+/// @brief Umbrella header of tangle.
+
+#include <tangle/assembly.hpp>
+#include <tangle/bc.hpp>
+#include <tangle/beam.hpp>
+#include <tangle/core.hpp>
+#include <tangle/io.hpp>
+#include <tangle/solver.hpp>
