@@ -1,0 +1,72 @@
+#pragma once
+/// @file
+/// @brief Sort-and-sweep along x over the image copies of the boxes.
+
+#include <tangle/search/concepts.hpp>
+#include <tangle/search/detail/image_copies.hpp>
+
+#include <algorithm>
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace tangle::search {
+
+/// Sorts the copies by lower x and sweeps: for each copy, the following ones whose lower x is
+/// below its upper x are tested. O(N log N + N k) with k the number of copies overlapping in x,
+/// which grows like N^(2/3) at fixed density: good for small problems, and an independent
+/// second model for the tests.
+class SweepAndPrune {
+  public:
+    static constexpr std::string_view name = "SweepAndPrune";
+
+    void build(
+        std::span<const Piece> pieces,
+        const geometry::PeriodicCell& cell,
+        const SearchSettings& settings = {}) {
+        detail::check_pieces(pieces);
+        m_pieces = pieces;
+        m_cell = cell;
+        m_settings = settings;
+        detail::make_image_copies(pieces, cell, m_copies);
+        std::sort(m_copies.begin(), m_copies.end(), [](const auto& a, const auto& b) {
+            return a.box.lo.x() < b.box.lo.x();
+        });
+    }
+
+    void find_pairs(std::vector<CandidatePair>& out) const {
+        const std::size_t n = m_copies.size();
+        for (std::size_t p = 0; p < n; ++p) {
+            const auto& cp = m_copies[p];
+            for (std::size_t q = p + 1; q < n && m_copies[q].box.lo.x() <= cp.box.hi.x(); ++q) {
+                const auto& cq = m_copies[q];
+                if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece) {
+                    continue;
+                }
+                if (cq.box.lo.y() > cp.box.hi.y() || cp.box.lo.y() > cq.box.hi.y()
+                    || cq.box.lo.z() > cp.box.hi.z() || cp.box.lo.z() > cq.box.hi.z()) {
+                    continue;
+                }
+                const Piece& a = m_pieces[static_cast<std::size_t>(cp.piece)];
+                const Piece& b = m_pieces[static_cast<std::size_t>(cq.piece)];
+                if (excluded(a, b, m_settings)) {
+                    continue;
+                }
+                const geometry::Shift s{cp.w[0] - cq.w[0], cp.w[1] - cq.w[1], cp.w[2] - cq.w[2]};
+                if (detail::overlaps(a, b, m_cell, s)) {
+                    detail::emit(out, cp.piece, cq.piece, s);
+                }
+            }
+        }
+    }
+
+  private:
+    std::span<const Piece> m_pieces;
+    geometry::PeriodicCell m_cell;
+    SearchSettings m_settings;
+    std::vector<detail::ImageCopy> m_copies;
+};
+
+static_assert(BroadPhase<SweepAndPrune>);
+
+} // namespace tangle::search
