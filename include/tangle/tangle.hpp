@@ -6,5 +6,7 @@
 #include <tangle/bc.hpp>
 #include <tangle/beam.hpp>
 #include <tangle/core.hpp>
+#include <tangle/geometry.hpp>
 #include <tangle/io.hpp>
+#include <tangle/search.hpp>
 #include <tangle/solver.hpp>

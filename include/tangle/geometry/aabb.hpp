@@ -34,7 +34,8 @@ struct Aabb {
     Vec3<double> centre() const noexcept { return 0.5 * (lo + hi); }
 
     /// Closed-box overlap of a and b translated by t.
-    static bool overlap(const Aabb& a, const Aabb& b, const Vec3<double>& t = Vec3<double>::Zero()) noexcept {
+    static bool
+    overlap(const Aabb& a, const Aabb& b, const Vec3<double>& t = Vec3<double>::Zero()) noexcept {
         return a.lo.x() <= b.hi.x() + t.x() && b.lo.x() + t.x() <= a.hi.x()
                && a.lo.y() <= b.hi.y() + t.y() && b.lo.y() + t.y() <= a.hi.y()
                && a.lo.z() <= b.hi.z() + t.z() && b.lo.z() + t.z() <= a.hi.z();

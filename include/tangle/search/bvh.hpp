@@ -51,11 +51,13 @@ class Bvh {
             while (!m_stack.empty()) {
                 const Node& node = m_nodes[static_cast<std::size_t>(m_stack.back())];
                 m_stack.pop_back();
-                if (!geometry::Aabb::overlap(node.box, cp.box) || node.last <= static_cast<std::int32_t>(p)) {
+                if (!geometry::Aabb::overlap(node.box, cp.box)
+                    || node.last <= static_cast<std::int32_t>(p)) {
                     continue;
                 }
                 if (node.left < 0) {
-                    for (std::int32_t q = std::max(node.first, static_cast<std::int32_t>(p) + 1); q < node.last; ++q) {
+                    for (std::int32_t q = std::max(node.first, static_cast<std::int32_t>(p) + 1);
+                         q < node.last; ++q) {
                         test(cp, m_copies[static_cast<std::size_t>(q)], out);
                     }
                 } else {
@@ -76,7 +78,10 @@ class Bvh {
         std::int32_t left; ///< index of the left child (right = left + 1), -1 for a leaf
     };
 
-    void test(const detail::ImageCopy& cp, const detail::ImageCopy& cq, std::vector<CandidatePair>& out) const {
+    void test(
+        const detail::ImageCopy& cp,
+        const detail::ImageCopy& cq,
+        std::vector<CandidatePair>& out) const {
         if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece
             || !geometry::Aabb::overlap(cp.box, cq.box)) {
             return;
@@ -110,7 +115,9 @@ class Bvh {
         const std::int32_t mid = first + (last - first) / 2;
         std::nth_element(
             m_copies.begin() + first, m_copies.begin() + mid, m_copies.begin() + last,
-            [axis](const auto& a, const auto& b) { return a.box.centre()[axis] < b.box.centre()[axis]; });
+            [axis](const auto& a, const auto& b) {
+                return a.box.centre()[axis] < b.box.centre()[axis];
+            });
         const auto left = static_cast<std::int32_t>(m_nodes.size());
         m_nodes.push_back({});
         m_nodes.push_back({});

@@ -76,11 +76,12 @@ class CellGrid {
         if (!(h > 0)) {
             h = std::cbrt(m_span.prod() / static_cast<double>(n));
         }
-        const double max_cells = std::max(1.0, m_grid_settings.max_cells_per_piece * static_cast<double>(n));
+        const double max_cells =
+            std::max(1.0, m_grid_settings.max_cells_per_piece * static_cast<double>(n));
         for (int it = 0; it < 64; ++it) {
             double cells = 1;
             for (int a = 0; a < 3; ++a) {
-                cells *= std::clamp(std::floor(m_span[a] / h), 1.0, 1 << 20);
+                cells *= std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20));
             }
             if (cells <= max_cells) {
                 break;
@@ -88,7 +89,8 @@ class CellGrid {
             h *= 1.25;
         }
         for (int a = 0; a < 3; ++a) {
-            const int na = static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
+            const int na =
+                static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
             m_dims[static_cast<std::size_t>(a)] = na;
             m_inv_h[a] = na / m_span[a];
         }
@@ -122,7 +124,8 @@ class CellGrid {
                     for (const Entry* p = first; p != last; ++p) {
                         for (const Entry* q = p + 1; q != last; ++q) {
                             // Canonical cell of the pair: max of the copies' lo cells.
-                            if (std::max(p->lo[0], q->lo[0]) != cx || std::max(p->lo[1], q->lo[1]) != cy
+                            if (std::max(p->lo[0], q->lo[0]) != cx
+                                || std::max(p->lo[1], q->lo[1]) != cy
                                 || std::max(p->lo[2], q->lo[2]) != cz || p->piece == q->piece) {
                                 continue;
                             }
@@ -131,7 +134,8 @@ class CellGrid {
                             if (excluded(a, b, m_settings)) {
                                 continue;
                             }
-                            const geometry::Shift s{p->w[0] - q->w[0], p->w[1] - q->w[1], p->w[2] - q->w[2]};
+                            const geometry::Shift s{
+                                p->w[0] - q->w[0], p->w[1] - q->w[1], p->w[2] - q->w[2]};
                             if (detail::overlaps(a, b, m_cell, s)) {
                                 detail::emit(out, p->piece, q->piece, s);
                             }
@@ -154,7 +158,7 @@ class CellGrid {
 
     static int floor_div(int a, int b) noexcept { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
-    template <class F>
+    template<class F>
     void for_each_entry(F&& f) const {
         const int nx = m_dims[0];
         const int ny = m_dims[1];
@@ -185,7 +189,10 @@ class CellGrid {
                             static_cast<std::int32_t>(i),
                             {wx, wy, wz},
                             {c0[0] - wx * nx, c0[1] - wy * ny, c0[2] - wz * nz}};
-                        f(static_cast<std::size_t>(cx) + static_cast<std::size_t>(nx) * (cy + static_cast<std::size_t>(ny) * cz), e);
+                        f(static_cast<std::size_t>(cx)
+                              + static_cast<std::size_t>(nx)
+                                    * (cy + static_cast<std::size_t>(ny) * cz),
+                          e);
                     }
                 }
             }

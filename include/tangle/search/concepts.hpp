@@ -21,18 +21,18 @@ namespace tangle::search {
 /// not allocate once its buffers are warm.
 /// Semantic: the same sorted pair set as BruteForce. Models: BruteForce, CellGrid,
 /// SweepAndPrune, Bvh.
-template <class B>
+template<class B>
 concept BroadPhase = std::default_initializable<B>
-    && requires(
-        B& bp,
-        std::span<const Piece> pieces,
-        const geometry::PeriodicCell& cell,
-        const SearchSettings& settings,
-        std::vector<CandidatePair>& out) {
-           { B::name } -> std::convertible_to<std::string_view>;
-           bp.build(pieces, cell, settings);
-           bp.find_pairs(out);
-       };
+                     && requires(
+                         B& bp,
+                         std::span<const Piece> pieces,
+                         const geometry::PeriodicCell& cell,
+                         const SearchSettings& settings,
+                         std::vector<CandidatePair>& out) {
+                            { B::name } -> std::convertible_to<std::string_view>;
+                            bp.build(pieces, cell, settings);
+                            bp.find_pairs(out);
+                        };
 
 namespace detail {
 
@@ -49,7 +49,8 @@ inline void check_pieces(std::span<const Piece> pieces) {
 }
 
 /// Range of image shifts k along one axis for which [alo, ahi] meets [blo, bhi] + k L.
-inline void shift_range(double alo, double ahi, double blo, double bhi, double length, int& k0, int& k1) {
+inline void
+shift_range(double alo, double ahi, double blo, double bhi, double length, int& k0, int& k1) {
     k0 = static_cast<int>(std::ceil((alo - bhi) / length));
     k1 = static_cast<int>(std::floor((ahi - blo) / length));
 }
@@ -61,7 +62,8 @@ inline bool overlaps(
 }
 
 /// Appends pair (i, j) with shift s (box i meets box j + s), ordered so that a < b.
-inline void emit(std::vector<CandidatePair>& out, std::int32_t i, std::int32_t j, geometry::Shift s) {
+inline void
+emit(std::vector<CandidatePair>& out, std::int32_t i, std::int32_t j, geometry::Shift s) {
     if (i < j) {
         out.push_back({i, j, s});
     } else {

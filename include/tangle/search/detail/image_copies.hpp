@@ -28,7 +28,9 @@ struct ImageCopy {
 };
 
 inline void make_image_copies(
-    std::span<const Piece> pieces, const geometry::PeriodicCell& cell, std::vector<ImageCopy>& out) {
+    std::span<const Piece> pieces,
+    const geometry::PeriodicCell& cell,
+    std::vector<ImageCopy>& out) {
     out.clear();
     const Vec3<double>& o = cell.origin();
     const Vec3<double>& len = cell.lengths();
@@ -38,8 +40,10 @@ inline void make_image_copies(
         std::array<int, 3> k1{0, 0, 0};
         for (int a = 0; a < 3; ++a) {
             if (cell.periodic(a)) {
-                k0[static_cast<std::size_t>(a)] = static_cast<int>(std::floor((b.lo[a] - o[a]) / len[a]));
-                k1[static_cast<std::size_t>(a)] = static_cast<int>(std::floor((b.hi[a] - o[a]) / len[a]));
+                k0[static_cast<std::size_t>(a)] =
+                    static_cast<int>(std::floor((b.lo[a] - o[a]) / len[a]));
+                k1[static_cast<std::size_t>(a)] =
+                    static_cast<int>(std::floor((b.hi[a] - o[a]) / len[a]));
             }
         }
         for (int kz = k0[2]; kz <= k1[2]; ++kz) {

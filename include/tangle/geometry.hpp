@@ -1,0 +1,6 @@
+#pragma once
+/// @file
+/// @brief Umbrella header of the geometry module.
+
+#include <tangle/geometry/aabb.hpp>
+#include <tangle/geometry/periodic_cell.hpp>
