@@ -6,3 +6,16 @@ target_link_libraries(bench_beam_element PRIVATE tangle::tangle tangle_warnings 
 add_executable(bench_assembly_solve solver/assembly_solve.bench.cpp)
 target_link_libraries(bench_assembly_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
 target_include_directories(bench_assembly_solve PRIVATE "${PROJECT_SOURCE_DIR}/tests")
+
+# The broad-phase benchmark compares with CGAL's box_intersection_d when CGAL is installed
+# (Debian's libcgal-dev, header-only); CGAL is never a dependency of the library.
+find_package(CGAL QUIET)
+add_executable(bench_broad_phase search/broad_phase.bench.cpp)
+target_link_libraries(bench_broad_phase PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+target_include_directories(bench_broad_phase PRIVATE "${PROJECT_SOURCE_DIR}/tests")
+if(CGAL_FOUND)
+  target_link_libraries(bench_broad_phase PRIVATE CGAL::CGAL)
+  target_compile_definitions(bench_broad_phase PRIVATE TANGLE_HAVE_CGAL)
+else()
+  message(STATUS "CGAL not found: bench_broad_phase runs without the CGAL comparison")
+endif()

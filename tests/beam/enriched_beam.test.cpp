@@ -166,6 +166,23 @@ TEST_CASE_TEMPLATE(
             CHECK(ev.minCoeff() > -1e-10 * ev.maxCoeff());
         }
     }
+    // A short, thin element (length = radius = 1e-3): the Gram operator must keep the
+    // section stiffness, 1e-8 of the axial one here, far above round-off.
+    for (R reduced : {R::none, R::shear, R::constant_part}) {
+        CAPTURE(static_cast<int>(reduced));
+        BeamIntegration in;
+        in.reduced = reduced;
+        const auto f = make_straight_fibre<Element>(
+            Vec3<double>::Zero(), Vec3<double>(1e-3, 0, 0), 1, 1e-3, steel, Vec3<double>::UnitY(),
+            in);
+        typename Element::NodalVector fv;
+        typename Element::NodalMatrix k;
+        f.element(0).tangent(f.element(0).reference(), fv, k);
+        const Eigen::SelfAdjointEigenSolver<typename Element::NodalMatrix> es(k);
+        const auto ev = es.eigenvalues();
+        CHECK(std::abs(ev[5]) < 1e-14 * ev.maxCoeff());
+        CHECK(ev[6] > 1e-10 * ev.maxCoeff());
+    }
 }
 
 TEST_CASE("EnrichedBeam: mass matrix integrates the fibre's mass and section inertia") {

@@ -87,6 +87,15 @@ class EnrichedBeam {
         : m_reference(reference), m_radius(radius), m_material(material) {
         require(std::isfinite(radius) && radius > 0, "EnrichedBeam: radius", radius, "> 0");
         require_all_finite("EnrichedBeam: reference coordinates", reference);
+        m_chord =
+            (reference.template segment<3>(9 * (nodes - 1)) - reference.template segment<3>(0))
+                .norm();
+        if (!(m_chord > S(0))) {
+            throw InvalidArgument(tangle::detail::concat(
+                "EnrichedBeam: distance between the end nodes = ", m_chord,
+                ": expected > 0 (degenerate element of zero length?)"));
+        }
+        m_inv_chord = S(1) / m_chord;
         build(opt);
     }
 
@@ -209,29 +218,37 @@ class EnrichedBeam {
         return x;
     }
 
-    static Mat<S, 3, blocks> reduce(const NodalVector& q) noexcept {
+    /// V = T q: centre-line differences divided by the reference chord (so that every column of
+    /// V is dimensionless and of order one, whatever the element length: the Gram operator's
+    /// eigenvalues then do not spread like (length / section)^4), section vectors as they are.
+    Mat<S, 3, blocks> reduce(const NodalVector& q) const noexcept {
         Mat<S, 3, blocks> v;
         for (int c = 0; c < blocks; ++c) {
             const int fb = full_block(c);
             v.col(c) = q.template segment<3>(3 * fb);
             if (is_difference(c)) {
-                v.col(c) -= q.template segment<3>(0);
+                v.col(c) = (v.col(c) - q.template segment<3>(0)) * m_inv_chord;
             }
         }
         return v;
     }
 
-    static void expand_forces(const Mat<S, 3, blocks>& fv, NodalVector& f) noexcept {
+    /// f = T^T f_V.
+    void expand_forces(const Mat<S, 3, blocks>& fv, NodalVector& f) const noexcept {
         f.setZero();
         for (int c = 0; c < blocks; ++c) {
-            f.template segment<3>(3 * full_block(c)) += fv.col(c);
             if (is_difference(c)) {
-                f.template segment<3>(0) -= fv.col(c);
+                const Vec3<S> fc = fv.col(c) * m_inv_chord;
+                f.template segment<3>(3 * full_block(c)) += fc;
+                f.template segment<3>(0) -= fc;
+            } else {
+                f.template segment<3>(3 * full_block(c)) += fv.col(c);
             }
         }
     }
 
-    static void expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) noexcept {
+    /// k = T^T k_V T.
+    void expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) const noexcept {
         k.setZero();
         for (int a = 0; a < blocks; ++a) {
             const int fa = 3 * full_block(a);
@@ -239,7 +256,8 @@ class EnrichedBeam {
             for (int c = 0; c < blocks; ++c) {
                 const int fc = 3 * full_block(c);
                 const bool dc = is_difference(c);
-                const Mat3<S> blk = kr.template block<3, 3>(3 * a, 3 * c);
+                const S scale = (da ? m_inv_chord : S(1)) * (dc ? m_inv_chord : S(1));
+                const Mat3<S> blk = scale * kr.template block<3, 3>(3 * a, 3 * c);
                 k.template block<3, 3>(fa, fc) += blk;
                 if (da) {
                     k.template block<3, 3>(0, fc) -= blk;
@@ -291,7 +309,7 @@ class EnrichedBeam {
     static constexpr auto gram_index = gram_index_table();
 
     /// Coefficient vectors phi_i (i = 1, 2, 3) of a_i = V phi_i at (zeta, xi1, xi2).
-    static Mat<S, blocks, 3> phi(S zeta, S xi1, S xi2) noexcept {
+    Mat<S, blocks, 3> phi(S zeta, S xi1, S xi2) const noexcept {
         const Vec<S, nodes> n = Shape::values(zeta);
         const Vec<S, nodes> dn = Shape::derivatives(zeta);
         Mat<S, blocks, 3> p = Mat<S, blocks, 3>::Zero();
@@ -301,7 +319,7 @@ class EnrichedBeam {
             p(g1, 0) = n[k];
             p(g2, 1) = n[k];
             if (k >= 1) {
-                p(k - 1, 2) = dn[k];
+                p(k - 1, 2) = dn[k] * m_chord;
             }
             p(g1, 2) = xi1 * dn[k];
             p(g2, 2) = xi2 * dn[k];
@@ -461,6 +479,8 @@ class EnrichedBeam {
     S m_radius;
     Material m_material;
     S m_length = 0;
+    S m_chord = 1;
+    S m_inv_chord = 1;
     int m_rank = 0;
     Mat<S, blocks, blocks> m_gram0;
     /// [U_0 U_1 ... U_{gram-1}], each blocks x blocks; unused factors are zero.

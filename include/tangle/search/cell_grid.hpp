@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -19,18 +20,18 @@ namespace tangle::search {
 /// Settings of the CellGrid.
 struct CellGridSettings {
     /// Cell size as a multiple of the mean largest box extent.
-    double cell_factor = 1.0;
+    double cell_factor = 1.3;
     /// Upper bound on the number of cells, as a multiple of the number of pieces.
-    double max_cells_per_piece = 4.0;
+    double max_cells_per_piece = 8.0;
 };
 
 /// Uniform grid over the cell (periodic axes) or over the pieces' bounds (open axes).
 /// A piece whose box spans cells c0..c1 along an axis is inserted in each, the unwrapped index
 /// c giving the wrapped cell c mod n and the copy shift w = floor(c / n): the copy
 /// box - w L lies in the primary cell there. Two entries of one cell meet as box_i and
-/// box_j + (w_i - w_j) L. The pair is kept only where max(lo cell of the two copies) equals the
-/// cell, an integer test that is exact and independent of rounding. Buffers persist across
-/// builds; find_pairs() allocates nothing once the output vector has grown.
+/// box_j + (w_i - w_j) L. The pair is kept only in the cell where one of the two copies starts
+/// along every axis (the cell of the intersection's lower corner): an exact integer test. Buffers
+/// persist across builds; find_pairs() allocates nothing once the output vector has grown.
 class CellGrid {
   public:
     static constexpr std::string_view name = "CellGrid";
@@ -95,9 +96,12 @@ class CellGrid {
             m_inv_h[a] = na / m_span[a];
         }
         const std::size_t n_cells = static_cast<std::size_t>(m_dims[0]) * m_dims[1] * m_dims[2];
-        // Pass 1: count entries per cell.
+        // Pass 1: cell ranges and entries per cell.
+        compute_ranges();
         m_count.assign(n_cells + 1, 0);
-        for_each_entry([&](std::size_t c, const Entry&) { ++m_count[c]; });
+        for (std::size_t i = 0; i < n; ++i) {
+            for_each_cell(i, [&](std::size_t c, const auto&, const auto&) { ++m_count[c]; });
+        }
         m_start.assign(n_cells + 1, 0);
         for (std::size_t c = 0; c < n_cells; ++c) {
             m_start[c + 1] = m_start[c] + m_count[c];
@@ -105,7 +109,7 @@ class CellGrid {
         // Pass 2: fill.
         m_entries.resize(m_start[n_cells]);
         std::copy(m_start.begin(), m_start.end() - 1, m_count.begin());
-        for_each_entry([&](std::size_t c, const Entry& e) { m_entries[m_count[c]++] = e; });
+        fill_entries();
     }
 
     void find_pairs(std::vector<CandidatePair>& out) const {
@@ -123,10 +127,13 @@ class CellGrid {
                     const Entry* last = m_entries.data() + m_start[c + 1];
                     for (const Entry* p = first; p != last; ++p) {
                         for (const Entry* q = p + 1; q != last; ++q) {
-                            // Canonical cell of the pair: max of the copies' lo cells.
-                            if (std::max(p->lo[0], q->lo[0]) != cx
-                                || std::max(p->lo[1], q->lo[1]) != cy
-                                || std::max(p->lo[2], q->lo[2]) != cz || p->piece == q->piece) {
+                            // Canonical cell of the pair: the cell holding the lower
+                            // corner of the intersection, where one of the two copies starts
+                            // along every axis.
+                            if ((p->mask | q->mask) != 7 || p->lo[0] > q->hi[0]
+                                || q->lo[0] > p->hi[0] || p->lo[1] > q->hi[1] || q->lo[1] > p->hi[1]
+                                || p->lo[2] > q->hi[2] || q->lo[2] > p->hi[2]
+                                || p->piece == q->piece) {
                                 continue;
                             }
                             const Piece& a = m_pieces[static_cast<std::size_t>(p->piece)];
@@ -150,52 +157,99 @@ class CellGrid {
     std::size_t entries() const noexcept { return m_entries.size(); }
 
   private:
+    /// One copy of a piece in one cell: its box in single precision rounded outwards (a
+    /// conservative prefilter; the decision is the exact double test), the copy shift w (the
+    /// copy is box - w L) and a mask with bit a set when the copy's lower corner lies in this
+    /// cell along axis a.
     struct Entry {
+        float lo[3];
+        float hi[3];
         std::int32_t piece;
-        std::array<std::int32_t, 3> w;  ///< copy shift: the copy is box - w L
-        std::array<std::int32_t, 3> lo; ///< cell index of the copy's lower corner (may be < 0)
+        std::int16_t w[3];
+        std::uint8_t mask;
     };
 
     static int floor_div(int a, int b) noexcept { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
+    static float round_down(double x) noexcept {
+        const auto f = static_cast<float>(x);
+        return static_cast<double>(f) > x
+                   ? std::nextafter(f, -std::numeric_limits<float>::infinity())
+                   : f;
+    }
+    static float round_up(double x) noexcept {
+        const auto f = static_cast<float>(x);
+        return static_cast<double>(f) < x
+                   ? std::nextafter(f, std::numeric_limits<float>::infinity())
+                   : f;
+    }
+
+    /// Unwrapped cell range [c0, c1] of every piece along every axis (pass 1 of the build).
+    void compute_ranges() {
+        m_ranges.resize(m_pieces.size());
+        for (std::size_t i = 0; i < m_pieces.size(); ++i) {
+            const auto& box = m_pieces[i].box;
+            auto& r = m_ranges[i];
+            for (int a = 0; a < 3; ++a) {
+                const auto ua = static_cast<std::size_t>(a);
+                r[ua] = static_cast<int>(std::floor((box.lo[a] - m_origin[a]) * m_inv_h[a]));
+                r[ua + 3] = static_cast<int>(std::floor((box.hi[a] - m_origin[a]) * m_inv_h[a]));
+                if (!m_cell.periodic(a)) {
+                    r[ua] = std::clamp(r[ua], 0, m_dims[ua] - 1);
+                    r[ua + 3] = std::clamp(r[ua + 3], 0, m_dims[ua] - 1);
+                }
+            }
+        }
+    }
+
+    /// Calls f(cell index, unwrapped cell (ux, uy, uz), wrap (wx, wy, wz)) for every cell that
+    /// piece i overlaps.
     template<class F>
-    void for_each_entry(F&& f) const {
+    void for_each_cell(std::size_t i, F&& f) const {
         const int nx = m_dims[0];
         const int ny = m_dims[1];
         const int nz = m_dims[2];
+        const auto& r = m_ranges[i];
+        for (int uz = r[2]; uz <= r[5]; ++uz) {
+            const int wz = floor_div(uz, nz);
+            const int cz = uz - wz * nz;
+            for (int uy = r[1]; uy <= r[4]; ++uy) {
+                const int wy = floor_div(uy, ny);
+                const int cy = uy - wy * ny;
+                const std::size_t row =
+                    static_cast<std::size_t>(nx)
+                    * (static_cast<std::size_t>(cy)
+                       + static_cast<std::size_t>(ny) * static_cast<std::size_t>(cz));
+                for (int ux = r[0]; ux <= r[3]; ++ux) {
+                    const int wx = floor_div(ux, nx);
+                    const int cx = ux - wx * nx;
+                    f(row + static_cast<std::size_t>(cx), std::array<int, 3>{ux, uy, uz},
+                      std::array<int, 3>{wx, wy, wz});
+                }
+            }
+        }
+    }
+
+    void fill_entries() {
+        const Vec3<double>& len = m_cell.lengths();
         for (std::size_t i = 0; i < m_pieces.size(); ++i) {
             const auto& box = m_pieces[i].box;
-            std::array<int, 3> c0{};
-            std::array<int, 3> c1{};
-            for (int a = 0; a < 3; ++a) {
-                const auto ua = static_cast<std::size_t>(a);
-                c0[ua] = static_cast<int>(std::floor((box.lo[a] - m_origin[a]) * m_inv_h[a]));
-                c1[ua] = static_cast<int>(std::floor((box.hi[a] - m_origin[a]) * m_inv_h[a]));
-                if (!m_cell.periodic(a)) {
-                    c0[ua] = std::clamp(c0[ua], 0, m_dims[ua] - 1);
-                    c1[ua] = std::clamp(c1[ua], 0, m_dims[ua] - 1);
-                }
-            }
-            for (int uz = c0[2]; uz <= c1[2]; ++uz) {
-                const int wz = floor_div(uz, nz);
-                const int cz = uz - wz * nz;
-                for (int uy = c0[1]; uy <= c1[1]; ++uy) {
-                    const int wy = floor_div(uy, ny);
-                    const int cy = uy - wy * ny;
-                    for (int ux = c0[0]; ux <= c1[0]; ++ux) {
-                        const int wx = floor_div(ux, nx);
-                        const int cx = ux - wx * nx;
-                        const Entry e{
-                            static_cast<std::int32_t>(i),
-                            {wx, wy, wz},
-                            {c0[0] - wx * nx, c0[1] - wy * ny, c0[2] - wz * nz}};
-                        f(static_cast<std::size_t>(cx)
-                              + static_cast<std::size_t>(nx)
-                                    * (cy + static_cast<std::size_t>(ny) * cz),
-                          e);
+            const auto& r = m_ranges[i];
+            Entry e{};
+            e.piece = static_cast<std::int32_t>(i);
+            for_each_cell(
+                i, [&](std::size_t c, const std::array<int, 3>& u, const std::array<int, 3>& w) {
+                    for (int a = 0; a < 3; ++a) {
+                        const auto ua = static_cast<std::size_t>(a);
+                        const double t = w[ua] * len[a];
+                        e.lo[a] = round_down(box.lo[a] - t);
+                        e.hi[a] = round_up(box.hi[a] - t);
+                        e.w[a] = static_cast<std::int16_t>(w[ua]);
                     }
-                }
-            }
+                    e.mask = static_cast<std::uint8_t>(
+                        (u[0] == r[0] ? 1 : 0) | (u[1] == r[1] ? 2 : 0) | (u[2] == r[2] ? 4 : 0));
+                    m_entries[m_count[c]++] = e;
+                });
         }
     }
 
@@ -210,6 +264,7 @@ class CellGrid {
     std::vector<Entry> m_entries;
     std::vector<std::size_t> m_start;
     std::vector<std::size_t> m_count;
+    std::vector<std::array<int, 6>> m_ranges;
 };
 
 static_assert(BroadPhase<CellGrid>);
