@@ -5,6 +5,7 @@
 #include <tangle/assembly.hpp>
 #include <tangle/bc.hpp>
 #include <tangle/beam.hpp>
+#include <tangle/contact.hpp>
 #include <tangle/core.hpp>
 #include <tangle/geometry.hpp>
 #include <tangle/io.hpp>

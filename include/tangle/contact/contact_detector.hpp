@@ -1,0 +1,498 @@
+#pragma once
+/// @file
+/// @brief Automatic contact detection of Durville (2004): proximity zones between centre
+/// lines, intermediate geometries, contact elements and their normal directions.
+
+#include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/contact/centreline.hpp>
+#include <tangle/contact/element_pieces.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+#include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/search/concepts.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <tuple>
+#include <vector>
+
+namespace tangle::contact {
+
+/// Settings of the detection (lengths relative to the fibres' radii and element lengths).
+struct DetectionSettings {
+    /// Two centre lines are "close" when their distance is below (r_l + r_m)(1 + margin);
+    /// the element boxes of the broad phase are inflated by margin r too.
+    double margin = 0.5;
+    /// Coarse samples per element for the proximity zones (the paper's coarse step).
+    int samples_per_element = 2;
+    /// Contact element spacing along the intermediate geometry, as a fraction of the smallest
+    /// element length of the two fibres (the paper: one half for quadratic elements).
+    double step_fraction = 0.5;
+    /// Below this angle between the two tangents the normal is the direction between the
+    /// section centres, above it the normalised cross product of the tangents (degrees).
+    double crossing_angle_deg = 3.0;
+    /// Parts of one fibre closer than this arc length (in radii) are never paired.
+    double self_exclusion_radii = 10.0;
+};
+
+/// A proximity zone PZ = ([a_l, b_l] on fibre l, [a_m, b_m] on fibre m), fibre m seen through
+/// the periodic image `shift`. When `reversed`, abscissae on m run from b_m to a_m as those on l
+/// run from a_l to b_l (antiparallel fibres), so that the intermediate geometry pairs matching
+/// points.
+struct ProximityZone {
+    std::size_t fibre_l = 0;
+    std::size_t fibre_m = 0;
+    geometry::Shift shift{0, 0, 0};
+    double a_l = 0, b_l = 0, a_m = 0, b_m = 0;
+    bool reversed = false;
+    double length = 0; ///< length of the intermediate geometry
+    int first_element = 0;
+    int n_elements = 0;
+
+    /// Abscissa on m matched with relative coordinate t in [0, 1].
+    double s_m(double t) const noexcept {
+        return reversed ? b_m + t * (a_m - b_m) : a_m + t * (b_m - a_m);
+    }
+    double s_l(double t) const noexcept { return a_l + t * (b_l - a_l); }
+};
+
+/// Which rule gave a contact element its normal.
+enum class NormalRule : unsigned char { crossing, centres };
+
+/// A pair of material particles predicted to touch: on the outline of the section of fibre l
+/// at abscissa s_l (section coordinates xi_l, |xi_l| = r_l) and of fibre m at s_m (through the
+/// zone's image shift). Sign convention, used everywhere in tangle: the normal points from m to
+/// l, gap = (x_l - x_m) . N >= 0 when apart, penetration = max(0, -gap).
+struct ContactElement {
+    int zone = 0;
+    double t = 0; ///< relative abscissa on the intermediate geometry
+    double s_l = 0, s_m = 0;
+    int element_l = 0, element_m = 0;
+    double zeta_l = 0, zeta_m = 0;
+    Eigen::Vector2d xi_l = Eigen::Vector2d::Zero();
+    Eigen::Vector2d xi_m = Eigen::Vector2d::Zero();
+    Vec3<double> x_l = Vec3<double>::Zero(), x_m = Vec3<double>::Zero();
+    Vec3<double> normal = Vec3<double>::Zero();
+    NormalRule rule = NormalRule::centres;
+    double gap = 0;
+    double penetration = 0;
+    double weight = 0; ///< length of intermediate geometry this element stands for
+};
+
+/// Result of one detection: zones and their contact elements (zone.first_element ..).
+struct Detection {
+    std::vector<ProximityZone> zones;
+    std::vector<ContactElement> elements;
+    std::size_t candidate_pairs = 0;
+
+    std::size_t active() const noexcept {
+        return static_cast<std::size_t>(std::count_if(
+            elements.begin(), elements.end(), [](const auto& e) { return e.penetration > 0; }));
+    }
+};
+
+/// Contact detection composed at compile time from a broad phase (any search::BroadPhase) and
+/// the narrow-phase steps of the paper:
+///  1. broad phase over element boxes (curved elements bounded by their Bezier hulls);
+///  2. per pair of fibres (and image), proximity zones by coarse sampling of each centre line
+///     and closest points on the other, done from both sides and merged, so that the result
+///     does not depend on which fibre is called l;
+///  3. the intermediate geometry x_PZ(t) = (x0_l(s_l(t)) + x0_m(s_m(t))) / 2 and contact
+///     elements at t_i = i / k, k even (a point sits at the middle of the zone), spaced about
+///     step_fraction times the smallest element length;
+///  4. at each point the plane normal to the intermediate geometry cut with both centre lines
+///     (scalar Newton on each abscissa), the particles on the deformed section outlines in the
+///     direction of the other section's centre, the normal direction and the gap.
+template<search::BroadPhase Broad>
+class ContactDetector {
+  public:
+    ContactDetector() = default;
+    explicit ContactDetector(DetectionSettings s) : m_settings(s) {
+        require(s.margin >= 0, "DetectionSettings: margin", s.margin, ">= 0");
+        require(
+            s.samples_per_element >= 1, "DetectionSettings: samples per element",
+            s.samples_per_element, ">= 1");
+        require(s.step_fraction > 0, "DetectionSettings: step fraction", s.step_fraction, "> 0");
+        require(
+            s.crossing_angle_deg >= 0 && s.crossing_angle_deg < 90,
+            "DetectionSettings: crossing angle (degrees)", s.crossing_angle_deg, "in [0, 90)");
+    }
+
+    const DetectionSettings& settings() const noexcept { return m_settings; }
+
+    template<class Element>
+    Detection detect(
+        const assembly::ElasticFibres<Element>& fibres,
+        const Vector& q,
+        const geometry::PeriodicCell& cell) {
+        require(
+            q.size() == fibres.dofs(), "ContactDetector: configuration size", q.size(),
+            "9 x nodes");
+        Detection out;
+        double rmax = 0;
+        for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+            rmax = std::max(rmax, fibres.fibre(f).radius());
+        }
+        make_element_pieces(fibres, q, m_settings.margin * rmax, m_pieces);
+        // Element index of each piece.
+        m_piece_element.clear();
+        for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+            for (int e = 0; e < fibres.fibre(f).elements(); ++e) {
+                m_piece_element.emplace_back(f, e);
+            }
+        }
+        search::SearchSettings ss;
+        ss.exclusion_length = m_settings.self_exclusion_radii * rmax;
+        m_broad.build(m_pieces, cell, ss);
+        m_pairs.clear();
+        m_broad.find_pairs(m_pairs);
+        out.candidate_pairs = m_pairs.size();
+        // Group candidate element pairs by (fibre l <= fibre m, image).
+        m_groups.clear();
+        for (const auto& p : m_pairs) {
+            auto [fa, ea] = m_piece_element[static_cast<std::size_t>(p.a)];
+            auto [fb, eb] = m_piece_element[static_cast<std::size_t>(p.b)];
+            geometry::Shift s = p.shift;
+            if (fa > fb) {
+                std::swap(fa, fb);
+                std::swap(ea, eb);
+                s = {-s[0], -s[1], -s[2]};
+            }
+            m_groups.push_back({fa, fb, s, ea, eb});
+        }
+        std::sort(m_groups.begin(), m_groups.end(), [](const GroupEntry& x, const GroupEntry& y) {
+            return std::tie(x.fl, x.fm, x.shift, x.el, x.em)
+                   < std::tie(y.fl, y.fm, y.shift, y.el, y.em);
+        });
+        std::size_t g0 = 0;
+        while (g0 < m_groups.size()) {
+            std::size_t g1 = g0;
+            while (g1 < m_groups.size() && m_groups[g1].fl == m_groups[g0].fl
+                   && m_groups[g1].fm == m_groups[g0].fm
+                   && m_groups[g1].shift == m_groups[g0].shift) {
+                ++g1;
+            }
+            process_group(fibres, q, cell, g0, g1, out);
+            g0 = g1;
+        }
+        return out;
+    }
+
+  private:
+    struct GroupEntry {
+        std::size_t fl, fm;
+        geometry::Shift shift;
+        int el, em;
+    };
+
+    /// Closed abscissa intervals covered by a set of elements, merged when contiguous.
+    template<class Element>
+    static std::vector<std::pair<double, double>>
+    element_ranges(const CentrelineView<Element>& v, std::vector<int> elems) {
+        std::sort(elems.begin(), elems.end());
+        elems.erase(std::unique(elems.begin(), elems.end()), elems.end());
+        std::vector<std::pair<double, double>> r;
+        for (const int e : elems) {
+            const double a = v.element_start(e);
+            const double b = a + v.element_length(e);
+            if (!r.empty() && std::abs(r.back().second - a) <= 1e-12 * (1 + b)) {
+                r.back().second = b;
+            } else {
+                r.emplace_back(a, b);
+            }
+        }
+        return r;
+    }
+
+    struct Interval2 {
+        double a_l, b_l, a_m, b_m;
+    };
+
+    /// Zones found by sampling `from` on its candidate ranges and projecting on `to`.
+    template<class Element>
+    void sample_zones(
+        const CentrelineView<Element>& from,
+        const std::vector<std::pair<double, double>>& from_ranges,
+        const CentrelineView<Element>& to,
+        const std::vector<std::pair<double, double>>& to_ranges,
+        double threshold,
+        std::vector<Interval2>& zones) const {
+        for (const auto& [ra, rb] : from_ranges) {
+            const int n_el =
+                std::max(1, static_cast<int>(std::round((rb - ra) / from.element_length(0))));
+            const int n = std::max(2, n_el * m_settings.samples_per_element) + 1;
+            const double step = (rb - ra) / (n - 1);
+            bool open = false;
+            Interval2 z{};
+            for (int i = 0; i < n; ++i) {
+                const double s = ra + step * i;
+                const Vec3<double> p = from.position(s);
+                double best = std::numeric_limits<double>::infinity();
+                double best_t = 0;
+                for (const auto& [ta, tb] : to_ranges) {
+                    const double t = to.closest_abscissa(p, ta, tb);
+                    const double d = (to.position(t) - p).norm();
+                    if (d < best) {
+                        best = d;
+                        best_t = t;
+                    }
+                }
+                const bool close = best < threshold;
+                if (close && !open) {
+                    open = true;
+                    z = {std::max(ra, s - 0.5 * step), s, best_t, best_t};
+                }
+                if (close) {
+                    z.b_l = std::min(rb, s + 0.5 * step);
+                    z.a_m = std::min(z.a_m, best_t);
+                    z.b_m = std::max(z.b_m, best_t);
+                }
+                if (!close && open) {
+                    zones.push_back(z);
+                    open = false;
+                }
+            }
+            if (open) {
+                zones.push_back(z);
+            }
+        }
+    }
+
+    template<class Element>
+    void process_group(
+        const assembly::ElasticFibres<Element>& fibres,
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        std::size_t g0,
+        std::size_t g1,
+        Detection& out) {
+        const GroupEntry& g = m_groups[g0];
+        const CentrelineView<Element> vl(fibres, g.fl, q);
+        const CentrelineView<Element> vm(fibres, g.fm, q, cell.translation(g.shift));
+        std::vector<int> el;
+        std::vector<int> em;
+        for (std::size_t k = g0; k < g1; ++k) {
+            el.push_back(m_groups[k].el);
+            em.push_back(m_groups[k].em);
+        }
+        const auto rl = element_ranges(vl, el);
+        const auto rm = element_ranges(vm, em);
+        const double threshold = (vl.radius() + vm.radius()) * (1 + m_settings.margin);
+        std::vector<Interval2> from_l;
+        std::vector<Interval2> from_m;
+        sample_zones(vl, rl, vm, rm, threshold, from_l);
+        sample_zones(vm, rm, vl, rl, threshold, from_m);
+        // Both sides as (l interval, m interval), then merge overlapping ones: the union does not
+        // depend on which fibre is l.
+        std::vector<Interval2> all = from_l;
+        for (const auto& z : from_m) {
+            all.push_back({z.a_m, z.b_m, z.a_l, z.b_l});
+        }
+        std::sort(
+            all.begin(), all.end(), [](const auto& x, const auto& y) { return x.a_l < y.a_l; });
+        std::vector<Interval2> merged;
+        const double tol = 1e-12 * (1 + vl.length() + vm.length());
+        for (const auto& z : all) {
+            bool done = false;
+            for (auto& m : merged) {
+                if (z.a_l <= m.b_l + tol && m.a_l <= z.b_l + tol && z.a_m <= m.b_m + tol
+                    && m.a_m <= z.b_m + tol) {
+                    m = {
+                        std::min(m.a_l, z.a_l), std::max(m.b_l, z.b_l), std::min(m.a_m, z.a_m),
+                        std::max(m.b_m, z.b_m)};
+                    done = true;
+                    break;
+                }
+            }
+            if (!done) {
+                merged.push_back(z);
+            }
+        }
+        double h_min = std::numeric_limits<double>::infinity();
+        for (int e = 0; e < vl.elements(); ++e) {
+            h_min = std::min(h_min, vl.element_length(e));
+        }
+        for (int e = 0; e < vm.elements(); ++e) {
+            h_min = std::min(h_min, vm.element_length(e));
+        }
+        const double h = m_settings.step_fraction * h_min;
+        for (const auto& z : merged) {
+            ProximityZone pz;
+            pz.fibre_l = g.fl;
+            pz.fibre_m = g.fm;
+            pz.shift = g.shift;
+            pz.a_l = z.a_l;
+            pz.b_l = z.b_l;
+            pz.a_m = z.a_m;
+            pz.b_m = z.b_m;
+            const Vec3<double> tl = vl.at(0.5 * (z.a_l + z.b_l)).dx0;
+            const Vec3<double> tm = vm.at(0.5 * (z.a_m + z.b_m)).dx0;
+            pz.reversed = tl.dot(tm) < 0;
+            trim_at_fibre_ends(vl, vm, pz);
+            build_elements(vl, vm, pz, h, static_cast<int>(out.zones.size()), out);
+            out.zones.push_back(pz);
+        }
+    }
+
+    /// Where a zone stops because one fibre ends (not because the fibres part), the other
+    /// fibre's interval is cut at the projection of that end, so that the two intervals match
+    /// and the intermediate geometry pairs facing sections (a helix round a straight fibre, the
+    /// overlap of two parallel fibres). Symmetric in l and m.
+    template<class Element>
+    static void trim_at_fibre_ends(
+        const CentrelineView<Element>& vl, const CentrelineView<Element>& vm, ProximityZone& z) {
+        const double tol_l = 1e-12 * (1 + vl.length());
+        const double tol_m = 1e-12 * (1 + vm.length());
+        // Ends of m's interval at m's fibre ends trim l's interval, and vice versa. An end of m
+        // at a_m faces l's a_l side unless the zone is reversed.
+        auto trim = [](const auto& self, const auto& other, double other_end, bool at_low_side,
+                       double& lo, double& hi) {
+            const double p = self.closest_abscissa(other.position(other_end), lo, hi);
+            if (p > lo && p < hi) {
+                (at_low_side ? lo : hi) = p;
+            }
+        };
+        const double a_l = z.a_l;
+        const double b_l = z.b_l;
+        if (z.a_m <= tol_m) {
+            trim(vl, vm, z.a_m, !z.reversed, z.a_l, z.b_l);
+        }
+        if (z.b_m >= vm.length() - tol_m) {
+            trim(vl, vm, z.b_m, z.reversed, z.a_l, z.b_l);
+        }
+        if (a_l <= tol_l) {
+            trim(vm, vl, a_l, !z.reversed, z.a_m, z.b_m);
+        }
+        if (b_l >= vl.length() - tol_l) {
+            trim(vm, vl, b_l, z.reversed, z.a_m, z.b_m);
+        }
+    }
+
+    /// Abscissa where the centre line crosses the plane through c normal to n, by Newton from
+    /// s0 (clamped to the fibre; kept when the line is parallel to the plane).
+    template<class Element>
+    static double cut_plane(
+        const CentrelineView<Element>& v, const Vec3<double>& c, const Vec3<double>& n, double s0) {
+        double s = s0;
+        for (int it = 0; it < 25; ++it) {
+            const SectionState st = v.at(s);
+            const double f = (st.x0 - c).dot(n);
+            const double fp = st.dx0.dot(n);
+            if (!(std::abs(fp) > 1e-12 * st.dx0.norm())) {
+                break;
+            }
+            const double next = std::clamp(s - f / fp, 0.0, v.length());
+            if (std::abs(next - s) <= 1e-14 * (1 + v.length())) {
+                s = next;
+                break;
+            }
+            s = next;
+        }
+        return s;
+    }
+
+    /// Section coordinates of the outline point of a section in direction d (|xi| = r): the
+    /// ray x0 + lambda d meets the deformed outline {x0 + G xi, |xi| = r} where G xi // d.
+    static Eigen::Vector2d outline_point(const SectionState& st, double r, const Vec3<double>& d) {
+        Eigen::Matrix<double, 3, 2> gm;
+        gm.col(0) = st.g1;
+        gm.col(1) = st.g2;
+        const Eigen::Matrix2d gtg = gm.transpose() * gm;
+        const Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
+        const double n = w.norm();
+        if (!(n > 0) || !w.allFinite()) {
+            throw InvalidArgument(tangle::detail::concat(
+                "contact detection: section vectors |g1| = ", st.g1.norm(),
+                ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", st.g1.cross(st.g2).norm(),
+                ": expected a non-degenerate section (independent g1, g2)"));
+        }
+        return r * w / n;
+    }
+
+    template<class Element>
+    void build_elements(
+        const CentrelineView<Element>& vl,
+        const CentrelineView<Element>& vm,
+        ProximityZone& pz,
+        double h,
+        int zone_index,
+        Detection& out) const {
+        auto centre = [&](double t) -> Vec3<double> {
+            return 0.5 * (vl.position(pz.s_l(t)) + vm.position(pz.s_m(t)));
+        };
+        // Length of the intermediate geometry.
+        constexpr int sub = 16;
+        double len = 0;
+        Vec3<double> prev = centre(0);
+        for (int i = 1; i <= sub; ++i) {
+            const Vec3<double> x = centre(static_cast<double>(i) / sub);
+            len += (x - prev).norm();
+            prev = x;
+        }
+        pz.length = len;
+        int k = 2 * static_cast<int>(std::ceil(len / (2 * h)));
+        k = std::max(k, 2);
+        pz.first_element = static_cast<int>(out.elements.size());
+        const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
+        for (int i = 0; i <= k; ++i) {
+            const double t = static_cast<double>(i) / k;
+            const double sl0 = pz.s_l(t);
+            const double sm0 = pz.s_m(t);
+            const SectionState l0 = vl.at(sl0);
+            const SectionState m0 = vm.at(sm0);
+            const Vec3<double> xc = 0.5 * (l0.x0 + m0.x0);
+            // Tangent of the intermediate geometry: d x_PZ / dt.
+            const double dsm = pz.reversed ? (pz.a_m - pz.b_m) : (pz.b_m - pz.a_m);
+            Vec3<double> tan = 0.5 * (l0.dx0 * (pz.b_l - pz.a_l) + m0.dx0 * dsm);
+            if (!(tan.norm() > 1e-12 * (l0.dx0.norm() + m0.dx0.norm()) * (1 + len))) {
+                // A point-like zone: the bisector of the two tangents.
+                tan = l0.dx0.normalized() + (pz.reversed ? -1.0 : 1.0) * m0.dx0.normalized();
+            }
+            tan.normalize();
+            ContactElement ce;
+            ce.zone = zone_index;
+            ce.t = t;
+            ce.s_l = cut_plane(vl, xc, tan, sl0);
+            ce.s_m = cut_plane(vm, xc, tan, sm0);
+            const SectionState l = vl.at(ce.s_l);
+            const SectionState m = vm.at(ce.s_m);
+            ce.element_l = l.element;
+            ce.zeta_l = l.zeta;
+            ce.element_m = m.element;
+            ce.zeta_m = m.zeta;
+            const Vec3<double> d = m.x0 - l.x0;
+            ce.xi_l = outline_point(l, vl.radius(), d);
+            ce.xi_m = outline_point(m, vm.radius(), -d);
+            ce.x_l = l.x0 + ce.xi_l[0] * l.g1 + ce.xi_l[1] * l.g2;
+            ce.x_m = m.x0 + ce.xi_m[0] * m.g1 + ce.xi_m[1] * m.g2;
+            const Vec3<double> cross = l.dx0.normalized().cross(m.dx0.normalized());
+            if (cross.norm() >= sin_switch && cross.norm() > 0) {
+                ce.normal = cross.normalized();
+                ce.rule = NormalRule::crossing;
+                if (ce.normal.dot(-d) < 0) {
+                    ce.normal = -ce.normal;
+                }
+            } else {
+                ce.normal = (-d).normalized();
+                ce.rule = NormalRule::centres;
+            }
+            ce.gap = (ce.x_l - ce.x_m).dot(ce.normal);
+            ce.penetration = std::max(0.0, -ce.gap);
+            ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
+            out.elements.push_back(ce);
+        }
+        pz.n_elements = k + 1;
+    }
+
+    DetectionSettings m_settings;
+    Broad m_broad;
+    std::vector<search::Piece> m_pieces;
+    std::vector<std::pair<std::size_t, int>> m_piece_element;
+    std::vector<search::CandidatePair> m_pairs;
+    std::vector<GroupEntry> m_groups;
+};
+
+} // namespace tangle::contact

@@ -1,0 +1,219 @@
+#include <tangle/contact/contact_detector.hpp>
+#include <tangle/search/brute_force.hpp>
+#include <tangle/search/cell_grid.hpp>
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+using namespace tangle;
+using namespace tangle::contact;
+using Beam = beam::QuadraticBeam;
+
+TEST_SUITE_BEGIN("contact");
+
+namespace {
+
+const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+constexpr double r = 0.02;
+
+beam::Fibre<Beam> straight(const Vec3<double>& a, const Vec3<double>& b, int n_el) {
+    return beam::make_straight_fibre<Beam>(a, b, n_el, r, mat);
+}
+
+Vec3<double> dir(double deg) {
+    const double t = deg * std::numbers::pi / 180;
+    return {std::cos(t), std::sin(t), 0};
+}
+
+template<class Detector>
+Detection
+run(Detector& det,
+    const assembly::ElasticFibres<Beam>& fibres,
+    const Vector& q,
+    const geometry::PeriodicCell& cell = geometry::PeriodicCell::open(Vec3<double>::Constant(10))) {
+    return det.detect(fibres, q, cell);
+}
+
+const ContactElement& deepest(const Detection& d) {
+    return *std::max_element(
+        d.elements.begin(), d.elements.end(),
+        [](const auto& a, const auto& b) { return a.penetration < b.penetration; });
+}
+
+} // namespace
+
+TEST_CASE_TEMPLATE(
+    "ContactDetector: straight fibres crossing at 90, 30 and 5 degrees",
+    Broad,
+    search::BruteForce,
+    search::CellGrid) {
+    for (double angle : {90.0, 30.0, 5.0}) {
+        CAPTURE(angle);
+        const double d = 1.5 * r; // centre distance: overlap 2r - d
+        const Vec3<double> up(0, 0, 0.5 * d);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight(Vec3<double>(-0.5, 0, 0) + up, Vec3<double>(0.5, 0, 0) + up, 20),
+             straight(-0.5 * dir(angle) - up, 0.5 * dir(angle) - up, 20)});
+        ContactDetector<Broad> det;
+        const Detection res = run(det, fibres, fibres.reference());
+        REQUIRE(res.zones.size() == 1);
+        const auto& z = res.zones[0];
+        CHECK(z.a_l <= 0.5 + 1e-12);
+        CHECK(z.b_l >= 0.5 - 1e-12);
+        CHECK(z.a_m <= 0.5 + 1e-12);
+        CHECK(z.b_m >= 0.5 - 1e-12);
+        const auto& e = deepest(res);
+        CHECK(e.penetration == doctest::Approx(2 * r - d).epsilon(1e-9));
+        CHECK(e.rule == NormalRule::crossing);
+        // Along t1 x t2, from m (below) to l (above).
+        CHECK(e.normal.dot(Vec3<double>::UnitZ()) == doctest::Approx(1.0).epsilon(1e-12));
+        CHECK(e.s_l == doctest::Approx(0.5).epsilon(1e-9));
+        CHECK(e.s_m == doctest::Approx(0.5).epsilon(1e-9));
+        // A shallow crossing gives a longer zone.
+        if (angle == 5.0) {
+            CHECK(z.b_l - z.a_l > 0.3);
+        }
+    }
+}
+
+TEST_CASE_TEMPLATE(
+    "ContactDetector: parallel fibres give a line contact over the overlap",
+    Broad,
+    search::BruteForce,
+    search::CellGrid) {
+    const double d = 1.8 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0, 0, 0}, {1, 0, 0}, 20), straight({0.5, d, 0}, {1.5, d, 0}, 20)});
+    ContactDetector<Broad> det;
+    const Detection res = run(det, fibres, fibres.reference());
+    REQUIRE(res.zones.size() == 1);
+    const auto& z = res.zones[0];
+    // The zone is cut at the projections of the fibre ends: exactly the overlap.
+    CHECK(z.a_l == doctest::Approx(0.5).epsilon(1e-9));
+    CHECK(z.b_l == doctest::Approx(1.0));
+    CHECK(z.a_m == doctest::Approx(0.0));
+    CHECK(z.b_m == doctest::Approx(0.5).epsilon(1e-9));
+    CHECK_FALSE(z.reversed);
+    // Elements every h <= half the element length, uniform penetration 2r - d on the overlap.
+    const double h = 0.5 * (1.0 / 20);
+    int interior = 0;
+    for (int i = z.first_element; i < z.first_element + z.n_elements; ++i) {
+        const auto& e = res.elements[static_cast<std::size_t>(i)];
+        CHECK(e.rule == NormalRule::centres);
+        if (i > z.first_element) {
+            CHECK(e.s_l - res.elements[static_cast<std::size_t>(i) - 1].s_l <= h * (1 + 1e-9));
+        }
+        {
+            ++interior;
+            CHECK(e.penetration == doctest::Approx(2 * r - d).epsilon(1e-9));
+            CHECK(std::abs(e.normal.dot(Vec3<double>::UnitY())) == doctest::Approx(1.0));
+        }
+    }
+    CHECK(interior >= 8);
+}
+
+TEST_CASE("ContactDetector: swapping the two fibres gives the same contact elements") {
+    const Vec3<double> up(0, 0, 0.7 * r);
+    auto a = straight(Vec3<double>(-0.4, 0.01, 0) + up, Vec3<double>(0.6, 0.02, 0) + up, 16);
+    auto b = straight(-0.5 * dir(30) - up, 0.45 * dir(30) - up, 14);
+    assembly::ElasticFibres<Beam> ab({a, b});
+    assembly::ElasticFibres<Beam> ba({b, a});
+    ContactDetector<search::CellGrid> det;
+    const Detection x = run(det, ab, ab.reference());
+    const Detection y = run(det, ba, ba.reference());
+    REQUIRE(x.elements.size() == y.elements.size());
+    REQUIRE(!x.elements.empty());
+    auto key = [](const ContactElement& e) { return (e.x_l + e.x_m).x(); };
+    std::vector<ContactElement> ex = x.elements;
+    std::vector<ContactElement> ey = y.elements;
+    std::sort(ex.begin(), ex.end(), [&](const auto& p, const auto& q) { return key(p) < key(q); });
+    std::sort(ey.begin(), ey.end(), [&](const auto& p, const auto& q) { return key(p) < key(q); });
+    for (std::size_t i = 0; i < ex.size(); ++i) {
+        CHECK((ex[i].x_l - ey[i].x_m).norm() < 1e-10);
+        CHECK((ex[i].x_m - ey[i].x_l).norm() < 1e-10);
+        CHECK(ex[i].gap == doctest::Approx(ey[i].gap).epsilon(1e-10));
+        CHECK((ex[i].normal + ey[i].normal).norm() < 1e-10); // from m to l: opposite
+    }
+}
+
+TEST_CASE("ContactDetector: a helix wound round a straight fibre") {
+    const double rh = 1.9 * r; // helix axis distance: overlap 0.1 r
+    const double pitch = 0.1;
+    const double turns = 2;
+    auto helix = [&](double t) -> Vec3<double> {
+        const double phi = 2 * std::numbers::pi * turns * t;
+        return {rh * std::cos(phi), rh * std::sin(phi), pitch * turns * t};
+    };
+    auto h = beam::make_fibre<Beam>(helix, 48, r, mat, Vec3<double>::UnitZ());
+    auto axis = straight({0, 0, -0.05}, {0, 0, pitch * turns + 0.05}, 20);
+    assembly::ElasticFibres<Beam> fibres({axis, h});
+    ContactDetector<search::CellGrid> det;
+    const Detection res = run(det, fibres, fibres.reference());
+    REQUIRE(!res.zones.empty());
+    double covered = 0;
+    for (const auto& z : res.zones) {
+        covered += z.b_m - z.a_m;
+    }
+    CHECK(covered > 0.9 * fibres.fibre(1).length());
+    int interior = 0;
+    for (const auto& e : res.elements) {
+        if (e.s_m > 0.1 * fibres.fibre(1).length() && e.s_m < 0.9 * fibres.fibre(1).length()) {
+            ++interior;
+            CHECK(e.penetration == doctest::Approx(2 * r - rh).epsilon(0.01));
+            CHECK(std::abs(e.normal.z()) < 0.2); // radial
+        }
+    }
+    CHECK(interior > 20);
+}
+
+TEST_CASE("ContactDetector: contact across a periodic face") {
+    const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1));
+    const double d = 1.6 * r;
+    // Fibre l crosses x = 0.02; fibre m lies near x = 1.02, i.e. its image at x = 0.02 crosses l.
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0.02, 0.3, 0.5}, {0.02, 0.7, 0.5}, 8),
+         straight({0.8, 0.5, 0.5 - d}, {1.24, 0.5, 0.5 - d}, 8)});
+    ContactDetector<search::CellGrid> det;
+    const Detection res = det.detect(fibres, fibres.reference(), cell);
+    REQUIRE(res.zones.size() == 1);
+    CHECK(res.zones[0].shift == geometry::Shift{-1, 0, 0});
+    CHECK(deepest(res).penetration == doctest::Approx(2 * r - d).epsilon(1e-6));
+    // Without periodicity there is nothing.
+    const Detection open = det.detect(fibres, fibres.reference(), geometry::PeriodicCell::open());
+    CHECK(open.zones.empty());
+}
+
+TEST_CASE("ContactDetector: stretched sections have elliptical outlines") {
+    const double d = 2.2 * r; // apart for round sections
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0}, {0.5, 0, 0}, 10), straight({0, -0.5, -d}, {0, 0.5, -d}, 10)});
+    Vector q = fibres.reference();
+    ContactDetector<search::CellGrid> det;
+    CHECK(det.detect(fibres, q, geometry::PeriodicCell::open()).active() == 0);
+    // Stretch the section of fibre l along z (normal to both lines) by 1.5.
+    const int c = std::abs(q[fibres.dof(0, 0, 3 + 2)]) > 0.5 ? 3 : 6; // g1 or g2 along z
+    for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+        const Index i = fibres.dof(0, n, c);
+        q.segment<3>(i) *= 1.5;
+        CHECK(std::abs(q.segment<3>(i).normalized().z()) == doctest::Approx(1.0));
+    }
+    const Detection res = det.detect(fibres, q, geometry::PeriodicCell::open());
+    REQUIRE(res.active() > 0);
+    CHECK(deepest(res).penetration == doctest::Approx(1.5 * r + r - d).epsilon(1e-9));
+}
+
+TEST_CASE("ContactDetector: far-apart fibres give no zone") {
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0, 0, 0}, {1, 0, 0}, 10), straight({0, 0, 5 * r}, {0, 1, 5 * r}, 10)});
+    ContactDetector<search::BruteForce> det;
+    const Detection res = run(det, fibres, fibres.reference());
+    CHECK(res.zones.empty());
+    CHECK(res.elements.empty());
+    CHECK_THROWS_AS(ContactDetector<search::BruteForce>(DetectionSettings{-1.0}), InvalidArgument);
+}
+
+TEST_SUITE_END();
