@@ -19,3 +19,6 @@ if(CGAL_FOUND)
 else()
   message(STATUS "CGAL not found: bench_broad_phase runs without the CGAL comparison")
 endif()
+
+add_executable(bench_detection contact/detection.bench.cpp)
+target_link_libraries(bench_detection PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)

@@ -9,3 +9,9 @@ target_compile_definitions(tangle_tests PRIVATE
   TANGLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TANGLE_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
 doctest_discover_tests(tangle_tests)
+
+# The element kernels run with Eigen's allocation guard on (EIGEN_RUNTIME_NO_MALLOC): a separate
+# executable, since the macro changes Eigen's inline functions.
+add_executable(tangle_no_malloc nomalloc/kernels_no_malloc.cpp)
+target_link_libraries(tangle_no_malloc PRIVATE tangle::tangle tangle_warnings)
+add_test(NAME "EnrichedBeam: kernels allocate nothing on the heap" COMMAND tangle_no_malloc)

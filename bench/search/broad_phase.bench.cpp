@@ -95,6 +95,8 @@ void BM_rebuild(benchmark::State& state) {
         benchmark::DoNotOptimize(out.data());
     }
     set_counters(state, c.soup.pieces.size(), out.size());
+    state.counters["bytes_per_piece"] =
+        static_cast<double>(bp.memory_bytes()) / static_cast<double>(c.soup.pieces.size());
 }
 
 /// Query only, on a built structure.
@@ -215,6 +217,10 @@ void BM_rebuild_Cgal(benchmark::State& state) {
     }
     set_counters(state, c.soup.pieces.size(), out.size());
     state.counters["cutoff"] = static_cast<double>(best);
+    state.counters["bytes_per_piece"] = static_cast<double>(
+                                            boxes.capacity() * sizeof(CgalBox) * 2
+                                            + copies.capacity() * sizeof(search::detail::ImageCopy))
+                                        / static_cast<double>(c.soup.pieces.size());
     state.counters["ghosts_percent"] =
         100.0
         * (static_cast<double>(copies.size()) / static_cast<double>(c.soup.pieces.size()) - 1);

@@ -68,6 +68,12 @@ class Bvh {
         }
     }
 
+    /// Bytes held by the tree's buffers (capacity).
+    std::size_t memory_bytes() const noexcept {
+        return m_copies.capacity() * sizeof(detail::ImageCopy) + m_nodes.capacity() * sizeof(Node)
+               + m_stack.capacity() * sizeof(std::int32_t);
+    }
+
   private:
     static constexpr std::int32_t leaf_size = 4;
 

@@ -155,6 +155,12 @@ class CellGrid {
 
     std::array<int, 3> dims() const noexcept { return m_dims; }
     std::size_t entries() const noexcept { return m_entries.size(); }
+    /// Bytes held by the grid's buffers (capacity).
+    std::size_t memory_bytes() const noexcept {
+        return m_entries.capacity() * sizeof(Entry)
+               + (m_start.capacity() + m_count.capacity()) * sizeof(std::size_t)
+               + m_ranges.capacity() * sizeof(std::array<int, 6>);
+    }
 
   private:
     /// One copy of a piece in one cell: its box in single precision rounded outwards (a
@@ -230,21 +236,53 @@ class CellGrid {
         }
     }
 
+    /// Pass 2: writes the entries. Pieces are visited in the order of the cell of their lower
+    /// corner (a counting sort of the piece indices), so that the writes into the cells'
+    /// contiguous ranges stream instead of scattering; a copy's box is rounded once per distinct
+    /// image shift (most pieces have a single one).
     void fill_entries() {
         const Vec3<double>& len = m_cell.lengths();
+        const std::size_t n_cells = m_start.size() - 1;
+        // Counting sort of the pieces by the (wrapped) cell of their lower corner.
+        m_order_start.assign(n_cells + 1, 0);
+        m_first_cell.resize(m_pieces.size());
         for (std::size_t i = 0; i < m_pieces.size(); ++i) {
+            const auto& r = m_ranges[i];
+            const auto wrap = [](int u, int n) { return u - floor_div(u, n) * n; };
+            const std::size_t first =
+                static_cast<std::size_t>(wrap(r[0], m_dims[0]))
+                + static_cast<std::size_t>(m_dims[0])
+                      * (static_cast<std::size_t>(wrap(r[1], m_dims[1]))
+                         + static_cast<std::size_t>(m_dims[1])
+                               * static_cast<std::size_t>(wrap(r[2], m_dims[2])));
+            m_first_cell[i] = first;
+            ++m_order_start[first + 1];
+        }
+        for (std::size_t c = 0; c < n_cells; ++c) {
+            m_order_start[c + 1] += m_order_start[c];
+        }
+        m_order.resize(m_pieces.size());
+        for (std::size_t i = 0; i < m_pieces.size(); ++i) {
+            m_order[m_order_start[m_first_cell[i]]++] = static_cast<std::int32_t>(i);
+        }
+        for (const std::int32_t pi : m_order) {
+            const auto i = static_cast<std::size_t>(pi);
             const auto& box = m_pieces[i].box;
             const auto& r = m_ranges[i];
             Entry e{};
-            e.piece = static_cast<std::int32_t>(i);
+            e.piece = pi;
+            std::array<int, 3> last_w{std::numeric_limits<int>::min(), 0, 0};
             for_each_cell(
                 i, [&](std::size_t c, const std::array<int, 3>& u, const std::array<int, 3>& w) {
-                    for (int a = 0; a < 3; ++a) {
-                        const auto ua = static_cast<std::size_t>(a);
-                        const double t = w[ua] * len[a];
-                        e.lo[a] = round_down(box.lo[a] - t);
-                        e.hi[a] = round_up(box.hi[a] - t);
-                        e.w[a] = static_cast<std::int16_t>(w[ua]);
+                    if (w != last_w) {
+                        for (int a = 0; a < 3; ++a) {
+                            const auto ua = static_cast<std::size_t>(a);
+                            const double t = w[ua] * len[a];
+                            e.lo[a] = round_down(box.lo[a] - t);
+                            e.hi[a] = round_up(box.hi[a] - t);
+                            e.w[a] = static_cast<std::int16_t>(w[ua]);
+                        }
+                        last_w = w;
                     }
                     e.mask = static_cast<std::uint8_t>(
                         (u[0] == r[0] ? 1 : 0) | (u[1] == r[1] ? 2 : 0) | (u[2] == r[2] ? 4 : 0));
@@ -265,6 +303,9 @@ class CellGrid {
     std::vector<std::size_t> m_start;
     std::vector<std::size_t> m_count;
     std::vector<std::array<int, 6>> m_ranges;
+    std::vector<std::size_t> m_order_start;
+    std::vector<std::size_t> m_first_cell;
+    std::vector<std::int32_t> m_order;
 };
 
 static_assert(BroadPhase<CellGrid>);

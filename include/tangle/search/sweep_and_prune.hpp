@@ -60,6 +60,11 @@ class SweepAndPrune {
         }
     }
 
+    /// Bytes held by the sorted copies (capacity).
+    std::size_t memory_bytes() const noexcept {
+        return m_copies.capacity() * sizeof(detail::ImageCopy);
+    }
+
   private:
     std::span<const Piece> m_pieces;
     geometry::PeriodicCell m_cell;
