@@ -177,17 +177,13 @@ class CellGrid {
 
     static int floor_div(int a, int b) noexcept { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
+    // Single-precision bounds that are never inside the double-precision box: the conversion
+    // error is below 2^-24 |x|, the shift by 2^-22 |x| (plus a denormal floor) dominates it.
     static float round_down(double x) noexcept {
-        const auto f = static_cast<float>(x);
-        return static_cast<double>(f) > x
-                   ? std::nextafter(f, -std::numeric_limits<float>::infinity())
-                   : f;
+        return static_cast<float>(x - std::abs(x) * 0x1p-22 - 0x1p-126);
     }
     static float round_up(double x) noexcept {
-        const auto f = static_cast<float>(x);
-        return static_cast<double>(f) < x
-                   ? std::nextafter(f, std::numeric_limits<float>::infinity())
-                   : f;
+        return static_cast<float>(x + std::abs(x) * 0x1p-22 + 0x1p-126);
     }
 
     /// Unwrapped cell range [c0, c1] of every piece along every axis (pass 1 of the build).
@@ -216,22 +212,39 @@ class CellGrid {
         const int ny = m_dims[1];
         const int nz = m_dims[2];
         const auto& r = m_ranges[i];
+        // Wrapped index and shift advance incrementally (no division in the loops).
+        int wz = floor_div(r[2], nz);
+        int cz = r[2] - wz * nz;
+        const int wy0 = floor_div(r[1], ny);
+        const int cy0 = r[1] - wy0 * ny;
+        const int wx0 = floor_div(r[0], nx);
+        const int cx0 = r[0] - wx0 * nx;
         for (int uz = r[2]; uz <= r[5]; ++uz) {
-            const int wz = floor_div(uz, nz);
-            const int cz = uz - wz * nz;
+            int wy = wy0;
+            int cy = cy0;
             for (int uy = r[1]; uy <= r[4]; ++uy) {
-                const int wy = floor_div(uy, ny);
-                const int cy = uy - wy * ny;
                 const std::size_t row =
                     static_cast<std::size_t>(nx)
                     * (static_cast<std::size_t>(cy)
                        + static_cast<std::size_t>(ny) * static_cast<std::size_t>(cz));
+                int wx = wx0;
+                int cx = cx0;
                 for (int ux = r[0]; ux <= r[3]; ++ux) {
-                    const int wx = floor_div(ux, nx);
-                    const int cx = ux - wx * nx;
                     f(row + static_cast<std::size_t>(cx), std::array<int, 3>{ux, uy, uz},
                       std::array<int, 3>{wx, wy, wz});
+                    if (++cx == nx) {
+                        cx = 0;
+                        ++wx;
+                    }
                 }
+                if (++cy == ny) {
+                    cy = 0;
+                    ++wy;
+                }
+            }
+            if (++cz == nz) {
+                cz = 0;
+                ++wz;
             }
         }
     }
