@@ -1,5 +1,5 @@
-// Builds against the installed headers and checks one physical number: the axial stiffness
-// of a single quadratic element.
+// Builds against the installed headers. Runs the README's usage example (a cantilever under a
+// tip load) and checks it against P L^3 / (3 E I).
 #include <tangle/tangle.hpp>
 
 #include <cmath>
@@ -8,22 +8,28 @@
 
 int main() {
     using namespace tangle;
-    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
-    auto f = beam::make_straight_fibre<beam::QuadraticBeam>(
-        Vec3<double>::Zero(), Vec3<double>(1, 0, 0), 1, 0.1, mat);
-    const auto& e = f.element(0);
-    // Uniform stretch eps of the centre line with the Poisson contraction of the sections:
-    // energy = E A L eps_GL^2 / 2 with the Green-Lagrange axial strain.
-    const double eps = 1e-4;
-    beam::QuadraticBeam::NodalVector q = e.reference();
-    for (int k = 0; k < 3; ++k) {
-        q[9 * k] *= 1 + eps;
-        q.segment<3>(9 * k + 3) *= 1 - 0.3 * eps;
-        q.segment<3>(9 * k + 6) *= 1 - 0.3 * eps;
-    }
-    const double gl = eps + eps * eps / 2;
-    const double expected = 0.5 * std::numbers::pi * 0.01 * gl * gl;
-    const double ratio = e.energy(q) / expected;
-    std::printf("tangle consumer: axial energy ratio %.6f\n", ratio);
-    return std::abs(ratio - 1) < 1e-3 ? 0 : 1;
+    // --- the README example, verbatim ---
+    const beam::TwoLawKirchhoff<double> steel(2.1e5, 0.3);
+    auto fibre = beam::make_straight_fibre<beam::QuadraticBeam>(
+        Vec3<double>::Zero(), Vec3<double>(1, 0, 0), 20, 0.01, steel);
+    assembly::ElasticFibres<beam::QuadraticBeam> fibres({fibre});
+    assembly::DofMap dofs(fibres.dofs());
+    bc::clamp(dofs, fibres, fibres.reference(), 0, 0);
+    bc::NodalLoads loads;
+    loads.add(fibres.dof(0, 40, bc::y), 1e-4);
+    assembly::Model model(dofs, fibres.reference(), fibres, loads);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Ldlt> lin;
+    auto report = solver::solve_incremental(
+        model, q, 0.0, lin, {}, {}, [](const solver::IncrementRecord& r, const Vector&) {
+            std::printf("increment %d: lambda %.2f, %d Newton iterations\n", r.index, r.lambda,
+                        r.iterations);
+        });
+    // --- end of the example ---
+    Vector full;
+    model.expand(q, 1.0, full);
+    const double ei = 2.1e5 * std::numbers::pi * std::pow(0.01, 4) / 4;
+    const double ratio = full[fibres.dof(0, 40, bc::y)] / (1e-4 / (3 * ei));
+    std::printf("tangle consumer: tip deflection / (P L^3 / 3EI) = %.5f\n", ratio);
+    return report.completed && std::abs(ratio - 1) < 0.01 ? 0 : 1;
 }
