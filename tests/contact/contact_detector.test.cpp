@@ -156,6 +156,7 @@ TEST_CASE("ContactDetector: a helix wound round a straight fibre") {
     REQUIRE(!res.zones.empty());
     double covered = 0;
     for (const auto& z : res.zones) {
+        CHECK(z.fibre_l != z.fibre_m); // turns 0.1 apart: no self-contact of the helix
         covered += z.b_m - z.a_m;
     }
     CHECK(covered > 0.9 * fibres.fibre(1).length());
@@ -214,6 +215,60 @@ TEST_CASE("ContactDetector: far-apart fibres give no zone") {
     CHECK(res.zones.empty());
     CHECK(res.elements.empty());
     CHECK_THROWS_AS(ContactDetector<search::BruteForce>(DetectionSettings{-1.0}), InvalidArgument);
+}
+
+TEST_SUITE_END();
+
+TEST_SUITE_BEGIN("contact");
+
+TEST_CASE("ContactDetector: normals keep their orientation between iterations") {
+    // Fibre l starts above m, then is pushed through it: the centres pass each other.
+    auto make = [](double dz) {
+        return assembly::ElasticFibres<Beam>(
+            {straight({-0.5, 0, dz}, {0.5, 0, dz}, 20),
+             straight(-0.5 * dir(30), 0.5 * dir(30), 20)});
+    };
+    auto before = make(0.6 * r);
+    auto after = make(-0.5 * r);
+    ContactDetector<search::CellGrid> det;
+    const Detection d0 = det.detect(before, before.reference(), geometry::PeriodicCell::open());
+    CHECK(deepest(d0).normal.z() > 0.99);
+    const Detection d1 = det.detect(after, after.reference(), geometry::PeriodicCell::open());
+    // Same orientation (from m up to l): l is now 0.5 r below, the penetration is 2r + 0.5r.
+    CHECK(deepest(d1).normal.z() > 0.99);
+    CHECK(deepest(d1).penetration == doctest::Approx(2.5 * r).epsilon(1e-9));
+    // A fresh detector, with no history, sees l below m and orients the normal downwards.
+    ContactDetector<search::CellGrid> fresh;
+    const Detection d2 = fresh.detect(after, after.reference(), geometry::PeriodicCell::open());
+    CHECK(deepest(d2).normal.z() < -0.99);
+    CHECK(deepest(d2).penetration == doctest::Approx(1.5 * r).epsilon(1e-9));
+}
+
+TEST_CASE("ContactDetector: the Verlet skin reuses the broad phase for small motions") {
+    auto fibres = assembly::ElasticFibres<Beam>(
+        {straight({-0.5, 0, 0.7 * r}, {0.5, 0, 0.7 * r}, 20),
+         straight(-0.5 * dir(60), 0.5 * dir(60), 20)});
+    ContactDetector<search::CellGrid> det;
+    Vector q = fibres.reference();
+    det.detect(fibres, q, geometry::PeriodicCell::open());
+    CHECK(det.broad_phase_rebuilds() == 1);
+    for (int step = 1; step <= 4; ++step) {
+        // Lower fibre l by 0.05 r per step (within the skin of 0.5 r: half is 0.25 r).
+        for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+            q[fibres.dof(0, n, 2)] -= 0.05 * r;
+        }
+        const Detection d = det.detect(fibres, q, geometry::PeriodicCell::open());
+        ContactDetector<search::CellGrid> fresh;
+        const Detection e = fresh.detect(fibres, q, geometry::PeriodicCell::open());
+        REQUIRE(d.elements.size() == e.elements.size());
+        CHECK(deepest(d).penetration == doctest::Approx(deepest(e).penetration));
+    }
+    CHECK(det.broad_phase_rebuilds() == 1);
+    for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+        q[fibres.dof(0, n, 2)] -= 0.2 * r; // beyond the skin: rebuild
+    }
+    det.detect(fibres, q, geometry::PeriodicCell::open());
+    CHECK(det.broad_phase_rebuilds() == 2);
 }
 
 TEST_SUITE_END();

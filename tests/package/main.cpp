@@ -22,8 +22,9 @@ int main() {
     solver::Factorization<solver::Ldlt> lin;
     auto report = solver::solve_incremental(
         model, q, 0.0, lin, {}, {}, [](const solver::IncrementRecord& r, const Vector&) {
-            std::printf("increment %d: lambda %.2f, %d Newton iterations\n", r.index, r.lambda,
-                        r.iterations);
+            std::printf(
+                "increment %d: lambda %.2f, %d Newton iterations\n", r.index, r.lambda,
+                r.iterations);
         });
     // --- end of the example ---
     Vector full;

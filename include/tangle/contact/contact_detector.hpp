@@ -10,10 +10,12 @@
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
 #include <tangle/search/concepts.hpp>
+#include <tangle/search/verlet_list.hpp>
 
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <tuple>
@@ -36,6 +38,13 @@ struct DetectionSettings {
     double crossing_angle_deg = 3.0;
     /// Parts of one fibre closer than this arc length (in radii) are never paired.
     double self_exclusion_radii = 10.0;
+    /// Verlet skin of the broad phase (in radii): the candidate pairs are reused while no
+    /// element box has moved by more than half of it (0: a new search at every detection).
+    double skin = 0.5;
+    /// Orient each new normal like the nearest normal of the previous detection on the same
+    /// fibre pair (within two contact steps of material abscissa), so that no normal flips
+    /// between iterations, even when the rule switches or the centres pass each other.
+    bool keep_orientation = true;
 };
 
 /// A proximity zone PZ = ([a_l, b_l] on fibre l, [a_m, b_m] on fibre m), fibre m seen through
@@ -116,6 +125,7 @@ class ContactDetector {
             s.samples_per_element >= 1, "DetectionSettings: samples per element",
             s.samples_per_element, ">= 1");
         require(s.step_fraction > 0, "DetectionSettings: step fraction", s.step_fraction, "> 0");
+        require(s.skin >= 0, "DetectionSettings: skin (radii)", s.skin, ">= 0");
         require(
             s.crossing_angle_deg >= 0 && s.crossing_angle_deg < 90,
             "DetectionSettings: crossing angle (degrees)", s.crossing_angle_deg, "in [0, 90)");
@@ -146,13 +156,15 @@ class ContactDetector {
         }
         search::SearchSettings ss;
         ss.exclusion_length = m_settings.self_exclusion_radii * rmax;
-        m_broad.build(m_pieces, cell, ss);
-        m_pairs.clear();
-        m_broad.find_pairs(m_pairs);
-        out.candidate_pairs = m_pairs.size();
+        if (m_verlet.margin() != m_settings.skin * rmax) {
+            m_verlet = search::VerletList<Broad>(m_settings.skin * rmax);
+        }
+        m_verlet.update(m_pieces, cell, ss);
+        const auto& pairs = m_verlet.pairs();
+        out.candidate_pairs = pairs.size();
         // Group candidate element pairs by (fibre l <= fibre m, image).
         m_groups.clear();
-        for (const auto& p : m_pairs) {
+        for (const auto& p : pairs) {
             auto [fa, ea] = m_piece_element[static_cast<std::size_t>(p.a)];
             auto [fb, eb] = m_piece_element[static_cast<std::size_t>(p.b)];
             geometry::Shift s = p.shift;
@@ -178,8 +190,23 @@ class ContactDetector {
             process_group(fibres, q, cell, g0, g1, out);
             g0 = g1;
         }
+        if (m_settings.keep_orientation) {
+            m_previous = out;
+            m_previous_index.clear();
+            for (std::size_t z = 0; z < m_previous.zones.size(); ++z) {
+                const auto& pz = m_previous.zones[z];
+                m_previous_index.push_back({pz.fibre_l, pz.fibre_m, pz.shift, z});
+            }
+            std::sort(m_previous_index.begin(), m_previous_index.end());
+        }
         return out;
     }
+
+    /// Forgets the normals of the previous detection (a new, unrelated configuration).
+    void reset_history() noexcept { m_previous = Detection{}; }
+
+    /// Number of broad-phase rebuilds so far (the Verlet skin saves the others).
+    std::size_t broad_phase_rebuilds() const noexcept { return m_verlet.rebuilds(); }
 
   private:
     struct GroupEntry {
@@ -219,6 +246,7 @@ class ContactDetector {
         const CentrelineView<Element>& to,
         const std::vector<std::pair<double, double>>& to_ranges,
         double threshold,
+        double self_exclusion,
         std::vector<Interval2>& zones) const {
         for (const auto& [ra, rb] : from_ranges) {
             const int n_el =
@@ -232,12 +260,25 @@ class ContactDetector {
                 const Vec3<double> p = from.position(s);
                 double best = std::numeric_limits<double>::infinity();
                 double best_t = 0;
-                for (const auto& [ta, tb] : to_ranges) {
-                    const double t = to.closest_abscissa(p, ta, tb);
-                    const double d = (to.position(t) - p).norm();
-                    if (d < best) {
-                        best = d;
-                        best_t = t;
+                for (const auto& [ra_to, rb_to] : to_ranges) {
+                    // Self-contact: never project a sample onto its own neighbourhood.
+                    std::array<std::pair<double, double>, 2> parts{
+                        std::pair{ra_to, rb_to}, std::pair{1.0, 0.0}};
+                    if (self_exclusion > 0) {
+                        parts = {
+                            std::pair{ra_to, std::min(rb_to, s - self_exclusion)},
+                            std::pair{std::max(ra_to, s + self_exclusion), rb_to}};
+                    }
+                    for (const auto& [ta, tb] : parts) {
+                        if (!(ta <= tb)) {
+                            continue;
+                        }
+                        const double t = to.closest_abscissa(p, ta, tb);
+                        const double d = (to.position(t) - p).norm();
+                        if (d < best) {
+                            best = d;
+                            best_t = t;
+                        }
                     }
                 }
                 const bool close = best < threshold;
@@ -283,8 +324,11 @@ class ContactDetector {
         const double threshold = (vl.radius() + vm.radius()) * (1 + m_settings.margin);
         std::vector<Interval2> from_l;
         std::vector<Interval2> from_m;
-        sample_zones(vl, rl, vm, rm, threshold, from_l);
-        sample_zones(vm, rm, vl, rl, threshold, from_m);
+        const bool self = g.fl == g.fm && g.shift == geometry::Shift{0, 0, 0};
+        const double rmax = std::max(vl.radius(), vm.radius());
+        const double excl = self ? m_settings.self_exclusion_radii * rmax : 0.0;
+        sample_zones(vl, rl, vm, rm, threshold, excl, from_l);
+        sample_zones(vm, rm, vl, rl, threshold, excl, from_m);
         // Both sides as (l interval, m interval), then merge overlapping ones: the union does not
         // depend on which fibre is l.
         std::vector<Interval2> all = from_l;
@@ -293,22 +337,28 @@ class ContactDetector {
         }
         std::sort(
             all.begin(), all.end(), [](const auto& x, const auto& y) { return x.a_l < y.a_l; });
-        std::vector<Interval2> merged;
+        // Merge zones that overlap on both fibres, until no two do (transitive closure).
+        std::vector<Interval2> merged = all;
         const double tol = 1e-12 * (1 + vl.length() + vm.length());
-        for (const auto& z : all) {
-            bool done = false;
-            for (auto& m : merged) {
-                if (z.a_l <= m.b_l + tol && m.a_l <= z.b_l + tol && z.a_m <= m.b_m + tol
-                    && m.a_m <= z.b_m + tol) {
-                    m = {
-                        std::min(m.a_l, z.a_l), std::max(m.b_l, z.b_l), std::min(m.a_m, z.a_m),
-                        std::max(m.b_m, z.b_m)};
-                    done = true;
-                    break;
+        auto overlap = [tol](const Interval2& x, const Interval2& y) {
+            return x.a_l <= y.b_l + tol && y.a_l <= x.b_l + tol && x.a_m <= y.b_m + tol
+                   && y.a_m <= x.b_m + tol;
+        };
+        for (bool changed = true; changed;) {
+            changed = false;
+            for (std::size_t i = 0; i < merged.size() && !changed; ++i) {
+                for (std::size_t j = i + 1; j < merged.size(); ++j) {
+                    if (overlap(merged[i], merged[j])) {
+                        const Interval2 y = merged[j];
+                        Interval2& x = merged[i];
+                        x = {
+                            std::min(x.a_l, y.a_l), std::max(x.b_l, y.b_l), std::min(x.a_m, y.a_m),
+                            std::max(x.b_m, y.b_m)};
+                        merged.erase(merged.begin() + static_cast<std::ptrdiff_t>(j));
+                        changed = true;
+                        break;
+                    }
                 }
-            }
-            if (!done) {
-                merged.push_back(z);
             }
         }
         double h_min = std::numeric_limits<double>::infinity();
@@ -396,20 +446,53 @@ class ContactDetector {
 
     /// Section coordinates of the outline point of a section in direction d (|xi| = r): the
     /// ray x0 + lambda d meets the deformed outline {x0 + G xi, |xi| = r} where G xi // d.
-    static Eigen::Vector2d outline_point(const SectionState& st, double r, const Vec3<double>& d) {
+    static Eigen::Vector2d outline_point(
+        const SectionState& st, double r, const Vec3<double>& d, const Vec3<double>& normal) {
         Eigen::Matrix<double, 3, 2> gm;
         gm.col(0) = st.g1;
         gm.col(1) = st.g2;
-        const Eigen::Matrix2d gtg = gm.transpose() * gm;
-        const Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
-        const double n = w.norm();
-        if (!(n > 0) || !w.allFinite()) {
+        const double area = st.g1.cross(st.g2).norm();
+        if (!(area > 1e-8 * st.g1.norm() * st.g2.norm())) {
             throw InvalidArgument(tangle::detail::concat(
                 "contact detection: section vectors |g1| = ", st.g1.norm(),
-                ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", st.g1.cross(st.g2).norm(),
+                ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", area,
                 ": expected a non-degenerate section (independent g1, g2)"));
         }
-        return r * w / n;
+        const Eigen::Matrix2d gtg = gm.transpose() * gm;
+        Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
+        // The centre direction lies along the fibre (sections cut at a fibre end, or centres
+        // on top of each other): fall back on the side given by the normal.
+        if (!(w.norm() * std::sqrt(gtg.trace()) > 1e-6 * d.norm())) {
+            w = gtg.ldlt().solve(
+                gm.transpose() * (d.dot(normal) > 0 ? normal : Vec3<double>(-normal)));
+        }
+        return r * w / w.norm();
+    }
+
+    /// Normal of the nearest element of the previous detection on the same fibres and image
+    /// (material abscissae within four contact steps), or nullptr.
+    const Vec3<double>*
+    previous_normal(const ProximityZone& z, double s_l, double s_m, double weight) const {
+        if (!m_settings.keep_orientation || m_previous.elements.empty()) {
+            return nullptr;
+        }
+        const ZoneKey lo{z.fibre_l, z.fibre_m, z.shift, 0};
+        const ZoneKey hi{z.fibre_l, z.fibre_m, z.shift, std::numeric_limits<std::size_t>::max()};
+        double best = std::numeric_limits<double>::infinity();
+        const ContactElement* match = nullptr;
+        for (auto it = std::lower_bound(m_previous_index.begin(), m_previous_index.end(), lo);
+             it != m_previous_index.end() && !(hi < *it); ++it) {
+            const auto& zp = m_previous.zones[std::get<3>(*it)];
+            for (int i = zp.first_element; i < zp.first_element + zp.n_elements; ++i) {
+                const auto& p = m_previous.elements[static_cast<std::size_t>(i)];
+                const double dist = std::abs(p.s_l - s_l) + std::abs(p.s_m - s_m);
+                if (dist < best) {
+                    best = dist;
+                    match = &p;
+                }
+            }
+        }
+        return (match != nullptr && best <= 4 * weight + 1e-300) ? &match->normal : nullptr;
     }
 
     template<class Element>
@@ -463,11 +546,7 @@ class ContactDetector {
             ce.zeta_l = l.zeta;
             ce.element_m = m.element;
             ce.zeta_m = m.zeta;
-            const Vec3<double> d = m.x0 - l.x0;
-            ce.xi_l = outline_point(l, vl.radius(), d);
-            ce.xi_m = outline_point(m, vm.radius(), -d);
-            ce.x_l = l.x0 + ce.xi_l[0] * l.g1 + ce.xi_l[1] * l.g2;
-            ce.x_m = m.x0 + ce.xi_m[0] * m.g1 + ce.xi_m[1] * m.g2;
+            Vec3<double> d = m.x0 - l.x0;
             const Vec3<double> cross = l.dx0.normalized().cross(m.dx0.normalized());
             if (cross.norm() >= sin_switch && cross.norm() > 0) {
                 ce.normal = cross.normalized();
@@ -479,19 +558,36 @@ class ContactDetector {
                 ce.normal = (-d).normalized();
                 ce.rule = NormalRule::centres;
             }
+            ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
+            // Orientation memory: the normal of the nearest element of the previous detection.
+            if (const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight)) {
+                if (ce.normal.dot(*prev) < 0) {
+                    ce.normal = -ce.normal;
+                }
+            }
+            // Particles facing each other along the normal's side: when the centres have passed
+            // each other (m on the + side of l), the centre direction is reflected.
+            if (d.dot(ce.normal) > 0) {
+                d -= 2 * d.dot(ce.normal) * ce.normal;
+            }
+            ce.xi_l = outline_point(l, vl.radius(), d, ce.normal);
+            ce.xi_m = outline_point(m, vm.radius(), -d, ce.normal);
+            ce.x_l = l.x0 + ce.xi_l[0] * l.g1 + ce.xi_l[1] * l.g2;
+            ce.x_m = m.x0 + ce.xi_m[0] * m.g1 + ce.xi_m[1] * m.g2;
             ce.gap = (ce.x_l - ce.x_m).dot(ce.normal);
             ce.penetration = std::max(0.0, -ce.gap);
-            ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
             out.elements.push_back(ce);
         }
         pz.n_elements = k + 1;
     }
 
     DetectionSettings m_settings;
-    Broad m_broad;
+    search::VerletList<Broad> m_verlet;
+    using ZoneKey = std::tuple<std::size_t, std::size_t, geometry::Shift, std::size_t>;
+    Detection m_previous;
+    std::vector<ZoneKey> m_previous_index;
     std::vector<search::Piece> m_pieces;
     std::vector<std::pair<std::size_t, int>> m_piece_element;
-    std::vector<search::CandidatePair> m_pairs;
     std::vector<GroupEntry> m_groups;
 };
 

@@ -57,6 +57,11 @@ class VerletList {
         if (m_reference.empty() || pieces.size() != m_reference.size()) {
             return true;
         }
+        for (int a = 0; a < 3; ++a) {
+            if (cell.periodic(a) != m_cell.periodic(a)) {
+                return true;
+            }
+        }
         const double limit = 0.5 * m_margin;
         double moved = (cell.lengths() - m_cell.lengths()).cwiseAbs().maxCoeff()
                        + (cell.origin() - m_cell.origin()).cwiseAbs().maxCoeff();
