@@ -168,20 +168,9 @@ std::size_t cgal_pairs(
     }
     out.clear();
     auto callback = [&](const CgalBox& x, const CgalBox& y) {
-        const auto& cp = copies[static_cast<std::size_t>(x.info())];
-        const auto& cq = copies[static_cast<std::size_t>(y.info())];
-        if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece) {
-            return;
-        }
-        const Piece& a = c.soup.pieces[static_cast<std::size_t>(cp.piece)];
-        const Piece& b = c.soup.pieces[static_cast<std::size_t>(cq.piece)];
-        if (excluded(a, b, c.settings)) {
-            return;
-        }
-        const geometry::Shift s{cp.w[0] - cq.w[0], cp.w[1] - cq.w[1], cp.w[2] - cq.w[2]};
-        if (search::detail::overlaps(a, b, c.soup.cell, s)) {
-            search::detail::emit(out, cp.piece, cq.piece, s);
-        }
+        search::detail::test_copy_pair(
+            copies[static_cast<std::size_t>(x.info())], copies[static_cast<std::size_t>(y.info())],
+            c.soup.pieces, c.soup.cell, c.settings, out);
     };
     CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), callback, cutoff);
     return out.size();

@@ -88,18 +88,8 @@ class Bvh {
         const detail::ImageCopy& cp,
         const detail::ImageCopy& cq,
         std::vector<CandidatePair>& out) const {
-        if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece
-            || !geometry::Aabb::overlap(cp.box, cq.box)) {
-            return;
-        }
-        const Piece& a = m_pieces[static_cast<std::size_t>(cp.piece)];
-        const Piece& b = m_pieces[static_cast<std::size_t>(cq.piece)];
-        if (excluded(a, b, m_settings)) {
-            return;
-        }
-        const geometry::Shift s{cp.w[0] - cq.w[0], cp.w[1] - cq.w[1], cp.w[2] - cq.w[2]};
-        if (detail::overlaps(a, b, m_cell, s)) {
-            detail::emit(out, cp.piece, cq.piece, s);
+        if (geometry::Aabb::overlap(cp.box, cq.box)) {
+            detail::test_copy_pair(cp, cq, m_pieces, m_cell, m_settings, out);
         }
     }
 

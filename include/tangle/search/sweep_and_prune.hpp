@@ -40,22 +40,11 @@ class SweepAndPrune {
             const auto& cp = m_copies[p];
             for (std::size_t q = p + 1; q < n && m_copies[q].box.lo.x() <= cp.box.hi.x(); ++q) {
                 const auto& cq = m_copies[q];
-                if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece) {
-                    continue;
-                }
                 if (cq.box.lo.y() > cp.box.hi.y() || cp.box.lo.y() > cq.box.hi.y()
                     || cq.box.lo.z() > cp.box.hi.z() || cp.box.lo.z() > cq.box.hi.z()) {
                     continue;
                 }
-                const Piece& a = m_pieces[static_cast<std::size_t>(cp.piece)];
-                const Piece& b = m_pieces[static_cast<std::size_t>(cq.piece)];
-                if (excluded(a, b, m_settings)) {
-                    continue;
-                }
-                const geometry::Shift s{cp.w[0] - cq.w[0], cp.w[1] - cq.w[1], cp.w[2] - cq.w[2]};
-                if (detail::overlaps(a, b, m_cell, s)) {
-                    detail::emit(out, cp.piece, cq.piece, s);
-                }
+                detail::test_copy_pair(cp, cq, m_pieces, m_cell, m_settings, out);
             }
         }
     }

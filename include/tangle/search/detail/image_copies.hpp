@@ -5,6 +5,7 @@
 
 #include <tangle/geometry/aabb.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/search/concepts.hpp>
 #include <tangle/search/piece.hpp>
 
 #include <array>
@@ -61,6 +62,30 @@ inline void make_image_copies(
                 }
             }
         }
+    }
+}
+
+/// The decision on two copies whose boxes overlap: canonical representative (lower corner of
+/// the intersection in the primary cell), distinct pieces, not chain neighbours, exact overlap
+/// under the image shift; appends the pair if all hold.
+inline void test_copy_pair(
+    const ImageCopy& cp,
+    const ImageCopy& cq,
+    std::span<const Piece> pieces,
+    const geometry::PeriodicCell& cell,
+    const SearchSettings& settings,
+    std::vector<CandidatePair>& out) {
+    if ((cp.inside | cq.inside) != 7 || cp.piece == cq.piece) {
+        return;
+    }
+    const Piece& a = pieces[static_cast<std::size_t>(cp.piece)];
+    const Piece& b = pieces[static_cast<std::size_t>(cq.piece)];
+    if (excluded(a, b, settings)) {
+        return;
+    }
+    const geometry::Shift s{cp.w[0] - cq.w[0], cp.w[1] - cq.w[1], cp.w[2] - cq.w[2]};
+    if (overlaps(a, b, cell, s)) {
+        emit(out, cp.piece, cq.piece, s);
     }
 }
 
