@@ -13,7 +13,7 @@ namespace tangle::search {
 /// Tests every pair of pieces under every image shift for which their boxes can meet
 /// (computed per axis from the box bounds, so pieces anywhere in space and pieces longer than
 /// the cell are handled). The reference the other models are tested against.
-class BruteForce {
+class BruteForce : detail::SearchInput {
   public:
     static constexpr std::string_view name = "BruteForce";
 
@@ -21,10 +21,7 @@ class BruteForce {
         std::span<const Piece> pieces,
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
-        detail::check_pieces(pieces);
-        m_pieces = pieces;
-        m_cell = cell;
-        m_settings = settings;
+        store(pieces, cell, settings);
     }
 
     void find_pairs(std::vector<CandidatePair>& out) const {
@@ -64,9 +61,6 @@ class BruteForce {
     }
 
   private:
-    std::span<const Piece> m_pieces;
-    geometry::PeriodicCell m_cell;
-    SearchSettings m_settings;
 };
 
 static_assert(BroadPhase<BruteForce>);

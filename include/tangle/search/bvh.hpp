@@ -18,7 +18,7 @@ namespace tangle::search {
 /// their centres, leaves of at most 4 copies. find_pairs() queries every copy against the tree
 /// and keeps partners of higher index (each pair once). O(N log N) build and query; robust
 /// to very uneven densities where a uniform grid is not.
-class Bvh {
+class Bvh : detail::SearchInput {
   public:
     static constexpr std::string_view name = "Bvh";
 
@@ -26,10 +26,7 @@ class Bvh {
         std::span<const Piece> pieces,
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
-        detail::check_pieces(pieces);
-        m_pieces = pieces;
-        m_cell = cell;
-        m_settings = settings;
+        store(pieces, cell, settings);
         detail::make_image_copies(pieces, cell, m_copies);
         m_nodes.clear();
         if (m_copies.empty()) {
@@ -122,9 +119,6 @@ class Bvh {
         m_nodes[static_cast<std::size_t>(slot)].left = left;
     }
 
-    std::span<const Piece> m_pieces;
-    geometry::PeriodicCell m_cell;
-    SearchSettings m_settings;
     std::vector<detail::ImageCopy> m_copies;
     std::vector<Node> m_nodes;
     std::vector<std::int32_t> m_stack;

@@ -32,7 +32,7 @@ struct CellGridSettings {
 /// box_j + (w_i - w_j) L. The pair is kept only in the cell where one of the two copies starts
 /// along every axis (the cell of the intersection's lower corner): an exact integer test. Buffers
 /// persist across builds; find_pairs() allocates nothing once the output vector has grown.
-class CellGrid {
+class CellGrid : detail::SearchInput {
   public:
     static constexpr std::string_view name = "CellGrid";
 
@@ -43,10 +43,7 @@ class CellGrid {
         std::span<const Piece> pieces,
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
-        detail::check_pieces(pieces);
-        m_pieces = pieces;
-        m_cell = cell;
-        m_settings = settings;
+        store(pieces, cell, settings);
         const std::size_t n = pieces.size();
         m_entries.clear();
         m_start.assign(1, 0);
@@ -305,9 +302,6 @@ class CellGrid {
     }
 
     CellGridSettings m_grid_settings;
-    std::span<const Piece> m_pieces;
-    geometry::PeriodicCell m_cell;
-    SearchSettings m_settings;
     std::array<int, 3> m_dims{1, 1, 1};
     Vec3<double> m_origin = Vec3<double>::Zero();
     Vec3<double> m_span = Vec3<double>::Ones();

@@ -48,6 +48,25 @@ inline void check_pieces(std::span<const Piece> pieces) {
     }
 }
 
+/// The input every model keeps between build() and find_pairs(): checked pieces (by
+/// reference), the cell and the settings. Models derive from it.
+class SearchInput {
+  protected:
+    void store(
+        std::span<const Piece> pieces,
+        const geometry::PeriodicCell& cell,
+        const SearchSettings& settings) {
+        check_pieces(pieces);
+        m_pieces = pieces;
+        m_cell = cell;
+        m_settings = settings;
+    }
+
+    std::span<const Piece> m_pieces;
+    geometry::PeriodicCell m_cell;
+    SearchSettings m_settings;
+};
+
 /// Range of image shifts k along one axis for which [alo, ahi] meets [blo, bhi] + k L.
 inline void
 shift_range(double alo, double ahi, double blo, double bhi, double length, int& k0, int& k1) {

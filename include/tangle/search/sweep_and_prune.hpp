@@ -16,7 +16,7 @@ namespace tangle::search {
 /// below its upper x are tested. O(N log N + N k) with k the number of copies overlapping in x,
 /// which grows like N^(2/3) at fixed density: good for small problems, and an independent
 /// second model for the tests.
-class SweepAndPrune {
+class SweepAndPrune : detail::SearchInput {
   public:
     static constexpr std::string_view name = "SweepAndPrune";
 
@@ -24,10 +24,7 @@ class SweepAndPrune {
         std::span<const Piece> pieces,
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
-        detail::check_pieces(pieces);
-        m_pieces = pieces;
-        m_cell = cell;
-        m_settings = settings;
+        store(pieces, cell, settings);
         detail::make_image_copies(pieces, cell, m_copies);
         std::sort(m_copies.begin(), m_copies.end(), [](const auto& a, const auto& b) {
             return a.box.lo.x() < b.box.lo.x();
@@ -55,9 +52,6 @@ class SweepAndPrune {
     }
 
   private:
-    std::span<const Piece> m_pieces;
-    geometry::PeriodicCell m_cell;
-    SearchSettings m_settings;
     std::vector<detail::ImageCopy> m_copies;
 };
 

@@ -150,7 +150,10 @@ NewtonReport newton_solve(
             ++rep.line_searches;
         }
         q += alpha * du;
-        problem.assemble(q, lambda, true);
+        // Without a line search the full step was already assembled with its tangent.
+        if (opt.line_search) {
+            problem.assemble(q, lambda, true);
+        }
         r = problem.residual();
         rep.residual = r.norm();
         // Energy of the step: |du . r| at the new point, relative to the first step's.
