@@ -6,13 +6,15 @@
 #include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
 
+#include <functional>
 #include <vector>
 
 namespace tangle::assembly {
 
 /// Full DOFs are of three kinds:
 ///  - free: one reduced unknown each;
-///  - fixed: q_i = value_i + lambda rate_i (Dirichlet, lambda the load factor);
+///  - fixed: q_i = value_i + lambda rate_i (Dirichlet, lambda the load factor), or a
+///    prescribed motion q_i = f_i(lambda) for paths that are not straight (fix_motion);
 ///  - tied: q_a = q_b + offset_a + lambda rate_a (a multi-point constraint with unit
 ///    coefficient, as periodic conditions need). Chains of ties are resolved to their root;
 ///    a tie whose root is fixed makes a fixed DOF.
@@ -29,6 +31,7 @@ class DofMap {
         m_master.assign(n, -1);
         m_value.assign(n, 0.0);
         m_rate.assign(n, 0.0);
+        m_motion_id.assign(n, -1);
     }
 
     Index full_size() const noexcept { return static_cast<Index>(m_kind.size()); }
@@ -47,7 +50,19 @@ class DofMap {
         m_kind[ui] = Kind::fixed;
         m_value[ui] = value;
         m_rate[ui] = rate;
+        m_motion_id[ui] = -1;
         m_finalized = false;
+    }
+
+    /// Prescribes q_i = motion(lambda), a path that need not be straight (a section turned
+    /// about an axis, a point moved on a circle). The motion must be finite wherever it is
+    /// evaluated; expand() checks it.
+    void fix_motion(Index i, std::function<double(double)> motion) {
+        check_index(i, "fix_motion");
+        require(static_cast<bool>(motion), "DofMap::fix_motion: motion of DOF", i, "a callable");
+        fix(i, 0.0, 0.0);
+        m_motion_id[static_cast<std::size_t>(i)] = static_cast<int>(m_motions.size());
+        m_motions.push_back(std::move(motion));
     }
 
     /// Updates the value of a fixed DOF (e.g. a face moving by a prescribed law).
@@ -58,6 +73,7 @@ class DofMap {
             "a fixed DOF");
         m_value[static_cast<std::size_t>(i)] = value;
         m_rate[static_cast<std::size_t>(i)] = rate;
+        m_motion_id[static_cast<std::size_t>(i)] = -1;
         m_finalized = false;
     }
 
@@ -87,6 +103,7 @@ class DofMap {
         m_root.assign(n, -1);
         m_root_value.assign(n, 0.0);
         m_root_rate.assign(n, 0.0);
+        m_root_motion.assign(n, -1);
         m_reduced.assign(n, -1);
         m_n_free = 0;
         for (std::size_t i = 0; i < n; ++i) {
@@ -117,6 +134,7 @@ class DofMap {
                 value += m_value[uj];
                 rate += m_rate[uj];
                 m_reduced[i] = -1;
+                m_root_motion[i] = m_motion_id[uj];
             } else {
                 m_reduced[i] = m_reduced[uj];
             }
@@ -154,6 +172,15 @@ class DofMap {
             const Index r = m_reduced[i];
             const double base = r >= 0 ? q_red[r] : 0.0;
             q_full[static_cast<Index>(i)] = base + m_root_value[i] + lambda * m_root_rate[i];
+            if (const int m = m_root_motion[i]; m >= 0) {
+                const double v = m_motions[static_cast<std::size_t>(m)](lambda);
+                if (!std::isfinite(v)) {
+                    throw InvalidArgument(detail::concat(
+                        "DofMap::expand: prescribed motion of DOF ", i, " at lambda = ", lambda,
+                        " = ", v, ": expected a finite number"));
+                }
+                q_full[static_cast<Index>(i)] += v;
+            }
         }
     }
 
@@ -198,6 +225,9 @@ class DofMap {
     mutable std::vector<Index> m_root;
     mutable std::vector<double> m_root_value;
     mutable std::vector<double> m_root_rate;
+    std::vector<int> m_motion_id;
+    std::vector<std::function<double(double)>> m_motions;
+    mutable std::vector<int> m_root_motion;
     mutable std::vector<Index> m_reduced;
     mutable Index m_n_free = 0;
     mutable bool m_finalized = false;

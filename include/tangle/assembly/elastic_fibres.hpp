@@ -10,44 +10,49 @@
 #include <tangle/core/types.hpp>
 
 #include <array>
+#include <memory>
 #include <numeric>
 #include <vector>
 
 namespace tangle::assembly {
 
 /// The fibres of a model. Node n of fibre f is global node first_node(f) + n; its 9 DOFs
-/// (x0, g1, g2) are 9 (first_node(f) + n) + 0..8.
+/// (x0, g1, g2) are 9 (first_node(f) + n) + 0..8. The fibres are immutable and shared between
+/// copies (a contact term keeps a copy of the fibres it watches at no cost).
 template<beam::BeamElement Element>
 class ElasticFibres {
   public:
     using FibreType = beam::Fibre<Element>;
 
-    explicit ElasticFibres(std::vector<FibreType> fibres) : m_fibres(std::move(fibres)) {
-        m_first_node.reserve(m_fibres.size() + 1);
+    explicit ElasticFibres(std::vector<FibreType> fibres) {
+        auto data = std::make_shared<Data>();
+        data->fibres = std::move(fibres);
+        data->first_node.reserve(data->fibres.size() + 1);
         Index n = 0;
-        for (const auto& f : m_fibres) {
-            m_first_node.push_back(n);
+        for (const auto& f : data->fibres) {
+            data->first_node.push_back(n);
             n += f.nodes();
         }
-        m_first_node.push_back(n);
+        data->first_node.push_back(n);
+        m_data = std::move(data);
     }
 
-    std::size_t fibres() const noexcept { return m_fibres.size(); }
-    const FibreType& fibre(std::size_t f) const noexcept { return m_fibres[f]; }
-    Index nodes() const noexcept { return m_first_node.back(); }
+    std::size_t fibres() const noexcept { return m_data->fibres.size(); }
+    const FibreType& fibre(std::size_t f) const noexcept { return m_data->fibres[f]; }
+    Index nodes() const noexcept { return m_data->first_node.back(); }
     Index dofs() const noexcept { return 9 * nodes(); }
-    Index first_node(std::size_t f) const noexcept { return m_first_node[f]; }
+    Index first_node(std::size_t f) const noexcept { return m_data->first_node[f]; }
     /// Global DOF of component c (0..8) of node n of fibre f.
     Index dof(std::size_t f, int node, int c) const noexcept {
-        return 9 * (m_first_node[f] + node) + c;
+        return 9 * (m_data->first_node[f] + node) + c;
     }
 
     /// Reference placement of all nodes as one full vector.
     Vector reference() const {
         Vector q(dofs());
-        for (std::size_t f = 0; f < m_fibres.size(); ++f) {
-            q.segment(9 * m_first_node[f], m_fibres[f].reference().size()) =
-                m_fibres[f].reference();
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            q.segment(9 * first_node(f), fibre(f).reference().size()) =
+                fibre(f).reference();
         }
         return q;
     }
@@ -60,8 +65,8 @@ class ElasticFibres {
     void declare(SparseSystem& sys) {
         m_blocks.clear();
         std::array<Index, Element::dofs> d{};
-        for (std::size_t f = 0; f < m_fibres.size(); ++f) {
-            for (int e = 0; e < m_fibres[f].elements(); ++e) {
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            for (int e = 0; e < fibre(f).elements(); ++e) {
                 std::iota(d.begin(), d.end(), dof(f, FibreType::first_node(e), 0));
                 m_blocks.push_back(sys.add_block(d));
             }
@@ -72,14 +77,14 @@ class ElasticFibres {
         typename Element::NodalVector fe;
         typename Element::NodalMatrix ke;
         std::size_t b = 0;
-        for (std::size_t f = 0; f < m_fibres.size(); ++f) {
-            for (int e = 0; e < m_fibres[f].elements(); ++e, ++b) {
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            for (int e = 0; e < fibre(f).elements(); ++e, ++b) {
                 const auto qe = element_vector(q, f, e);
                 if (sys.wants_matrix()) {
-                    m_fibres[f].element(e).tangent(qe, fe, ke);
+                    fibre(f).element(e).tangent(qe, fe, ke);
                     sys.add(m_blocks[b], fe, ke);
                 } else {
-                    m_fibres[f].element(e).internal_forces(qe, fe);
+                    fibre(f).element(e).internal_forces(qe, fe);
                     sys.add_vector(m_blocks[b], fe);
                 }
             }
@@ -88,17 +93,20 @@ class ElasticFibres {
 
     double energy(const Vector& q, double /*lambda*/) const {
         double w = 0;
-        for (std::size_t f = 0; f < m_fibres.size(); ++f) {
-            for (int e = 0; e < m_fibres[f].elements(); ++e) {
-                w += m_fibres[f].element(e).energy(element_vector(q, f, e));
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            for (int e = 0; e < fibre(f).elements(); ++e) {
+                w += fibre(f).element(e).energy(element_vector(q, f, e));
             }
         }
         return w;
     }
 
   private:
-    std::vector<FibreType> m_fibres;
-    std::vector<Index> m_first_node;
+    struct Data {
+        std::vector<FibreType> fibres;
+        std::vector<Index> first_node;
+    };
+    std::shared_ptr<const Data> m_data;
     std::vector<BlockId> m_blocks;
 };
 

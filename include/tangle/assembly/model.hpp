@@ -70,6 +70,37 @@ class Model {
         std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
     }
 
+    /// Residual r = f_int - f_ext per full DOF at (q_red, lambda), prescribed and tied DOFs
+    /// included: at a converged state, r_i at a prescribed DOF is the reaction the support
+    /// exerts, with the opposite sign (the force the structure needs there).
+    const Vector& full_residual(const Vector& q_red, double lambda) {
+        ensure_pattern();
+        m_system.collect_full_residual(true);
+        m_dofs.expand(q_red, lambda, m_full);
+        m_system.set_zero(false);
+        std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
+        m_system.collect_full_residual(false);
+        return m_system.full_residual();
+    }
+
+    /// Full residual of one term alone (its forces on every full DOF), e.g. the contact forces.
+    template<class T>
+    const Vector& term_residual(const Vector& q_red, double lambda) {
+        ensure_pattern();
+        m_system.collect_full_residual(true);
+        m_dofs.expand(q_red, lambda, m_full);
+        m_system.set_zero(false);
+        std::get<T>(m_terms).add_to(m_full, lambda, m_system);
+        m_system.collect_full_residual(false);
+        return m_system.full_residual();
+    }
+
+    /// Calls f(term) for every term, in order.
+    template<class F>
+    void for_each_term(F&& f) {
+        std::apply([&](auto&... t) { (f(t), ...); }, m_terms);
+    }
+
     const SparseSystem::Matrix& matrix() const noexcept { return m_system.matrix(); }
     const Vector& residual() const noexcept { return m_system.residual(); }
     const SparseSystem& system() const noexcept { return m_system; }

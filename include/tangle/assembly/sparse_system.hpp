@@ -34,6 +34,7 @@ class SparseSystem {
         m_dofs = &dofs;
         m_n = dofs.free_size();
         m_block_dofs.clear();
+        m_block_full.clear();
         m_block_start.assign(1, 0);
         m_slots.clear();
         m_slot_start.assign(1, 0);
@@ -54,6 +55,7 @@ class SparseSystem {
                     m_dofs->full_size()));
             }
             m_block_dofs.push_back(red[static_cast<std::size_t>(i)]);
+            m_block_full.push_back(i);
         }
         m_block_start.push_back(static_cast<Index>(m_block_dofs.size()));
         m_pattern_ready = false;
@@ -120,6 +122,9 @@ class SparseSystem {
     /// Zeroes the residual, and the matrix values when @p matrix.
     void set_zero(bool matrix) {
         m_rhs.setZero();
+        if (m_collect_full) {
+            m_full.setZero(m_dofs->full_size());
+        }
         m_want_matrix = matrix;
         if (matrix) {
             require(
@@ -137,6 +142,9 @@ class SparseSystem {
     void add(BlockId b, const VecE& fe, const MatE& ke) {
         const auto d = block(b);
         const auto n = static_cast<Index>(d.size());
+        if (m_collect_full) {
+            collect(b, fe);
+        }
         for (Index a = 0; a < n; ++a) {
             if (d[static_cast<std::size_t>(a)] >= 0) {
                 m_rhs[d[static_cast<std::size_t>(a)]] += fe[a];
@@ -160,6 +168,9 @@ class SparseSystem {
     template<class VecE>
     void add_vector(BlockId b, const VecE& fe) {
         const auto d = block(b);
+        if (m_collect_full) {
+            collect(b, fe);
+        }
         for (std::size_t a = 0; a < d.size(); ++a) {
             if (d[a] >= 0) {
                 m_rhs[d[a]] += fe[static_cast<Index>(a)];
@@ -169,6 +180,9 @@ class SparseSystem {
 
     /// Adds value to the residual entry of one full DOF (dropped if prescribed).
     void add_to_residual(Index full_dof, double value) {
+        if (m_collect_full) {
+            m_full[full_dof] += value;
+        }
         const Index r = m_dofs->reduced(full_dof);
         if (r >= 0) {
             m_rhs[r] += value;
@@ -182,7 +196,23 @@ class SparseSystem {
     Vector& residual() noexcept { return m_rhs; }
     const DofMap& dofs() const noexcept { return *m_dofs; }
 
+    /// While on, every assembly also keeps the residual per full DOF (prescribed and tied
+    /// ones included): the reactions at supports, the forces on each fibre.
+    void collect_full_residual(bool on) noexcept { m_collect_full = on; }
+    /// Residual per full DOF of the last assembly made with collect_full_residual(true).
+    const Vector& full_residual() const noexcept { return m_full; }
+
   private:
+    template<class VecE>
+    void collect(BlockId b, const VecE& fe) {
+        const auto ub = static_cast<std::size_t>(b);
+        const Index* f = m_block_full.data() + m_block_start[ub];
+        const auto n = m_block_start[ub + 1] - m_block_start[ub];
+        for (Index a = 0; a < n; ++a) {
+            m_full[f[a]] += fe[a];
+        }
+    }
+
     std::span<const Index> block(Index b) const noexcept {
         const auto ub = static_cast<std::size_t>(b);
         return {
@@ -193,6 +223,7 @@ class SparseSystem {
     const DofMap* m_dofs = nullptr;
     Index m_n = 0;
     std::vector<Index> m_block_dofs;
+    std::vector<Index> m_block_full;
     std::vector<Index> m_block_start{0};
     std::vector<int> m_slots;
     std::vector<Index> m_slot_start{0};
@@ -200,6 +231,8 @@ class SparseSystem {
     Vector m_rhs;
     bool m_pattern_ready = false;
     bool m_want_matrix = true;
+    bool m_collect_full = false;
+    Vector m_full;
     std::size_t m_pattern_version = 0;
 };
 

@@ -71,6 +71,64 @@ struct ProximityZone {
 /// Which rule gave a contact element its normal.
 enum class NormalRule : unsigned char { crossing, centres };
 
+/// Section coordinates of the outline point of a section in direction d (|xi| = r): the
+/// ray x0 + lambda d meets the deformed outline {x0 + G xi, |xi| = r} where G xi // d.
+inline Eigen::Vector2d outline_point(
+    const SectionState& st, double r, const Vec3<double>& d, const Vec3<double>& normal) {
+    Eigen::Matrix<double, 3, 2> gm;
+    gm.col(0) = st.g1;
+    gm.col(1) = st.g2;
+    const double area = st.g1.cross(st.g2).norm();
+    if (!(area > 1e-8 * st.g1.norm() * st.g2.norm())) {
+        throw InvalidArgument(detail::concat(
+            "contact detection: section vectors |g1| = ", st.g1.norm(),
+            ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", area,
+            ": expected a non-degenerate section (independent g1, g2)"));
+    }
+    const Eigen::Matrix2d gtg = gm.transpose() * gm;
+    Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
+    // The centre direction lies along the fibre (sections cut at a fibre end, or centres
+    // on top of each other): fall back on the side given by the normal.
+    if (!(w.norm() * std::sqrt(gtg.trace()) > 1e-6 * d.norm())) {
+        w = gtg.ldlt().solve(
+            gm.transpose() * (d.dot(normal) > 0 ? normal : Vec3<double>(-normal)));
+    }
+    return r * w / w.norm();
+}
+
+/// Normal direction of a contact element, from m to l (Durville 2004, section "normal
+/// direction"): near crossings the normalised cross product of the two tangents, which keeps
+/// the fictitious plane between the particles well oriented, else the direction between the
+/// section centres. The rule switches at the angle whose sine is @p sin_switch; the sign is
+/// that of the centre direction x0_l - x0_m, or, when @p keep is given, that of *keep (so a
+/// normal never flips between iterations).
+inline std::pair<Vec3<double>, NormalRule> normal_direction(
+    const Vec3<double>& x0_l,
+    const Vec3<double>& t_l,
+    const Vec3<double>& x0_m,
+    const Vec3<double>& t_m,
+    double sin_switch,
+    const Vec3<double>* keep = nullptr) {
+    const Vec3<double> d = x0_l - x0_m;
+    const Vec3<double> cross = t_l.normalized().cross(t_m.normalized());
+    Vec3<double> n;
+    NormalRule rule;
+    if (cross.norm() >= sin_switch && cross.norm() > 0) {
+        n = cross.normalized();
+        rule = NormalRule::crossing;
+        if (n.dot(d) < 0) {
+            n = -n;
+        }
+    } else {
+        n = d.normalized();
+        rule = NormalRule::centres;
+    }
+    if (keep != nullptr && n.dot(*keep) < 0) {
+        n = -n;
+    }
+    return {n, rule};
+}
+
 /// A pair of material particles predicted to touch: on the outline of the section of fibre l
 /// at abscissa s_l (section coordinates xi_l, |xi_l| = r_l) and of fibre m at s_m (through the
 /// zone's image shift). Sign convention, used everywhere in tangle: the normal points from m to
@@ -444,31 +502,6 @@ class ContactDetector {
         return s;
     }
 
-    /// Section coordinates of the outline point of a section in direction d (|xi| = r): the
-    /// ray x0 + lambda d meets the deformed outline {x0 + G xi, |xi| = r} where G xi // d.
-    static Eigen::Vector2d outline_point(
-        const SectionState& st, double r, const Vec3<double>& d, const Vec3<double>& normal) {
-        Eigen::Matrix<double, 3, 2> gm;
-        gm.col(0) = st.g1;
-        gm.col(1) = st.g2;
-        const double area = st.g1.cross(st.g2).norm();
-        if (!(area > 1e-8 * st.g1.norm() * st.g2.norm())) {
-            throw InvalidArgument(tangle::detail::concat(
-                "contact detection: section vectors |g1| = ", st.g1.norm(),
-                ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", area,
-                ": expected a non-degenerate section (independent g1, g2)"));
-        }
-        const Eigen::Matrix2d gtg = gm.transpose() * gm;
-        Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
-        // The centre direction lies along the fibre (sections cut at a fibre end, or centres
-        // on top of each other): fall back on the side given by the normal.
-        if (!(w.norm() * std::sqrt(gtg.trace()) > 1e-6 * d.norm())) {
-            w = gtg.ldlt().solve(
-                gm.transpose() * (d.dot(normal) > 0 ? normal : Vec3<double>(-normal)));
-        }
-        return r * w / w.norm();
-    }
-
     /// Normal of the nearest element of the previous detection on the same fibres and image
     /// (material abscissae within four contact steps), or nullptr.
     const Vec3<double>*
@@ -547,24 +580,11 @@ class ContactDetector {
             ce.element_m = m.element;
             ce.zeta_m = m.zeta;
             Vec3<double> d = m.x0 - l.x0;
-            const Vec3<double> cross = l.dx0.normalized().cross(m.dx0.normalized());
-            if (cross.norm() >= sin_switch && cross.norm() > 0) {
-                ce.normal = cross.normalized();
-                ce.rule = NormalRule::crossing;
-                if (ce.normal.dot(-d) < 0) {
-                    ce.normal = -ce.normal;
-                }
-            } else {
-                ce.normal = (-d).normalized();
-                ce.rule = NormalRule::centres;
-            }
             ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
             // Orientation memory: the normal of the nearest element of the previous detection.
-            if (const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight)) {
-                if (ce.normal.dot(*prev) < 0) {
-                    ce.normal = -ce.normal;
-                }
-            }
+            const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight);
+            std::tie(ce.normal, ce.rule) =
+                normal_direction(l.x0, l.dx0, m.x0, m.dx0, sin_switch, prev);
             // Particles facing each other along the normal's side: when the centres have passed
             // each other (m on the + side of l), the centre direction is reflected.
             if (d.dot(ce.normal) > 0) {

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <concepts>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -37,6 +39,10 @@ struct IncrementRecord {
     double step = 0;
     int iterations = 0;
     int cuts = 0; ///< failed attempts before this one converged
+    int contact_sets = 0;    ///< contact loop A iterations (0 without contact)
+    int normal_updates = 0;  ///< contact loop B iterations
+    int penalty_updates = 0; ///< zone penalties raised
+    int newton_solves = 0;
     double residual = 0;
     double seconds = 0; ///< wall time of the increment, failed attempts included
 };
@@ -50,19 +56,27 @@ struct SteppingReport {
     std::string message;
 };
 
-/// Drives lambda from its current value to opt.lambda_end. After each converged increment the
-/// problem's history is committed and on_increment(record, q) is called (progress lines,
-/// output written as the run goes). A failed increment (no convergence, singular tangent) is
-/// retried from the last converged state with a cut step; below opt.min_step the run stops
-/// cleanly with completed = false, q and the problem at the last converged state.
-template<StaticProblem Problem, LinearSolver L, class OnIncrement>
-SteppingReport solve_incremental(
+/// A solver of one increment: step(problem, q, lambda) moves q to equilibrium at lambda and
+/// says how it went. Models: newton_solve (solve_incremental below), solve_contact_step.
+template<class S, class Problem>
+concept IncrementSolver = requires(S& s, Problem& p, Vector& q, double lambda) {
+    { s(p, q, lambda) } -> std::same_as<NewtonReport>;
+};
+
+/// Drives lambda from its current value to opt.lambda_end, each increment solved by @p step
+/// (Newton, or the contact loop around it). After each converged increment the problem's
+/// history is committed and on_increment(record, q) is called (progress lines, output written as
+/// the run goes). A failed increment (no convergence, singular tangent) is retried from the last
+/// converged state with a cut step; below opt.min_step the run stops cleanly with completed =
+/// false, q and the problem at the last converged state.
+template<StaticProblem Problem, class Step, class OnIncrement>
+    requires IncrementSolver<Step, Problem>
+SteppingReport solve_incremental_with(
     Problem& problem,
     Vector& q,
     double lambda0,
-    Factorization<L>& linear,
     const SteppingOptions& opt,
-    const NewtonOptions& newton,
+    Step&& step,
     OnIncrement&& on_increment) {
     require(
         opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
@@ -79,6 +93,8 @@ SteppingReport solve_incremental(
     int cuts = 0;
     auto t_start = clock::now();
     Vector trial;
+    // The start is a converged state: history terms measure their first increment from it.
+    problem.commit(q, lambda);
     while (lambda < opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end))) {
         if (static_cast<int>(rep.increments.size()) >= opt.max_increments) {
             rep.message = "maximum number of increments reached";
@@ -94,7 +110,7 @@ SteppingReport solve_incremental(
         bool ok = false;
         std::string why;
         try {
-            nr = newton_solve(problem, trial, target, linear, newton);
+            nr = step(problem, trial, target);
             ok = nr.converged;
             why = nr.message;
         } catch (const SingularSystem& e) {
@@ -126,6 +142,10 @@ SteppingReport solve_incremental(
         rec.iterations = nr.iterations;
         rec.cuts = cuts;
         rec.residual = nr.residual;
+        rec.contact_sets = nr.contact_sets;
+        rec.normal_updates = nr.normal_updates;
+        rec.penalty_updates = nr.penalty_updates;
+        rec.newton_solves = nr.newton_solves;
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();
         t_start = now;
@@ -142,6 +162,22 @@ SteppingReport solve_incremental(
     rep.lambda = lambda;
     rep.completed = lambda >= opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end));
     return rep;
+}
+
+/// solve_incremental_with() with each increment solved by newton_solve().
+template<StaticProblem Problem, LinearSolver L, class OnIncrement>
+SteppingReport solve_incremental(
+    Problem& problem,
+    Vector& q,
+    double lambda0,
+    Factorization<L>& linear,
+    const SteppingOptions& opt,
+    const NewtonOptions& newton,
+    OnIncrement&& on_increment) {
+    return solve_incremental_with(
+        problem, q, lambda0, opt,
+        [&](Problem& p, Vector& x, double l) { return newton_solve(p, x, l, linear, newton); },
+        std::forward<OnIncrement>(on_increment));
 }
 
 } // namespace tangle::solver

@@ -55,6 +55,12 @@ struct NewtonReport {
     double residual0 = 0;    ///< initial ||r||
     double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
     int line_searches = 0;   ///< iterations that shortened the step
+    double tolerance = 0;    ///< the residual threshold the solve converged to
+    // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
+    int contact_sets = 0;    ///< loop A: contact elements rebuilt
+    int normal_updates = 0;  ///< loop B: normal directions recomputed
+    int penalty_updates = 0; ///< zones whose penalty was raised
+    int newton_solves = 0;   ///< Newton solves of the increment
     std::string message;
 };
 
@@ -70,6 +76,7 @@ NewtonReport newton_solve(
     Factorization<L>& linear,
     const NewtonOptions& opt = {}) {
     NewtonReport rep;
+    rep.newton_solves = 1;
     problem.assemble(q, lambda, true);
     Vector r = problem.residual();
     rep.residual0 = r.norm();
@@ -92,6 +99,7 @@ NewtonReport newton_solve(
         const double floor = opt.roundoff_factor * std::numeric_limits<double>::epsilon() * kmax
                              * std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
         const double tol = std::max(opt.residual_tolerance * ref, floor);
+        rep.tolerance = tol;
         if ((it > 0 && rep.residual <= tol && rep.energy_ratio <= opt.energy_tolerance)
             || rep.residual <= floor) {
             rep.converged = true;

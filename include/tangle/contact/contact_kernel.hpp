@@ -1,0 +1,68 @@
+#pragma once
+/// @file
+/// @brief Force and stiffness of one contact element, in terms of the relative position of its
+/// two material particles.
+
+#include <tangle/contact/laws/concepts.hpp>
+#include <tangle/core/types.hpp>
+
+namespace tangle::contact {
+
+/// State of one contact element during an increment: the relative position of its particles
+/// d = x_l - x_m (fibre m through its periodic image, or the point of a rigid face) is linear in
+/// the DOFs once the particles and the normal are fixed (Durville's contact elements), so the
+/// whole element reduces to f3 = d Pi / d d and k3 = d f3 / d d.
+///
+///   penetration p = -N . d, normal reaction R_N = kc phi(p) (per unit length),
+///   trial elastic slip e_trial = P_N (e_n + d - d_n), P_N = I - N N^T,
+///   e_n the elastic slip stored at the last converged increment (recovered on the material),
+///   d_n the relative position of the same particles at that increment,
+///   f3 = w (-R_N N + t),  k3 = w (kc phi' N N^T + (dt/de) P_N - kc phi' (dt/dR_N) N^T),
+/// with w the length of intermediate geometry the element stands for. The force on l is -f3,
+/// on m +f3.
+struct KernelResult {
+    Vec3<double> f3 = Vec3<double>::Zero();
+    Mat3<double> k3 = Mat3<double>::Zero();
+    double penetration = 0;
+    double normal_force = 0;                     ///< R_N (per unit length)
+    Vec3<double> traction = Vec3<double>::Zero(); ///< t (per unit length)
+    Vec3<double> slip = Vec3<double>::Zero();     ///< elastic slip after return mapping
+    bool sliding = false;
+};
+
+template<NormalLaw NL, FrictionLaw FL>
+KernelResult contact_kernel(
+    const NL& normal_law,
+    const FL& friction_law,
+    double kc,
+    double w,
+    const Vec3<double>& normal,
+    const Vec3<double>& d,
+    const Vec3<double>& d_n,
+    const Vec3<double>& e_n,
+    bool want_matrix) {
+    KernelResult r;
+    r.penetration = -normal.dot(d);
+    const NormalResponse nr = normal_law.shape(r.penetration);
+    r.normal_force = kc * nr.force;
+    const double kn = kc * nr.stiffness;
+    r.f3 = -w * r.normal_force * normal;
+    if (want_matrix) {
+        r.k3 = (w * kn) * normal * normal.transpose();
+    }
+    if (r.normal_force > 0) {
+        const Mat3<double> pn = Mat3<double>::Identity() - normal * normal.transpose();
+        const Vec3<double> trial = pn * (e_n + d - d_n);
+        const FrictionResponse fr = friction_law.response(trial, r.normal_force);
+        r.traction = fr.traction;
+        r.slip = fr.slip;
+        r.sliding = fr.sliding;
+        r.f3 += w * fr.traction;
+        if (want_matrix) {
+            r.k3 += w * (fr.d_slip * pn - kn * fr.d_normal * normal.transpose());
+        }
+    }
+    return r;
+}
+
+} // namespace tangle::contact

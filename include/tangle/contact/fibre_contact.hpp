@@ -1,0 +1,540 @@
+#pragma once
+/// @file
+/// @brief Contact-friction between fibres as an assembly term: Durville's contact elements
+/// with a per-zone adaptive penalty and a friction history kept on the material.
+
+#include <tangle/assembly/concepts.hpp>
+#include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/assembly/sparse_system.hpp>
+#include <tangle/beam/concepts.hpp>
+#include <tangle/contact/contact_detector.hpp>
+#include <tangle/contact/contact_kernel.hpp>
+#include <tangle/contact/laws/concepts.hpp>
+#include <tangle/contact/laws/coulomb.hpp>
+#include <tangle/contact/laws/penalty.hpp>
+#include <tangle/contact/particle.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+#include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/search/cell_grid.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <tuple>
+#include <vector>
+
+namespace tangle::contact {
+
+/// Settings of the contact-friction term.
+struct ContactSettings {
+    /// Initial penalty coefficient kc of every new zone: normal reaction per unit length of
+    /// contact per unit penetration (a stress; the Young modulus of the fibres is a sound
+    /// start). Required, > 0.
+    double penalty = 0;
+    /// Largest penetration allowed in a zone, as a fraction of the smaller radius of the pair.
+    double penetration_target = 0.05;
+    /// Raise kc zone by zone so that no zone's largest penetration exceeds the target.
+    bool adaptive = true;
+    /// A raised kc brings the zone's largest penetration to adapt_goal x target (at the same
+    /// reaction), leaving room before the next raise.
+    double adapt_goal = 0.7;
+    /// kc never exceeds penalty x max_penalty_factor (a zone that cannot meet the target with a
+    /// sane kc is a modelling error, reported by the loop).
+    double max_penalty_factor = 1e8;
+    /// Friction history is recovered from the committed record nearest in material abscissae
+    /// (|ds_l| + |ds_m|) within history_reach contact steps of the new element.
+    double history_reach = 4.0;
+};
+
+/// One contact element during an increment: fixed particles (sections (element, zeta) with
+/// section coordinates xi on each fibre), fixed normal (from m to l), weight, the penalty of
+/// its zone, the relative position d_n and elastic slip e_n at the last converged increment,
+/// and the response of the last assembly.
+struct ContactElementState {
+    std::size_t fibre_l = 0, fibre_m = 0;
+    geometry::Shift shift{0, 0, 0};
+    int zone = 0;
+    int element_l = 0, element_m = 0;
+    double zeta_l = 0, zeta_m = 0;
+    double s_l = 0, s_m = 0;
+    Eigen::Vector2d xi_l = Eigen::Vector2d::Zero(), xi_m = Eigen::Vector2d::Zero();
+    Vec3<double> normal = Vec3<double>::UnitZ();
+    NormalRule rule = NormalRule::centres;
+    double weight = 0;
+    double kc = 0;
+    Vec3<double> d_n = Vec3<double>::Zero();
+    Vec3<double> e_n = Vec3<double>::Zero();
+    // Response at the last assembly.
+    Vec3<double> d = Vec3<double>::Zero();
+    double penetration = 0;
+    double normal_force = 0;                     ///< R_N per unit length
+    Vec3<double> traction = Vec3<double>::Zero(); ///< friction traction per unit length
+    Vec3<double> slip = Vec3<double>::Zero();
+    bool sliding = false;
+
+    /// Force this element exerts on fibre l (the opposite acts on m).
+    Vec3<double> force_on_l() const { return weight * (normal_force * normal - traction); }
+};
+
+/// A proximity zone with the state the term keeps for it.
+struct ZoneState {
+    std::size_t fibre_l = 0, fibre_m = 0;
+    geometry::Shift shift{0, 0, 0};
+    double a_l = 0, b_l = 0, a_m = 0, b_m = 0;
+    double kc = 0;
+    double target = 0; ///< largest penetration allowed (a length)
+    double max_penetration = 0;
+};
+
+/// Contact-friction between fibres (Durville 2004), an assembly term composed at compile time
+/// from a beam element, a normal law, a friction law and a broad phase:
+///   FibreContact<Element, RegularizedPenalty, RegularizedCoulomb, search::CellGrid>.
+/// Its contact elements come from a ContactDetector; with them and their normals fixed, the
+/// gap of each is linear in the DOFs of its two sections (particles x0 + xi1 g1 + xi2 g2 with
+/// fixed xi, the dependence on the deformed section vectors included) and the element reduces to
+/// contact_kernel(). The levels of the solution loop call refresh_elements() (loop A),
+/// refresh_normals() (loop B) and adapt_penalty(); commit() stores the friction history on the
+/// material abscissae and the zones' penalties, revert() restores them.
+template<
+    beam::BeamElement Element,
+    NormalLaw NL = RegularizedPenalty,
+    FrictionLaw FL = RegularizedCoulomb,
+    search::BroadPhase Broad = search::CellGrid>
+class FibreContact {
+  public:
+    using CellFunction = std::function<geometry::PeriodicCell(double)>;
+    using NormalLawType = NL;
+    using FrictionLawType = FL;
+    static constexpr bool symmetric = FL::symmetric;
+    static constexpr int nodes = Element::order + 1;
+    static constexpr int n3 = 3 * nodes;          ///< coefficients per particle
+    static constexpr int dofs = 2 * Element::dofs; ///< DOFs of one contact element
+
+    /// @param cell the periodic cell as a function of the load factor (its lengths may change
+    ///        during loading: each contact element's image translation follows them).
+    FibreContact(
+        assembly::ElasticFibres<Element> fibres,
+        CellFunction cell,
+        NL normal_law,
+        FL friction_law,
+        ContactSettings settings,
+        DetectionSettings detection = {})
+        : m_fibres(std::move(fibres)), m_cell(std::move(cell)), m_normal(std::move(normal_law)),
+          m_friction(std::move(friction_law)), m_settings(settings), m_detector(detection) {
+        require(static_cast<bool>(m_cell), "FibreContact: cell function", "empty", "a callable");
+        require(
+            std::isfinite(settings.penalty) && settings.penalty > 0, "FibreContact: penalty kc",
+            settings.penalty, "a finite value > 0 (normal reaction per length per penetration)");
+        require(
+            std::isfinite(settings.penetration_target) && settings.penetration_target > 0
+                && settings.penetration_target < 1,
+            "FibreContact: penetration target (fraction of the radius)",
+            settings.penetration_target, "in (0, 1)");
+        require(
+            settings.adapt_goal > 0 && settings.adapt_goal < 1, "FibreContact: adaptation goal",
+            settings.adapt_goal, "in (0, 1)");
+        require(
+            settings.max_penalty_factor >= 1, "FibreContact: largest penalty factor",
+            settings.max_penalty_factor, ">= 1");
+        require(
+            settings.history_reach > 0, "FibreContact: history reach (contact steps)",
+            settings.history_reach, "> 0");
+        m_rmin = std::numeric_limits<double>::infinity();
+        for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
+            m_rmin = std::min(m_rmin, m_fibres.fibre(f).radius());
+        }
+        if constexpr (requires { m_normal.regularization(); }) {
+            require(
+                m_normal.regularization() >= 1e-6 * m_rmin,
+                "FibreContact: regularisation depth of the normal law",
+                m_normal.regularization(), "at least 1e-6 of the smallest fibre radius");
+        }
+    }
+
+    FibreContact(
+        assembly::ElasticFibres<Element> fibres,
+        const geometry::PeriodicCell& cell,
+        NL normal_law,
+        FL friction_law,
+        ContactSettings settings,
+        DetectionSettings detection = {})
+        : FibreContact(
+              std::move(fibres), [cell](double) { return cell; }, std::move(normal_law),
+              std::move(friction_law), settings, detection) {}
+
+    // ---- AssemblyTerm ----
+
+    void declare(assembly::SparseSystem& sys) {
+        m_blocks.clear();
+        std::array<Index, dofs> d{};
+        for (const auto& c : m_elements) {
+            const Index l0 = m_fibres.dof(c.fibre_l, Element::order * c.element_l, 0);
+            const Index m0 = m_fibres.dof(c.fibre_m, Element::order * c.element_m, 0);
+            std::iota(d.begin(), d.begin() + Element::dofs, l0);
+            std::iota(d.begin() + Element::dofs, d.end(), m0);
+            m_blocks.push_back(sys.add_block(d));
+        }
+        m_pattern_dirty = false;
+    }
+
+    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        const bool matrix = sys.wants_matrix();
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            const auto cl = coefficients(c.zeta_l, c.xi_l);
+            const auto cm = coefficients(c.zeta_m, c.xi_m);
+            c.d = relative_position(q, cell, c, cl, cm);
+            const KernelResult r = contact_kernel(
+                m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
+            c.penetration = r.penetration;
+            c.normal_force = r.normal_force;
+            c.traction = r.traction;
+            c.slip = r.slip;
+            c.sliding = r.sliding;
+            if (r.normal_force == 0 && !matrix) {
+                continue;
+            }
+            Eigen::Matrix<double, 2 * n3, 1> coef;
+            coef << cl, -cm;
+            for (int a = 0; a < 2 * n3; ++a) {
+                m_fe.template segment<3>(3 * a) = coef[a] * r.f3;
+            }
+            if (matrix) {
+                for (int b = 0; b < 2 * n3; ++b) {
+                    for (int a = 0; a < 2 * n3; ++a) {
+                        m_ke.template block<3, 3>(3 * a, 3 * b) = (coef[a] * coef[b]) * r.k3;
+                    }
+                }
+                sys.add(m_blocks[i], m_fe, m_ke);
+            } else {
+                sys.add_vector(m_blocks[i], m_fe);
+            }
+        }
+    }
+
+    /// Potential of the normal reactions, sum of w kc energy(p); friction is dissipative and
+    /// not included.
+    double energy(const Vector& q, double lambda) const {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        double e = 0;
+        for (const auto& c : m_elements) {
+            const Vec3<double> d = relative_position(
+                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            e += c.weight * c.kc * m_normal.energy(-c.normal.dot(d));
+        }
+        return e;
+    }
+
+    // ---- DynamicPatternTerm ----
+    bool pattern_changed() const noexcept { return m_pattern_dirty; }
+
+    // ---- HistoryTerm ----
+
+    /// Stores the converged state: the elastic slip of every loaded element against the material
+    /// abscissae of both fibres, the zones' penalties, and the configuration the next increment's
+    /// slips are measured from.
+    void commit(const Vector& q, double lambda) {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        m_history.clear();
+        for (auto& c : m_elements) {
+            const auto cl = coefficients(c.zeta_l, c.xi_l);
+            const auto cm = coefficients(c.zeta_m, c.xi_m);
+            const Vec3<double> d = relative_position(q, cell, c, cl, cm);
+            const KernelResult r = contact_kernel(
+                m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
+            c.d_n = d;
+            c.e_n = r.normal_force > 0 ? r.slip : Vec3<double>::Zero();
+            if (r.normal_force > 0) {
+                m_history.push_back({c.fibre_l, c.fibre_m, c.shift, c.s_l, c.s_m, c.e_n});
+            }
+        }
+        std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
+            return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
+        });
+        m_q_n = q;
+        m_lambda_n = lambda;
+        m_committed_zones = m_zones;
+        m_has_commit = true;
+    }
+
+    /// Back to the last commit: the zones' penalties; contact elements are rebuilt by the next
+    /// refresh_elements().
+    void revert() {
+        m_zones = m_committed_zones;
+        m_elements.clear();
+        m_pattern_dirty = true;
+    }
+
+    // ---- Levels of the solution loop ----
+
+    /// Loop A: new proximity zones and contact elements from configuration q. Zones inherit the
+    /// penalty of the zones they overlap (same fibres and image, overlapping abscissa ranges),
+    /// elements recover the friction history of the nearest committed material pair.
+    void refresh_elements(const Vector& q, double lambda) {
+        if (!m_has_commit) {
+            commit(q, lambda);
+        }
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
+        m_detection = m_detector.detect(m_fibres, q, cell);
+        std::vector<ZoneState> zones;
+        zones.reserve(m_detection.zones.size());
+        for (const auto& z : m_detection.zones) {
+            ZoneState zs;
+            zs.fibre_l = z.fibre_l;
+            zs.fibre_m = z.fibre_m;
+            zs.shift = z.shift;
+            zs.a_l = z.a_l;
+            zs.b_l = z.b_l;
+            zs.a_m = z.a_m;
+            zs.b_m = z.b_m;
+            zs.target = m_settings.penetration_target
+                        * std::min(m_fibres.fibre(z.fibre_l).radius(),
+                                   m_fibres.fibre(z.fibre_m).radius());
+            zs.kc = inherited_penalty(zs);
+            zones.push_back(zs);
+        }
+        m_zones = std::move(zones);
+        std::vector<ContactElementState> elements;
+        elements.reserve(m_detection.elements.size());
+        for (const auto& e : m_detection.elements) {
+            const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
+            ContactElementState c;
+            c.fibre_l = z.fibre_l;
+            c.fibre_m = z.fibre_m;
+            c.shift = z.shift;
+            c.zone = e.zone;
+            c.element_l = e.element_l;
+            c.element_m = e.element_m;
+            c.zeta_l = e.zeta_l;
+            c.zeta_m = e.zeta_m;
+            c.s_l = e.s_l;
+            c.s_m = e.s_m;
+            c.xi_l = e.xi_l;
+            c.xi_m = e.xi_m;
+            c.normal = e.normal;
+            c.rule = e.rule;
+            c.weight = e.weight;
+            c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
+            c.d_n = relative_position(
+                m_q_n, cell_n, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            c.e_n = recovered_slip(c);
+            c.d = relative_position(
+                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            c.penetration = -c.normal.dot(c.d);
+            elements.push_back(c);
+        }
+        const bool same_blocks =
+            elements.size() == m_elements.size()
+            && std::equal(
+                elements.begin(), elements.end(), m_elements.begin(),
+                [](const auto& x, const auto& y) {
+                    return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
+                           && x.element_l == y.element_l && x.element_m == y.element_m;
+                });
+        m_elements = std::move(elements);
+        if (!same_blocks) {
+            m_pattern_dirty = true;
+        }
+    }
+
+    /// Loop B: normal directions recomputed at configuration q for the same particles (the
+    /// crossing / centre rule of the detection, sign kept). Returns the largest change of
+    /// direction, in radians.
+    double refresh_normals(const Vector& q, double lambda) {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        const double sin_switch =
+            std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180);
+        double change = 0;
+        for (auto& c : m_elements) {
+            const auto ql = m_fibres.element_vector(q, c.fibre_l, c.element_l);
+            const auto qm = m_fibres.element_vector(q, c.fibre_m, c.element_m);
+            const auto& el = m_fibres.fibre(c.fibre_l).element(c.element_l);
+            const auto& em = m_fibres.fibre(c.fibre_m).element(c.element_m);
+            const Vec3<double> old = c.normal;
+            const Vec3<double> xm = em.centreline(qm, c.zeta_m) + cell.translation(c.shift);
+            std::tie(c.normal, c.rule) = normal_direction(
+                el.centreline(ql, c.zeta_l), el.centreline_derivative(ql, c.zeta_l), xm,
+                em.centreline_derivative(qm, c.zeta_m), sin_switch, &old);
+            change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
+        }
+        return change;
+    }
+
+    /// Per-zone adaptation of the penalty: a zone whose largest penetration at q exceeds its
+    /// target gets kc' = kc phi(p_max) / phi(goal target), which keeps its largest reaction and
+    /// brings its largest penetration to the goal. Returns the number of zones raised.
+    int adapt_penalty(const Vector& q, double lambda) {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        for (auto& z : m_zones) {
+            z.max_penetration = 0;
+        }
+        for (auto& c : m_elements) {
+            c.d = relative_position(
+                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            c.penetration = -c.normal.dot(c.d);
+            auto& z = m_zones[static_cast<std::size_t>(c.zone)];
+            z.max_penetration = std::max(z.max_penetration, c.penetration);
+        }
+        if (!m_settings.adaptive) {
+            return 0;
+        }
+        int raised = 0;
+        const double kc_max = m_settings.penalty * m_settings.max_penalty_factor;
+        for (auto& z : m_zones) {
+            if (z.max_penetration > z.target && z.kc < kc_max) {
+                const double ratio = m_normal.shape(z.max_penetration).force
+                                     / m_normal.shape(m_settings.adapt_goal * z.target).force;
+                z.kc = std::min(kc_max, z.kc * std::max(ratio, 1.0 + 1e-3));
+                ++raised;
+            }
+        }
+        if (raised > 0) {
+            for (auto& c : m_elements) {
+                c.kc = m_zones[static_cast<std::size_t>(c.zone)].kc;
+            }
+        }
+        return raised;
+    }
+
+    // ---- Observers ----
+
+    const std::vector<ContactElementState>& elements() const noexcept { return m_elements; }
+    const std::vector<ZoneState>& zones() const noexcept { return m_zones; }
+    const Detection& detection() const noexcept { return m_detection; }
+    const assembly::ElasticFibres<Element>& fibres() const noexcept { return m_fibres; }
+    const ContactSettings& settings() const noexcept { return m_settings; }
+    const NL& normal_law() const noexcept { return m_normal; }
+    const FL& friction_law() const noexcept { return m_friction; }
+    geometry::PeriodicCell cell(double lambda) const { return m_cell(lambda); }
+
+    /// Contact elements carrying a normal reaction at the last assembly.
+    std::size_t active_elements() const noexcept {
+        return static_cast<std::size_t>(std::count_if(
+            m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));
+    }
+    /// Zones with at least one loaded element at the last assembly.
+    std::size_t active_zones() const {
+        std::vector<char> on(m_zones.size(), 0);
+        for (const auto& c : m_elements) {
+            if (c.normal_force > 0) {
+                on[static_cast<std::size_t>(c.zone)] = 1;
+            }
+        }
+        return static_cast<std::size_t>(std::count(on.begin(), on.end(), 1));
+    }
+    /// Largest penetration of the last assembly over its zone's target (<= 1 when respected).
+    double penetration_ratio() const {
+        double r = 0;
+        for (const auto& c : m_elements) {
+            r = std::max(r, c.penetration / m_zones[static_cast<std::size_t>(c.zone)].target);
+        }
+        return r;
+    }
+
+    /// Particle positions of a contact element at q (x_l, and x_m through the image).
+    std::pair<Vec3<double>, Vec3<double>>
+    particles(const ContactElementState& c, const Vector& q, double lambda) const {
+        const auto ql = m_fibres.element_vector(q, c.fibre_l, c.element_l);
+        const auto qm = m_fibres.element_vector(q, c.fibre_m, c.element_m);
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        return {
+            position(ql, coefficients(c.zeta_l, c.xi_l)),
+            position(qm, coefficients(c.zeta_m, c.xi_m)) + cell.translation(c.shift)};
+    }
+
+  private:
+    using Coefficients = typename Particle<Element>::Coefficients;
+
+    struct HistoryRecord {
+        std::size_t fl, fm;
+        geometry::Shift shift;
+        double s_l, s_m;
+        Vec3<double> e;
+    };
+
+    static Coefficients coefficients(double zeta, const Eigen::Vector2d& xi) {
+        return Particle<Element>::coefficients(zeta, xi);
+    }
+    template<class V>
+    static Vec3<double> position(const V& qe, const Coefficients& c) {
+        return Particle<Element>::position(qe, c);
+    }
+
+    Vec3<double> relative_position(
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        const ContactElementState& c,
+        const Coefficients& cl,
+        const Coefficients& cm) const {
+        return position(m_fibres.element_vector(q, c.fibre_l, c.element_l), cl)
+               - position(m_fibres.element_vector(q, c.fibre_m, c.element_m), cm)
+               - cell.translation(c.shift);
+    }
+
+    double inherited_penalty(const ZoneState& z) const {
+        const double pad = 2 * std::max(
+                                   m_fibres.fibre(z.fibre_l).radius(),
+                                   m_fibres.fibre(z.fibre_m).radius());
+        double kc = 0;
+        for (const auto& o : m_zones) {
+            if (o.fibre_l == z.fibre_l && o.fibre_m == z.fibre_m && o.shift == z.shift
+                && o.a_l <= z.b_l + pad && z.a_l <= o.b_l + pad && o.a_m <= z.b_m + pad
+                && z.a_m <= o.b_m + pad) {
+                kc = std::max(kc, o.kc);
+            }
+        }
+        return kc > 0 ? kc : m_settings.penalty;
+    }
+
+    Vec3<double> recovered_slip(const ContactElementState& c) const {
+        const HistoryRecord lo{c.fibre_l, c.fibre_m, c.shift, -1e300, 0, {}};
+        auto it = std::lower_bound(
+            m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
+                return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
+            });
+        const double reach = m_settings.history_reach * c.weight;
+        double best = std::numeric_limits<double>::infinity();
+        Vec3<double> e = Vec3<double>::Zero();
+        for (; it != m_history.end() && it->fl == c.fibre_l && it->fm == c.fibre_m
+               && it->shift == c.shift;
+             ++it) {
+            const double dist = std::abs(it->s_l - c.s_l) + std::abs(it->s_m - c.s_m);
+            if (dist < best) {
+                best = dist;
+                e = it->e;
+            }
+        }
+        return best <= reach ? e : Vec3<double>::Zero();
+    }
+
+    assembly::ElasticFibres<Element> m_fibres;
+    CellFunction m_cell;
+    NL m_normal;
+    FL m_friction;
+    ContactSettings m_settings;
+    ContactDetector<Broad> m_detector;
+    double m_rmin = 0;
+
+    Detection m_detection;
+    mutable std::vector<ContactElementState> m_elements;
+    std::vector<ZoneState> m_zones;
+    std::vector<ZoneState> m_committed_zones;
+    std::vector<HistoryRecord> m_history;
+    Vector m_q_n;
+    double m_lambda_n = 0;
+    bool m_has_commit = false;
+
+    std::vector<assembly::BlockId> m_blocks;
+    bool m_pattern_dirty = true;
+    mutable Eigen::Matrix<double, dofs, 1> m_fe;
+    mutable Eigen::Matrix<double, dofs, dofs> m_ke;
+};
+
+} // namespace tangle::contact

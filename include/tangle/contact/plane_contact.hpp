@@ -1,0 +1,376 @@
+#pragma once
+/// @file
+/// @brief Contact-friction of fibres against rigid planes (the faces of a sample, a table),
+/// with the same laws, adaptive penalty and material friction history as between fibres.
+
+#include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/assembly/sparse_system.hpp>
+#include <tangle/beam/concepts.hpp>
+#include <tangle/contact/contact_detector.hpp>
+#include <tangle/contact/contact_kernel.hpp>
+#include <tangle/contact/fibre_contact.hpp>
+#include <tangle/contact/laws/concepts.hpp>
+#include <tangle/contact/particle.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <tuple>
+#include <vector>
+
+namespace tangle::contact {
+
+/// A rigid plane through origin + lambda velocity with unit normal `normal` pointing to the
+/// side the fibres must stay on (a face of a sample moving with the load factor).
+struct RigidPlane {
+    Vec3<double> origin = Vec3<double>::Zero();
+    Vec3<double> normal = Vec3<double>::UnitZ();
+    Vec3<double> velocity = Vec3<double>::Zero();
+
+    Vec3<double> point(double lambda) const { return origin + lambda * velocity; }
+};
+
+/// Where the fibre-plane contact elements sit.
+struct PlaneContactSettings {
+    /// Contact points per element (at the midpoints of equal parts in the parent coordinate);
+    /// each stands for element length / points of fibre.
+    int points_per_element = 4;
+    /// A point becomes a contact element when its centre is closer to the plane than
+    /// r (1 + margin).
+    double margin = 0.5;
+};
+
+/// One fibre-plane contact element: the particle of the section (element, zeta) of a fibre
+/// facing the plane (xi on the outline in the direction -normal), the plane's normal, the
+/// length it stands for, its zone's penalty and history.
+struct PlaneElementState {
+    std::size_t plane = 0;
+    std::size_t fibre = 0;
+    int zone = 0;
+    int element = 0;
+    double zeta = 0;
+    double s = 0;
+    Eigen::Vector2d xi = Eigen::Vector2d::Zero();
+    double weight = 0;
+    double kc = 0;
+    Vec3<double> d_n = Vec3<double>::Zero();
+    Vec3<double> e_n = Vec3<double>::Zero();
+    double penetration = 0;
+    double normal_force = 0;
+    Vec3<double> traction = Vec3<double>::Zero();
+    Vec3<double> slip = Vec3<double>::Zero();
+    bool sliding = false;
+};
+
+/// Fibres against rigid planes, an assembly term with the contact levels of
+/// solver::solve_contact_step. A zone is one (plane, fibre) pair, with its own adaptive kc;
+/// the friction history is kept against (plane, fibre, material abscissa). The gap is
+/// d . n with d = x_particle - plane point; the friction slip is the particle's tangential
+/// motion relative to the plane.
+template<beam::BeamElement Element, NormalLaw NL = RegularizedPenalty, FrictionLaw FL = RegularizedCoulomb>
+class PlaneContact {
+  public:
+    static constexpr bool symmetric = FL::symmetric;
+    using P = Particle<Element>;
+
+    PlaneContact(
+        assembly::ElasticFibres<Element> fibres,
+        std::vector<RigidPlane> planes,
+        NL normal_law,
+        FL friction_law,
+        ContactSettings settings,
+        PlaneContactSettings where = {})
+        : m_fibres(std::move(fibres)), m_planes(std::move(planes)), m_normal(std::move(normal_law)),
+          m_friction(std::move(friction_law)), m_settings(settings), m_where(where) {
+        require(
+            std::isfinite(settings.penalty) && settings.penalty > 0, "PlaneContact: penalty kc",
+            settings.penalty, "a finite value > 0");
+        require(
+            std::isfinite(settings.penetration_target) && settings.penetration_target > 0
+                && settings.penetration_target < 1,
+            "PlaneContact: penetration target (fraction of the radius)",
+            settings.penetration_target, "in (0, 1)");
+        require(where.points_per_element >= 1, "PlaneContact: points per element",
+                where.points_per_element, ">= 1");
+        require(where.margin >= 0, "PlaneContact: margin", where.margin, ">= 0");
+        for (auto& p : m_planes) {
+            require_all_finite("PlaneContact: plane origin", p.origin);
+            require_all_finite("PlaneContact: plane velocity", p.velocity);
+            require(p.normal.norm() > 0 && std::isfinite(p.normal.norm()),
+                    "PlaneContact: |plane normal|", p.normal.norm(), "a finite length > 0");
+            p.normal.normalize();
+        }
+        m_zone_kc.assign(m_planes.size() * m_fibres.fibres(), settings.penalty);
+        m_committed_kc = m_zone_kc;
+        m_zone_max.assign(m_zone_kc.size(), 0.0);
+    }
+
+    void declare(assembly::SparseSystem& sys) {
+        m_blocks.clear();
+        std::array<Index, Element::dofs> d{};
+        for (const auto& c : m_elements) {
+            std::iota(d.begin(), d.end(), m_fibres.dof(c.fibre, Element::order * c.element, 0));
+            m_blocks.push_back(sys.add_block(d));
+        }
+        m_pattern_dirty = false;
+    }
+
+    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
+        const bool matrix = sys.wants_matrix();
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            const auto co = P::coefficients(c.zeta, c.xi);
+            const Vec3<double> d = relative_position(q, lambda, c, co);
+            const auto& n = m_planes[c.plane].normal;
+            // The fibre plays l and the plane m: d = x - plane point, force on the fibre -f3.
+            const KernelResult r =
+                contact_kernel(m_normal, m_friction, c.kc, c.weight, n, d, c.d_n, c.e_n, matrix);
+            c.penetration = r.penetration;
+            c.normal_force = r.normal_force;
+            c.traction = r.traction;
+            c.slip = r.slip;
+            c.sliding = r.sliding;
+            if (r.normal_force == 0 && !matrix) {
+                continue;
+            }
+            for (int a = 0; a < P::n3; ++a) {
+                m_fe.template segment<3>(3 * a) = co[a] * r.f3;
+            }
+            if (matrix) {
+                for (int b = 0; b < P::n3; ++b) {
+                    for (int a = 0; a < P::n3; ++a) {
+                        m_ke.template block<3, 3>(3 * a, 3 * b) = (co[a] * co[b]) * r.k3;
+                    }
+                }
+                sys.add(m_blocks[i], m_fe, m_ke);
+            } else {
+                sys.add_vector(m_blocks[i], m_fe);
+            }
+        }
+    }
+
+    double energy(const Vector& q, double lambda) const {
+        double e = 0;
+        for (const auto& c : m_elements) {
+            const Vec3<double> d = relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi));
+            e += c.weight * c.kc * m_normal.energy(-m_planes[c.plane].normal.dot(d));
+        }
+        return e;
+    }
+
+    bool pattern_changed() const noexcept { return m_pattern_dirty; }
+
+    void commit(const Vector& q, double lambda) {
+        m_history.clear();
+        for (auto& c : m_elements) {
+            const auto co = P::coefficients(c.zeta, c.xi);
+            const Vec3<double> d = relative_position(q, lambda, c, co);
+            const KernelResult r = contact_kernel(
+                m_normal, m_friction, c.kc, c.weight, m_planes[c.plane].normal, d, c.d_n, c.e_n,
+                false);
+            c.d_n = d;
+            c.e_n = r.normal_force > 0 ? r.slip : Vec3<double>::Zero();
+            if (r.normal_force > 0) {
+                m_history.push_back({c.plane, c.fibre, c.s, c.e_n});
+            }
+        }
+        std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
+            return std::tie(x.plane, x.fibre, x.s) < std::tie(y.plane, y.fibre, y.s);
+        });
+        m_q_n = q;
+        m_lambda_n = lambda;
+        m_committed_kc = m_zone_kc;
+        m_has_commit = true;
+    }
+
+    void revert() {
+        m_zone_kc = m_committed_kc;
+        m_elements.clear();
+        m_pattern_dirty = true;
+    }
+
+    /// Loop A: contact points of every element whose centre is within r (1 + margin) of a
+    /// plane (or beyond it).
+    void refresh_elements(const Vector& q, double lambda) {
+        if (!m_has_commit) {
+            commit(q, lambda);
+        }
+        std::vector<PlaneElementState> next;
+        const int np = m_where.points_per_element;
+        for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
+            const auto& fibre = m_fibres.fibre(f);
+            const double r = fibre.radius();
+            double s0 = 0;
+            for (int e = 0; e < fibre.elements(); ++e) {
+                const auto& el = fibre.element(e);
+                const auto qe = m_fibres.element_vector(q, f, e);
+                for (int j = 0; j < np; ++j) {
+                    const double zeta = -1.0 + (2.0 * j + 1.0) / np;
+                    const Vec3<double> x0 = el.centreline(qe, zeta);
+                    for (std::size_t p = 0; p < m_planes.size(); ++p) {
+                        const auto& pl = m_planes[p];
+                        const double dist = (x0 - pl.point(lambda)).dot(pl.normal);
+                        if (dist >= r * (1 + m_where.margin)) {
+                            continue;
+                        }
+                        SectionState st;
+                        st.element = e;
+                        st.zeta = zeta;
+                        st.x0 = x0;
+                        st.dx0 = el.centreline_derivative(qe, zeta);
+                        st.g1 = el.section_vector(qe, zeta, 1);
+                        st.g2 = el.section_vector(qe, zeta, 2);
+                        PlaneElementState c;
+                        c.plane = p;
+                        c.fibre = f;
+                        c.zone = static_cast<int>(p * m_fibres.fibres() + f);
+                        c.element = e;
+                        c.zeta = zeta;
+                        c.s = s0 + el.length() * (zeta + 1) / 2;
+                        c.xi = outline_point(st, r, -pl.normal, -pl.normal);
+                        c.weight = el.length() / np;
+                        c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
+                        const auto co = P::coefficients(c.zeta, c.xi);
+                        c.d_n = relative_position(m_q_n, m_lambda_n, c, co);
+                        c.e_n = recovered_slip(c);
+                        c.penetration = -pl.normal.dot(relative_position(q, lambda, c, co));
+                        next.push_back(c);
+                    }
+                }
+                s0 += el.length();
+            }
+        }
+        const bool same = next.size() == m_elements.size()
+                          && std::equal(
+                              next.begin(), next.end(), m_elements.begin(),
+                              [](const auto& x, const auto& y) {
+                                  return x.fibre == y.fibre && x.element == y.element;
+                              });
+        m_elements = std::move(next);
+        if (!same) {
+            m_pattern_dirty = true;
+        }
+    }
+
+    /// Plane normals are fixed: nothing turns.
+    double refresh_normals(const Vector& /*q*/, double /*lambda*/) noexcept { return 0.0; }
+
+    int adapt_penalty(const Vector& q, double lambda) {
+        std::fill(m_zone_max.begin(), m_zone_max.end(), 0.0);
+        for (auto& c : m_elements) {
+            c.penetration = -m_planes[c.plane].normal.dot(
+                relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi)));
+            auto& m = m_zone_max[static_cast<std::size_t>(c.zone)];
+            m = std::max(m, c.penetration);
+        }
+        if (!m_settings.adaptive) {
+            return 0;
+        }
+        int raised = 0;
+        const double kc_max = m_settings.penalty * m_settings.max_penalty_factor;
+        for (std::size_t z = 0; z < m_zone_kc.size(); ++z) {
+            const double target = m_settings.penetration_target * zone_radius(z);
+            if (m_zone_max[z] > target && m_zone_kc[z] < kc_max) {
+                const double ratio = m_normal.shape(m_zone_max[z]).force
+                                     / m_normal.shape(m_settings.adapt_goal * target).force;
+                m_zone_kc[z] = std::min(kc_max, m_zone_kc[z] * std::max(ratio, 1.0 + 1e-3));
+                ++raised;
+            }
+        }
+        for (auto& c : m_elements) {
+            c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
+        }
+        return raised;
+    }
+
+    const std::vector<PlaneElementState>& elements() const noexcept { return m_elements; }
+    const std::vector<RigidPlane>& planes() const noexcept { return m_planes; }
+
+    /// Total force the fibres exert on plane p at the last assembly (the load on a face).
+    Vec3<double> force_on_plane(std::size_t p) const {
+        Vec3<double> f = Vec3<double>::Zero();
+        for (const auto& c : m_elements) {
+            if (c.plane == p) {
+                f -= c.weight * (c.normal_force * m_planes[p].normal - c.traction);
+            }
+        }
+        return f;
+    }
+
+    std::size_t active_elements() const noexcept {
+        return static_cast<std::size_t>(std::count_if(
+            m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));
+    }
+
+    /// Largest penetration of the last assembly over its target.
+    double penetration_ratio() const {
+        double r = 0;
+        for (const auto& c : m_elements) {
+            r = std::max(
+                r, c.penetration
+                       / (m_settings.penetration_target * m_fibres.fibre(c.fibre).radius()));
+        }
+        return r;
+    }
+
+  private:
+    struct HistoryRecord {
+        std::size_t plane, fibre;
+        double s;
+        Vec3<double> e;
+    };
+
+    double zone_radius(std::size_t z) const {
+        return m_fibres.fibre(z % m_fibres.fibres()).radius();
+    }
+
+    Vec3<double> relative_position(
+        const Vector& q, double lambda, const PlaneElementState& c,
+        const typename P::Coefficients& co) const {
+        return P::position(m_fibres.element_vector(q, c.fibre, c.element), co)
+               - m_planes[c.plane].point(lambda);
+    }
+
+    Vec3<double> recovered_slip(const PlaneElementState& c) const {
+        const HistoryRecord lo{c.plane, c.fibre, -1e300, {}};
+        auto it = std::lower_bound(
+            m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
+                return std::tie(x.plane, x.fibre, x.s) < std::tie(y.plane, y.fibre, y.s);
+            });
+        double best = std::numeric_limits<double>::infinity();
+        Vec3<double> e = Vec3<double>::Zero();
+        for (; it != m_history.end() && it->plane == c.plane && it->fibre == c.fibre; ++it) {
+            const double dist = std::abs(it->s - c.s);
+            if (dist < best) {
+                best = dist;
+                e = it->e;
+            }
+        }
+        return best <= m_settings.history_reach * c.weight ? e : Vec3<double>::Zero();
+    }
+
+    assembly::ElasticFibres<Element> m_fibres;
+    std::vector<RigidPlane> m_planes;
+    NL m_normal;
+    FL m_friction;
+    ContactSettings m_settings;
+    PlaneContactSettings m_where;
+    mutable std::vector<PlaneElementState> m_elements;
+    std::vector<double> m_zone_kc;
+    std::vector<double> m_committed_kc;
+    std::vector<double> m_zone_max;
+    std::vector<HistoryRecord> m_history;
+    Vector m_q_n;
+    double m_lambda_n = 0;
+    bool m_has_commit = false;
+    std::vector<assembly::BlockId> m_blocks;
+    bool m_pattern_dirty = true;
+    mutable Eigen::Matrix<double, Element::dofs, 1> m_fe;
+    mutable Eigen::Matrix<double, Element::dofs, Element::dofs> m_ke;
+};
+
+} // namespace tangle::contact

@@ -1,0 +1,188 @@
+#pragma once
+/// @file
+/// @brief The two-level solution loop of Durville (2004) around Newton: contact elements
+/// (loop A) and normal directions (loop B) are fixed while Newton solves the rest.
+
+#include <tangle/core/error.hpp>
+#include <tangle/solver/concepts.hpp>
+#include <tangle/solver/load_stepping.hpp>
+#include <tangle/solver/newton.hpp>
+
+#include <algorithm>
+#include <concepts>
+#include <iostream>
+
+namespace tangle::solver {
+
+/// A term with the levels of the contact loop (models: contact::FibreContact,
+/// contact::PlaneContact). All take the full configuration.
+///  - refresh_elements(q, lambda): loop A, new contact elements from the configuration;
+///  - refresh_normals(q, lambda): loop B, new normals for the same particles, returns the
+///    largest change of direction (radians);
+///  - adapt_penalty(q, lambda): raises the penalty of zones that penetrate too much, returns how
+///    many.
+template<class T>
+concept ContactLevels = requires(T& t, const Vector& q, double lambda) {
+    t.refresh_elements(q, lambda);
+    { t.refresh_normals(q, lambda) } -> std::convertible_to<double>;
+    { t.adapt_penalty(q, lambda) } -> std::convertible_to<int>;
+};
+
+/// Settings of solve_contact_step().
+struct ContactLoopOptions {
+    /// Loop A: contact-element rebuilds per increment before giving up.
+    int max_element_updates = 10;
+    /// Loop B: normal updates per set of contact elements before giving up.
+    int max_normal_updates = 8;
+    /// A level has converged when refreshing its quantities at Newton's converged state leaves
+    /// the residual below tolerance x the force scale of the increment (the largest of
+    /// NewtonOptions::force_scale and the out-of-balance at the start of the increment), or below
+    /// Newton's own threshold.
+    double tolerance = 1e-6;
+    /// Loop B also stops at once when no normal turned by more than this (radians).
+    double normal_tolerance = 1e-9;
+    /// One line per level to std::clog.
+    bool verbose = false;
+};
+
+namespace detail {
+
+template<class P, class F>
+void for_each_contact_term(P& problem, F&& f) {
+    problem.for_each_term([&](auto& t) {
+        if constexpr (ContactLevels<std::decay_t<decltype(t)>>) {
+            f(t);
+        }
+    });
+}
+
+} // namespace detail
+
+/// Solves one increment at load factor lambda with the contact loop:
+///
+///     A: contact elements from the current configuration (zones, particles, normals)
+///       B: Newton with elements and normals fixed; new normals for the same particles;
+///          until the residual with the new normals is within tolerance
+///       zone penalties raised where a zone penetrates beyond its target;
+///       new contact elements from the converged configuration;
+///     until the residual with the new elements is within tolerance and no penalty was raised.
+///
+/// Newton runs with elements and normals fixed, so it sees a smooth problem (the laws' kinks
+/// aside); each level is a fixed-point iteration that converges as the contact set stops
+/// changing. Returns converged = false (and why) when Newton fails or a level does not settle
+/// within its budget; the caller (solve_incremental_with) then cuts the increment.
+template<StaticProblem Problem, LinearSolver L>
+NewtonReport solve_contact_step(
+    Problem& problem,
+    Vector& q,
+    double lambda,
+    Factorization<L>& linear,
+    const NewtonOptions& newton,
+    const ContactLoopOptions& loop = {}) {
+    require(loop.max_element_updates >= 1, "solve_contact_step: element updates",
+            loop.max_element_updates, ">= 1");
+    require(loop.max_normal_updates >= 1, "solve_contact_step: normal updates",
+            loop.max_normal_updates, ">= 1");
+    NewtonReport total;
+    total.newton_solves = 0;
+    Vector qf;
+    problem.expand(q, lambda, qf);
+    detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+    NewtonOptions opt = newton;
+    double ref = newton.force_scale;
+    bool first = true;
+    for (int a = 0;; ++a) {
+        double newton_tol = 0;
+        for (int b = 0;; ++b) {
+            const NewtonReport nr = newton_solve(problem, q, lambda, linear, opt);
+            ++total.newton_solves;
+            total.iterations += nr.iterations;
+            total.line_searches += nr.line_searches;
+            total.residual = nr.residual;
+            total.energy_ratio = nr.energy_ratio;
+            if (first) {
+                total.residual0 = nr.residual0;
+                first = false;
+            }
+            newton_tol = nr.tolerance;
+            if (!nr.converged) {
+                total.message = tangle::detail::concat(
+                    "Newton: ", nr.message, " (contact set ", a + 1, ", normals ", b + 1, ")");
+                return total;
+            }
+            // Later solves of the increment start near equilibrium: their tolerance is relative
+            // to the increment's force scale, not to their own small initial residual.
+            ref = std::max(ref, nr.residual0);
+            opt.force_scale = ref;
+            problem.expand(q, lambda, qf);
+            double change = 0;
+            detail::for_each_contact_term(problem, [&](auto& t) {
+                change = std::max(change, static_cast<double>(t.refresh_normals(qf, lambda)));
+            });
+            ++total.normal_updates;
+            if (change <= loop.normal_tolerance) {
+                break;
+            }
+            problem.assemble(q, lambda, false);
+            const double rb = problem.residual().norm();
+            if (loop.verbose) {
+                std::clog << "  contact set " << a + 1 << ", normals " << b + 1
+                          << ": largest turn " << change << " rad, |r| = " << rb << '\n';
+            }
+            if (rb <= std::max(loop.tolerance * ref, newton_tol)) {
+                break;
+            }
+            if (b + 1 >= loop.max_normal_updates) {
+                total.message = tangle::detail::concat(
+                    "normal directions did not settle in ", loop.max_normal_updates,
+                    " updates (|r| = ", rb, " > ", loop.tolerance * ref, ")");
+                return total;
+            }
+        }
+        int raised = 0;
+        detail::for_each_contact_term(
+            problem, [&](auto& t) { raised += static_cast<int>(t.adapt_penalty(qf, lambda)); });
+        total.penalty_updates += raised;
+        detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+        ++total.contact_sets;
+        problem.assemble(q, lambda, false);
+        const double ra = problem.residual().norm();
+        if (loop.verbose) {
+            std::clog << "  contact set " << a + 1 << ": " << raised
+                      << " penalties raised, |r| with new elements = " << ra << '\n';
+        }
+        if (raised == 0 && ra <= std::max(loop.tolerance * ref, newton_tol)) {
+            total.converged = true;
+            total.residual = ra;
+            return total;
+        }
+        if (a + 1 >= loop.max_element_updates) {
+            total.message = tangle::detail::concat(
+                "contact elements did not settle in ", loop.max_element_updates,
+                " updates (|r| with new elements = ", ra, ", tolerance ",
+                std::max(loop.tolerance * ref, newton_tol), ", ", raised, " penalties raised)");
+            return total;
+        }
+    }
+}
+
+/// solve_incremental_with() with each increment solved by the contact loop.
+template<StaticProblem Problem, LinearSolver L, class OnIncrement>
+SteppingReport solve_contact_incremental(
+    Problem& problem,
+    Vector& q,
+    double lambda0,
+    Factorization<L>& linear,
+    const SteppingOptions& opt,
+    const NewtonOptions& newton,
+    const ContactLoopOptions& loop,
+    OnIncrement&& on_increment) {
+    return solve_incremental_with(
+        problem, q, lambda0, opt,
+        [&](Problem& p, Vector& x, double l) {
+            return solve_contact_step(p, x, l, linear, newton, loop);
+        },
+        std::forward<OnIncrement>(on_increment));
+}
+
+} // namespace tangle::solver
