@@ -71,6 +71,16 @@ class CentrelineView {
         const auto qe = m_fibres->element_vector(*m_q, m_fibre, st.element);
         st.x0 = el.centreline(qe, st.zeta) + m_translation;
         st.dx0 = el.centreline_derivative(qe, st.zeta) * (2.0 / element_length(st.element));
+        // On a node shared by two elements the interpolated tangent is one-sided (C0): take
+        // the mean of both sides, so that a contact on a node sees no element bias.
+        if (st.zeta <= -1.0 + 1e-12 && st.element > 0) {
+            const int e0 = st.element - 1;
+            const auto q0 = m_fibres->element_vector(*m_q, m_fibre, e0);
+            st.dx0 = 0.5
+                     * (st.dx0
+                        + m_fibres->fibre(m_fibre).element(e0).centreline_derivative(q0, 1.0)
+                              * (2.0 / element_length(e0)));
+        }
         st.g1 = el.section_vector(qe, st.zeta, 1);
         st.g2 = el.section_vector(qe, st.zeta, 2);
         return st;

@@ -80,7 +80,7 @@ inline Eigen::Vector2d outline_point(
     gm.col(1) = st.g2;
     const double area = st.g1.cross(st.g2).norm();
     if (!(area > 1e-8 * st.g1.norm() * st.g2.norm())) {
-        throw InvalidArgument(detail::concat(
+        throw InvalidArgument(tangle::detail::concat(
             "contact detection: section vectors |g1| = ", st.g1.norm(),
             ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", area,
             ": expected a non-degenerate section (independent g1, g2)"));
@@ -97,9 +97,13 @@ inline Eigen::Vector2d outline_point(
 }
 
 /// Normal direction of a contact element, from m to l (Durville 2004, section "normal
-/// direction"): near crossings the normalised cross product of the two tangents, which keeps
-/// the fictitious plane between the particles well oriented, else the direction between the
-/// section centres. The rule switches at the angle whose sine is @p sin_switch; the sign is
+/// direction"): near crossings the normalised cross product of the two fibre directions t_l,
+/// t_m, which keeps the fictitious plane between the particles well oriented, else the
+/// direction between the section centres. tangle passes the section directors g1 x g2 as the
+/// fibre directions: they are interpolated from nodal values, hence continuous along the fibre,
+/// where the centre-line tangent of C0 elements jumps at every node (a contact point sitting on a
+/// node would then see its normal flip between two tilts from one detection to the next). They
+/// differ from the tangent by the shear angle only. The rule switches at the angle whose sine is @p sin_switch; the sign is
 /// that of the centre direction x0_l - x0_m, or, when @p keep is given, that of *keep (so a
 /// normal never flips between iterations).
 inline std::pair<Vec3<double>, NormalRule> normal_direction(
@@ -583,8 +587,8 @@ class ContactDetector {
             ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight);
-            std::tie(ce.normal, ce.rule) =
-                normal_direction(l.x0, l.dx0, m.x0, m.dx0, sin_switch, prev);
+            std::tie(ce.normal, ce.rule) = normal_direction(
+                l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
             // Particles facing each other along the normal's side: when the centres have passed
             // each other (m on the + side of l), the centre direction is reflected.
             if (d.dot(ce.normal) > 0) {

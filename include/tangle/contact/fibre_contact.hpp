@@ -345,8 +345,8 @@ class FibreContact {
     }
 
     /// Loop B: normal directions recomputed at configuration q for the same particles (the
-    /// crossing / centre rule of the detection, sign kept). Returns the largest change of
-    /// direction, in radians.
+    /// crossing / centre rule of the detection on the section directors, sign kept). Returns the
+    /// largest change of direction, in radians.
     double refresh_normals(const Vector& q, double lambda) {
         const geometry::PeriodicCell cell = m_cell(lambda);
         const double sin_switch =
@@ -360,8 +360,8 @@ class FibreContact {
             const Vec3<double> old = c.normal;
             const Vec3<double> xm = em.centreline(qm, c.zeta_m) + cell.translation(c.shift);
             std::tie(c.normal, c.rule) = normal_direction(
-                el.centreline(ql, c.zeta_l), el.centreline_derivative(ql, c.zeta_l), xm,
-                em.centreline_derivative(qm, c.zeta_m), sin_switch, &old);
+                el.centreline(ql, c.zeta_l), director(el, ql, c.zeta_l), xm,
+                director(em, qm, c.zeta_m), sin_switch, &old);
             change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
         }
         return change;
@@ -419,6 +419,16 @@ class FibreContact {
         return static_cast<std::size_t>(std::count_if(
             m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));
     }
+    /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|): the
+    /// force scale of the contact loop's level tolerances.
+    double force_scale() const noexcept {
+        double f = 0;
+        for (const auto& c : m_elements) {
+            f += c.weight * (c.normal_force + c.traction.norm());
+        }
+        return f;
+    }
+
     /// Zones with at least one loaded element at the last assembly.
     std::size_t active_zones() const {
         std::vector<char> on(m_zones.size(), 0);
@@ -465,6 +475,12 @@ class FibreContact {
     template<class V>
     static Vec3<double> position(const V& qe, const Coefficients& c) {
         return Particle<Element>::position(qe, c);
+    }
+
+    /// Section director g1 x g2 at zeta: the fibre direction of the normal rule.
+    template<class V>
+    static Vec3<double> director(const Element& e, const V& qe, double zeta) {
+        return e.section_vector(qe, zeta, 1).cross(e.section_vector(qe, zeta, 2));
     }
 
     Vec3<double> relative_position(

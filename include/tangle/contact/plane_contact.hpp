@@ -301,6 +301,15 @@ class PlaneContact {
         return f;
     }
 
+    /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|).
+    double force_scale() const noexcept {
+        double f = 0;
+        for (const auto& c : m_elements) {
+            f += c.weight * (c.normal_force + c.traction.norm());
+        }
+        return f;
+    }
+
     std::size_t active_elements() const noexcept {
         return static_cast<std::size_t>(std::count_if(
             m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));

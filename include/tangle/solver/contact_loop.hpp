@@ -20,12 +20,14 @@ namespace tangle::solver {
 ///  - refresh_normals(q, lambda): loop B, new normals for the same particles, returns the
 ///    largest change of direction (radians);
 ///  - adapt_penalty(q, lambda): raises the penalty of zones that penetrate too much, returns how
-///    many.
+///    many;
+///  - force_scale(): total magnitude of its contact forces at the last assembly.
 template<class T>
-concept ContactLevels = requires(T& t, const Vector& q, double lambda) {
+concept ContactLevels = requires(T& t, const T& ct, const Vector& q, double lambda) {
     t.refresh_elements(q, lambda);
     { t.refresh_normals(q, lambda) } -> std::convertible_to<double>;
     { t.adapt_penalty(q, lambda) } -> std::convertible_to<int>;
+    { ct.force_scale() } -> std::convertible_to<double>;
 };
 
 /// Settings of solve_contact_step().
@@ -35,9 +37,9 @@ struct ContactLoopOptions {
     /// Loop B: normal updates per set of contact elements before giving up.
     int max_normal_updates = 8;
     /// A level has converged when refreshing its quantities at Newton's converged state leaves
-    /// the residual below tolerance x the force scale of the increment (the largest of
-    /// NewtonOptions::force_scale and the out-of-balance at the start of the increment), or below
-    /// Newton's own threshold.
+    /// the residual below tolerance x the force scale (the largest of NewtonOptions::force_scale,
+    /// the out-of-balance at the start of the increment and the total magnitude of the contact
+    /// forces), or below Newton's own threshold.
     double tolerance = 1e-6;
     /// Loop B also stops at once when no normal turned by more than this (radians).
     double normal_tolerance = 1e-9;
@@ -114,6 +116,9 @@ NewtonReport solve_contact_step(
             // to the increment's force scale, not to their own small initial residual.
             ref = std::max(ref, nr.residual0);
             opt.force_scale = ref;
+            detail::for_each_contact_term(problem, [&](const auto& t) {
+                ref = std::max(ref, static_cast<double>(t.force_scale()));
+            });
             problem.expand(q, lambda, qf);
             double change = 0;
             detail::for_each_contact_term(problem, [&](auto& t) {

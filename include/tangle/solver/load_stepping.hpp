@@ -76,7 +76,7 @@ SteppingReport solve_incremental_with(
     Vector& q,
     double lambda0,
     const SteppingOptions& opt,
-    Step&& step,
+    Step&& solve_step,
     OnIncrement&& on_increment) {
     require(
         opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
@@ -110,7 +110,7 @@ SteppingReport solve_incremental_with(
         bool ok = false;
         std::string why;
         try {
-            nr = step(problem, trial, target);
+            nr = solve_step(problem, trial, target);
             ok = nr.converged;
             why = nr.message;
         } catch (const SingularSystem& e) {

@@ -1,0 +1,258 @@
+#include <tangle/assembly/model.hpp>
+#include <tangle/bc/loads.hpp>
+#include <tangle/bc/supports.hpp>
+#include <tangle/beam/fibre.hpp>
+#include <tangle/contact/fibre_contact.hpp>
+#include <tangle/contact/plane_contact.hpp>
+#include <tangle/solver/contact_loop.hpp>
+
+#include "support/random.hpp"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <numbers>
+#include <vector>
+
+using namespace tangle;
+using namespace tangle::contact;
+using Beam = beam::QuadraticBeam;
+
+TEST_SUITE_BEGIN("contact");
+
+namespace {
+
+const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+constexpr double r = 0.02;
+const geometry::PeriodicCell box = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
+
+beam::Fibre<Beam> straight(const Vec3<double>& a, const Vec3<double>& b, int n_el, double radius = r) {
+    return beam::make_straight_fibre<Beam>(a, b, n_el, radius, mat);
+}
+
+/// One term assembled alone over all DOFs (none prescribed), for finite-difference checks.
+template<class Term>
+struct TermOnly {
+    assembly::DofMap dofs;
+    assembly::SparseSystem sys;
+    TermOnly(Index n, Term& t) : dofs(n) {
+        sys.reset(dofs);
+        t.declare(sys);
+        sys.finalize_pattern();
+    }
+    Vector residual(const Term& t, const Vector& q, double lambda) {
+        sys.set_zero(false);
+        t.add_to(q, lambda, sys);
+        return sys.residual();
+    }
+    Eigen::MatrixXd tangent(const Term& t, const Vector& q, double lambda) {
+        sys.set_zero(true);
+        t.add_to(q, lambda, sys);
+        return Eigen::MatrixXd(sys.matrix());
+    }
+};
+
+/// Largest relative column error of the assembled tangent against central differences of
+/// the residual, over the DOFs the term touches.
+template<class Term>
+double tangent_error(Term& t, const Vector& q, double lambda, double h) {
+    TermOnly<Term> sys(q.size(), t);
+    const Eigen::MatrixXd k = sys.tangent(t, q, lambda);
+    double err = 0;
+    const double scale = k.cwiseAbs().maxCoeff();
+    for (Index j = 0; j < q.size(); ++j) {
+        if (k.col(j).norm() == 0 && k.row(j).norm() == 0) {
+            continue;
+        }
+        Vector qp = q;
+        Vector qm = q;
+        qp[j] += h;
+        qm[j] -= h;
+        const Vector fd = (sys.residual(t, qp, lambda) - sys.residual(t, qm, lambda)) / (2 * h);
+        err = std::max(err, (fd - k.col(j)).norm() / scale);
+    }
+    return err;
+}
+
+} // namespace
+
+TEST_CASE("FibreContact: tangent equals finite differences of the residual (normal, stick, "
+          "slide, periodic image)") {
+    struct Case {
+        const char* name;
+        double drag;  // tangential motion of fibre m since the commit
+        bool periodic;
+    };
+    for (const Case& cs : {Case{"normal + stick", 2e-5, false}, Case{"slide", 3e-3, false},
+                           Case{"stick through a periodic face", 2e-5, true}}) {
+        CAPTURE(cs.name);
+        // Fibre l along x at z = 0; fibre m crossing at 60 degrees, overlapping by 0.3 r, seen
+        // through the image (0, 0, -1) when periodic.
+        const double lz = 1.0;
+        const double zm = cs.periodic ? lz + 1.7 * r : 1.7 * r;
+        const Vec3<double> t(std::cos(1.0), std::sin(1.0), 0);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({-0.3, 0, 0}, {0.3, 0, 0}, 4),
+             straight(Vec3<double>(0, 0, zm) - 0.3 * t, Vec3<double>(0, 0, zm) + 0.3 * t, 4)});
+        const geometry::PeriodicCell cell(
+            Vec3<double>(2, 2, lz), {false, false, cs.periodic}, Vec3<double>(-1, -1, -0.5));
+        FibreContact<Beam> term(
+            fibres, cell, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+            ContactSettings{.penalty = 1.0});
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0); // commits the reference: no slip yet
+        // Deform: random perturbation of every DOF, and drag fibre m along l's axis.
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 0)] += cs.drag;
+        }
+        term.refresh_elements(q, 0.0);
+        REQUIRE(term.elements().size() >= 3);
+        TermOnly<FibreContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 0.0);
+        REQUIRE(term.active_elements() >= 1);
+        const bool any_sliding = std::any_of(
+            term.elements().begin(), term.elements().end(), [](const auto& c) { return c.sliding; });
+        CHECK(any_sliding == (cs.drag > 1e-3));
+        CHECK(tangent_error(term, q, 0.0, 1e-8 * r) < 1e-6);
+    }
+}
+
+TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stick, slide)") {
+    for (double drag : {1e-5, 5e-3}) {
+        CAPTURE(drag);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({-0.3, 0.1, 0.9 * r}, {0.3, -0.1, 0.95 * r}, 4)});
+        PlaneContact<Beam> term(
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}},
+            RegularizedPenalty(0.02 * r), RegularizedCoulomb(0.4, 1e-3),
+            ContactSettings{.penalty = 2.0});
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0);
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+            q[fibres.dof(0, n, 1)] += drag;
+        }
+        term.refresh_elements(q, 0.5);
+        REQUIRE(term.elements().size() >= 8);
+        TermOnly<PlaneContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 0.5);
+        REQUIRE(term.active_elements() >= 8);
+        CHECK(tangent_error(term, q, 0.5, 1e-8 * r) < 1e-6);
+    }
+}
+
+namespace {
+
+using FrictionlessContact = FibreContact<Beam, RegularizedPenalty, Frictionless>;
+using CoulombContact = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+
+/// Sum of the z components of the full residual over the listed nodes' centres.
+double sum_component(const Vector& r_full, const assembly::ElasticFibres<Beam>& fibres,
+                     std::size_t f, const std::vector<int>& nodes, int c) {
+    double s = 0;
+    for (const int n : nodes) {
+        s += r_full[fibres.dof(f, n, c)];
+    }
+    return s;
+}
+
+/// Net force of a full residual on the centres of all nodes of fibre f.
+Vec3<double> net_force(const Vector& r_full, const assembly::ElasticFibres<Beam>& fibres,
+                       std::size_t f) {
+    Vec3<double> s = Vec3<double>::Zero();
+    for (int n = 0; n < fibres.fibre(f).nodes(); ++n) {
+        s += r_full.segment<3>(fibres.dof(f, n, 0));
+    }
+    return s;
+}
+
+} // namespace
+
+TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied force, "
+          "adaptive penalty meets the target, symmetric response") {
+    // Two clamped-clamped beams of length 1 crossing at 90 degrees; the upper one's clamped ends
+    // are lowered by delta (displacement control), so its supports apply the load.
+    const double length = 1.0;
+    const int n_el = 8;
+    const double gap0 = 0.02 * r;
+    const double z0 = 2 * r + gap0;
+    const double delta = gap0 + 1.5 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5 * length, 0, 0}, {0.5 * length, 0, 0}, n_el),
+         straight({0, -0.5 * length, z0}, {0, 0.5 * length, z0}, n_el)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (const int n : {0, last}) {
+        bc::clamp(dofs, fibres, ref, 0, n);
+        bc::clamp(dofs, fibres, ref, 1, n);
+        const Index iz = fibres.dof(1, n, bc::z);
+        dofs.set_fixed_value(iz, ref[iz], -delta);
+    }
+    ContactSettings cs;
+    cs.penalty = 0.01; // deliberately soft: the adaptation must raise it
+    cs.penetration_target = 0.05;
+    FrictionlessContact contact(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs);
+    assembly::Model<assembly::ElasticFibres<Beam>, FrictionlessContact> model(
+        std::move(dofs), ref, fibres, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Ldlt> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.25;
+    solver::NewtonOptions no;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, no, solver::ContactLoopOptions{}, [](const auto&, const auto&) {});
+    INFO(rep.message);
+    REQUIRE(rep.completed);
+    const auto& term = model.term<FrictionlessContact>();
+    REQUIRE(term.active_elements() >= 1);
+    // Contact force: sum over the elements of the force on l (the lower beam), along -z.
+    Vec3<double> fc = Vec3<double>::Zero();
+    for (const auto& c : term.elements()) {
+        fc += c.force_on_l();
+    }
+    const double force = -fc.z();
+    CHECK(force > 0);
+    CHECK(std::abs(fc.x()) < 1e-9 * force);
+    CHECK(std::abs(fc.y()) < 1e-9 * force);
+    // The supports of the upper beam apply it (residual at its prescribed DOFs), and those of the
+    // lower beam take it.
+    const Vector& rf = model.full_residual(q, 1.0);
+    const double applied = sum_component(rf, fibres, 1, {0, last}, bc::z);
+    const double taken = sum_component(rf, fibres, 0, {0, last}, bc::z);
+    CHECK(applied == doctest::Approx(-force).epsilon(1e-8));
+    CHECK(taken == doctest::Approx(force).epsilon(1e-8));
+    // Adaptive penalty: the target is met and the soft initial kc had to be raised.
+    CHECK(term.penetration_ratio() <= 1.0);
+    CHECK(term.penetration_ratio() > 0.3);
+    CHECK(term.zones().front().kc > cs.penalty);
+    // Beam theory: the lower beam's mid-span deflection under a central load F is
+    // F L^3 / (192 EI) (clamped-clamped), the load spread over a zone of a few radii.
+    const Vector qf = [&] {
+        Vector x;
+        model.expand(q, 1.0, x);
+        return x;
+    }();
+    const double ei = 1.0 * std::numbers::pi * std::pow(r, 4) / 4;
+    const double w_mid = -(qf[fibres.dof(0, last / 2, bc::z)] - ref[fibres.dof(0, last / 2, bc::z)]);
+    CHECK(w_mid == doctest::Approx(force * std::pow(length, 3) / (192 * ei)).epsilon(0.03));
+    // Symmetry: the lower beam's deflection is even in x, the upper one's even in y.
+    for (int n = 1; n < last / 2; ++n) {
+        CHECK(std::abs(qf[fibres.dof(0, n, bc::z)] - qf[fibres.dof(0, last - n, bc::z)])
+              < 1e-6 * w_mid);
+        CHECK(std::abs(qf[fibres.dof(1, n, bc::z)] - qf[fibres.dof(1, last - n, bc::z)])
+              < 1e-6 * w_mid);
+    }
+    MESSAGE("crossing beams: F = ", force, ", penetration / target = ", term.penetration_ratio(),
+            ", kc = ", term.zones().front().kc, ", increments ", rep.increments.size(),
+            ", Newton iterations ", rep.total_iterations);
+}
+
+TEST_SUITE_END();
