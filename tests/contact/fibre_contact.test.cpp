@@ -255,4 +255,166 @@ TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied 
             ", Newton iterations ", rep.total_iterations);
 }
 
+namespace {
+
+/// A rigid lower fibre along x (every DOF fixed) and a short upper fibre along y pressed on it by
+/// a dead load N, then dragged along x by a prescribed path u(lambda) of all its centres (its
+/// sections held, so it translates). Returns (u, friction force along x) per increment.
+struct DragRun {
+    std::vector<double> u, force, normal;
+    double penetration_ratio = 0;
+    bool completed = false;
+    std::string message;
+};
+
+template<class Path>
+DragRun drag_on_rigid_fibre(double mu, double slip, double n_load, Path path, double lambda_end,
+                            double step, double history_reach = 4.0) {
+    const double p0 = 0.02 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.3, 0, 0}, {0.5, 0, 0}, 16), straight({0, -0.1, 2 * r - p0}, {0, 0.1, 2 * r - p0}, 4)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 0, n);
+    }
+    const int nb = fibres.fibre(1).nodes();
+    bc::NodalLoads load([](double l) { return std::min(l, 1.0); });
+    for (int n = 0; n < nb; ++n) {
+        bc::fix_components(dofs, fibres, ref, 1, n, {bc::y, 3, 4, 5, 6, 7, 8});
+        const Index ix = fibres.dof(1, n, bc::x);
+        const double x0 = ref[ix];
+        dofs.fix_motion(ix, [x0, path](double l) { return x0 + path(l); });
+        // Consistent nodal loads of a uniform line load on quadratic elements: 1/6, 4/6, 1/6.
+        const double share = (n % 2 == 1) ? 4.0 / 6 : ((n == 0 || n == nb - 1) ? 1.0 / 6 : 2.0 / 6);
+        load.add(fibres.dof(1, n, bc::z), -n_load * share / 4);
+    }
+    ContactSettings cs;
+    cs.penalty = 1.0;
+    cs.history_reach = history_reach;
+    CoulombContact contact(fibres, box, RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, slip), cs);
+    assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, CoulombContact> model(
+        std::move(dofs), ref, fibres, load, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = step;
+    so.max_step = step;
+    so.lambda_end = lambda_end;
+    // The first increment relaxes the initial overlap: extrapolating it would lift the upper
+    // fibre off, and a fibre held by contact alone has no stiffness then.
+    so.extrapolate = false;
+    DragRun out;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            const Vector& rf = model.full_residual(qr, rec.lambda);
+            double fx = 0;
+            for (int n = 0; n < nb; ++n) {
+                fx += rf[fibres.dof(1, n, bc::x)];
+            }
+            const auto& t = model.template term<CoulombContact>();
+            double rn = 0;
+            for (const auto& c : t.elements()) {
+                rn += c.weight * c.normal_force;
+            }
+            out.u.push_back(path(rec.lambda));
+            out.force.push_back(fx);
+            out.normal.push_back(rn);
+            out.penetration_ratio = std::max(out.penetration_ratio, t.penetration_ratio());
+        });
+    out.completed = rep.completed;
+    out.message = rep.message;
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Stick-slip: linear in the reversible range, plateau mu N while sliding, loop width "
+          "2 mu N on reversal") {
+    const double mu = 0.3;
+    const double slip = 0.01 * r;
+    const double n_load = 2e-6;
+    const double u_max = 5 * slip;
+    // lambda in [0, 1]: press; [1, 2]: drag to +u_max; [2, 4]: back to -u_max; [4, 5]: to 0.
+    auto path = [u_max](double l) {
+        if (l <= 1) {
+            return 0.0;
+        }
+        if (l <= 2) {
+            return u_max * (l - 1);
+        }
+        if (l <= 4) {
+            return u_max * (1 - (l - 2));
+        }
+        return u_max * (-1 + (l - 4));
+    };
+    const DragRun run = drag_on_rigid_fibre(mu, slip, n_load, path, 5.0, 0.05);
+    INFO(run.message);
+    REQUIRE(run.completed);
+    // The exact response of the regularised law along the same increments: the elastic slip is
+    // clamped to [-slip, slip], T = mu N e / slip (one contact point, translation).
+    double e = 0;
+    double u_prev = 0;
+    double worst = 0;
+    double t_at_zero_down = 0;
+    double t_at_zero_up = 0;
+    for (std::size_t i = 0; i < run.u.size(); ++i) {
+        e = std::clamp(e + run.u[i] - u_prev, -slip, slip);
+        u_prev = run.u[i];
+        CHECK(run.normal[i] == doctest::Approx(n_load * std::min(1.0, 0.05 * (i + 1))).epsilon(1e-6));
+        const double expected = mu * run.normal[i] * e / slip;
+        worst = std::max(worst, std::abs(run.force[i] - expected) / (mu * n_load));
+        const double lambda = 0.05 * (i + 1);
+        if (std::abs(lambda - 3.0) < 1e-9) {
+            t_at_zero_down = run.force[i];
+        }
+        if (std::abs(lambda - 5.0) < 1e-9) {
+            t_at_zero_up = run.force[i];
+        }
+    }
+    CHECK(worst < 1e-6);
+    // Plateau and loop width.
+    // (The force the driver applies: -mu N while pulling towards -x, +mu N towards +x.)
+    CHECK(t_at_zero_down == doctest::Approx(-mu * n_load).epsilon(1e-6));
+    CHECK(t_at_zero_up == doctest::Approx(mu * n_load).epsilon(1e-6));
+    CHECK(t_at_zero_up - t_at_zero_down == doctest::Approx(2 * mu * n_load).epsilon(1e-6));
+    CHECK(run.penetration_ratio <= 1.0);
+    MESSAGE("stick-slip: largest |T - T_exact| / (mu N) = ", worst, " over ", run.u.size(),
+            " increments; loop width / (2 mu N) = ",
+            (t_at_zero_up - t_at_zero_down) / (2 * mu * n_load));
+}
+
+TEST_CASE("Friction history follows the material: a contact point travelling along the fibre "
+          "keeps sliding at mu N across rebuilt contact elements") {
+    // Drag over 8 contact steps of the lower fibre: the contact point moves along its material,
+    // contact elements are rebuilt at new abscissae at every increment, and the elastic slip is
+    // recovered from the records of the previous increment. Without that recovery the force
+    // would drop back into the reversible range each time an element is rebuilt.
+    const double mu = 0.2;
+    const double slip = 0.1 * r;
+    const double n_load = 2e-6;
+    const double travel = 0.1; // four contact steps of the lower fibre (elements of 0.05)
+    const double step = 0.01;  // half the reversible slip per increment
+    auto path = [travel](double l) { return l <= 1 ? 0.0 : travel * (l - 1); };
+    const DragRun run = drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step);
+    INFO(run.message);
+    REQUIRE(run.completed);
+    double worst = 0;
+    for (std::size_t i = 0; i < run.u.size(); ++i) {
+        if (run.u[i] > 2 * slip) {
+            worst = std::max(worst, std::abs(run.force[i] / (mu * n_load) - 1));
+        }
+    }
+    CHECK(run.u.back() == doctest::Approx(travel));
+    // Within the contact loop's tolerance (1e-6 of the contact forces).
+    CHECK(worst < 1e-5);
+    // Control: with the history looked up at the exact abscissae only, every rebuilt element
+    // starts from zero slip and the force falls to half the plateau (one increment's slip).
+    const DragRun forgetful = drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step, 1e-9);
+    REQUIRE(forgetful.completed);
+    CHECK(std::abs(forgetful.force.back()) / (mu * n_load) == doctest::Approx(0.5).epsilon(1e-3));
+    MESSAGE("travelling contact: largest |T / (mu N) - 1| while sliding = ", worst);
+}
+
 TEST_SUITE_END();

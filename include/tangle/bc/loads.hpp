@@ -9,15 +9,22 @@
 
 #include <array>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <vector>
 
 namespace tangle::bc {
 
-/// Dead loads proportional to the load factor: f_ext = lambda f on given full DOFs.
-/// Potential: -lambda f . q.
+/// Dead loads f_ext = a(lambda) f on given full DOFs, a(lambda) = lambda unless a load path is
+/// set (hold a load while something else moves, unload, cycle). Potential: -a(lambda) f . q.
 class NodalLoads {
   public:
+    NodalLoads() = default;
+    /// Loads scaled by path(lambda) instead of lambda.
+    explicit NodalLoads(std::function<double(double)> path) : m_path(std::move(path)) {
+        require(static_cast<bool>(m_path), "NodalLoads: load path", "empty", "a callable");
+    }
+
     /// Adds lambda * value on full DOF @p dof (loads on the same DOF add up).
     void add(Index dof, double value) {
         require(dof >= 0, "NodalLoads::add: DOF index", dof, ">= 0");
@@ -34,18 +41,23 @@ class NodalLoads {
     void declare(assembly::SparseSystem& /*sys*/) {}
 
     void add_to(const Vector& /*q*/, double lambda, assembly::SparseSystem& sys) const {
+        const double a = factor(lambda);
         for (const auto& l : m_loads) {
-            sys.add_to_residual(l.dof, -lambda * l.value);
+            sys.add_to_residual(l.dof, -a * l.value);
         }
     }
 
     double energy(const Vector& q, double lambda) const {
+        const double a = factor(lambda);
         double e = 0;
         for (const auto& l : m_loads) {
-            e -= lambda * l.value * q[l.dof];
+            e -= a * l.value * q[l.dof];
         }
         return e;
     }
+
+    /// The load factor a(lambda).
+    double factor(double lambda) const { return m_path ? m_path(lambda) : lambda; }
 
   private:
     struct Load {
@@ -53,6 +65,7 @@ class NodalLoads {
         double value;
     };
     std::vector<Load> m_loads;
+    std::function<double(double)> m_path;
 };
 
 /// A moment lambda M about a fixed unit axis e, applied on one section vector g of an end

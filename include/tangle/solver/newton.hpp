@@ -86,6 +86,7 @@ NewtonReport newton_solve(
         return rep;
     }
     const double ref = std::max(rep.residual0, opt.force_scale);
+    const double q_scale = std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
     double energy0 = -1;
     Vector du;
     Vector trial;
@@ -96,8 +97,10 @@ NewtonReport newton_solve(
         for (Index i = 0; i < k.outerSize(); ++i) {
             kmax = std::max(kmax, std::abs(k.coeff(i, i)));
         }
-        const double floor = opt.roundoff_factor * std::numeric_limits<double>::epsilon() * kmax
-                             * std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
+        // Round-off floor at the scale of the starting configuration (a diverging iterate
+        // must not lift its own floor).
+        const double floor =
+            opt.roundoff_factor * std::numeric_limits<double>::epsilon() * kmax * q_scale;
         const double tol = std::max(opt.residual_tolerance * ref, floor);
         rep.tolerance = tol;
         if ((it > 0 && rep.residual <= tol && rep.energy_ratio <= opt.energy_tolerance)
