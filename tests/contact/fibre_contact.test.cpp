@@ -417,4 +417,135 @@ TEST_CASE("Friction history follows the material: a contact point travelling alo
     MESSAGE("travelling contact: largest |T / (mu N) - 1| while sliding = ", worst);
 }
 
+TEST_CASE("Parallel beams pushed together: line contact over the overlap, uniform pressure") {
+    // A rigid lower fibre and a shorter upper fibre lying on it under a uniform line load q:
+    // the contact elements cover the overlap and each carries R_N = q.
+    const double q_load = 1e-5;
+    const double l_up = 0.4;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 12), straight({-0.2, 0, 2 * r}, {0.2, 0, 2 * r}, 8)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 0, n);
+    }
+    const int nb = fibres.fibre(1).nodes();
+    bc::NodalLoads load;
+    const double le = l_up / 8;
+    for (int n = 0; n < nb; ++n) {
+        bc::fix_components(dofs, fibres, ref, 1, n, {bc::y, 3, 4, 5, 6, 7, 8});
+        const double share = (n % 2 == 1) ? 4.0 / 6 : ((n == 0 || n == nb - 1) ? 1.0 / 6 : 2.0 / 6);
+        load.add(fibres.dof(1, n, bc::z), -q_load * le * share);
+    }
+    bc::fix_components(dofs, fibres, ref, 1, nb / 2, {bc::x});
+    ContactSettings cs;
+    cs.penalty = 0.1;
+    // Start slightly overlapping (a load-controlled fibre held by contact alone needs contact
+    // stiffness from the start).
+    Vector start = ref;
+    for (int n = 0; n < nb; ++n) {
+        start[fibres.dof(1, n, bc::z)] -= 0.01 * r;
+    }
+    FrictionlessContact contact(fibres, box, RegularizedPenalty(0.005 * r), Frictionless{}, cs);
+    assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, FrictionlessContact> model(
+        std::move(dofs), start, fibres, load, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Ldlt> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.25;
+    so.extrapolate = false;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        [](const auto&, const auto&) {});
+    INFO(rep.message);
+    REQUIRE(rep.completed);
+    const auto& term = model.term<FrictionlessContact>();
+    REQUIRE(term.zones().size() == 1);
+    const auto& z = term.zones().front();
+    // The zone is the overlap: [0.1, 0.5] on the lower fibre, the whole upper fibre.
+    CHECK(z.a_l == doctest::Approx(0.1).epsilon(1e-6));
+    CHECK(z.b_l == doctest::Approx(0.5).epsilon(1e-6));
+    CHECK(z.a_m == doctest::Approx(0.0).epsilon(1e-6));
+    CHECK(z.b_m == doctest::Approx(l_up).epsilon(1e-6));
+    double total = 0;
+    double worst = 0;
+    for (const auto& c : term.elements()) {
+        total += c.weight * c.normal_force;
+        worst = std::max(worst, std::abs(c.normal_force / q_load - 1));
+    }
+    CHECK(total == doctest::Approx(q_load * l_up).epsilon(1e-6));
+    CHECK(worst < 0.01);
+    CHECK(term.penetration_ratio() <= 1.0);
+    MESSAGE("parallel beams: ", term.elements().size(), " contact elements, largest |R_N / q - 1| = ",
+            worst);
+}
+
+TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi and pulled: "
+          "T_out / T_in = exp(mu theta)") {
+    // The cylinder is a thick fibre (radius 0.1, every DOF fixed) along z; the strand (radius
+    // 0.005) lies on it over half a turn, x >= 0, both ends pointing towards -x. End A (start)
+    // carries a dead load T_in along -x; end B is clamped, then pulled along -x.
+    const double big = 0.1;
+    const double small = 0.0025;
+    const double rc = big + small;
+    const double mu = 0.2;
+    const double t_in = 3e-3 * std::numbers::pi * small * small; // strain 3e-3
+    const int n_el = 24;
+    std::vector<Vec3<double>> nodes;
+    for (int k = 0; k <= 2 * n_el; ++k) {
+        const double phi = -0.5 * std::numbers::pi + std::numbers::pi * k / (2 * n_el);
+        nodes.emplace_back(rc * std::cos(phi), rc * std::sin(phi), 0.0);
+    }
+    auto strand = beam::make_fibre_from_nodes<Beam>(
+        std::span<const Vec3<double>>(nodes), small, mat, Vec3<double>::UnitZ());
+    assembly::ElasticFibres<Beam> fibres(
+        {beam::make_straight_fibre<Beam>({0, 0, -0.2}, {0, 0, 0.2}, 4, big, mat), strand});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 0, n);
+    }
+    const int last = fibres.fibre(1).nodes() - 1;
+    for (int n = 0; n <= last; ++n) {
+        bc::fix_components(dofs, fibres, ref, 1, n, {bc::z});
+    }
+    // End B: clamped, its x follows the pull u(lambda) = 0 up to 1, then grows.
+    const double pull = 5e-3; // 100 reversible slips
+    bc::fix_components(dofs, fibres, ref, 1, last, {bc::y, 3, 4, 5, 6, 7, 8});
+    const Index bx = fibres.dof(1, last, bc::x);
+    const double x_b = ref[bx];
+    dofs.fix_motion(bx, [x_b, pull](double l) { return x_b - pull * std::max(0.0, l - 1); });
+    bc::NodalLoads load([](double l) { return std::min(l, 1.0); });
+    load.add(fibres.dof(1, 0, bc::x), -t_in);
+    ContactSettings cs;
+    cs.penalty = 1.0;
+    cs.penetration_target = 0.05;
+    CoulombContact contact(
+        fibres, box, RegularizedPenalty(0.005 * small), RegularizedCoulomb(mu, 0.02 * small), cs);
+    assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, CoulombContact> model(
+        std::move(dofs), ref, fibres, load, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.1;
+    so.max_step = 0.1;
+    so.lambda_end = 2.0;
+    so.extrapolate = false;
+    double t_out = 0;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            t_out = -model.full_residual(qr, rec.lambda)[bx];
+        });
+    INFO(rep.message);
+    REQUIRE(rep.completed);
+    const double ratio = t_out / t_in;
+    const double exact = std::exp(mu * std::numbers::pi);
+    CHECK(ratio == doctest::Approx(exact).epsilon(0.03));
+    CHECK(model.term<CoulombContact>().penetration_ratio() <= 1.0);
+    MESSAGE("capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ",
+            ratio / exact - 1, "; ", rep.increments.size(), " increments, ", rep.total_iterations,
+            " Newton iterations");
+}
+
 TEST_SUITE_END();
