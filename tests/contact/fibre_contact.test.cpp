@@ -11,6 +11,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <numbers>
@@ -269,7 +270,7 @@ struct DragRun {
 
 template<class Path>
 DragRun drag_on_rigid_fibre(double mu, double slip, double n_load, Path path, double lambda_end,
-                            double step, double history_reach = 4.0) {
+                            double step, double history_reach = 4.0, double loop_tolerance = 1e-6) {
     const double p0 = 0.02 * r;
     assembly::ElasticFibres<Beam> fibres(
         {straight({-0.3, 0, 0}, {0.5, 0, 0}, 16), straight({0, -0.1, 2 * r - p0}, {0, 0.1, 2 * r - p0}, 4)});
@@ -306,7 +307,8 @@ DragRun drag_on_rigid_fibre(double mu, double slip, double n_load, Path path, do
     so.extrapolate = false;
     DragRun out;
     const auto rep = solver::solve_contact_incremental(
-        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        model, q, 0.0, lin, so, solver::NewtonOptions{},
+        solver::ContactLoopOptions{.tolerance = loop_tolerance},
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             const Vector& rf = model.full_residual(qr, rec.lambda);
             double fx = 0;
@@ -407,7 +409,7 @@ TEST_CASE("Friction history follows the material: a contact point travelling alo
         }
     }
     CHECK(run.u.back() == doctest::Approx(travel));
-    // Within the contact loop's tolerance (1e-6 of the contact forces).
+    // Within the contact loop's tolerance (set to 1e-6 of the contact forces here).
     CHECK(worst < 1e-5);
     // Control: with the history looked up at the exact abscissae only, every rebuilt element
     // starts from zero slip and the force falls to half the plateau (one increment's slip).
@@ -546,6 +548,228 @@ TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi
     MESSAGE("capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ",
             ratio / exact - 1, "; ", rep.increments.size(), " increments, ", rep.total_iterations,
             " Newton iterations");
+}
+
+namespace {
+
+struct RopeRun {
+    bool completed = false;
+    std::string message;
+    std::size_t increments = 0;
+    int iterations = 0;
+    double seconds = 0;
+    double min_distance = 0;
+    double allowed = 0;
+    Vec3<double> force_0 = Vec3<double>::Zero(), force_1 = Vec3<double>::Zero();
+    double force_scale = 0;
+    double penetration_ratio = 0;
+    double rebuild_change = 0; ///< |r_after - r_before| / force scale for a rebuild in place
+};
+
+/// Two straight fibres side by side along z, clamped at z = 0; their top sections are turned
+/// together by `turns` full turns about the common axis (centres on a circle, section vectors
+/// rotated), the top height held: a two-ply rope.
+template<class Law>
+RopeRun twist_rope(int n_el, double turns, Law friction, double step) {
+    const double length = 1.0;
+    const double half = 1.001 * r; // centres 2.002 r apart
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({half, 0, 0}, {half, 0, length}, n_el), straight({-half, 0, 0}, {-half, 0, length}, n_el)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    const int top = fibres.fibre(0).nodes() - 1;
+    for (std::size_t f = 0; f < 2; ++f) {
+        bc::clamp(dofs, fibres, ref, f, 0);
+        for (int c = 0; c < 9; ++c) {
+            const Index i = fibres.dof(f, top, c);
+            const Vec3<double> v = ref.segment<3>(fibres.dof(f, top, 3 * (c / 3)));
+            const int axis = c % 3;
+            const bool centre = c < 3;
+            dofs.fix_motion(i, [v, axis, centre, turns, length](double l) {
+                const double a = 2 * std::numbers::pi * turns * l;
+                const Vec3<double> w(std::cos(a) * v.x() - std::sin(a) * v.y(),
+                                     std::sin(a) * v.x() + std::cos(a) * v.y(),
+                                     centre ? length : v.z());
+                return w[axis];
+            });
+        }
+    }
+    ContactSettings cs;
+    cs.penalty = 1.0;
+    cs.penetration_target = 0.05;
+    using Term = FibreContact<Beam, RegularizedPenalty, Law>;
+    Term contact(fibres, box, RegularizedPenalty(0.01 * r), friction, cs);
+    assembly::Model<assembly::ElasticFibres<Beam>, Term> model(std::move(dofs), ref, fibres, contact);
+    Vector q = model.initial_guess();
+    solver::SteppingOptions so;
+    so.initial_step = step;
+    so.max_step = step;
+    RopeRun out;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto run = [&](auto& lin) {
+        return solver::solve_contact_incremental(
+            model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+            [](const auto&, const auto&) {});
+    };
+    solver::SteppingReport rep;
+    if constexpr (Term::symmetric) {
+        solver::Factorization<solver::Ldlt> lin;
+        rep = run(lin);
+    } else {
+        solver::Factorization<solver::Lu> lin;
+        rep = run(lin);
+    }
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.completed = rep.completed;
+    out.message = rep.message;
+    out.increments = rep.increments.size();
+    out.iterations = rep.total_iterations;
+    // Centre-line distance: every node of fibre 0 against the closest point of fibre 1.
+    Vector qf;
+    model.expand(q, rep.lambda, qf);
+    const CentrelineView<Beam> v0(fibres, 0, qf);
+    const CentrelineView<Beam> v1(fibres, 1, qf);
+    out.min_distance = std::numeric_limits<double>::infinity();
+    for (int k = 1; k < 8 * n_el; ++k) {
+        const double s = v0.length() * k / (8 * n_el);
+        const Vec3<double> p = v0.position(s);
+        const double t = v1.closest_abscissa(p, 0, v1.length());
+        out.min_distance = std::min(out.min_distance, (v1.position(t) - p).norm());
+    }
+    out.allowed = 2 * r - cs.penetration_target * r;
+    const Vector& rf = model.template term_residual<Term>(q, rep.lambda);
+    out.force_0 = net_force(rf, fibres, 0);
+    out.force_1 = net_force(rf, fibres, 1);
+    const auto& t = model.template term<Term>();
+    out.force_scale = t.force_scale();
+    out.penetration_ratio = t.penetration_ratio();
+    // Rebuild the contact elements at the converged, committed state: no force may change.
+    const Vector before = rf;
+    model.template term<Term>().refresh_elements(qf, rep.lambda);
+    const Vector& after = model.template term_residual<Term>(q, rep.lambda);
+    out.rebuild_change = (after - before).norm() / out.force_scale;
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes no force): two fibres twisted by a full turn of their end sections converge, never "
+          "come closer than 2r minus the allowed penetration, with opposite contact forces") {
+    for (const bool friction : {false, true}) {
+        CAPTURE(friction);
+        const RopeRun run = friction ? twist_rope(16, 1.0, RegularizedCoulomb(0.2, 0.01 * r), 0.05)
+                                     : twist_rope(16, 1.0, Frictionless{}, 0.05);
+        INFO(run.message);
+        REQUIRE(run.completed);
+        CHECK(run.min_distance >= run.allowed * (1 - 1e-6));
+        CHECK(run.min_distance < 2 * r); // they do touch
+        CHECK(run.penetration_ratio <= 1.0);
+        REQUIRE(run.force_scale > 0);
+        CHECK((run.force_0 + run.force_1).norm() <= 1e-12 * run.force_scale);
+        CHECK(run.force_0.norm() > 0);
+        CHECK(run.rebuild_change <= 1e-12);
+        MESSAGE("rope (", std::string(friction ? "mu = 0.2" : "frictionless"), "): ", run.increments,
+                " increments, ", run.iterations, " Newton iterations, ", run.seconds,
+                " s; closest centre lines ", run.min_distance / r, " r (allowed ",
+                run.allowed / r, " r)");
+    }
+}
+
+TEST_CASE("Contact terms: bad input gets a clear error") {
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 4), straight({0, -0.3, 1.5 * r}, {0, 0.3, 1.5 * r}, 4)});
+    const RegularizedPenalty law(0.01 * r);
+    const RegularizedCoulomb coulomb(0.2, 1e-4);
+    auto make = [&](ContactSettings cs) { return CoulombContact(fibres, box, law, coulomb, cs); };
+    CHECK_THROWS_WITH_AS(make(ContactSettings{.penalty = -1.0}),
+                         doctest::Contains("penalty kc = -1"), InvalidArgument);
+    CHECK_THROWS_AS(make(ContactSettings{.penalty = 0.0}), InvalidArgument);
+    CHECK_THROWS_WITH_AS(make(ContactSettings{.penalty = 1.0, .penetration_target = 0.0}),
+                         doctest::Contains("penetration target"), InvalidArgument);
+    CHECK_THROWS_AS(make(ContactSettings{.penalty = 1.0, .penetration_target = -0.1}),
+                    InvalidArgument);
+    CHECK_THROWS_WITH_AS(RegularizedCoulomb(-0.2, 1e-4), doctest::Contains("friction coefficient"),
+                         InvalidArgument);
+    // A regularisation far below the radius is rejected (4C's overflow).
+    CHECK_THROWS_WITH_AS(CoulombContact(fibres, box, RegularizedPenalty(1e-12), coulomb,
+                                        ContactSettings{.penalty = 1.0}),
+                         doctest::Contains("regularisation depth"), InvalidArgument);
+    CHECK_THROWS_AS(PlaneContact<Beam>(fibres, {RigidPlane{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}, law,
+                                       coulomb, ContactSettings{.penalty = 1.0}),
+                    InvalidArgument);
+    // A contact element on a degenerate section (g2 collapsed onto g1).
+    CoulombContact term = make(ContactSettings{.penalty = 1.0});
+    Vector q = fibres.reference();
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        q.segment<3>(fibres.dof(1, n, 6)) = q.segment<3>(fibres.dof(1, n, 3));
+    }
+    CHECK_THROWS_WITH_AS(term.refresh_elements(q, 0.0), doctest::Contains("non-degenerate section"),
+                         InvalidArgument);
+}
+
+TEST_CASE("PlaneContact: a fibre pressed on a rigid plane carries the load, slides at mu N, "
+          "and follows a moving plane") {
+    const double q_load = 1e-5;
+    const double mu = 0.25;
+    const double len = 0.4;
+    assembly::ElasticFibres<Beam> fibres({straight({-0.2, 0, 0.99 * r}, {0.2, 0, 0.99 * r}, 8)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    const int nb = fibres.fibre(0).nodes();
+    // lambda in [0, 1]: the load comes on; [1, 2]: the fibre is dragged by 20 reversible slips
+    // along x. The plane rises all along (0.1 r per unit lambda) and the fibre follows it; it
+    // starts overlapping the plane by 0.01 r.
+    const double slip = 0.01 * r;
+    bc::NodalLoads load([](double l) { return std::min(l, 1.0); });
+    const double le = len / 8;
+    for (int n = 0; n < nb; ++n) {
+        bc::fix_components(dofs, fibres, ref, 0, n, {bc::y, 3, 4, 5, 6, 7, 8});
+        const Index ix = fibres.dof(0, n, bc::x);
+        const double x0 = ref[ix];
+        dofs.fix_motion(ix, [x0, slip](double l) { return x0 + 20 * slip * std::max(0.0, l - 1); });
+        const double share = (n % 2 == 1) ? 4.0 / 6 : ((n == 0 || n == nb - 1) ? 1.0 / 6 : 2.0 / 6);
+        load.add(fibres.dof(0, n, bc::z), -q_load * le * share);
+    }
+    const RigidPlane floor{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.1 * r}}; // rises by 0.1 r per unit lambda
+    using Term = PlaneContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    Term contact(fibres, {floor}, RegularizedPenalty(0.005 * r), RegularizedCoulomb(mu, slip),
+                 ContactSettings{.penalty = 0.1});
+    assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, Term> model(
+        std::move(dofs), ref, fibres, load, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.1;
+    so.max_step = 0.1;
+    so.lambda_end = 2.0;
+    so.extrapolate = false;
+    double z_mid_1 = 0;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            if (std::abs(rec.lambda - 1.0) < 1e-9) {
+                Vector x;
+                model.expand(qr, 1.0, x);
+                z_mid_1 = x[fibres.dof(0, nb / 2, bc::z)];
+            }
+        });
+    INFO(rep.message);
+    REQUIRE(rep.completed);
+    const Vector& rf = model.full_residual(q, 2.0);
+    double fx = 0;
+    for (int n = 0; n < nb; ++n) {
+        fx += rf[fibres.dof(0, n, bc::x)];
+    }
+    const auto& term = model.term<Term>();
+    const Vec3<double> on_plane = term.force_on_plane(0);
+    CHECK(-on_plane.z() == doctest::Approx(q_load * len).epsilon(1e-6));
+    CHECK(on_plane.x() == doctest::Approx(mu * q_load * len).epsilon(1e-5));
+    CHECK(fx == doctest::Approx(mu * q_load * len).epsilon(1e-5));
+    CHECK(term.penetration_ratio() <= 1.0);
+    // The plane rose by 0.1 r between lambda = 1 and 2 and the fibre with it.
+    Vector x;
+    model.expand(q, 2.0, x);
+    CHECK(x[fibres.dof(0, nb / 2, bc::z)] - z_mid_1 == doctest::Approx(0.1 * r).epsilon(1e-3));
 }
 
 TEST_SUITE_END();

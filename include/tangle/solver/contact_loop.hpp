@@ -39,8 +39,10 @@ struct ContactLoopOptions {
     /// A level has converged when refreshing its quantities at Newton's converged state leaves
     /// the residual below tolerance x the force scale (the largest of NewtonOptions::force_scale,
     /// the out-of-balance at the start of the increment and the total magnitude of the contact
-    /// forces), or below Newton's own threshold.
-    double tolerance = 1e-6;
+    /// forces), or below Newton's own threshold. The contact forces are then consistent with
+    /// the contact elements to about that fraction (the travelling-contact test measures
+    /// 1.2e-4 at 1e-4 and 1.4e-6 at 1e-6), far below the discretisation error of the contact.
+    double tolerance = 1e-4;
     /// Loop B also stops at once when no normal turned by more than this (radians).
     double normal_tolerance = 1e-9;
     /// One line per level to std::clog.
