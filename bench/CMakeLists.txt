@@ -22,3 +22,7 @@ endif()
 
 add_executable(bench_detection contact/detection.bench.cpp)
 target_link_libraries(bench_detection PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+
+add_executable(bench_contact_solve contact/contact_solve.bench.cpp)
+target_link_libraries(bench_contact_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+target_include_directories(bench_contact_solve PRIVATE "${PROJECT_SOURCE_DIR}/tests")

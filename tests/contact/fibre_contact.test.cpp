@@ -1,3 +1,6 @@
+#include "support/random.hpp"
+#include "support/rope.hpp"
+
 #include <tangle/assembly/model.hpp>
 #include <tangle/bc/loads.hpp>
 #include <tangle/bc/supports.hpp>
@@ -6,12 +9,9 @@
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/solver/contact_loop.hpp>
 
-#include "support/random.hpp"
-
 #include <doctest/doctest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <numbers>
@@ -29,7 +29,8 @@ const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
 constexpr double r = 0.02;
 const geometry::PeriodicCell box = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
 
-beam::Fibre<Beam> straight(const Vec3<double>& a, const Vec3<double>& b, int n_el, double radius = r) {
+beam::Fibre<Beam>
+straight(const Vec3<double>& a, const Vec3<double>& b, int n_el, double radius = r) {
     return beam::make_straight_fibre<Beam>(a, b, n_el, radius, mat);
 }
 
@@ -83,11 +84,12 @@ TEST_CASE("FibreContact: tangent equals finite differences of the residual (norm
           "slide, periodic image)") {
     struct Case {
         const char* name;
-        double drag;  // tangential motion of fibre m since the commit
+        double drag; // tangential motion of fibre m since the commit
         bool periodic;
     };
-    for (const Case& cs : {Case{"normal + stick", 2e-5, false}, Case{"slide", 3e-3, false},
-                           Case{"stick through a periodic face", 2e-5, true}}) {
+    for (const Case& cs :
+         {Case{"normal + stick", 2e-5, false}, Case{"slide", 3e-3, false},
+          Case{"stick through a periodic face", 2e-5, true}}) {
         CAPTURE(cs.name);
         // Fibre l along x at z = 0; fibre m crossing at 60 degrees, overlapping by 0.3 r, seen
         // through the image (0, 0, -1) when periodic.
@@ -116,8 +118,10 @@ TEST_CASE("FibreContact: tangent equals finite differences of the residual (norm
         TermOnly<FibreContact<Beam>> sys(q.size(), term);
         sys.residual(term, q, 0.0);
         REQUIRE(term.active_elements() >= 1);
-        const bool any_sliding = std::any_of(
-            term.elements().begin(), term.elements().end(), [](const auto& c) { return c.sliding; });
+        const bool any_sliding =
+            std::any_of(term.elements().begin(), term.elements().end(), [](const auto& c) {
+                return c.sliding;
+            });
         CHECK(any_sliding == (cs.drag > 1e-3));
         CHECK(tangent_error(term, q, 0.0, 1e-8 * r) < 1e-6);
     }
@@ -129,9 +133,8 @@ TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stic
         assembly::ElasticFibres<Beam> fibres(
             {straight({-0.3, 0.1, 0.9 * r}, {0.3, -0.1, 0.95 * r}, 4)});
         PlaneContact<Beam> term(
-            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}},
-            RegularizedPenalty(0.02 * r), RegularizedCoulomb(0.4, 1e-3),
-            ContactSettings{.penalty = 2.0});
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}}, RegularizedPenalty(0.02 * r),
+            RegularizedCoulomb(0.4, 1e-3), ContactSettings{.penalty = 2.0});
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
         for (Index i = 0; i < q.size(); ++i) {
@@ -155,21 +158,15 @@ using FrictionlessContact = FibreContact<Beam, RegularizedPenalty, Frictionless>
 using CoulombContact = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
 
 /// Sum of the z components of the full residual over the listed nodes' centres.
-double sum_component(const Vector& r_full, const assembly::ElasticFibres<Beam>& fibres,
-                     std::size_t f, const std::vector<int>& nodes, int c) {
+double sum_component(
+    const Vector& r_full,
+    const assembly::ElasticFibres<Beam>& fibres,
+    std::size_t f,
+    const std::vector<int>& nodes,
+    int c) {
     double s = 0;
     for (const int n : nodes) {
         s += r_full[fibres.dof(f, n, c)];
-    }
-    return s;
-}
-
-/// Net force of a full residual on the centres of all nodes of fibre f.
-Vec3<double> net_force(const Vector& r_full, const assembly::ElasticFibres<Beam>& fibres,
-                       std::size_t f) {
-    Vec3<double> s = Vec3<double>::Zero();
-    for (int n = 0; n < fibres.fibre(f).nodes(); ++n) {
-        s += r_full.segment<3>(fibres.dof(f, n, 0));
     }
     return s;
 }
@@ -242,18 +239,22 @@ TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied 
         return x;
     }();
     const double ei = 1.0 * std::numbers::pi * std::pow(r, 4) / 4;
-    const double w_mid = -(qf[fibres.dof(0, last / 2, bc::z)] - ref[fibres.dof(0, last / 2, bc::z)]);
+    const double w_mid =
+        -(qf[fibres.dof(0, last / 2, bc::z)] - ref[fibres.dof(0, last / 2, bc::z)]);
     CHECK(w_mid == doctest::Approx(force * std::pow(length, 3) / (192 * ei)).epsilon(0.03));
     // Symmetry: the lower beam's deflection is even in x, the upper one's even in y.
     for (int n = 1; n < last / 2; ++n) {
-        CHECK(std::abs(qf[fibres.dof(0, n, bc::z)] - qf[fibres.dof(0, last - n, bc::z)])
-              < 1e-6 * w_mid);
-        CHECK(std::abs(qf[fibres.dof(1, n, bc::z)] - qf[fibres.dof(1, last - n, bc::z)])
-              < 1e-6 * w_mid);
+        CHECK(
+            std::abs(qf[fibres.dof(0, n, bc::z)] - qf[fibres.dof(0, last - n, bc::z)])
+            < 1e-6 * w_mid);
+        CHECK(
+            std::abs(qf[fibres.dof(1, n, bc::z)] - qf[fibres.dof(1, last - n, bc::z)])
+            < 1e-6 * w_mid);
     }
-    MESSAGE("crossing beams: F = ", force, ", penetration / target = ", term.penetration_ratio(),
-            ", kc = ", term.zones().front().kc, ", increments ", rep.increments.size(),
-            ", Newton iterations ", rep.total_iterations);
+    MESSAGE(
+        "crossing beams: F = ", force, ", penetration / target = ", term.penetration_ratio(),
+        ", kc = ", term.zones().front().kc, ", increments ", rep.increments.size(),
+        ", Newton iterations ", rep.total_iterations);
 }
 
 namespace {
@@ -269,11 +270,19 @@ struct DragRun {
 };
 
 template<class Path>
-DragRun drag_on_rigid_fibre(double mu, double slip, double n_load, Path path, double lambda_end,
-                            double step, double history_reach = 4.0, double loop_tolerance = 1e-6) {
+DragRun drag_on_rigid_fibre(
+    double mu,
+    double slip,
+    double n_load,
+    Path path,
+    double lambda_end,
+    double step,
+    double history_reach = 4.0,
+    double loop_tolerance = 1e-6) {
     const double p0 = 0.02 * r;
     assembly::ElasticFibres<Beam> fibres(
-        {straight({-0.3, 0, 0}, {0.5, 0, 0}, 16), straight({0, -0.1, 2 * r - p0}, {0, 0.1, 2 * r - p0}, 4)});
+        {straight({-0.3, 0, 0}, {0.5, 0, 0}, 16),
+         straight({0, -0.1, 2 * r - p0}, {0, 0.1, 2 * r - p0}, 4)});
     const Vector ref = fibres.reference();
     assembly::DofMap dofs(fibres.dofs());
     for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
@@ -293,7 +302,8 @@ DragRun drag_on_rigid_fibre(double mu, double slip, double n_load, Path path, do
     ContactSettings cs;
     cs.penalty = 1.0;
     cs.history_reach = history_reach;
-    CoulombContact contact(fibres, box, RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, slip), cs);
+    CoulombContact contact(
+        fibres, box, RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, slip), cs);
     assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, CoulombContact> model(
         std::move(dofs), ref, fibres, load, contact);
     Vector q = model.initial_guess();
@@ -364,7 +374,8 @@ TEST_CASE("Stick-slip: linear in the reversible range, plateau mu N while slidin
     for (std::size_t i = 0; i < run.u.size(); ++i) {
         e = std::clamp(e + run.u[i] - u_prev, -slip, slip);
         u_prev = run.u[i];
-        CHECK(run.normal[i] == doctest::Approx(n_load * std::min(1.0, 0.05 * (i + 1))).epsilon(1e-6));
+        CHECK(
+            run.normal[i] == doctest::Approx(n_load * std::min(1.0, 0.05 * (i + 1))).epsilon(1e-6));
         const double expected = mu * run.normal[i] * e / slip;
         worst = std::max(worst, std::abs(run.force[i] - expected) / (mu * n_load));
         const double lambda = 0.05 * (i + 1);
@@ -382,9 +393,10 @@ TEST_CASE("Stick-slip: linear in the reversible range, plateau mu N while slidin
     CHECK(t_at_zero_up == doctest::Approx(mu * n_load).epsilon(1e-6));
     CHECK(t_at_zero_up - t_at_zero_down == doctest::Approx(2 * mu * n_load).epsilon(1e-6));
     CHECK(run.penetration_ratio <= 1.0);
-    MESSAGE("stick-slip: largest |T - T_exact| / (mu N) = ", worst, " over ", run.u.size(),
-            " increments; loop width / (2 mu N) = ",
-            (t_at_zero_up - t_at_zero_down) / (2 * mu * n_load));
+    MESSAGE(
+        "stick-slip: largest |T - T_exact| / (mu N) = ", worst, " over ", run.u.size(),
+        " increments; loop width / (2 mu N) = ",
+        (t_at_zero_up - t_at_zero_down) / (2 * mu * n_load));
 }
 
 TEST_CASE("Friction history follows the material: a contact point travelling along the fibre "
@@ -478,8 +490,9 @@ TEST_CASE("Parallel beams pushed together: line contact over the overlap, unifor
     CHECK(total == doctest::Approx(q_load * l_up).epsilon(1e-6));
     CHECK(worst < 0.01);
     CHECK(term.penetration_ratio() <= 1.0);
-    MESSAGE("parallel beams: ", term.elements().size(), " contact elements, largest |R_N / q - 1| = ",
-            worst);
+    MESSAGE(
+        "parallel beams: ", term.elements().size(),
+        " contact elements, largest |R_N / q - 1| = ", worst);
 }
 
 TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi and pulled: "
@@ -545,120 +558,19 @@ TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi
     const double exact = std::exp(mu * std::numbers::pi);
     CHECK(ratio == doctest::Approx(exact).epsilon(0.03));
     CHECK(model.term<CoulombContact>().penetration_ratio() <= 1.0);
-    MESSAGE("capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ",
-            ratio / exact - 1, "; ", rep.increments.size(), " increments, ", rep.total_iterations,
-            " Newton iterations");
+    MESSAGE(
+        "capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ", ratio / exact - 1,
+        "; ", rep.increments.size(), " increments, ", rep.total_iterations, " Newton iterations");
 }
 
-namespace {
-
-struct RopeRun {
-    bool completed = false;
-    std::string message;
-    std::size_t increments = 0;
-    int iterations = 0;
-    double seconds = 0;
-    double min_distance = 0;
-    double allowed = 0;
-    Vec3<double> force_0 = Vec3<double>::Zero(), force_1 = Vec3<double>::Zero();
-    double force_scale = 0;
-    double penetration_ratio = 0;
-    double rebuild_change = 0; ///< |r_after - r_before| / force scale for a rebuild in place
-};
-
-/// Two straight fibres side by side along z, clamped at z = 0; their top sections are turned
-/// together by `turns` full turns about the common axis (centres on a circle, section vectors
-/// rotated), the top height held: a two-ply rope.
-template<class Law>
-RopeRun twist_rope(int n_el, double turns, Law friction, double step) {
-    const double length = 1.0;
-    const double half = 1.001 * r; // centres 2.002 r apart
-    assembly::ElasticFibres<Beam> fibres(
-        {straight({half, 0, 0}, {half, 0, length}, n_el), straight({-half, 0, 0}, {-half, 0, length}, n_el)});
-    const Vector ref = fibres.reference();
-    assembly::DofMap dofs(fibres.dofs());
-    const int top = fibres.fibre(0).nodes() - 1;
-    for (std::size_t f = 0; f < 2; ++f) {
-        bc::clamp(dofs, fibres, ref, f, 0);
-        for (int c = 0; c < 9; ++c) {
-            const Index i = fibres.dof(f, top, c);
-            const Vec3<double> v = ref.segment<3>(fibres.dof(f, top, 3 * (c / 3)));
-            const int axis = c % 3;
-            const bool centre = c < 3;
-            dofs.fix_motion(i, [v, axis, centre, turns, length](double l) {
-                const double a = 2 * std::numbers::pi * turns * l;
-                const Vec3<double> w(std::cos(a) * v.x() - std::sin(a) * v.y(),
-                                     std::sin(a) * v.x() + std::cos(a) * v.y(),
-                                     centre ? length : v.z());
-                return w[axis];
-            });
-        }
-    }
-    ContactSettings cs;
-    cs.penalty = 1.0;
-    cs.penetration_target = 0.05;
-    using Term = FibreContact<Beam, RegularizedPenalty, Law>;
-    Term contact(fibres, box, RegularizedPenalty(0.01 * r), friction, cs);
-    assembly::Model<assembly::ElasticFibres<Beam>, Term> model(std::move(dofs), ref, fibres, contact);
-    Vector q = model.initial_guess();
-    solver::SteppingOptions so;
-    so.initial_step = step;
-    so.max_step = step;
-    RopeRun out;
-    const auto t0 = std::chrono::steady_clock::now();
-    auto run = [&](auto& lin) {
-        return solver::solve_contact_incremental(
-            model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
-            [](const auto&, const auto&) {});
-    };
-    solver::SteppingReport rep;
-    if constexpr (Term::symmetric) {
-        solver::Factorization<solver::Ldlt> lin;
-        rep = run(lin);
-    } else {
-        solver::Factorization<solver::Lu> lin;
-        rep = run(lin);
-    }
-    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    out.completed = rep.completed;
-    out.message = rep.message;
-    out.increments = rep.increments.size();
-    out.iterations = rep.total_iterations;
-    // Centre-line distance: every node of fibre 0 against the closest point of fibre 1.
-    Vector qf;
-    model.expand(q, rep.lambda, qf);
-    const CentrelineView<Beam> v0(fibres, 0, qf);
-    const CentrelineView<Beam> v1(fibres, 1, qf);
-    out.min_distance = std::numeric_limits<double>::infinity();
-    for (int k = 1; k < 8 * n_el; ++k) {
-        const double s = v0.length() * k / (8 * n_el);
-        const Vec3<double> p = v0.position(s);
-        const double t = v1.closest_abscissa(p, 0, v1.length());
-        out.min_distance = std::min(out.min_distance, (v1.position(t) - p).norm());
-    }
-    out.allowed = 2 * r - cs.penetration_target * r;
-    const Vector& rf = model.template term_residual<Term>(q, rep.lambda);
-    out.force_0 = net_force(rf, fibres, 0);
-    out.force_1 = net_force(rf, fibres, 1);
-    const auto& t = model.template term<Term>();
-    out.force_scale = t.force_scale();
-    out.penetration_ratio = t.penetration_ratio();
-    // Rebuild the contact elements at the converged, committed state: no force may change.
-    const Vector before = rf;
-    model.template term<Term>().refresh_elements(qf, rep.lambda);
-    const Vector& after = model.template term_residual<Term>(q, rep.lambda);
-    out.rebuild_change = (after - before).norm() / out.force_scale;
-    return out;
-}
-
-} // namespace
-
-TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes no force): two fibres twisted by a full turn of their end sections converge, never "
+TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes no force): two "
+          "fibres twisted by a full turn of their end sections converge, never "
           "come closer than 2r minus the allowed penetration, with opposite contact forces") {
     for (const bool friction : {false, true}) {
         CAPTURE(friction);
-        const RopeRun run = friction ? twist_rope(16, 1.0, RegularizedCoulomb(0.2, 0.01 * r), 0.05)
-                                     : twist_rope(16, 1.0, Frictionless{}, 0.05);
+        const test::RopeRun run =
+            friction ? test::twist_rope<Beam>(16, 1.0, RegularizedCoulomb(0.2, 0.01 * r), 0.05)
+                     : test::twist_rope<Beam>(16, 1.0, Frictionless{}, 0.05);
         INFO(run.message);
         REQUIRE(run.completed);
         CHECK(run.min_distance >= run.allowed * (1 - 1e-6));
@@ -668,43 +580,51 @@ TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes 
         CHECK((run.force_0 + run.force_1).norm() <= 1e-12 * run.force_scale);
         CHECK(run.force_0.norm() > 0);
         CHECK(run.rebuild_change <= 1e-12);
-        MESSAGE("rope (", std::string(friction ? "mu = 0.2" : "frictionless"), "): ", run.increments,
-                " increments, ", run.iterations, " Newton iterations, ", run.seconds,
-                " s; closest centre lines ", run.min_distance / r, " r (allowed ",
-                run.allowed / r, " r)");
+        MESSAGE(
+            "rope (", std::string(friction ? "mu = 0.2" : "frictionless"), "): ", run.increments,
+            " increments, ", run.iterations, " Newton iterations, ", run.seconds,
+            " s; closest centre lines ", run.min_distance / r, " r (allowed ", run.allowed / r,
+            " r)");
     }
 }
 
 TEST_CASE("Contact terms: bad input gets a clear error") {
     assembly::ElasticFibres<Beam> fibres(
-        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 4), straight({0, -0.3, 1.5 * r}, {0, 0.3, 1.5 * r}, 4)});
+        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 4),
+         straight({0, -0.3, 1.5 * r}, {0, 0.3, 1.5 * r}, 4)});
     const RegularizedPenalty law(0.01 * r);
     const RegularizedCoulomb coulomb(0.2, 1e-4);
     auto make = [&](ContactSettings cs) { return CoulombContact(fibres, box, law, coulomb, cs); };
-    CHECK_THROWS_WITH_AS(make(ContactSettings{.penalty = -1.0}),
-                         doctest::Contains("penalty kc = -1"), InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        make(ContactSettings{.penalty = -1.0}), doctest::Contains("penalty kc = -1"),
+        InvalidArgument);
     CHECK_THROWS_AS(make(ContactSettings{.penalty = 0.0}), InvalidArgument);
-    CHECK_THROWS_WITH_AS(make(ContactSettings{.penalty = 1.0, .penetration_target = 0.0}),
-                         doctest::Contains("penetration target"), InvalidArgument);
-    CHECK_THROWS_AS(make(ContactSettings{.penalty = 1.0, .penetration_target = -0.1}),
-                    InvalidArgument);
-    CHECK_THROWS_WITH_AS(RegularizedCoulomb(-0.2, 1e-4), doctest::Contains("friction coefficient"),
-                         InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        make(ContactSettings{.penalty = 1.0, .penetration_target = 0.0}),
+        doctest::Contains("penetration target"), InvalidArgument);
+    CHECK_THROWS_AS(
+        make(ContactSettings{.penalty = 1.0, .penetration_target = -0.1}), InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        RegularizedCoulomb(-0.2, 1e-4), doctest::Contains("friction coefficient"), InvalidArgument);
     // A regularisation far below the radius is rejected (4C's overflow).
-    CHECK_THROWS_WITH_AS(CoulombContact(fibres, box, RegularizedPenalty(1e-12), coulomb,
-                                        ContactSettings{.penalty = 1.0}),
-                         doctest::Contains("regularisation depth"), InvalidArgument);
-    CHECK_THROWS_AS(PlaneContact<Beam>(fibres, {RigidPlane{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}, law,
-                                       coulomb, ContactSettings{.penalty = 1.0}),
-                    InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        CoulombContact(
+            fibres, box, RegularizedPenalty(1e-12), coulomb, ContactSettings{.penalty = 1.0}),
+        doctest::Contains("regularisation depth"), InvalidArgument);
+    CHECK_THROWS_AS(
+        PlaneContact<Beam>(
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}, law, coulomb,
+            ContactSettings{.penalty = 1.0}),
+        InvalidArgument);
     // A contact element on a degenerate section (g2 collapsed onto g1).
     CoulombContact term = make(ContactSettings{.penalty = 1.0});
     Vector q = fibres.reference();
     for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
         q.segment<3>(fibres.dof(1, n, 6)) = q.segment<3>(fibres.dof(1, n, 3));
     }
-    CHECK_THROWS_WITH_AS(term.refresh_elements(q, 0.0), doctest::Contains("non-degenerate section"),
-                         InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        term.refresh_elements(q, 0.0), doctest::Contains("non-degenerate section"),
+        InvalidArgument);
 }
 
 TEST_CASE("PlaneContact: a fibre pressed on a rigid plane carries the load, slides at mu N, "
@@ -732,8 +652,9 @@ TEST_CASE("PlaneContact: a fibre pressed on a rigid plane carries the load, slid
     }
     const RigidPlane floor{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.1 * r}}; // rises by 0.1 r per unit lambda
     using Term = PlaneContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
-    Term contact(fibres, {floor}, RegularizedPenalty(0.005 * r), RegularizedCoulomb(mu, slip),
-                 ContactSettings{.penalty = 0.1});
+    Term contact(
+        fibres, {floor}, RegularizedPenalty(0.005 * r), RegularizedCoulomb(mu, slip),
+        ContactSettings{.penalty = 0.1});
     assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, Term> model(
         std::move(dofs), ref, fibres, load, contact);
     Vector q = model.initial_guess();

@@ -23,17 +23,21 @@ TEST_CASE("RegularizedPenalty: Durville's eq. (7), continuous value and slope, e
     // Continuity of value and slope at reg.
     const double eps = 1e-12;
     CHECK(law.shape(reg - eps).force == doctest::Approx(law.shape(reg + eps).force).epsilon(1e-9));
-    CHECK(law.shape(reg - eps).stiffness
-          == doctest::Approx(law.shape(reg + eps).stiffness).epsilon(1e-9));
+    CHECK(
+        law.shape(reg - eps).stiffness
+        == doctest::Approx(law.shape(reg + eps).stiffness).epsilon(1e-9));
     // Energy: the closed forms, and energy' = phi, phi' = stiffness (central differences).
     CHECK(law.energy(0.5 * reg) == doctest::Approx(std::pow(0.5 * reg, 3) / (6 * reg)));
-    CHECK(law.energy(3 * reg) == doctest::Approx(4.5 * reg * reg - 1.5 * reg * reg + reg * reg / 6));
+    CHECK(
+        law.energy(3 * reg) == doctest::Approx(4.5 * reg * reg - 1.5 * reg * reg + reg * reg / 6));
     for (double p : {0.3 * reg, 0.9 * reg, 1.7 * reg, 10 * reg}) {
         const double h = 1e-7 * reg;
-        CHECK((law.energy(p + h) - law.energy(p - h)) / (2 * h)
-              == doctest::Approx(law.shape(p).force).epsilon(1e-7));
-        CHECK((law.shape(p + h).force - law.shape(p - h).force) / (2 * h)
-              == doctest::Approx(law.shape(p).stiffness).epsilon(1e-7));
+        CHECK(
+            (law.energy(p + h) - law.energy(p - h)) / (2 * h)
+            == doctest::Approx(law.shape(p).force).epsilon(1e-7));
+        CHECK(
+            (law.shape(p + h).force - law.shape(p - h).force) / (2 * h)
+            == doctest::Approx(law.shape(p).stiffness).epsilon(1e-7));
     }
     CHECK_THROWS_AS(RegularizedPenalty(0.0), InvalidArgument);
     CHECK_THROWS_AS(RegularizedPenalty(-1e-3), InvalidArgument);
@@ -67,7 +71,8 @@ TEST_CASE("RegularizedCoulomb: stick below the reversible slip, mu R_N beyond, d
         CHECK(r.slip.norm() == doctest::Approx(slip));
     }
     // Derivatives by central differences in both regimes.
-    const std::array<Vec3<double>, 2> slips{Vec3<double>(0.3e-3, 0.5e-3, 0), Vec3<double>(2e-3, -1e-3, 0)};
+    const std::array<Vec3<double>, 2> slips{
+        Vec3<double>(0.3e-3, 0.5e-3, 0), Vec3<double>(2e-3, -1e-3, 0)};
     for (const Vec3<double>& e : slips) {
         const auto r = law.response(e, rn);
         const double h = 1e-9;
@@ -76,8 +81,8 @@ TEST_CASE("RegularizedCoulomb: stick below the reversible slip, mu R_N beyond, d
             Vec3<double> em = e;
             ep[j] += h;
             em[j] -= h;
-            const Vec3<double> fd = (law.response(ep, rn).traction - law.response(em, rn).traction)
-                                    / (2 * h);
+            const Vec3<double> fd =
+                (law.response(ep, rn).traction - law.response(em, rn).traction) / (2 * h);
             CHECK((fd - r.d_slip.col(j)).norm() <= 1e-6 * (1 + r.d_slip.norm()));
         }
         const double hn = 1e-6;

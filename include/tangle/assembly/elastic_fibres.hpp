@@ -51,8 +51,7 @@ class ElasticFibres {
     Vector reference() const {
         Vector q(dofs());
         for (std::size_t f = 0; f < fibres(); ++f) {
-            q.segment(9 * first_node(f), fibre(f).reference().size()) =
-                fibre(f).reference();
+            q.segment(9 * first_node(f), fibre(f).reference().size()) = fibre(f).reference();
         }
         return q;
     }

@@ -73,25 +73,23 @@ enum class NormalRule : unsigned char { crossing, centres };
 
 /// Section coordinates of the outline point of a section in direction d (|xi| = r): the
 /// ray x0 + lambda d meets the deformed outline {x0 + G xi, |xi| = r} where G xi // d.
-inline Eigen::Vector2d outline_point(
-    const SectionState& st, double r, const Vec3<double>& d, const Vec3<double>& normal) {
+inline Eigen::Vector2d
+outline_point(const SectionState& st, double r, const Vec3<double>& d, const Vec3<double>& normal) {
     Eigen::Matrix<double, 3, 2> gm;
     gm.col(0) = st.g1;
     gm.col(1) = st.g2;
     const double area = st.g1.cross(st.g2).norm();
     if (!(area > 1e-8 * st.g1.norm() * st.g2.norm())) {
         throw InvalidArgument(tangle::detail::concat(
-            "contact detection: section vectors |g1| = ", st.g1.norm(),
-            ", |g2| = ", st.g2.norm(), ", |g1 x g2| = ", area,
-            ": expected a non-degenerate section (independent g1, g2)"));
+            "contact detection: section vectors |g1| = ", st.g1.norm(), ", |g2| = ", st.g2.norm(),
+            ", |g1 x g2| = ", area, ": expected a non-degenerate section (independent g1, g2)"));
     }
     const Eigen::Matrix2d gtg = gm.transpose() * gm;
     Eigen::Vector2d w = gtg.ldlt().solve(gm.transpose() * d);
     // The centre direction lies along the fibre (sections cut at a fibre end, or centres
     // on top of each other): fall back on the side given by the normal.
     if (!(w.norm() * std::sqrt(gtg.trace()) > 1e-6 * d.norm())) {
-        w = gtg.ldlt().solve(
-            gm.transpose() * (d.dot(normal) > 0 ? normal : Vec3<double>(-normal)));
+        w = gtg.ldlt().solve(gm.transpose() * (d.dot(normal) > 0 ? normal : Vec3<double>(-normal)));
     }
     return r * w / w.norm();
 }
@@ -103,9 +101,9 @@ inline Eigen::Vector2d outline_point(
 /// fibre directions: they are interpolated from nodal values, hence continuous along the fibre,
 /// where the centre-line tangent of C0 elements jumps at every node (a contact point sitting on a
 /// node would then see its normal flip between two tilts from one detection to the next). They
-/// differ from the tangent by the shear angle only. The rule switches at the angle whose sine is @p sin_switch; the sign is
-/// that of the centre direction x0_l - x0_m, or, when @p keep is given, that of *keep (so a
-/// normal never flips between iterations).
+/// differ from the tangent by the shear angle only. The rule switches at the angle whose sine is @p
+/// sin_switch; the sign is that of the centre direction x0_l - x0_m, or, when @p keep is given,
+/// that of *keep (so a normal never flips between iterations).
 inline std::pair<Vec3<double>, NormalRule> normal_direction(
     const Vec3<double>& x0_l,
     const Vec3<double>& t_l,
@@ -587,8 +585,8 @@ class ContactDetector {
             ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight);
-            std::tie(ce.normal, ce.rule) = normal_direction(
-                l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
+            std::tie(ce.normal, ce.rule) =
+                normal_direction(l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
             // Particles facing each other along the normal's side: when the centres have passed
             // each other (m on the + side of l), the centre direction is reflected.
             if (d.dot(ce.normal) > 0) {

@@ -24,7 +24,7 @@ struct KernelResult {
     Vec3<double> f3 = Vec3<double>::Zero();
     Mat3<double> k3 = Mat3<double>::Zero();
     double penetration = 0;
-    double normal_force = 0;                     ///< R_N (per unit length)
+    double normal_force = 0;                      ///< R_N (per unit length)
     Vec3<double> traction = Vec3<double>::Zero(); ///< t (per unit length)
     Vec3<double> slip = Vec3<double>::Zero();     ///< elastic slip after return mapping
     bool sliding = false;

@@ -72,7 +72,7 @@ struct ContactElementState {
     // Response at the last assembly.
     Vec3<double> d = Vec3<double>::Zero();
     double penetration = 0;
-    double normal_force = 0;                     ///< R_N per unit length
+    double normal_force = 0;                      ///< R_N per unit length
     Vec3<double> traction = Vec3<double>::Zero(); ///< friction traction per unit length
     Vec3<double> slip = Vec3<double>::Zero();
     bool sliding = false;
@@ -112,7 +112,7 @@ class FibreContact {
     using FrictionLawType = FL;
     static constexpr bool symmetric = FL::symmetric;
     static constexpr int nodes = Element::order + 1;
-    static constexpr int n3 = 3 * nodes;          ///< coefficients per particle
+    static constexpr int n3 = 3 * nodes;           ///< coefficients per particle
     static constexpr int dofs = 2 * Element::dofs; ///< DOFs of one contact element
 
     /// @param cell the periodic cell as a function of the load factor (its lengths may change
@@ -151,8 +151,8 @@ class FibreContact {
         if constexpr (requires { m_normal.regularization(); }) {
             require(
                 m_normal.regularization() >= 1e-6 * m_rmin,
-                "FibreContact: regularisation depth of the normal law",
-                m_normal.regularization(), "at least 1e-6 of the smallest fibre radius");
+                "FibreContact: regularisation depth of the normal law", m_normal.regularization(),
+                "at least 1e-6 of the smallest fibre radius");
         }
     }
 
@@ -164,8 +164,12 @@ class FibreContact {
         ContactSettings settings,
         DetectionSettings detection = {})
         : FibreContact(
-              std::move(fibres), [cell](double) { return cell; }, std::move(normal_law),
-              std::move(friction_law), settings, detection) {}
+            std::move(fibres),
+            [cell](double) { return cell; },
+            std::move(normal_law),
+            std::move(friction_law),
+            settings,
+            detection) {}
 
     // ---- AssemblyTerm ----
 
@@ -294,9 +298,9 @@ class FibreContact {
             zs.b_l = z.b_l;
             zs.a_m = z.a_m;
             zs.b_m = z.b_m;
-            zs.target = m_settings.penetration_target
-                        * std::min(m_fibres.fibre(z.fibre_l).radius(),
-                                   m_fibres.fibre(z.fibre_m).radius());
+            zs.target =
+                m_settings.penetration_target
+                * std::min(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
             zs.kc = inherited_penalty(zs);
             zones.push_back(zs);
         }
@@ -330,14 +334,14 @@ class FibreContact {
             c.penetration = -c.normal.dot(c.d);
             elements.push_back(c);
         }
-        const bool same_blocks =
-            elements.size() == m_elements.size()
-            && std::equal(
-                elements.begin(), elements.end(), m_elements.begin(),
-                [](const auto& x, const auto& y) {
-                    return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
-                           && x.element_l == y.element_l && x.element_m == y.element_m;
-                });
+        const bool same_blocks = elements.size() == m_elements.size()
+                                 && std::equal(
+                                     elements.begin(), elements.end(), m_elements.begin(),
+                                     [](const auto& x, const auto& y) {
+                                         return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
+                                                && x.element_l == y.element_l
+                                                && x.element_m == y.element_m;
+                                     });
         m_elements = std::move(elements);
         if (!same_blocks) {
             m_pattern_dirty = true;
@@ -416,8 +420,10 @@ class FibreContact {
 
     /// Contact elements carrying a normal reaction at the last assembly.
     std::size_t active_elements() const noexcept {
-        return static_cast<std::size_t>(std::count_if(
-            m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));
+        return static_cast<std::size_t>(
+            std::count_if(m_elements.begin(), m_elements.end(), [](const auto& c) {
+                return c.normal_force > 0;
+            }));
     }
     /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|): the
     /// force scale of the contact loop's level tolerances.
@@ -495,9 +501,8 @@ class FibreContact {
     }
 
     double inherited_penalty(const ZoneState& z) const {
-        const double pad = 2 * std::max(
-                                   m_fibres.fibre(z.fibre_l).radius(),
-                                   m_fibres.fibre(z.fibre_m).radius());
+        const double pad =
+            2 * std::max(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
         double kc = 0;
         for (const auto& o : m_zones) {
             if (o.fibre_l == z.fibre_l && o.fibre_m == z.fibre_m && o.shift == z.shift

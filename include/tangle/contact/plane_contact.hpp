@@ -71,7 +71,10 @@ struct PlaneElementState {
 /// the friction history is kept against (plane, fibre, material abscissa). The gap is
 /// d . n with d = x_particle - plane point; the friction slip is the particle's tangential
 /// motion relative to the plane.
-template<beam::BeamElement Element, NormalLaw NL = RegularizedPenalty, FrictionLaw FL = RegularizedCoulomb>
+template<
+    beam::BeamElement Element,
+    NormalLaw NL = RegularizedPenalty,
+    FrictionLaw FL = RegularizedCoulomb>
 class PlaneContact {
   public:
     static constexpr bool symmetric = FL::symmetric;
@@ -94,14 +97,16 @@ class PlaneContact {
                 && settings.penetration_target < 1,
             "PlaneContact: penetration target (fraction of the radius)",
             settings.penetration_target, "in (0, 1)");
-        require(where.points_per_element >= 1, "PlaneContact: points per element",
-                where.points_per_element, ">= 1");
+        require(
+            where.points_per_element >= 1, "PlaneContact: points per element",
+            where.points_per_element, ">= 1");
         require(where.margin >= 0, "PlaneContact: margin", where.margin, ">= 0");
         for (auto& p : m_planes) {
             require_all_finite("PlaneContact: plane origin", p.origin);
             require_all_finite("PlaneContact: plane velocity", p.velocity);
-            require(p.normal.norm() > 0 && std::isfinite(p.normal.norm()),
-                    "PlaneContact: |plane normal|", p.normal.norm(), "a finite length > 0");
+            require(
+                p.normal.norm() > 0 && std::isfinite(p.normal.norm()),
+                "PlaneContact: |plane normal|", p.normal.norm(), "a finite length > 0");
             p.normal.normalize();
         }
         m_zone_kc.assign(m_planes.size() * m_fibres.fibres(), settings.penalty);
@@ -244,12 +249,12 @@ class PlaneContact {
                 s0 += el.length();
             }
         }
-        const bool same = next.size() == m_elements.size()
-                          && std::equal(
-                              next.begin(), next.end(), m_elements.begin(),
-                              [](const auto& x, const auto& y) {
-                                  return x.fibre == y.fibre && x.element == y.element;
-                              });
+        const bool same =
+            next.size() == m_elements.size()
+            && std::equal(
+                next.begin(), next.end(), m_elements.begin(), [](const auto& x, const auto& y) {
+                    return x.fibre == y.fibre && x.element == y.element;
+                });
         m_elements = std::move(next);
         if (!same) {
             m_pattern_dirty = true;
@@ -311,8 +316,10 @@ class PlaneContact {
     }
 
     std::size_t active_elements() const noexcept {
-        return static_cast<std::size_t>(std::count_if(
-            m_elements.begin(), m_elements.end(), [](const auto& c) { return c.normal_force > 0; }));
+        return static_cast<std::size_t>(
+            std::count_if(m_elements.begin(), m_elements.end(), [](const auto& c) {
+                return c.normal_force > 0;
+            }));
     }
 
     /// Largest penetration of the last assembly over its target.
@@ -320,8 +327,8 @@ class PlaneContact {
         double r = 0;
         for (const auto& c : m_elements) {
             r = std::max(
-                r, c.penetration
-                       / (m_settings.penetration_target * m_fibres.fibre(c.fibre).radius()));
+                r,
+                c.penetration / (m_settings.penetration_target * m_fibres.fibre(c.fibre).radius()));
         }
         return r;
     }
@@ -338,7 +345,9 @@ class PlaneContact {
     }
 
     Vec3<double> relative_position(
-        const Vector& q, double lambda, const PlaneElementState& c,
+        const Vector& q,
+        double lambda,
+        const PlaneElementState& c,
         const typename P::Coefficients& co) const {
         return P::position(m_fibres.element_vector(q, c.fibre, c.element), co)
                - m_planes[c.plane].point(lambda);

@@ -83,10 +83,12 @@ NewtonReport solve_contact_step(
     Factorization<L>& linear,
     const NewtonOptions& newton,
     const ContactLoopOptions& loop = {}) {
-    require(loop.max_element_updates >= 1, "solve_contact_step: element updates",
-            loop.max_element_updates, ">= 1");
-    require(loop.max_normal_updates >= 1, "solve_contact_step: normal updates",
-            loop.max_normal_updates, ">= 1");
+    require(
+        loop.max_element_updates >= 1, "solve_contact_step: element updates",
+        loop.max_element_updates, ">= 1");
+    require(
+        loop.max_normal_updates >= 1, "solve_contact_step: normal updates", loop.max_normal_updates,
+        ">= 1");
     NewtonReport total;
     total.newton_solves = 0;
     Vector qf;
@@ -133,8 +135,8 @@ NewtonReport solve_contact_step(
             problem.assemble(q, lambda, false);
             const double rb = problem.residual().norm();
             if (loop.verbose) {
-                std::clog << "  contact set " << a + 1 << ", normals " << b + 1
-                          << ": largest turn " << change << " rad, |r| = " << rb << '\n';
+                std::clog << "  contact set " << a + 1 << ", normals " << b + 1 << ": largest turn "
+                          << change << " rad, |r| = " << rb << '\n';
             }
             if (rb <= std::max(loop.tolerance * ref, newton_tol)) {
                 break;

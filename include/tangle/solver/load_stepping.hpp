@@ -10,8 +10,8 @@
 #include <chrono>
 #include <cmath>
 #include <concepts>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tangle::solver {
@@ -38,7 +38,7 @@ struct IncrementRecord {
     double lambda = 0;
     double step = 0;
     int iterations = 0;
-    int cuts = 0; ///< failed attempts before this one converged
+    int cuts = 0;            ///< failed attempts before this one converged
     int contact_sets = 0;    ///< contact loop A iterations (0 without contact)
     int normal_updates = 0;  ///< contact loop B iterations
     int penalty_updates = 0; ///< zone penalties raised

@@ -24,10 +24,12 @@ class RegularizedCoulomb {
     static constexpr bool symmetric = false;
 
     RegularizedCoulomb(double mu, double slip) : m_mu(mu), m_slip(slip) {
-        require(std::isfinite(mu) && mu >= 0, "RegularizedCoulomb: friction coefficient", mu,
-                "a finite number >= 0");
-        require(std::isfinite(slip) && slip > 0, "RegularizedCoulomb: reversible slip", slip,
-                "a finite length > 0");
+        require(
+            std::isfinite(mu) && mu >= 0, "RegularizedCoulomb: friction coefficient", mu,
+            "a finite number >= 0");
+        require(
+            std::isfinite(slip) && slip > 0, "RegularizedCoulomb: reversible slip", slip,
+            "a finite length > 0");
     }
 
     double mu() const noexcept { return m_mu; }
