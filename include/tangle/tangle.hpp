@@ -9,5 +9,6 @@
 #include <tangle/core.hpp>
 #include <tangle/geometry.hpp>
 #include <tangle/io.hpp>
+#include <tangle/sample.hpp>
 #include <tangle/search.hpp>
 #include <tangle/solver.hpp>

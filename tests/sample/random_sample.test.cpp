@@ -1,0 +1,249 @@
+#include "support/random.hpp"
+
+#include <tangle/assembly/dof_map.hpp>
+#include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/beam/enriched_beam.hpp>
+#include <tangle/beam/two_law_kirchhoff.hpp>
+#include <tangle/sample/periodic_sample.hpp>
+#include <tangle/sample/random_sample.hpp>
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
+
+using namespace tangle;
+using namespace tangle::sample;
+using Beam = beam::QuadraticBeam;
+
+TEST_SUITE_BEGIN("sample");
+
+namespace {
+
+/// Mean curvature of the quadratic fibres meshed with elements of about h (the nodes
+/// mesh_sample gives them) at their element midpoints, kappa = |x' x x''| / |x'|^3 with
+/// x' = (x2 - x0) / 2, x'' = x0 - 2 x1 + x2.
+double meshed_mean_curvature(const RandomSample& s, double h, double min_length) {
+    double sum = 0;
+    int n = 0;
+    for (const auto& f : s.fibres) {
+        if (f.length() < min_length) {
+            continue;
+        }
+        const int n_el = std::max(1, static_cast<int>(std::lround(f.length() / h)));
+        const auto x = resample(f.points, 2 * n_el);
+        for (int e = 0; e < n_el; ++e) {
+            const Vec3<double>& x0 = x[static_cast<std::size_t>(2 * e)];
+            const Vec3<double>& x1 = x[static_cast<std::size_t>(2 * e + 1)];
+            const Vec3<double>& x2 = x[static_cast<std::size_t>(2 * e + 2)];
+            const Vec3<double> d1 = 0.5 * (x2 - x0);
+            const Vec3<double> d2 = x0 - 2 * x1 + x2;
+            sum += d1.cross(d2).norm() / std::pow(d1.norm(), 3);
+            ++n;
+        }
+    }
+    return sum / n;
+}
+
+/// Mean of t(s) . t(s + lag) along the walk of a sample.
+double tangent_correlation(const RandomSample& s, double lag) {
+    double sum = 0;
+    int n = 0;
+    for (const auto& f : s.fibres) {
+        std::vector<double> arc(f.points.size(), 0.0);
+        for (std::size_t i = 1; i < f.points.size(); ++i) {
+            arc[i] = arc[i - 1] + (f.points[i] - f.points[i - 1]).norm();
+        }
+        std::size_t j = 0;
+        for (std::size_t i = 0; i + 1 < f.points.size(); ++i) {
+            while (j + 1 < f.points.size() && arc[j] < arc[i] + lag) {
+                ++j;
+            }
+            if (j + 1 >= f.points.size()) {
+                break;
+            }
+            const Vec3<double> ti = (f.points[i + 1] - f.points[i]).normalized();
+            const Vec3<double> tj = (f.points[j + 1] - f.points[j]).normalized();
+            sum += ti.dot(tj);
+            ++n;
+        }
+    }
+    return sum / n;
+}
+
+} // namespace
+
+TEST_CASE("Random sample: seeded and reproducible") {
+    SampleParameters p;
+    p.seed = 7;
+    const RandomSample a = generate_sample(p);
+    const RandomSample b = generate_sample(p);
+    REQUIRE(a.size() == b.size());
+    for (std::size_t f = 0; f < a.size(); ++f) {
+        REQUIRE(a.fibres[f].points.size() == b.fibres[f].points.size());
+        for (std::size_t i = 0; i < a.fibres[f].points.size(); ++i) {
+            CHECK(a.fibres[f].points[i] == b.fibres[f].points[i]);
+        }
+    }
+    p.seed = 8;
+    const RandomSample c = generate_sample(p);
+    CHECK((c.size() != a.size() || c.fibres[0].points.back() != a.fibres[0].points.back()));
+}
+
+TEST_CASE("Random sample: mean radius of curvature within 5 % of the request, on the walk and "
+          "on the meshed fibres, independent of the walk step") {
+    for (const double rc : {0.27, 0.15}) {
+        CAPTURE(rc);
+        SampleParameters p;
+        p.curvature_radius = rc;
+        p.volume_fraction = 0.05; // a long line: about 58 box lengths
+        p.seed = 3;
+        const RandomSample s = generate_sample(p);
+        CHECK(s.line_length > 50);
+        // The walk: turning angle over step.
+        double sum = 0;
+        int n = 0;
+        for (const auto& f : s.fibres) {
+            for (std::size_t i = 1; i + 1 < f.points.size(); ++i) {
+                const Vec3<double> a = f.points[i] - f.points[i - 1];
+                const Vec3<double> b = f.points[i + 1] - f.points[i];
+                if (a.norm() < 0.99 * p.walk_step || b.norm() < 0.99 * p.walk_step) {
+                    continue; // steps cut at a face
+                }
+                sum += std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0))
+                       / p.walk_step;
+                ++n;
+            }
+        }
+        CHECK(1 / (sum / n) == doctest::Approx(rc).epsilon(0.05));
+        // The meshed quadratic fibres (elements of 0.025).
+        CHECK(1 / meshed_mean_curvature(s, 0.025, 0.1) == doctest::Approx(rc).epsilon(0.05));
+        // Halving the walk step leaves the line's statistics unchanged: tangent correlation over
+        // one radius of curvature.
+        SampleParameters fine = p;
+        fine.walk_step = 0.5 * p.walk_step;
+        const RandomSample sf = generate_sample(fine);
+        CHECK(
+            tangent_correlation(s, rc)
+            == doctest::Approx(tangent_correlation(sf, rc)).epsilon(0.1));
+        CHECK(tangent_correlation(s, 10 * rc) < 0.3); // random on the scale of the sample
+    }
+}
+
+TEST_CASE("Random sample: volume fraction reached within one fibre, every end on a face, matched "
+          "ends coincide after a box shift with equal tangents") {
+    for (const double phi : {0.02, 0.05}) {
+        CAPTURE(phi);
+        SampleParameters p;
+        p.volume_fraction = phi;
+        p.box = Vec3<double>(1.0, 0.8, 1.2);
+        p.seed = 11;
+        const RandomSample s = generate_sample(p);
+        double longest = 0;
+        for (const auto& f : s.fibres) {
+            longest = std::max(longest, f.length());
+        }
+        const double per_length = std::numbers::pi * p.radius * p.radius / p.box.prod();
+        CHECK(s.volume_fraction >= phi);
+        CHECK(s.volume_fraction <= phi + longest * per_length);
+        CHECK(s.links.size() == s.size() - 1);
+        for (const auto& f : s.fibres) {
+            for (const auto& [x, face] :
+                 {std::pair{f.points.front(), f.start_face},
+                  std::pair{f.points.back(), f.end_face}}) {
+                const double target = face.side == 1 ? p.box[face.axis] : 0.0;
+                CHECK(x[face.axis] == target);
+            }
+            bool inside = true;
+            for (const auto& x : f.points) {
+                inside = inside && (x.array() >= 0).all() && (x.array() <= p.box.array()).all();
+            }
+            CHECK(inside);
+        }
+        for (const auto& l : s.links) {
+            const auto& a = s.fibres[l.previous];
+            const auto& b = s.fibres[l.next];
+            CHECK(l.next == l.previous + 1);
+            CHECK(b.start_face.axis == l.face.axis);
+            CHECK(b.start_face.side == 1 - l.face.side);
+            Vec3<double> shift = Vec3<double>::Zero();
+            shift[l.face.axis] = (l.face.side == 1 ? 1.0 : -1.0) * p.box[l.face.axis];
+            CHECK((a.points.back() - shift - b.points.front()).norm() < 1e-12);
+            CHECK((a.end_tangent - b.start_tangent).norm() == 0);
+        }
+    }
+}
+
+TEST_CASE("Random sample: meshing keeps every fibre, short corner cuts included, and the periodic "
+          "and face conditions hold for any displacement") {
+    SampleParameters p;
+    p.seed = 5;
+    const RandomSample s = generate_sample(p);
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    const double h = 0.025;
+    const auto meshed = mesh_sample<Beam>(s, h, mat);
+    REQUIRE(meshed.size() == s.size());
+    double meshed_length = 0;
+    int short_ones = 0;
+    for (std::size_t f = 0; f < meshed.size(); ++f) {
+        CHECK(meshed[f].elements() >= 1);
+        meshed_length += meshed[f].length();
+        short_ones += s.fibres[f].length() < 0.5 * h ? 1 : 0;
+    }
+    CHECK(meshed_length == doctest::Approx(s.line_length).epsilon(2e-3));
+    MESSAGE(
+        s.size(), " fibres, line length ", s.line_length, ", ", short_ones,
+        " shorter than half an element");
+    assembly::ElasticFibres<Beam> fibres(meshed);
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    const double c = 0.9;
+    apply_sample_conditions(dofs, fibres, ref, s, c);
+    Vector qr(dofs.free_size());
+    for (Index i = 0; i < qr.size(); ++i) {
+        qr[i] = test::uniform(-1, 1);
+    }
+    Vector q;
+    const double lambda = 0.7;
+    dofs.expand(qr, lambda, q);
+    const Vector u = q - ref;
+    for (const auto& l : s.links) {
+        const int last = fibres.fibre(l.previous).nodes() - 1;
+        for (int k = 0; k < 9; ++k) {
+            const double ua = u[fibres.dof(l.previous, last, k)];
+            const double ub = u[fibres.dof(l.next, 0, k)];
+            if (k == l.face.axis) {
+                const double expected = (l.face.axis == 2) ? -c * lambda * p.box.z() : 0.0;
+                // The end on the top face follows it; the start on the bottom face stays.
+                CHECK(ua == doctest::Approx(l.face.side == 1 ? expected : 0.0));
+                CHECK(ub == doctest::Approx(l.face.side == 1 ? 0.0 : expected));
+            } else {
+                CHECK(std::abs(ua - ub) < 1e-12);
+            }
+        }
+    }
+}
+
+TEST_CASE("Random sample: bad input is refused before any work") {
+    SampleParameters p;
+    p.volume_fraction = 0;
+    CHECK_THROWS_WITH_AS(
+        generate_sample(p), doctest::Contains("volume fraction = 0"), InvalidArgument);
+    p.volume_fraction = 0.6;
+    CHECK_THROWS_AS(generate_sample(p), InvalidArgument);
+    p = {};
+    p.radius = 0.6;
+    CHECK_THROWS_WITH_AS(generate_sample(p), doctest::Contains("fibre radius"), InvalidArgument);
+    p = {};
+    p.curvature_radius = -0.27;
+    CHECK_THROWS_WITH_AS(
+        generate_sample(p), doctest::Contains("radius of curvature"), InvalidArgument);
+    p = {};
+    p.box = Vec3<double>(1, 0, 1);
+    CHECK_THROWS_AS(generate_sample(p), InvalidArgument);
+    p = {};
+    p.radius = std::nan("");
+    CHECK_THROWS_AS(generate_sample(p), InvalidArgument);
+}
+
+TEST_SUITE_END();
