@@ -693,4 +693,44 @@ TEST_CASE("PlaneContact: a fibre pressed on a rigid plane carries the load, slid
     CHECK(x[fibres.dof(0, nb / 2, bc::z)] - z_mid_1 == doctest::Approx(0.1 * r).epsilon(1e-3));
 }
 
+TEST_CASE("Fibres that are parts of one periodic line: no contact across their junction, "
+          "contact with the rest kept; plane contact skips fibre ends held on the plane") {
+    // A line along x cut at the face x = 1 of a periodic unit box: fibre 0 ends where fibre 1
+    // starts, through the image (-1, 0, 0); they touch there. A third fibre crosses fibre 0.
+    const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1), {true, true, true});
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0.5, 0.5, 0.5}, {1.0, 0.5, 0.5}, 8),
+         straight({0.0, 0.5, 0.5}, {0.4, 0.5, 0.5}, 8),
+         straight({0.7, 0.3, 0.5 + 1.8 * r}, {0.7, 0.7, 0.5 + 1.8 * r}, 8)});
+    const Vector q = fibres.reference();
+    auto zones_between = [](const CoulombContact& t, std::size_t a, std::size_t b) {
+        return std::count_if(t.zones().begin(), t.zones().end(), [&](const auto& z) {
+            return z.fibre_l == std::min(a, b) && z.fibre_m == std::max(a, b);
+        });
+    };
+    CoulombContact separate(
+        fibres, cell, RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.2, 1e-4),
+        ContactSettings{.penalty = 1.0});
+    separate.refresh_elements(q, 0.0);
+    CHECK(zones_between(separate, 0, 1) >= 1); // the junction looks like a contact
+    CHECK(zones_between(separate, 0, 2) == 1);
+    CoulombContact chained = separate;
+    chained.set_chains({{0, 0.0}, {0, 0.5}, {1, 0.0}});
+    chained.refresh_elements(q, 0.0);
+    CHECK(zones_between(chained, 0, 1) == 0);
+    CHECK(zones_between(chained, 0, 2) == 1);
+    // A fibre whose start is held on the plane z = 0, rising at 10 degrees.
+    const Vec3<double> dir(std::cos(0.17), 0, std::sin(0.17));
+    assembly::ElasticFibres<Beam> riser({straight({0, 0, 0}, 0.3 * dir, 8)});
+    PlaneContact<Beam> plane(
+        riser, {RigidPlane{}}, RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.2, 1e-4),
+        ContactSettings{.penalty = 1.0});
+    plane.refresh_elements(riser.reference(), 0.0);
+    REQUIRE(!plane.elements().empty());
+    plane.exclude_end(0, 0, true, 0.25);
+    plane.refresh_elements(riser.reference(), 0.0);
+    CHECK(plane.elements().empty());
+    CHECK_THROWS_AS(plane.exclude_end(1, 0, true, 0.1), InvalidArgument);
+}
+
 TEST_SUITE_END();

@@ -214,6 +214,17 @@ class ContactDetector {
                 m_piece_element.emplace_back(f, e);
             }
         }
+        if (!m_chains.empty()) {
+            require(
+                m_chains.size() == fibres.fibres(), "ContactDetector: chains", m_chains.size(),
+                "one per fibre");
+            for (std::size_t i = 0; i < m_pieces.size(); ++i) {
+                const auto& [chain, offset] = m_chains[m_piece_element[i].first];
+                m_pieces[i].chain = chain;
+                m_pieces[i].s0 += offset;
+                m_pieces[i].s1 += offset;
+            }
+        }
         search::SearchSettings ss;
         ss.exclusion_length = m_settings.self_exclusion_radii * rmax;
         if (m_verlet.margin() != m_settings.skin * rmax) {
@@ -260,6 +271,16 @@ class ContactDetector {
             std::sort(m_previous_index.begin(), m_previous_index.end());
         }
         return out;
+    }
+
+    /// Where each fibre sits on a longer line: fibre f is the part of line chains[f].first from
+    /// arc length chains[f].second on. Pieces of one line closer than the self-exclusion length
+    /// along it are never paired, also across a periodic junction (the end of one fibre and the
+    /// start of its periodic continuation touch through the image). Empty: each fibre its own
+    /// line (the default).
+    void set_chains(std::vector<std::pair<int, double>> chains) {
+        m_chains = std::move(chains);
+        m_verlet.invalidate(); // the cached pairs were found with other exclusions
     }
 
     /// Forgets the normals of the previous detection (a new, unrelated configuration).
@@ -611,6 +632,7 @@ class ContactDetector {
     std::vector<search::Piece> m_pieces;
     std::vector<std::pair<std::size_t, int>> m_piece_element;
     std::vector<GroupEntry> m_groups;
+    std::vector<std::pair<int, double>> m_chains;
 };
 
 } // namespace tangle::contact

@@ -407,6 +407,11 @@ class FibreContact {
         return raised;
     }
 
+    /// Fibres that are parts of longer lines (see ContactDetector::set_chains).
+    void set_chains(std::vector<std::pair<int, double>> chains) {
+        m_detector.set_chains(std::move(chains));
+    }
+
     // ---- Observers ----
 
     const std::vector<ContactElementState>& elements() const noexcept { return m_elements; }

@@ -114,6 +114,15 @@ class PlaneContact {
         m_zone_max.assign(m_zone_kc.size(), 0.0);
     }
 
+    /// No contact points on fibre f within arc length `length` of its start (at_start) or end
+    /// on plane p: a fibre end held on a face has its centre on the plane.
+    void exclude_end(std::size_t p, std::size_t f, bool at_start, double length) {
+        require(
+            p < m_planes.size() && f < m_fibres.fibres(), "PlaneContact::exclude_end: plane", p,
+            "an existing plane and fibre");
+        m_exclusions.push_back({p, f, at_start, length});
+    }
+
     void declare(assembly::SparseSystem& sys) {
         m_blocks.clear();
         std::array<Index, Element::dofs> d{};
@@ -209,6 +218,7 @@ class PlaneContact {
         for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
             const auto& fibre = m_fibres.fibre(f);
             const double r = fibre.radius();
+            const double flen = fibre.length();
             double s0 = 0;
             for (int e = 0; e < fibre.elements(); ++e) {
                 const auto& el = fibre.element(e);
@@ -219,7 +229,8 @@ class PlaneContact {
                     for (std::size_t p = 0; p < m_planes.size(); ++p) {
                         const auto& pl = m_planes[p];
                         const double dist = (x0 - pl.point(lambda)).dot(pl.normal);
-                        if (dist >= r * (1 + m_where.margin)) {
+                        if (dist >= r * (1 + m_where.margin)
+                            || excluded(p, f, s0 + el.length() * (zeta + 1) / 2, flen)) {
                             continue;
                         }
                         SectionState st;
@@ -334,11 +345,27 @@ class PlaneContact {
     }
 
   private:
+    struct Exclusion {
+        std::size_t plane, fibre;
+        bool at_start;
+        double length;
+    };
+    std::vector<Exclusion> m_exclusions;
+
     struct HistoryRecord {
         std::size_t plane, fibre;
         double s;
         Vec3<double> e;
     };
+
+    bool excluded(std::size_t p, std::size_t f, double s, double length) const {
+        for (const auto& x : m_exclusions) {
+            if (x.plane == p && x.fibre == f && (x.at_start ? s : length - s) < x.length) {
+                return true;
+            }
+        }
+        return false;
+    }
 
     double zone_radius(std::size_t z) const {
         return m_fibres.fibre(z % m_fibres.fibres()).radius();
