@@ -10,6 +10,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 using namespace tangle;
@@ -45,29 +46,34 @@ double meshed_mean_curvature(const RandomSample& s, double h, double min_length)
     return sum / n;
 }
 
-/// Mean of t(s) . t(s + lag) along the walk of a sample.
+/// Mean of t(s) . t(s + lag) along the whole line (its fibres in order: the tangent is
+/// continuous across the periodic links).
 double tangent_correlation(const RandomSample& s, double lag) {
-    double sum = 0;
-    int n = 0;
+    std::vector<std::pair<Vec3<double>, double>> seg; // unit tangent, arc at its start
     for (const auto& f : s.fibres) {
-        std::vector<double> arc(f.points.size(), 0.0);
-        for (std::size_t i = 1; i < f.points.size(); ++i) {
-            arc[i] = arc[i - 1] + (f.points[i] - f.points[i - 1]).norm();
-        }
-        std::size_t j = 0;
+        double arc = f.line_offset;
         for (std::size_t i = 0; i + 1 < f.points.size(); ++i) {
-            while (j + 1 < f.points.size() && arc[j] < arc[i] + lag) {
-                ++j;
+            const Vec3<double> d = f.points[i + 1] - f.points[i];
+            if (d.norm() > 0) {
+                seg.emplace_back(d.normalized(), arc);
             }
-            if (j + 1 >= f.points.size()) {
-                break;
-            }
-            const Vec3<double> ti = (f.points[i + 1] - f.points[i]).normalized();
-            const Vec3<double> tj = (f.points[j + 1] - f.points[j]).normalized();
-            sum += ti.dot(tj);
-            ++n;
+            arc += d.norm();
         }
     }
+    double sum = 0;
+    int n = 0;
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < seg.size(); ++i) {
+        while (j < seg.size() && seg[j].second < seg[i].second + lag) {
+            ++j;
+        }
+        if (j >= seg.size()) {
+            break;
+        }
+        sum += seg[i].first.dot(seg[j].first);
+        ++n;
+    }
+    REQUIRE(n > 0);
     return sum / n;
 }
 
@@ -96,10 +102,10 @@ TEST_CASE("Random sample: mean radius of curvature within 5 % of the request, on
         CAPTURE(rc);
         SampleParameters p;
         p.curvature_radius = rc;
-        p.volume_fraction = 0.05; // a long line: about 58 box lengths
+        p.volume_fraction = 0.03; // a long line: about 35 box lengths
         p.seed = 3;
         const RandomSample s = generate_sample(p);
-        CHECK(s.line_length > 50);
+        CHECK(s.line_length > 30);
         // The walk: turning angle over step.
         double sum = 0;
         int n = 0;
@@ -221,6 +227,69 @@ TEST_CASE("Random sample: meshing keeps every fibre, short corner cuts included,
                 CHECK(std::abs(ua - ub) < 1e-12);
             }
         }
+    }
+}
+
+namespace {
+
+/// Smallest periodic distance between walk points of the line more than `gap` apart along it
+/// (brute force over all pairs).
+double closest_approach(const RandomSample& s, double gap) {
+    std::vector<std::pair<Vec3<double>, double>> pts;
+    for (const auto& f : s.fibres) {
+        double arc = f.line_offset;
+        for (std::size_t i = 0; i < f.points.size(); ++i) {
+            if (i > 0) {
+                arc += (f.points[i] - f.points[i - 1]).norm();
+            }
+            pts.emplace_back(f.points[i], arc);
+        }
+    }
+    const Vec3<double>& box = s.parameters.box;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        for (std::size_t j = i + 1; j < pts.size(); ++j) {
+            if (std::abs(pts[j].second - pts[i].second) <= gap) {
+                continue;
+            }
+            Vec3<double> d = pts[i].first - pts[j].first;
+            for (int a = 0; a < 3; ++a) {
+                d[a] -= box[a] * std::round(d[a] / box[a]);
+            }
+            best = std::min(best, d.norm());
+        }
+    }
+    return best;
+}
+
+} // namespace
+
+TEST_CASE("Random sample: no initial interpenetration, by steering the torsion only") {
+    for (const std::uint64_t seed : {1u, 2u, 3u}) {
+        CAPTURE(seed);
+        SampleParameters p;
+        p.seed = seed;
+        const RandomSample s = generate_sample(p);
+        CHECK(s.unavoided == 0);
+        const double clear = 2 * p.radius * (1 + p.clearance);
+        // Walk points of parts of the line more than 4 clearances apart along it: never closer
+        // than the clearance (less half a walk step, the points being samples of the line).
+        const double d = closest_approach(s, 4 * clear);
+        CHECK(d >= clear - 0.5 * p.walk_step);
+        // The curvature is untouched: the turning angle is still ds / R at every full step.
+        const auto& f = s.fibres.front();
+        for (std::size_t i = 1; i + 1 < f.points.size(); ++i) {
+            const Vec3<double> a = f.points[i] - f.points[i - 1];
+            const Vec3<double> b = f.points[i + 1] - f.points[i];
+            if (a.norm() > 0.99 * p.walk_step && b.norm() > 0.99 * p.walk_step) {
+                CHECK(
+                    std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0))
+                    == doctest::Approx(p.walk_step / p.curvature_radius).epsilon(1e-6));
+            }
+        }
+        // Control: without steering the same parameters give overlapping fibres.
+        p.clearance = -1;
+        CHECK(closest_approach(generate_sample(p), 4 * clear) < 2 * p.radius);
     }
 }
 

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -30,6 +31,14 @@ struct SampleParameters {
     double torsion_length = 0;
     /// Step of the random walk (a length); the tangent turns by step / curvature_radius per step.
     double walk_step = 0.005;
+    /// Fibres never start interpenetrating: the walk keeps its centre line at least
+    /// 2 r (1 + clearance) from every part of the line already placed (periodic images
+    /// included), steering by its torsion only (see generate_sample). Negative: no steering,
+    /// the line crosses itself freely.
+    double clearance = 0.1;
+    /// How far ahead the walk looks for obstacles (0: 1.5 sqrt(4 R r), the arc over which a
+    /// curve of radius R moves sideways by 2r).
+    double look_ahead = 0;
     std::uint64_t seed = 1;
 };
 
@@ -74,6 +83,9 @@ struct RandomSample {
     std::vector<PeriodicLink> links;
     double line_length = 0;
     double volume_fraction = 0; ///< line length x pi r^2 / box volume
+    /// Steps where no torsion could keep the clearance over the look-ahead (the best one was
+    /// taken): 0 in a sample free of initial overlaps.
+    std::size_t unavoided = 0;
 
     std::size_t size() const noexcept { return fibres.size(); }
 };
@@ -111,6 +123,67 @@ inline Vec3<double> any_normal(const Vec3<double>& t) {
     return t.cross(a).normalized();
 }
 
+/// Walk points already placed, hashed on a periodic grid, for the clearance test.
+class PointGrid {
+  public:
+    PointGrid(const Vec3<double>& box, double cell) : m_box(box) {
+        for (int a = 0; a < 3; ++a) {
+            m_n[a] = std::max(1, static_cast<int>(std::floor(box[a] / cell)));
+        }
+        m_cells.resize(static_cast<std::size_t>(m_n[0] * m_n[1] * m_n[2]));
+    }
+    void add(const Vec3<double>& x, double arc) {
+        m_cells[cell_index(cell_of(x))].push_back({x, arc});
+    }
+    /// Smallest periodic distance from x to the points placed before arc length `before`
+    /// (infinity if none within the neighbouring cells).
+    double distance(const Vec3<double>& x, double before) const {
+        const auto c = cell_of(x);
+        double best = std::numeric_limits<double>::infinity();
+        for (int i = -1; i <= 1; ++i) {
+            for (int j = -1; j <= 1; ++j) {
+                for (int k = -1; k <= 1; ++k) {
+                    const std::array<int, 3> n{c[0] + i, c[1] + j, c[2] + k};
+                    for (const auto& pt : m_cells[cell_index(n)]) {
+                        if (pt.arc > before) {
+                            continue;
+                        }
+                        Vec3<double> d = x - pt.x;
+                        for (int a = 0; a < 3; ++a) {
+                            d[a] -= m_box[a] * std::round(d[a] / m_box[a]);
+                        }
+                        best = std::min(best, d.norm());
+                    }
+                }
+            }
+        }
+        return best;
+    }
+
+  private:
+    struct Point {
+        Vec3<double> x;
+        double arc;
+    };
+    std::array<int, 3> cell_of(const Vec3<double>& x) const {
+        std::array<int, 3> c{};
+        for (int a = 0; a < 3; ++a) {
+            const double u = x[a] / m_box[a] - std::floor(x[a] / m_box[a]);
+            c[a] = std::min(m_n[a] - 1, static_cast<int>(u * m_n[a]));
+        }
+        return c;
+    }
+    std::size_t cell_index(std::array<int, 3> c) const {
+        for (int a = 0; a < 3; ++a) {
+            c[a] = ((c[a] % m_n[a]) + m_n[a]) % m_n[a];
+        }
+        return static_cast<std::size_t>((c[2] * m_n[1] + c[1]) * m_n[0] + c[0]);
+    }
+    Vec3<double> m_box;
+    std::array<int, 3> m_n{};
+    std::vector<std::vector<Point>> m_cells;
+};
+
 } // namespace detail
 
 /// Generates a sample. The line is a persistent random walk of the tangent t with a persistent
@@ -129,6 +202,16 @@ inline Vec3<double> any_normal(const Vec3<double>& t) {
 /// and the next fibre starts at the same relative position on the opposite face with the same
 /// tangent. Pieces of any length are kept (a corner cut gives a very short fibre, which the
 /// mesher still turns into one element).
+///
+/// Clearance (on by default): a random line crosses itself, and a sample cut from it starts with
+/// interpenetrating fibres (with the paper's parameters, 12 to 26 overlapping crossings, up to
+/// 1.8 r deep), which no quasi-static solver can start from. At every step the walk therefore
+/// looks ahead along the circular arc its binormal defines and, if that arc comes closer than
+/// 2 r (1 + clearance) to a point of the line placed earlier (periodic images included; the last
+/// 4 r (1 + clearance) of arc are not obstacles), it turns its binormal about the tangent by the
+/// smallest multiple of 15 degrees that clears the arc, or the one that gets closest. Only the
+/// torsion changes: the curvature stays 1 / R at every step. Steps where no turn clears are
+/// counted in RandomSample::unavoided.
 inline RandomSample generate_sample(const SampleParameters& p) {
     detail::check(p);
     RandomSample out;
@@ -154,6 +237,29 @@ inline RandomSample generate_sample(const SampleParameters& p) {
     }
     const double torsion_length = p.torsion_length > 0 ? p.torsion_length : p.curvature_radius;
     std::normal_distribution<double> torsion(0.0, std::sqrt(p.walk_step / torsion_length));
+    const double clear = 2 * p.radius * (1 + p.clearance);
+    const double look =
+        p.look_ahead > 0 ? p.look_ahead : 1.5 * std::sqrt(4 * p.curvature_radius * p.radius);
+    const int look_steps = std::max(1, static_cast<int>(std::ceil(look / p.walk_step)));
+    detail::PointGrid grid(p.box, std::max(clear, 1e-12));
+    const bool steer = p.clearance >= 0;
+    // Smallest distance of the arc ahead (binormal bb) to the line placed so far.
+    auto arc_clearance = [&](const Vec3<double>& x0, const Vec3<double>& t0, const Vec3<double>& bb,
+                             double s_now) {
+        Vec3<double> xx = x0;
+        Vec3<double> tt = t0;
+        const Eigen::AngleAxisd rot(turn, bb);
+        double best = std::numeric_limits<double>::infinity();
+        for (int k = 1; k <= look_steps; ++k) {
+            tt = (rot * tt).normalized();
+            xx += p.walk_step * tt;
+            best = std::min(best, grid.distance(xx, s_now - 2 * clear));
+            if (best < clear) {
+                break;
+            }
+        }
+        return best;
+    };
     FibrePath fibre;
     fibre.start_face = {0, 0};
     fibre.start_tangent = t;
@@ -186,6 +292,9 @@ inline RandomSample generate_sample(const SampleParameters& p) {
             remaining -= tau;
             if (axis < 0) {
                 fibre.points.push_back(x);
+                if (steer) {
+                    grid.add(x, length);
+                }
                 break;
             }
             // Crossing: end this fibre exactly on the face, start the next on the opposite one.
@@ -216,10 +325,33 @@ inline RandomSample generate_sample(const SampleParameters& p) {
             fibre.line_offset = length;
             fibre.points.push_back(x);
         }
-        // Turn the tangent by the fixed angle about the binormal, then let the binormal drift.
-        t = (Eigen::AngleAxisd(turn, b) * t).normalized();
+        // Let the binormal drift, steer it clear of the line placed so far, then turn the
+        // tangent by the fixed angle about it.
         b = (Eigen::AngleAxisd(torsion(rng), t) * b);
         b = (b - b.dot(t) * t).normalized();
+        if (steer && arc_clearance(x, t, b, length) < clear) {
+            double best = -1;
+            Vec3<double> best_b = b;
+            bool cleared = false;
+            for (int k = 1; k <= 12 && !cleared; ++k) {
+                for (const double sign : {1.0, -1.0}) {
+                    const Vec3<double> bk =
+                        (Eigen::AngleAxisd(sign * k * std::numbers::pi / 12, t) * b).normalized();
+                    const double d = arc_clearance(x, t, bk, length);
+                    if (d > best) {
+                        best = d;
+                        best_b = bk;
+                    }
+                    if (d >= clear) {
+                        cleared = true;
+                        break;
+                    }
+                }
+            }
+            out.unavoided += cleared ? 0 : 1;
+            b = best_b;
+        }
+        t = (Eigen::AngleAxisd(turn, b) * t).normalized();
     }
 }
 
