@@ -727,6 +727,15 @@ TEST_CASE("Fibres that are parts of one periodic line: no contact across their j
         ContactSettings{.penalty = 1.0});
     plane.refresh_elements(riser.reference(), 0.0);
     REQUIRE(!plane.elements().empty());
+    const std::size_t all = plane.elements().size();
+    PlaneContact<Beam> part = plane;
+    part.exclude_range(0, 0, 0.0, 0.05);
+    part.refresh_elements(riser.reference(), 0.0);
+    CHECK(part.elements().size() < all);
+    CHECK(!part.elements().empty());
+    for (const auto& e : part.elements()) {
+        CHECK(e.s >= 0.05);
+    }
     plane.exclude_end(0, 0, true, 0.25);
     plane.refresh_elements(riser.reference(), 0.0);
     CHECK(plane.elements().empty());

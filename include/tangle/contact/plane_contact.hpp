@@ -120,7 +120,17 @@ class PlaneContact {
         require(
             p < m_planes.size() && f < m_fibres.fibres(), "PlaneContact::exclude_end: plane", p,
             "an existing plane and fibre");
-        m_exclusions.push_back({p, f, at_start, length});
+        const double l = m_fibres.fibre(f).length();
+        exclude_range(p, f, at_start ? -1.0 : l - length, at_start ? length : l + 1.0);
+    }
+
+    /// No contact points on fibre f with material abscissa in (s0, s1) on plane p.
+    void exclude_range(std::size_t p, std::size_t f, double s0, double s1) {
+        require(
+            p < m_planes.size() && f < m_fibres.fibres(), "PlaneContact::exclude_range: plane", p,
+            "an existing plane and fibre");
+        require(s0 <= s1, "PlaneContact::exclude_range: range start", s0, "<= its end");
+        m_exclusions.push_back({p, f, s0, s1});
     }
 
     void declare(assembly::SparseSystem& sys) {
@@ -218,7 +228,6 @@ class PlaneContact {
         for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
             const auto& fibre = m_fibres.fibre(f);
             const double r = fibre.radius();
-            const double flen = fibre.length();
             double s0 = 0;
             for (int e = 0; e < fibre.elements(); ++e) {
                 const auto& el = fibre.element(e);
@@ -230,7 +239,7 @@ class PlaneContact {
                         const auto& pl = m_planes[p];
                         const double dist = (x0 - pl.point(lambda)).dot(pl.normal);
                         if (dist >= r * (1 + m_where.margin)
-                            || excluded(p, f, s0 + el.length() * (zeta + 1) / 2, flen)) {
+                            || excluded(p, f, s0 + el.length() * (zeta + 1) / 2)) {
                             continue;
                         }
                         SectionState st;
@@ -347,8 +356,7 @@ class PlaneContact {
   private:
     struct Exclusion {
         std::size_t plane, fibre;
-        bool at_start;
-        double length;
+        double s0, s1;
     };
     std::vector<Exclusion> m_exclusions;
 
@@ -358,9 +366,9 @@ class PlaneContact {
         Vec3<double> e;
     };
 
-    bool excluded(std::size_t p, std::size_t f, double s, double length) const {
+    bool excluded(std::size_t p, std::size_t f, double s) const {
         for (const auto& x : m_exclusions) {
-            if (x.plane == p && x.fibre == f && (x.at_start ? s : length - s) < x.length) {
+            if (x.plane == p && x.fibre == f && s > x.s0 && s < x.s1) {
                 return true;
             }
         }
