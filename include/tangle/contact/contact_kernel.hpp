@@ -6,6 +6,9 @@
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/core/types.hpp>
 
+#include <algorithm>
+#include <vector>
+
 namespace tangle::contact {
 
 /// State of one contact element during an increment: the relative position of its particles
@@ -63,6 +66,51 @@ KernelResult contact_kernel(
         }
     }
     return r;
+}
+
+/// Whether a kernel result adds anything to the system (an open contact element adds nothing).
+inline bool contributes(const KernelResult& r, bool want_matrix) {
+    return r.normal_force != 0 || (want_matrix && !r.k3.isZero(0.0));
+}
+
+/// Scatters one contact element: fe = coef (x) f3 and, when asked, ke = (coef coef^T) (x) k3,
+/// coef the particle coefficients of the element's DOFs in 3-blocks.
+template<int N, class FE, class KE>
+void scatter(const Vec<double, N>& coef, const KernelResult& r, bool want_matrix, FE& fe, KE& ke) {
+    for (int a = 0; a < N; ++a) {
+        fe.template segment<3>(3 * a) = coef[a] * r.f3;
+    }
+    if (want_matrix) {
+        for (int b = 0; b < N; ++b) {
+            for (int a = 0; a < N; ++a) {
+                ke.template block<3, 3>(3 * a, 3 * b) = (coef[a] * coef[b]) * r.k3;
+            }
+        }
+    }
+}
+
+/// Per-zone penalty adaptation (shared by the contact terms): when the zone's largest
+/// penetration p_max exceeds its target, kc' = kc phi(p_max) / phi(goal target), which keeps the
+/// zone's largest reaction and brings its penetration to the goal (R_N is linear in kc), at
+/// least a 0.1 % raise, at most kc_max. Returns kc unchanged otherwise.
+template<NormalLaw NL>
+double
+raised_penalty(const NL& law, double kc, double p_max, double target, double goal, double kc_max) {
+    if (!(p_max > target) || !(kc < kc_max)) {
+        return kc;
+    }
+    const double ratio = law.shape(p_max).force / law.shape(goal * target).force;
+    return std::min(kc_max, kc * std::max(ratio, 1.0 + 1e-3));
+}
+
+/// Total magnitude of the contact forces of a set of elements, sum of w (R_N + |t|).
+template<class State>
+double contact_force_scale(const std::vector<State>& elements) noexcept {
+    double f = 0;
+    for (const auto& c : elements) {
+        f += c.weight * (c.normal_force + c.traction.norm());
+    }
+    return f;
 }
 
 } // namespace tangle::contact

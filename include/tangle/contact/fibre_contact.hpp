@@ -191,8 +191,7 @@ class FibreContact {
         const bool matrix = sys.wants_matrix();
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
             auto& c = m_elements[i];
-            const auto cl = coefficients(c.zeta_l, c.xi_l);
-            const auto cm = coefficients(c.zeta_m, c.xi_m);
+            const auto& [cl, cm] = m_coefficients[i];
             c.d = relative_position(q, cell, c, cl, cm);
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
@@ -201,20 +200,13 @@ class FibreContact {
             c.traction = r.traction;
             c.slip = r.slip;
             c.sliding = r.sliding;
-            if (r.normal_force == 0 && !matrix) {
+            if (!contributes(r, matrix)) {
                 continue;
             }
             Eigen::Matrix<double, 2 * n3, 1> coef;
             coef << cl, -cm;
-            for (int a = 0; a < 2 * n3; ++a) {
-                m_fe.template segment<3>(3 * a) = coef[a] * r.f3;
-            }
+            scatter(coef, r, matrix, m_fe, m_ke);
             if (matrix) {
-                for (int b = 0; b < 2 * n3; ++b) {
-                    for (int a = 0; a < 2 * n3; ++a) {
-                        m_ke.template block<3, 3>(3 * a, 3 * b) = (coef[a] * coef[b]) * r.k3;
-                    }
-                }
                 sys.add(m_blocks[i], m_fe, m_ke);
             } else {
                 sys.add_vector(m_blocks[i], m_fe);
@@ -227,10 +219,11 @@ class FibreContact {
     double energy(const Vector& q, double lambda) const {
         const geometry::PeriodicCell cell = m_cell(lambda);
         double e = 0;
-        for (const auto& c : m_elements) {
-            const Vec3<double> d = relative_position(
-                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
-            e += c.weight * c.kc * m_normal.energy(-c.normal.dot(d));
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            const auto& c = m_elements[i];
+            const auto& [cl, cm] = m_coefficients[i];
+            e += c.weight * c.kc
+                 * m_normal.energy(-c.normal.dot(relative_position(q, cell, c, cl, cm)));
         }
         return e;
     }
@@ -246,9 +239,9 @@ class FibreContact {
     void commit(const Vector& q, double lambda) {
         const geometry::PeriodicCell cell = m_cell(lambda);
         m_history.clear();
-        for (auto& c : m_elements) {
-            const auto cl = coefficients(c.zeta_l, c.xi_l);
-            const auto cm = coefficients(c.zeta_m, c.xi_m);
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            const auto& [cl, cm] = m_coefficients[i];
             const Vec3<double> d = relative_position(q, cell, c, cl, cm);
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
@@ -272,6 +265,7 @@ class FibreContact {
     void revert() {
         m_zones = m_committed_zones;
         m_elements.clear();
+        m_coefficients.clear();
         m_pattern_dirty = true;
     }
 
@@ -307,6 +301,8 @@ class FibreContact {
         m_zones = std::move(zones);
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
+        m_coefficients.clear();
+        m_coefficients.reserve(m_detection.elements.size());
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
             ContactElementState c;
@@ -326,11 +322,11 @@ class FibreContact {
             c.rule = e.rule;
             c.weight = e.weight;
             c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
-            c.d_n = relative_position(
-                m_q_n, cell_n, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            const auto& [cl, cm] = m_coefficients.emplace_back(
+                coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            c.d_n = relative_position(m_q_n, cell_n, c, cl, cm);
             c.e_n = recovered_slip(c);
-            c.d = relative_position(
-                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+            c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
             elements.push_back(c);
         }
@@ -379,9 +375,10 @@ class FibreContact {
         for (auto& z : m_zones) {
             z.max_penetration = 0;
         }
-        for (auto& c : m_elements) {
-            c.d = relative_position(
-                q, cell, c, coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            const auto& [cl, cm] = m_coefficients[i];
+            c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
             auto& z = m_zones[static_cast<std::size_t>(c.zone)];
             z.max_penetration = std::max(z.max_penetration, c.penetration);
@@ -392,12 +389,10 @@ class FibreContact {
         int raised = 0;
         const double kc_max = m_settings.penalty * m_settings.max_penalty_factor;
         for (auto& z : m_zones) {
-            if (z.max_penetration > z.target && z.kc < kc_max) {
-                const double ratio = m_normal.shape(z.max_penetration).force
-                                     / m_normal.shape(m_settings.adapt_goal * z.target).force;
-                z.kc = std::min(kc_max, z.kc * std::max(ratio, 1.0 + 1e-3));
-                ++raised;
-            }
+            const double kc = raised_penalty(
+                m_normal, z.kc, z.max_penetration, z.target, m_settings.adapt_goal, kc_max);
+            raised += kc != z.kc ? 1 : 0;
+            z.kc = kc;
         }
         if (raised > 0) {
             for (auto& c : m_elements) {
@@ -432,13 +427,7 @@ class FibreContact {
     }
     /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|): the
     /// force scale of the contact loop's level tolerances.
-    double force_scale() const noexcept {
-        double f = 0;
-        for (const auto& c : m_elements) {
-            f += c.weight * (c.normal_force + c.traction.norm());
-        }
-        return f;
-    }
+    double force_scale() const noexcept { return contact_force_scale(m_elements); }
 
     /// Zones with at least one loaded element at the last assembly.
     std::size_t active_zones() const {
@@ -550,6 +539,8 @@ class FibreContact {
 
     Detection m_detection;
     mutable std::vector<ContactElementState> m_elements;
+    /// Particle coefficients of each contact element (l, m): fixed while the element lives.
+    std::vector<std::pair<Coefficients, Coefficients>> m_coefficients;
     std::vector<ZoneState> m_zones;
     std::vector<ZoneState> m_committed_zones;
     std::vector<HistoryRecord> m_history;

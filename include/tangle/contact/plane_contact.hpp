@@ -158,18 +158,11 @@ class PlaneContact {
             c.traction = r.traction;
             c.slip = r.slip;
             c.sliding = r.sliding;
-            if (r.normal_force == 0 && !matrix) {
+            if (!contributes(r, matrix)) {
                 continue;
             }
-            for (int a = 0; a < P::n3; ++a) {
-                m_fe.template segment<3>(3 * a) = co[a] * r.f3;
-            }
+            scatter(co, r, matrix, m_fe, m_ke);
             if (matrix) {
-                for (int b = 0; b < P::n3; ++b) {
-                    for (int a = 0; a < P::n3; ++a) {
-                        m_ke.template block<3, 3>(3 * a, 3 * b) = (co[a] * co[b]) * r.k3;
-                    }
-                }
                 sys.add(m_blocks[i], m_fe, m_ke);
             } else {
                 sys.add_vector(m_blocks[i], m_fe);
@@ -298,13 +291,11 @@ class PlaneContact {
         int raised = 0;
         const double kc_max = m_settings.penalty * m_settings.max_penalty_factor;
         for (std::size_t z = 0; z < m_zone_kc.size(); ++z) {
-            const double target = m_settings.penetration_target * zone_radius(z);
-            if (m_zone_max[z] > target && m_zone_kc[z] < kc_max) {
-                const double ratio = m_normal.shape(m_zone_max[z]).force
-                                     / m_normal.shape(m_settings.adapt_goal * target).force;
-                m_zone_kc[z] = std::min(kc_max, m_zone_kc[z] * std::max(ratio, 1.0 + 1e-3));
-                ++raised;
-            }
+            const double kc = raised_penalty(
+                m_normal, m_zone_kc[z], m_zone_max[z],
+                m_settings.penetration_target * zone_radius(z), m_settings.adapt_goal, kc_max);
+            raised += kc != m_zone_kc[z] ? 1 : 0;
+            m_zone_kc[z] = kc;
         }
         for (auto& c : m_elements) {
             c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
@@ -327,13 +318,7 @@ class PlaneContact {
     }
 
     /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|).
-    double force_scale() const noexcept {
-        double f = 0;
-        for (const auto& c : m_elements) {
-            f += c.weight * (c.normal_force + c.traction.norm());
-        }
-        return f;
-    }
+    double force_scale() const noexcept { return contact_force_scale(m_elements); }
 
     std::size_t active_elements() const noexcept {
         return static_cast<std::size_t>(
