@@ -239,6 +239,29 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     solver::NewtonOptions no;
     no.max_iterations = 25;
     solver::ContactLoopOptions loop;
+    // Relaxation at lambda = 0: the random line crosses itself, so fibres start interpenetrating;
+    // the contact loop pushes them apart (raising each zone's penalty until its largest
+    // penetration is within the target) before any compression.
+    {
+        solver::NewtonOptions relax = no;
+        relax.max_iterations = 200;
+        solver::ContactLoopOptions rl = loop;
+        rl.max_element_updates = 50;
+        rl.max_normal_updates = 40;
+        rl.verbose = progress != nullptr;
+        relax.verbose = false;
+        const auto rr = solver::solve_contact_step(model, q, 0.0, lin, relax, rl);
+        if (progress != nullptr) {
+            *progress << "relaxation of the initial overlaps: " << (rr.converged ? "converged" : "FAILED")
+                      << " in " << rr.iterations << " Newton iterations, " << rr.contact_sets
+                      << " contact sets, " << rr.penalty_updates << " penalties raised" << std::endl;
+        }
+        if (!rr.converged) {
+            res.message = "relaxation of the initial overlaps failed: " + rr.message;
+            return res;
+        }
+        model.commit(q, 0.0);
+    }
     frame(q, 0.0);
     const double vf0 = smp.volume_fraction;
     const auto rep = solver::solve_contact_incremental(
