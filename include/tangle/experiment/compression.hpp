@@ -174,7 +174,11 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
         for (const auto& [face, at_start] :
              {std::pair{p.start_face, true}, std::pair{p.end_face, false}}) {
             if (face.axis == 2) {
-                faces.exclude_end(face.side == 0 ? 0 : 1, f, at_start, 4 * r);
+                // The fibre leaves the face at angle beta: its centre stays within r (1 + margin)
+                // of the face over about r (1 + margin) / sin(beta) of arc.
+                const Vec3<double>& t = at_start ? p.start_tangent : p.end_tangent;
+                const double sin_beta = std::max(std::abs(t.z()), 0.05);
+                faces.exclude_end(face.side == 0 ? 0 : 1, f, at_start, 2 * r / sin_beta + 2 * r);
             }
         }
     }
