@@ -169,16 +169,32 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     const contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
     const contact::RigidPlane top{{0, 0, h0}, {0, 0, -1}, {0, 0, -c * h0}};
     Faces faces(fibres, {bottom, top}, law, coulomb, cs);
-    for (std::size_t f = 0; f < smp.fibres.size(); ++f) {
-        const auto& p = smp.fibres[f];
-        for (const auto& [face, at_start] :
-             {std::pair{p.start_face, true}, std::pair{p.end_face, false}}) {
-            if (face.axis == 2) {
-                // The fibre leaves the face at angle beta: its centre stays within r (1 + margin)
-                // of the face over about r (1 + margin) / sin(beta) of arc.
-                const Vec3<double>& t = at_start ? p.start_tangent : p.end_tangent;
-                const double sin_beta = std::max(std::abs(t.z()), 0.05);
-                faces.exclude_end(face.side == 0 ? 0 : 1, f, at_start, 2 * r / sin_beta + 2 * r);
+    // Fibre parts whose centre starts within r (1 + margin) of the top or bottom face (the ends
+    // held on a face, and parts that graze it) are held by the face conditions, not by contact.
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        const auto& fb = fibres.fibre(f);
+        const int nn = fb.nodes();
+        std::vector<double> arc(static_cast<std::size_t>(nn), 0.0);
+        for (int e = 0; e < fb.elements(); ++e) {
+            for (int k = 1; k <= Element::order; ++k) {
+                arc[static_cast<std::size_t>(e * Element::order + k)] =
+                    arc[static_cast<std::size_t>(e * Element::order)] + fb.element(e).length() * k / Element::order;
+            }
+        }
+        for (int plane = 0; plane < 2; ++plane) {
+            const double zf = plane == 0 ? 0.0 : h0;
+            int start = -1;
+            for (int n = 0; n <= nn; ++n) {
+                const bool near = n < nn && std::abs(ref[fibres.dof(f, n, 2)] - zf) < 1.5 * r;
+                if (near && start < 0) {
+                    start = n;
+                }
+                if (!near && start >= 0) {
+                    const double s0 = arc[static_cast<std::size_t>(std::max(start - 1, 0))] - 1e-9;
+                    const double s1 = arc[static_cast<std::size_t>(std::min(n, nn - 1))] + 1e-9;
+                    faces.exclude_range(static_cast<std::size_t>(plane), f, s0, s1);
+                    start = -1;
+                }
             }
         }
     }
