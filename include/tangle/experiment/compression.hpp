@@ -258,6 +258,7 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     so.extrapolate = false;
     solver::NewtonOptions no;
     no.max_iterations = 25;
+    no.max_increment = r; // no node moves by more than a radius per Newton step
     solver::ContactLoopOptions loop;
     // Relaxation at lambda = 0: the random line crosses itself, so fibres start interpenetrating;
     // the contact loop pushes them apart (raising each zone's penalty until its largest

@@ -41,6 +41,10 @@ struct NewtonOptions {
     double line_search_ratio = 0.8;
     int line_search_max = 6;
     double min_step = 0.05;
+    /// Step-length limit: a Newton step whose largest component exceeds this is scaled down to
+    /// it (0: no limit). Near a bifurcation (a fibre buckling) the tangent is nearly singular and
+    /// the full step would throw the configuration far away.
+    double max_increment = 0;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
     /// Print one line per iteration (residual, energy ratio, step length) to std::clog.
@@ -113,6 +117,12 @@ NewtonReport newton_solve(
         }
         linear.factorize(k, problem_pattern_version(problem));
         linear.solve(-r, du);
+        if (opt.max_increment > 0 && du.size() > 0) {
+            const double big = du.cwiseAbs().maxCoeff();
+            if (big > opt.max_increment) {
+                du *= opt.max_increment / big;
+            }
+        }
         const double g0 = du.dot(r);
         if (energy0 < 0) {
             energy0 = std::abs(g0);
