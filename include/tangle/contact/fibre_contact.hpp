@@ -14,6 +14,7 @@
 #include <tangle/contact/laws/penalty.hpp>
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
 #include <tangle/search/cell_grid.hpp>
@@ -26,6 +27,9 @@
 #include <numbers>
 #include <numeric>
 #include <tuple>
+#include <istream>
+#include <ostream>
+#include <string>
 #include <vector>
 
 namespace tangle::contact {
@@ -257,6 +261,70 @@ class FibreContact {
         m_q_n = q;
         m_lambda_n = lambda;
         m_committed_zones = m_zones;
+        m_has_commit = true;
+    }
+
+    /// Writes the committed history (friction records, zones and their penalties, the committed
+    /// configuration) to a checkpoint, every number exact (hexadecimal floating point).
+    void save_state(std::ostream& out) const {
+        require(m_has_commit, "FibreContact::save_state: committed state", "none", "a commit");
+        const auto flags = out.flags();
+        out << std::hexfloat;
+        out << "fibre_contact " << m_history.size() << ' ' << m_committed_zones.size() << ' '
+            << m_q_n.size() << ' ' << m_lambda_n << '\n';
+        for (const auto& h : m_history) {
+            out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' '
+                << h.shift[2] << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1]
+                << ' ' << h.e[2] << '\n';
+        }
+        for (const auto& z : m_committed_zones) {
+            out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
+                << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m
+                << ' ' << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
+        }
+        for (Index i = 0; i < m_q_n.size(); ++i) {
+            out << m_q_n[i] << '\n';
+        }
+        out.flags(flags);
+    }
+
+    /// Restores what save_state() wrote: the term is then as right after that commit (its
+    /// contact elements are rebuilt by the next refresh_elements()).
+    void load_state(std::istream& in) {
+        std::string tag;
+        std::size_t nh = 0;
+        std::size_t nz = 0;
+        Index nq = 0;
+        in >> tag >> nh >> nz >> nq;
+        m_lambda_n = read_double(in);
+        require(
+            static_cast<bool>(in) && tag == "fibre_contact", "FibreContact::load_state: section",
+            tag, "a fibre_contact section written by save_state()");
+        m_history.resize(nh);
+        for (auto& h : m_history) {
+            in >> h.fl >> h.fm >> h.shift[0] >> h.shift[1] >> h.shift[2];
+            h.s_l = read_double(in);
+            h.s_m = read_double(in);
+            for (int k = 0; k < 3; ++k) {
+                h.e[k] = read_double(in);
+            }
+        }
+        m_committed_zones.resize(nz);
+        for (auto& z : m_committed_zones) {
+            in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
+            for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
+                *v = read_double(in);
+            }
+        }
+        m_q_n.resize(nq);
+        for (Index i = 0; i < nq; ++i) {
+            m_q_n[i] = read_double(in);
+        }
+        require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");
+        m_zones = m_committed_zones;
+        m_elements.clear();
+        m_coefficients.clear();
+        m_pattern_dirty = true;
         m_has_commit = true;
     }
 

@@ -12,6 +12,7 @@
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 
 #include <algorithm>
@@ -20,6 +21,9 @@
 #include <limits>
 #include <numeric>
 #include <tuple>
+#include <istream>
+#include <ostream>
+#include <string>
 #include <vector>
 
 namespace tangle::contact {
@@ -201,6 +205,61 @@ class PlaneContact {
         m_q_n = q;
         m_lambda_n = lambda;
         m_committed_kc = m_zone_kc;
+        m_has_commit = true;
+    }
+
+    /// Writes the committed history (friction records, penalties, committed configuration) to a
+    /// checkpoint, every number exact (hexadecimal floating point).
+    void save_state(std::ostream& out) const {
+        require(m_has_commit, "PlaneContact::save_state: committed state", "none", "a commit");
+        const auto flags = out.flags();
+        out << std::hexfloat;
+        out << "plane_contact " << m_history.size() << ' ' << m_committed_kc.size() << ' '
+            << m_q_n.size() << ' ' << m_lambda_n << '\n';
+        for (const auto& h : m_history) {
+            out << h.plane << ' ' << h.fibre << ' ' << h.s << ' ' << h.e[0] << ' ' << h.e[1] << ' '
+                << h.e[2] << '\n';
+        }
+        for (const double kc : m_committed_kc) {
+            out << kc << '\n';
+        }
+        for (Index i = 0; i < m_q_n.size(); ++i) {
+            out << m_q_n[i] << '\n';
+        }
+        out.flags(flags);
+    }
+
+    /// Restores what save_state() wrote.
+    void load_state(std::istream& in) {
+        std::string tag;
+        std::size_t nh = 0;
+        std::size_t nk = 0;
+        Index nq = 0;
+        in >> tag >> nh >> nk >> nq;
+        m_lambda_n = read_double(in);
+        require(
+            static_cast<bool>(in) && tag == "plane_contact" && nk == m_zone_kc.size(),
+            "PlaneContact::load_state: section", tag,
+            "a plane_contact section of the same planes and fibres written by save_state()");
+        m_history.resize(nh);
+        for (auto& h : m_history) {
+            in >> h.plane >> h.fibre;
+            h.s = read_double(in);
+            for (int k = 0; k < 3; ++k) {
+                h.e[k] = read_double(in);
+            }
+        }
+        for (double& kc : m_committed_kc) {
+            kc = read_double(in);
+        }
+        m_q_n.resize(nq);
+        for (Index i = 0; i < nq; ++i) {
+            m_q_n[i] = read_double(in);
+        }
+        require(static_cast<bool>(in), "PlaneContact::load_state: data", "truncated", "complete");
+        m_zone_kc = m_committed_kc;
+        m_elements.clear();
+        m_pattern_dirty = true;
         m_has_commit = true;
     }
 

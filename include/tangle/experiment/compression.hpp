@@ -11,6 +11,7 @@
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/serialize.hpp>
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>
@@ -21,6 +22,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <sstream>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -32,7 +37,7 @@ namespace tangle::experiment {
 /// compression to 0.9); and ours where the paper says nothing: E = 1 (loads are in units of
 /// E x length^2), nu = 0.3, elements of 0.025 (about the paper's 1800 nodes), largest
 /// penetration 0.1 r, regularisation a quarter of it, initial penalty kc = E, reversible slip
-/// 0.02 r, compression increments of 0.01 growing to 0.02.
+/// 0.02 r, compression increments of 0.01 at most (adaptive: cut on failure, grown when easy).
 struct CompressionSettings {
     sample::SampleParameters sample;
     double young = 1.0;
@@ -43,14 +48,24 @@ struct CompressionSettings {
     double penetration_target = 0.1; ///< fraction of the radius
     double regularization = 0.25;    ///< fraction of the penetration target
     double penalty = 0;              ///< initial kc; 0: the Young modulus
-    double compression = 0.9;        ///< final 1 - height / initial height
-    double initial_step = 0.01;      ///< in compression
-    double max_step = 0.02;
+    /// Levenberg-Marquardt damping of Newton (solver::NewtonOptions::damping): the sample
+    /// without contacts is held by bending alone and its twist modes are about 1e-8 of its
+    /// stretching stiffness, so plain Newton steps fly off along them.
+    double damping = 1e-3;
+    double compression = 0.9;   ///< final 1 - height / initial height
+    double initial_step = 0.0025; ///< in compression
+    double max_step = 0.01;
     double min_step = 1e-5;
-    int output_every = 5;         ///< a ParaView frame every k increments (0: none)
+    int output_every = 5;     ///< a ParaView frame every k increments (0: none)
+    int checkpoint_every = 5; ///< a checkpoint every k increments (0: none)
+    /// Stop (cleanly, with a checkpoint) after this many increments of this invocation
+    /// (0: never): long runs in slices, and the resume tests.
+    int stop_after = 0;
     std::filesystem::path output; ///< results folder (empty: no files)
 
+    /// Throws InvalidArgument naming the first value out of range.
     void check() const {
+        sample::detail::check(sample);
         require(std::isfinite(young) && young > 0, "compression: Young modulus", young, "> 0");
         require(
             std::isfinite(poisson) && poisson > -1 && poisson < 0.5, "compression: Poisson ratio",
@@ -63,12 +78,28 @@ struct CompressionSettings {
             ">= 0");
         require(std::isfinite(slip) && slip > 0, "compression: reversible slip", slip, "> 0");
         require(
+            std::isfinite(penetration_target) && penetration_target > 0 && penetration_target < 1,
+            "compression: penetration target (fraction of the radius)", penetration_target,
+            "in (0, 1)");
+        require(
+            std::isfinite(regularization) && regularization > 0 && regularization <= 1,
+            "compression: regularisation (fraction of the penetration target)", regularization,
+            "in (0, 1]");
+        require(
+            std::isfinite(penalty) && penalty >= 0, "compression: initial penalty", penalty,
+            ">= 0 (0: the Young modulus)");
+        require(
+            std::isfinite(damping) && damping >= 0, "compression: Newton damping", damping, ">= 0");
+        require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
         require(
-            initial_step > 0 && max_step >= min_step && min_step > 0,
+            std::isfinite(initial_step) && std::isfinite(max_step) && std::isfinite(min_step)
+                && initial_step > 0 && max_step >= min_step && min_step > 0,
             "compression: steps (initial, max, min)", initial_step, "all > 0, max >= min");
         require(output_every >= 0, "compression: output period", output_every, ">= 0");
+        require(checkpoint_every >= 0, "compression: checkpoint period", checkpoint_every, ">= 0");
+        require(stop_after >= 0, "compression: stop after", stop_after, ">= 0");
     }
 };
 
@@ -77,18 +108,65 @@ struct IncrementRow {
     int increment = 0;
     double compression = 0;
     double volume_fraction = 0;
-    double load = 0;        ///< force of the fibres on the top face, along -z
-    double load_bottom = 0; ///< force of the fibres on the bottom face, along +z... (balance)
+    double load = 0;        ///< force of the fibres on the top face (upwards), ends + contact
+    double load_bottom = 0; ///< force of the fibres on the bottom face (downwards)
     std::size_t active_elements = 0;
     std::size_t active_zones = 0;
-    int iterations = 0;
-    double seconds = 0; ///< wall time since the start of the run
+    int iterations = 0;   ///< Newton iterations of the increment (all levels of the loop)
+    int contact_sets = 0; ///< loop A passes
+    int cuts = 0;         ///< failed attempts before it converged
+    double max_penetration = 0; ///< largest penetration / radius, fibre-fibre contact
+    double seconds = 0;         ///< wall time since the start of the run
 };
+
+/// A power law y = a x^b fitted by least squares on log y against log x.
+struct PowerLaw {
+    double exponent = std::numeric_limits<double>::quiet_NaN();
+    double prefactor = std::numeric_limits<double>::quiet_NaN();
+    int points = 0;
+    double from = 0; ///< range of x the fit covers
+    double to = 0;
+};
+
+/// Fits y = a x^b over the rows with x in [from, to] and y > 0 (NaN below three points).
+inline PowerLaw fit_power_law(
+    const std::vector<double>& x,
+    const std::vector<double>& y,
+    double from,
+    double to) {
+    PowerLaw p;
+    p.from = from;
+    p.to = to;
+    double sx = 0;
+    double sy = 0;
+    double sxx = 0;
+    double sxy = 0;
+    for (std::size_t i = 0; i < x.size() && i < y.size(); ++i) {
+        if (!(x[i] >= from && x[i] <= to && y[i] > 0 && x[i] > 0)) {
+            continue;
+        }
+        const double lx = std::log(x[i]);
+        const double ly = std::log(y[i]);
+        sx += lx;
+        sy += ly;
+        sxx += lx * lx;
+        sxy += lx * ly;
+        ++p.points;
+    }
+    const double n = p.points;
+    const double det = n * sxx - sx * sx;
+    if (p.points >= 3 && det > 1e-12 * n * n) {
+        p.exponent = (n * sxy - sx * sy) / det;
+        p.prefactor = std::exp((sy - p.exponent * sx) / n);
+    }
+    return p;
+}
 
 /// What a run did.
 struct CompressionResult {
     bool completed = false;
     std::string message;
+    std::uint64_t seed = 0;
     std::size_t fibres = 0;
     Index nodes = 0;
     Index dofs = 0;
@@ -97,37 +175,259 @@ struct CompressionResult {
     std::vector<IncrementRow> rows;
     int iterations = 0;
     double seconds = 0;
+    bool resumed = false;
+    /// Load and active contact elements against the volume fraction: 0.05-0.15 and above 0.15.
+    PowerLaw load_mid, load_high, contacts_mid, contacts_high;
+
+    void fit() {
+        std::vector<double> vf;
+        std::vector<double> load;
+        std::vector<double> contacts;
+        for (const auto& r : rows) {
+            vf.push_back(r.volume_fraction);
+            load.push_back(r.load);
+            contacts.push_back(static_cast<double>(r.active_elements));
+        }
+        load_mid = fit_power_law(vf, load, 0.05, 0.15);
+        load_high = fit_power_law(vf, load, 0.15, 1.0);
+        contacts_mid = fit_power_law(vf, contacts, 0.05, 0.15);
+        contacts_high = fit_power_law(vf, contacts, 0.15, 1.0);
+    }
 };
 
 namespace detail {
 
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
-           "active_zones,iterations,wall_seconds\n";
+           "active_zones,iterations,contact_sets,cuts,max_penetration,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
     out << r.increment << ',' << r.compression << ',' << r.volume_fraction << ',' << r.load << ','
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
-        << ',' << r.seconds << '\n';
-    out.flush();
+        << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ',' << r.seconds
+        << '\n';
+}
+
+inline IncrementRow read_row_exact(std::istream& in) {
+    IncrementRow r;
+    in >> r.increment;
+    r.compression = read_double(in);
+    r.volume_fraction = read_double(in);
+    r.load = read_double(in);
+    r.load_bottom = read_double(in);
+    in >> r.active_elements >> r.active_zones >> r.iterations >> r.contact_sets >> r.cuts;
+    r.max_penetration = read_double(in);
+    r.seconds = read_double(in);
+    return r;
+}
+
+inline Vector read_vector(std::istream& in) {
+    Index n = -1;
+    in >> n;
+    require(static_cast<bool>(in) && n >= 0, "checkpoint: vector size", n, ">= 0");
+    Vector v(n);
+    for (Index i = 0; i < n; ++i) {
+        v[i] = read_double(in);
+    }
+    return v;
+}
+
+/// Writes through a temporary file renamed into place, so a run killed while writing leaves the
+/// previous version whole.
+template<class F>
+void write_atomically(const std::filesystem::path& path, F&& fill) {
+    const std::filesystem::path tmp = path.string() + ".tmp";
+    {
+        std::ofstream out(tmp, std::ios::out | std::ios::trunc);
+        require(static_cast<bool>(out), "compression: output file", tmp.string(), "writable");
+        fill(out);
+        out.flush();
+        require(static_cast<bool>(out), "compression: writing", tmp.string(), "no write error");
+    }
+    std::filesystem::rename(tmp, path);
+}
+
+inline std::string json_number(double v) {
+    if (!std::isfinite(v)) {
+        return "null";
+    }
+    std::ostringstream o;
+    o.precision(10);
+    o << v;
+    return o.str();
+}
+
+inline void write_power_law(std::ostream& out, const char* name, const PowerLaw& p) {
+    out << "    \"" << name << "\": {\"exponent\": " << json_number(p.exponent)
+        << ", \"prefactor\": " << json_number(p.prefactor) << ", \"points\": " << p.points
+        << ", \"volume_fraction_from\": " << json_number(p.from)
+        << ", \"volume_fraction_to\": " << json_number(p.to) << "}";
 }
 
 } // namespace detail
 
+/// Writes the settings as "key value" lines (doubles exact), read back by read_settings():
+/// a results folder says how it was made, and --resume needs nothing else.
+inline void write_settings(std::ostream& out, const CompressionSettings& s) {
+    const auto flags = out.flags();
+    out << std::hexfloat;
+    out << "tangle_compression_settings 1\n";
+    out << "box_x " << s.sample.box.x() << "\nbox_y " << s.sample.box.y() << "\nbox_z "
+        << s.sample.box.z() << "\nradius " << s.sample.radius << "\ncurvature_radius "
+        << s.sample.curvature_radius << "\nvolume_fraction " << s.sample.volume_fraction
+        << "\ntorsion_length " << s.sample.torsion_length << "\nwalk_step " << s.sample.walk_step
+        << "\nclearance " << s.sample.clearance << "\nlook_ahead " << s.sample.look_ahead
+        << "\nseed " << std::dec << s.sample.seed << std::hexfloat << "\nyoung " << s.young
+        << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
+        << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
+        << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
+        << s.damping << "\ncompression " << s.compression << "\ninitial_step " << s.initial_step
+        << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
+        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
+        << '\n';
+    out.flags(flags);
+}
+
+/// Reads what write_settings() wrote (output and stop_after are not stored).
+inline CompressionSettings read_settings(std::istream& in) {
+    CompressionSettings s;
+    std::string key;
+    int version = 0;
+    in >> key >> version;
+    require(
+        static_cast<bool>(in) && key == "tangle_compression_settings" && version == 1,
+        "compression: settings file header", key, "tangle_compression_settings 1");
+    std::map<std::string, double*> doubles{
+        {"box_x", &s.sample.box.x()},
+        {"box_y", &s.sample.box.y()},
+        {"box_z", &s.sample.box.z()},
+        {"radius", &s.sample.radius},
+        {"curvature_radius", &s.sample.curvature_radius},
+        {"volume_fraction", &s.sample.volume_fraction},
+        {"torsion_length", &s.sample.torsion_length},
+        {"walk_step", &s.sample.walk_step},
+        {"clearance", &s.sample.clearance},
+        {"look_ahead", &s.sample.look_ahead},
+        {"young", &s.young},
+        {"poisson", &s.poisson},
+        {"element_length", &s.element_length},
+        {"friction", &s.friction},
+        {"slip", &s.slip},
+        {"penetration_target", &s.penetration_target},
+        {"regularization", &s.regularization},
+        {"penalty", &s.penalty},
+        {"damping", &s.damping},
+        {"compression", &s.compression},
+        {"initial_step", &s.initial_step},
+        {"max_step", &s.max_step},
+        {"min_step", &s.min_step}};
+    while (in >> key) {
+        if (auto it = doubles.find(key); it != doubles.end()) {
+            *it->second = read_double(in);
+        } else if (key == "seed") {
+            in >> s.sample.seed;
+        } else if (key == "output_every") {
+            in >> s.output_every;
+        } else if (key == "checkpoint_every") {
+            in >> s.checkpoint_every;
+        } else {
+            throw InvalidArgument(
+                tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
+        }
+        require(static_cast<bool>(in), "compression: settings file, value of", key, "a number");
+    }
+    s.check();
+    return s;
+}
+
+/// Writes summary.json: the sample, the final state, the fitted exponents, the cost.
+inline void write_summary(std::ostream& out, const CompressionSettings& s, const CompressionResult& r) {
+    using detail::json_number;
+    const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
+    std::string msg;
+    for (const char ch : r.message) {
+        if (ch == '"' || ch == '\\') {
+            msg += '\\';
+        }
+        msg += ch == '\n' ? ' ' : ch;
+    }
+    out << "{\n  \"seed\": " << s.sample.seed << ",\n  \"completed\": "
+        << (r.completed ? "true" : "false") << ",\n  \"message\": \"" << msg
+        << "\",\n  \"fibres\": " << r.fibres << ",\n  \"nodes\": " << r.nodes
+        << ",\n  \"dofs\": " << r.dofs << ",\n  \"periodic_links\": " << r.links
+        << ",\n  \"initial_volume_fraction\": " << json_number(r.initial_volume_fraction)
+        << ",\n  \"target_compression\": " << json_number(s.compression)
+        << ",\n  \"final_compression\": " << json_number(last.compression)
+        << ",\n  \"final_volume_fraction\": " << json_number(last.volume_fraction)
+        << ",\n  \"final_load\": " << json_number(last.load)
+        << ",\n  \"final_load_bottom\": " << json_number(last.load_bottom)
+        << ",\n  \"final_contact_elements\": " << last.active_elements
+        << ",\n  \"final_contact_zones\": " << last.active_zones
+        << ",\n  \"increments\": " << r.rows.size() << ",\n  \"newton_iterations\": "
+        << r.iterations << ",\n  \"wall_seconds\": " << json_number(r.seconds)
+        << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
+    detail::write_power_law(out, "load_5_15", r.load_mid);
+    out << ",\n";
+    detail::write_power_law(out, "load_above_15", r.load_high);
+    out << ",\n";
+    detail::write_power_law(out, "contacts_5_15", r.contacts_mid);
+    out << ",\n";
+    detail::write_power_law(out, "contacts_above_15", r.contacts_high);
+    out << "\n  },\n  \"parameters\": {\"box\": [" << json_number(s.sample.box.x()) << ", "
+        << json_number(s.sample.box.y()) << ", " << json_number(s.sample.box.z())
+        << "], \"radius\": " << json_number(s.sample.radius)
+        << ", \"curvature_radius\": " << json_number(s.sample.curvature_radius)
+        << ", \"volume_fraction\": " << json_number(s.sample.volume_fraction)
+        << ", \"young\": " << json_number(s.young) << ", \"poisson\": " << json_number(s.poisson)
+        << ", \"element_length\": " << json_number(s.element_length)
+        << ", \"friction\": " << json_number(s.friction)
+        << ", \"penetration_target\": " << json_number(s.penetration_target)
+        << ", \"damping\": " << json_number(s.damping) << "}\n}\n";
+}
+
 /// Runs the compression of one sample. Progress: one line per converged increment on
 /// @p progress (if not null). Files (if settings.output is set), written as the run goes:
-/// curves.csv (one row per increment, flushed), fibres.pvd (fibres with radius and section
-/// vectors) and contacts.pvd (each loaded contact element as a segment between its particles,
-/// with its normal reaction and friction force) every output_every increments and at the end.
-/// Non-convergence ends the run at its last converged increment with completed = false and the
-/// reason; every file is kept.
+/// settings.txt; curves.csv (one row per increment, flushed); fibres.pvd (fibres with radius and
+/// section vectors) and contacts.pvd (each loaded contact element as a segment between its
+/// particles, with its normal reaction and friction force) every output_every increments and at
+/// the end; checkpoint.txt every checkpoint_every increments (and at a clean stop);
+/// summary.json at the end. With @p resume the run continues from output/checkpoint.txt (same
+/// settings, which the caller reads back with read_settings()), rewriting curves.csv up to
+/// the checkpoint: the curve is the one of an uninterrupted run. Every value is checked and
+/// the output folder tried before any work. Non-convergence ends the run at its last converged
+/// increment with completed = false and the reason; every file is kept.
 template<beam::BeamElement Element = beam::QuadraticBeam>
-CompressionResult run_compression(const CompressionSettings& s, std::ostream* progress = nullptr) {
+CompressionResult run_compression(
+    const CompressionSettings& s,
+    std::ostream* progress = nullptr,
+    bool resume = false) {
     using clock = std::chrono::steady_clock;
     s.check();
-    const auto t0 = clock::now();
+    const bool files = !s.output.empty();
+    require(!resume || files, "compression: resume without an output folder", "", "a folder");
+    std::ifstream checkpoint_in;
+    if (files) {
+        std::error_code ec;
+        std::filesystem::create_directories(s.output, ec);
+        const std::filesystem::path probe = s.output / ".tangle-write-test";
+        {
+            std::ofstream t(probe);
+            require(
+                static_cast<bool>(t), "compression: output folder", s.output.string(),
+                "a folder that can be created and written");
+        }
+        std::filesystem::remove(probe, ec);
+        if (resume) {
+            checkpoint_in.open(s.output / "checkpoint.txt");
+            require(
+                static_cast<bool>(checkpoint_in), "compression: checkpoint",
+                (s.output / "checkpoint.txt").string(), "an existing checkpoint to resume from");
+        }
+    }
+    auto t0 = clock::now();
     CompressionResult res;
+    res.seed = s.sample.seed;
     const sample::RandomSample smp = sample::generate_sample(s.sample);
     const beam::TwoLawKirchhoff<double> mat(s.young, s.poisson);
     assembly::ElasticFibres<Element> fibres(
@@ -135,6 +435,20 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     const Vector ref = fibres.reference();
     assembly::DofMap dofs(fibres.dofs());
     sample::apply_sample_conditions(dofs, fibres, ref, smp, s.compression);
+    // The z DOFs of the fibre ends held on the bottom and top faces: their reactions are the
+    // part of the face loads that does not go through fibre-face contact.
+    std::vector<Index> bottom_ends;
+    std::vector<Index> top_ends;
+    for (std::size_t f = 0; f < smp.fibres.size(); ++f) {
+        const auto& path = smp.fibres[f];
+        const int last = fibres.fibre(f).nodes() - 1;
+        for (const auto& [face, node] :
+             {std::pair{path.start_face, 0}, std::pair{path.end_face, last}}) {
+            if (face.axis == 2) {
+                (face.side == 0 ? bottom_ends : top_ends).push_back(fibres.dof(f, node, 2));
+            }
+        }
+    }
     res.fibres = fibres.fibres();
     res.nodes = fibres.nodes();
     res.links = smp.links.size();
@@ -160,6 +474,7 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
         contact::PlaneContact<Element, contact::RegularizedPenalty, contact::RegularizedCoulomb>;
     Fibres between(fibres, cell, law, coulomb, cs);
     {
+        // All fibres are parts of one line: no contact across the junctions of the line.
         std::vector<std::pair<int, double>> chains;
         for (const auto& f : smp.fibres) {
             chains.emplace_back(0, f.line_offset);
@@ -169,8 +484,8 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     const contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
     const contact::RigidPlane top{{0, 0, h0}, {0, 0, -1}, {0, 0, -c * h0}};
     Faces faces(fibres, {bottom, top}, law, coulomb, cs);
-    // Fibre parts whose centre starts within r (1 + margin) of the top or bottom face (the ends
-    // held on a face, and parts that graze it) are held by the face conditions, not by contact.
+    // Fibre parts whose centre starts within 1.5 r of the top or bottom face (the ends held on a
+    // face, and parts that graze it) are held by the face conditions, not by contact.
     for (std::size_t f = 0; f < fibres.fibres(); ++f) {
         const auto& fb = fibres.fibre(f);
         const int nn = fb.nodes();
@@ -178,7 +493,8 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
         for (int e = 0; e < fb.elements(); ++e) {
             for (int k = 1; k <= Element::order; ++k) {
                 arc[static_cast<std::size_t>(e * Element::order + k)] =
-                    arc[static_cast<std::size_t>(e * Element::order)] + fb.element(e).length() * k / Element::order;
+                    arc[static_cast<std::size_t>(e * Element::order)]
+                    + fb.element(e).length() * k / Element::order;
             }
         }
         for (int plane = 0; plane < 2; ++plane) {
@@ -205,18 +521,15 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     std::ofstream csv;
     std::unique_ptr<io::PvdSeries> fibre_series;
     std::unique_ptr<io::PvdSeries> contact_series;
-    if (!s.output.empty()) {
-        std::error_code ec;
-        std::filesystem::create_directories(s.output, ec);
-        csv.open(s.output / "curves.csv", std::ios::out | std::ios::trunc);
-        require(
-            static_cast<bool>(csv), "compression: output folder", s.output.string(),
-            "a writable folder");
-        csv.precision(12);
-        detail::write_csv_header(csv);
-        fibre_series = std::make_unique<io::PvdSeries>(s.output / "fibres.pvd");
-        contact_series = std::make_unique<io::PvdSeries>(s.output / "contacts.pvd");
-    }
+    auto write_progress_files = [&]() {
+        res.fit();
+        res.seconds = std::chrono::duration<double>(clock::now() - t0).count();
+        if (!files) {
+            return;
+        }
+        detail::write_atomically(
+            s.output / "summary.json", [&](std::ostream& o) { write_summary(o, s, res); });
+    };
     auto frame = [&](const Vector& qr, double lambda) {
         if (!fibre_series) {
             return;
@@ -250,80 +563,252 @@ CompressionResult run_compression(const CompressionSettings& s, std::ostream* pr
     };
 
     Vector q = model.initial_guess();
+    double lambda0 = 0;
+    solver::SteppingState state;
+    std::vector<double> frame_times;
+    if (resume) {
+        std::string tag;
+        int version = 0;
+        std::uint64_t seed = 0;
+        Index n = 0;
+        checkpoint_in >> tag >> version >> seed >> n;
+        require(
+            static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
+                && version == 1,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1");
+        require(
+            seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
+            "the seed and size of the sample of these settings");
+        lambda0 = read_double(checkpoint_in);
+        state.step = read_double(checkpoint_in);
+        state.lambda_previous = read_double(checkpoint_in);
+        int have = 0;
+        checkpoint_in >> have >> state.increments >> res.iterations;
+        state.have_previous = have != 0;
+        const double seconds_before = read_double(checkpoint_in);
+        q = detail::read_vector(checkpoint_in);
+        state.q_previous = detail::read_vector(checkpoint_in);
+        std::size_t rows = 0;
+        checkpoint_in >> rows;
+        for (std::size_t i = 0; i < rows && checkpoint_in; ++i) {
+            res.rows.push_back(detail::read_row_exact(checkpoint_in));
+        }
+        std::size_t nf = 0;
+        checkpoint_in >> nf;
+        for (std::size_t i = 0; i < nf && checkpoint_in; ++i) {
+            frame_times.push_back(read_double(checkpoint_in));
+        }
+        model.template term<Fibres>().load_state(checkpoint_in);
+        model.template term<Faces>().load_state(checkpoint_in);
+        require(
+            static_cast<bool>(checkpoint_in) && q.size() == model.size()
+                && state.q_previous.size() == model.size(),
+            "compression: checkpoint", (s.output / "checkpoint.txt").string(),
+            "complete (it is truncated or corrupt)");
+        state.commit_start = false;
+        res.resumed = true;
+        t0 -= std::chrono::duration_cast<clock::duration>(
+            std::chrono::duration<double>(seconds_before));
+    }
+    if (files) {
+        detail::write_atomically(
+            s.output / "settings.txt", [&](std::ostream& o) { write_settings(o, s); });
+        csv.open(s.output / "curves.csv", std::ios::out | std::ios::trunc);
+        require(
+            static_cast<bool>(csv), "compression: output file",
+            (s.output / "curves.csv").string(), "writable");
+        csv.precision(12);
+        detail::write_csv_header(csv);
+        for (const auto& row : res.rows) {
+            detail::write_csv_row(csv, row);
+        }
+        csv.flush();
+        if (s.output_every > 0) {
+            fibre_series = std::make_unique<io::PvdSeries>(s.output / "fibres.pvd");
+            contact_series = std::make_unique<io::PvdSeries>(s.output / "contacts.pvd");
+            for (const double t : frame_times) {
+                fibre_series->adopt(t);
+                contact_series->adopt(t);
+            }
+        }
+    }
+
     solver::Factorization<solver::Lu> lin;
     solver::SteppingOptions so;
     so.initial_step = s.initial_step / c;
     so.max_step = s.max_step / c;
     so.min_step = s.min_step / c;
-    so.extrapolate = false;
+    so.extrapolate = true; // the sample keeps moving the way it moved
+    so.easy_iterations = 10;
     solver::NewtonOptions no;
-    no.max_iterations = 25;
-    no.max_increment = r; // no node moves by more than a radius per Newton step
+    no.max_iterations = 30;
+    // Force scale E r^2: residuals below 1e-8 of it are equilibrium (loads at 2 % are about
+    // 1e-3 of it).
+    no.force_scale = s.young * r * r;
+    no.residual_tolerance = 1e-8;
+    no.damping = s.damping;
     solver::ContactLoopOptions loop;
-    // Relaxation at lambda = 0: the random line crosses itself, so fibres start interpenetrating;
-    // the contact loop pushes them apart (raising each zone's penalty until its largest
-    // penetration is within the target) before any compression.
-    {
+    loop.verbose = std::getenv("TANGLE_LOOP_VERBOSE") != nullptr;
+    no.verbose = std::getenv("TANGLE_NEWTON_VERBOSE") != nullptr;
+
+    if (!resume) {
+        // Relaxation at lambda = 0: a sample generated without steering starts with
+        // interpenetrating fibres; the contact loop pushes them apart (raising each zone's
+        // penalty until its largest penetration is within the target) before any compression.
+        // A steered sample has none and this takes no Newton iteration.
         solver::NewtonOptions relax = no;
         relax.max_iterations = 200;
         solver::ContactLoopOptions rl = loop;
         rl.max_element_updates = 50;
         rl.max_normal_updates = 40;
-        rl.verbose = progress != nullptr;
-        relax.verbose = false;
         const auto rr = solver::solve_contact_step(model, q, 0.0, lin, relax, rl);
         if (progress != nullptr) {
-            *progress << "relaxation of the initial overlaps: " << (rr.converged ? "converged" : "FAILED")
-                      << " in " << rr.iterations << " Newton iterations, " << rr.contact_sets
-                      << " contact sets, " << rr.penalty_updates << " penalties raised" << std::endl;
+            *progress << "sample " << s.sample.seed << ": " << res.fibres << " fibres, "
+                      << res.nodes << " nodes, " << res.dofs << " free DOFs, volume fraction "
+                      << smp.volume_fraction << "; initial overlaps relaxed "
+                      << (rr.converged ? "" : "NOT ") << "in " << rr.iterations
+                      << " Newton iterations" << std::endl;
         }
         if (!rr.converged) {
             res.message = "relaxation of the initial overlaps failed: " + rr.message;
+            write_progress_files();
             return res;
         }
         model.commit(q, 0.0);
+        if (s.output_every > 0) {
+            frame(q, 0.0);
+            frame_times.push_back(0.0);
+        }
+    } else if (progress != nullptr) {
+        *progress << "sample " << s.sample.seed << ": resumed at increment " << state.increments
+                  << ", compression " << c * lambda0 << std::endl;
     }
-    frame(q, 0.0);
     const double vf0 = smp.volume_fraction;
+    int this_run = 0;
+    auto save_checkpoint = [&](const Vector& qr, double lambda) {
+        if (!files) {
+            return;
+        }
+        detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
+            o << "tangle_compression_checkpoint 1 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
+              << '\n';
+            o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
+              << res.iterations << '\n';
+            o << std::hexfloat << std::chrono::duration<double>(clock::now() - t0).count()
+              << '\n';
+            o << std::dec;
+            const auto exact = [&o](const Vector& v) {
+                o << v.size() << '\n' << std::hexfloat;
+                for (Index i = 0; i < v.size(); ++i) {
+                    o << v[i] << '\n';
+                }
+                o << std::dec;
+            };
+            exact(qr);
+            exact(state.have_previous ? state.q_previous : qr);
+            o << res.rows.size() << '\n';
+            for (const auto& row : res.rows) {
+                o << row.increment << ' ' << std::hexfloat << row.compression << ' '
+                  << row.volume_fraction << ' ' << row.load << ' ' << row.load_bottom << ' '
+                  << std::dec << row.active_elements << ' ' << row.active_zones << ' '
+                  << row.iterations << ' ' << row.contact_sets << ' ' << row.cuts << ' '
+                  << std::hexfloat << row.max_penetration << ' ' << row.seconds << std::dec
+                  << '\n';
+            }
+            o << frame_times.size() << '\n' << std::hexfloat;
+            for (const double t : frame_times) {
+                o << t << '\n';
+            }
+            o << std::dec;
+            model.template term<Fibres>().save_state(o);
+            model.template term<Faces>().save_state(o);
+        });
+    };
+    if (!resume) {
+        save_checkpoint(q, 0.0);
+    }
+    solver::SteppingOptions run_opt = so;
+    if (s.stop_after > 0) {
+        run_opt.max_increments = s.stop_after;
+    }
     const auto rep = solver::solve_contact_incremental(
-        model, q, 0.0, lin, so, no, loop,
+        model, q, lambda0, lin, run_opt, no, loop,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             IncrementRow row;
             row.increment = rec.index;
             row.compression = c * rec.lambda;
             row.volume_fraction = vf0 / (1 - row.compression);
-            model.full_residual(qr, rec.lambda); // the forces of the converged state
+            // Forces of the converged state: r_i at a prescribed DOF is the force the fibres
+            // exert on their support there.
+            const Vector& rf = model.full_residual(qr, rec.lambda);
             const auto& f = model.template term<Faces>();
-            row.load = -f.force_on_plane(1).z();
-            row.load_bottom = f.force_on_plane(0).z();
+            row.load = f.force_on_plane(1).z();
+            row.load_bottom = -f.force_on_plane(0).z();
+            for (const Index i : top_ends) {
+                row.load -= rf[i];
+            }
+            for (const Index i : bottom_ends) {
+                row.load_bottom += rf[i];
+            }
             const auto& t = model.template term<Fibres>();
             row.active_elements = t.active_elements();
             row.active_zones = t.active_zones();
+            row.max_penetration = t.penetration_ratio() * s.penetration_target;
             row.iterations = rec.iterations;
+            row.contact_sets = rec.contact_sets;
+            row.cuts = rec.cuts;
             row.seconds = std::chrono::duration<double>(clock::now() - t0).count();
             res.rows.push_back(row);
+            res.iterations += rec.iterations;
+            ++this_run;
             if (csv.is_open()) {
                 detail::write_csv_row(csv, row);
+                csv.flush();
             }
             if (progress != nullptr) {
                 *progress << "increment " << row.increment << ": compression " << row.compression
                           << ", volume fraction " << row.volume_fraction << ", load " << row.load
-                          << ", contact elements " << row.active_elements << " (zones "
-                          << row.active_zones << "), Newton " << row.iterations << ", "
-                          << row.seconds << " s" << std::endl;
+                          << " (bottom " << row.load_bottom << "), contact elements "
+                          << row.active_elements << " (zones " << row.active_zones
+                          << "), Newton " << row.iterations << ", " << row.seconds << " s"
+                          << std::endl;
             }
             if (s.output_every > 0 && rec.index % s.output_every == 0) {
                 frame(qr, rec.lambda);
+                frame_times.push_back(c * rec.lambda);
+            }
+            const bool end_of_slice = s.stop_after > 0 && this_run >= s.stop_after;
+            if (end_of_slice || (s.checkpoint_every > 0 && rec.index % s.checkpoint_every == 0)) {
+                save_checkpoint(qr, rec.lambda);
+                write_progress_files();
             }
         });
-    if (s.output_every > 0 && !res.rows.empty()
+    const bool stopped = s.stop_after > 0 && this_run >= s.stop_after && !rep.completed;
+    if (s.output_every > 0 && !stopped && !res.rows.empty()
         && res.rows.back().increment % s.output_every != 0) {
         frame(q, rep.lambda);
+        frame_times.push_back(c * rep.lambda);
     }
     res.completed = rep.completed;
-    res.message = rep.message;
-    res.iterations = rep.total_iterations;
-    res.seconds = std::chrono::duration<double>(clock::now() - t0).count();
+    if (rep.completed) {
+        res.message = "target compression reached";
+    } else if (stopped) {
+        res.message = tangle::detail::concat(
+            "stopped after ", this_run, " increments as asked; --resume continues");
+    } else {
+        res.message = rep.message;
+    }
+    if (!stopped) {
+        save_checkpoint(q, rep.lambda);
+    }
+    write_progress_files();
+    if (progress != nullptr) {
+        *progress << "sample " << s.sample.seed << ": " << res.message << "; compression "
+                  << (res.rows.empty() ? 0.0 : res.rows.back().compression) << " in "
+                  << res.rows.size() << " increments, " << res.iterations
+                  << " Newton iterations, " << res.seconds << " s" << std::endl;
+    }
     return res;
 }
 

@@ -136,6 +136,16 @@ class PvdSeries {
         rewrite();
     }
 
+    /// Records the next data file as already written at @p time (a run resumed from a
+    /// checkpoint takes over the frames it wrote before) and rewrites the index.
+    void adopt(double time) {
+        std::ostringstream name_stream;
+        name_stream << m_path.stem().string() << '_' << std::setw(6) << std::setfill('0')
+                    << m_entries.size() << ".vtp";
+        m_entries.push_back({time, name_stream.str()});
+        rewrite();
+    }
+
     const std::filesystem::path& path() const noexcept { return m_path; }
     std::size_t size() const noexcept { return m_entries.size(); }
 

@@ -185,13 +185,31 @@ SteppingReport solve_contact_incremental(
     const SteppingOptions& opt,
     const NewtonOptions& newton,
     const ContactLoopOptions& loop,
-    OnIncrement&& on_increment) {
+    OnIncrement&& on_increment,
+    SteppingState& state) {
     return solve_incremental_with(
         problem, q, lambda0, opt,
         [&](Problem& p, Vector& x, double l) {
             return solve_contact_step(p, x, l, linear, newton, loop);
         },
-        std::forward<OnIncrement>(on_increment));
+        std::forward<OnIncrement>(on_increment), state);
+}
+
+/// solve_contact_incremental() from a fresh start.
+template<StaticProblem Problem, LinearSolver L, class OnIncrement>
+SteppingReport solve_contact_incremental(
+    Problem& problem,
+    Vector& q,
+    double lambda0,
+    Factorization<L>& linear,
+    const SteppingOptions& opt,
+    const NewtonOptions& newton,
+    const ContactLoopOptions& loop,
+    OnIncrement&& on_increment) {
+    SteppingState state;
+    return solve_contact_incremental(
+        problem, q, lambda0, linear, opt, newton, loop, std::forward<OnIncrement>(on_increment),
+        state);
 }
 
 } // namespace tangle::solver

@@ -56,6 +56,19 @@ struct SteppingReport {
     std::string message;
 };
 
+/// Where an incremental run stands between two increments: enough to continue it exactly
+/// (checkpoints). solve_incremental_with() updates it after every converged increment.
+struct SteppingState {
+    double step = 0;          ///< next step (0: SteppingOptions::initial_step)
+    Vector q_previous;        ///< converged state before the last one (extrapolation)
+    double lambda_previous = 0;
+    bool have_previous = false;
+    int increments = 0;       ///< converged increments so far (the next one gets increments + 1)
+    /// Commit the starting state before the first increment (false when the problem's history
+    /// was restored from a checkpoint).
+    bool commit_start = true;
+};
+
 /// A solver of one increment: step(problem, q, lambda) moves q to equilibrium at lambda and
 /// says how it went. Models: newton_solve (solve_incremental below), solve_contact_step.
 template<class S, class Problem>
@@ -77,7 +90,8 @@ SteppingReport solve_incremental_with(
     double lambda0,
     const SteppingOptions& opt,
     Step&& solve_step,
-    OnIncrement&& on_increment) {
+    OnIncrement&& on_increment,
+    SteppingState& state) {
     require(
         opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
         "solve_incremental: steps (initial, min, max)", opt.initial_step,
@@ -86,15 +100,21 @@ SteppingReport solve_incremental_with(
     using clock = std::chrono::steady_clock;
     SteppingReport rep;
     double lambda = lambda0;
-    double step = std::min(opt.initial_step, opt.max_step);
-    Vector q_prev = q;
-    double lambda_prev = lambda;
-    bool have_prev = false;
+    double step = std::min(state.step > 0 ? state.step : opt.initial_step, opt.max_step);
+    Vector& q_prev = state.q_previous;
+    double& lambda_prev = state.lambda_previous;
+    bool& have_prev = state.have_previous;
+    if (!have_prev) {
+        q_prev = q;
+        lambda_prev = lambda;
+    }
     int cuts = 0;
     auto t_start = clock::now();
     Vector trial;
     // The start is a converged state: history terms measure their first increment from it.
-    problem.commit(q, lambda);
+    if (state.commit_start) {
+        problem.commit(q, lambda);
+    }
     while (lambda < opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end))) {
         if (static_cast<int>(rep.increments.size()) >= opt.max_increments) {
             rep.message = "maximum number of increments reached";
@@ -136,7 +156,7 @@ SteppingReport solve_incremental_with(
         lambda = target;
         problem.commit(q, lambda);
         IncrementRecord rec;
-        rec.index = static_cast<int>(rep.increments.size()) + 1;
+        rec.index = ++state.increments;
         rec.lambda = lambda;
         rec.step = h;
         rec.iterations = nr.iterations;
@@ -151,17 +171,34 @@ SteppingReport solve_incremental_with(
         t_start = now;
         rep.total_iterations += nr.iterations;
         rep.increments.push_back(rec);
-        on_increment(rec, static_cast<const Vector&>(q));
         cuts = 0;
         if (nr.iterations <= opt.easy_iterations) {
             step = std::min(h * opt.growth, opt.max_step);
         } else {
             step = h;
         }
+        state.step = step;
+        on_increment(rec, static_cast<const Vector&>(q));
     }
     rep.lambda = lambda;
     rep.completed = lambda >= opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end));
     return rep;
+}
+
+/// solve_incremental_with() from a fresh start.
+template<StaticProblem Problem, class Step, class OnIncrement>
+    requires IncrementSolver<Step, Problem>
+SteppingReport solve_incremental_with(
+    Problem& problem,
+    Vector& q,
+    double lambda0,
+    const SteppingOptions& opt,
+    Step&& solve_step,
+    OnIncrement&& on_increment) {
+    SteppingState state;
+    return solve_incremental_with(
+        problem, q, lambda0, opt, std::forward<Step>(solve_step),
+        std::forward<OnIncrement>(on_increment), state);
 }
 
 /// solve_incremental_with() with each increment solved by newton_solve().

@@ -45,6 +45,14 @@ struct NewtonOptions {
     /// it (0: no limit). Near a bifurcation (a fibre buckling) the tangent is nearly singular and
     /// the full step would throw the configuration far away.
     double max_increment = 0;
+    /// Levenberg-Marquardt damping (pseudo-transient continuation): the step solves
+    /// (K + mu diag|K|) du = -r, mu starting at this value and following the residual
+    /// (mu_{k+1} = mu_k (||r_{k+1}|| / ||r_k||)^2 when it falls, times the ratio (at most 4)
+    /// when it grows; switched off below 1e-10), so the converged state
+    /// is the undamped equilibrium. It keeps a nearly singular tangent (slender fibres held by
+    /// few supports, whose softest modes are a million times softer than their stretching) from
+    /// throwing the iterate along those modes. 0: plain Newton.
+    double damping = 0;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
     /// Print one line per iteration (residual, energy ratio, step length) to std::clog.
@@ -92,6 +100,8 @@ NewtonReport newton_solve(
     const double ref = std::max(rep.residual0, opt.force_scale);
     const double q_scale = std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
     double energy0 = -1;
+    double mu = opt.damping;
+    SparseMatrix damped;
     Vector du;
     Vector trial;
     for (int it = 0;; ++it) {
@@ -115,7 +125,16 @@ NewtonReport newton_solve(
         if (it == opt.max_iterations) {
             break;
         }
-        linear.factorize(k, problem_pattern_version(problem));
+        if (mu > 1e-10) {
+            damped = k;
+            for (Index i = 0; i < damped.outerSize(); ++i) {
+                double& kii = damped.coeffRef(i, i);
+                kii += mu * std::max(std::abs(kii), 1e-300);
+            }
+            linear.factorize(damped, problem_pattern_version(problem));
+        } else {
+            linear.factorize(k, problem_pattern_version(problem));
+        }
         linear.solve(-r, du);
         if (opt.max_increment > 0 && du.size() > 0) {
             const double big = du.cwiseAbs().maxCoeff();
@@ -176,13 +195,22 @@ NewtonReport newton_solve(
             problem.assemble(q, lambda, true);
         }
         r = problem.residual();
+        const double previous = rep.residual;
         rep.residual = r.norm();
+        if (mu > 0 && previous > 0) {
+            // Square of the residual ratio: once the iterate is in Newton's basin the damping
+            // vanishes quadratically, so the slowest modes are resolved by plain Newton steps.
+            const double ratio = rep.residual / previous;
+            mu *= ratio < 1 ? ratio * ratio : std::min(ratio, 4.0);
+            mu = std::min(mu, 1e6);
+        }
         // Energy of the step: |du . r| at the new point, relative to the first step's.
         rep.energy_ratio = energy0 > 0 ? std::abs(alpha * du.dot(r)) / energy0 : 0.0;
         if (opt.verbose) {
             std::clog << "  newton " << it + 1 << ": |r| = " << rep.residual
                       << ", energy ratio = " << rep.energy_ratio << ", step = " << alpha
-                      << ", |du| = " << du.norm() << '\n';
+                      << ", |du| = " << du.norm() << ", max |du_i| = " << du.cwiseAbs().maxCoeff()
+                      << ", damping = " << mu << '\n';
         }
         if (!std::isfinite(rep.residual)) {
             rep.message = "non-finite residual";

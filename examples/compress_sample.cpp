@@ -1,0 +1,245 @@
+// The compression of random periodic samples of entangled fibres (Durville 2004, the paper's
+// figures 7 and 8): for each sample, one progress line per converged increment, and in the
+// output folder curves.csv, fibres.pvd / contacts.pvd (ParaView), checkpoint.txt and
+// summary.json, written as the run goes; at the end load.png and contacts.png (all samples on
+// one figure, natural and log-log) by scripts/plot_compression.py.
+//
+// Usage: compress_sample [options]; --help lists them with their defaults.
+#include <tangle/tangle.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifndef TANGLE_PLOT_SCRIPT
+#define TANGLE_PLOT_SCRIPT ""
+#endif
+
+namespace {
+
+using namespace tangle;
+namespace ex = tangle::experiment;
+
+struct Options {
+    ex::CompressionSettings settings;
+    int samples = 1;
+    std::filesystem::path resume;
+    bool plots = true;
+    bool quiet = false;
+};
+
+double number(const std::string& flag, const std::string& text) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+        v = std::stod(text, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used != text.size()) {
+        throw InvalidArgument("option " + flag + ": '" + text + "' is not a number");
+    }
+    return v;
+}
+
+int integer(const std::string& flag, const std::string& text) {
+    const double v = number(flag, text);
+    if (v != static_cast<int>(v)) {
+        throw InvalidArgument("option " + flag + ": '" + text + "' is not an integer");
+    }
+    return static_cast<int>(v);
+}
+
+struct Flag {
+    const char* help;
+    std::function<void(const std::string&)> set;
+    std::function<std::string()> show;
+};
+
+std::string str(double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+}
+
+std::map<std::string, Flag> flags(Options& o) {
+    auto& s = o.settings;
+    auto real = [](double& x, const char* name) {
+        return std::pair{
+            std::function<void(const std::string&)>(
+                [&x, name](const std::string& v) { x = number(name, v); }),
+            std::function<std::string()>([&x] { return str(x); })};
+    };
+    std::map<std::string, Flag> m;
+    auto add = [&](const char* name, const char* help, double& x) {
+        auto [set, show] = real(x, name);
+        m[name] = {help, set, show};
+    };
+    add("--box", "side of the cubic box (x, y, z alike)", s.sample.box.x());
+    m["--box"].set = [&s](const std::string& v) { s.sample.box.setConstant(number("--box", v)); };
+    add("--radius", "fibre radius", s.sample.radius);
+    add("--curvature-radius", "mean radius of curvature of the random line", s.sample.curvature_radius);
+    add("--volume-fraction", "initial volume fraction of fibres", s.sample.volume_fraction);
+    add("--walk-step", "step of the random walk generating the line", s.sample.walk_step);
+    add("--clearance", "initial gap kept between fibres, fraction of 2r (< 0: no steering)",
+        s.sample.clearance);
+    add("--young", "Young modulus E (loads are in units of E length^2)", s.young);
+    add("--poisson", "Poisson ratio", s.poisson);
+    add("--element-length", "target length of the quadratic beam elements", s.element_length);
+    add("--friction", "Coulomb friction coefficient", s.friction);
+    add("--slip", "reversible slip of the regularised Coulomb law, fraction of r", s.slip);
+    add("--penetration", "largest penetration allowed, fraction of r (adaptive penalty)",
+        s.penetration_target);
+    add("--regularization", "penalty regularisation, fraction of the penetration target",
+        s.regularization);
+    add("--penalty", "initial penalty coefficient kc (0: E)", s.penalty);
+    add("--damping", "Levenberg-Marquardt damping of Newton (0: plain Newton)", s.damping);
+    add("--compression", "final compression 1 - h/h0", s.compression);
+    add("--step", "first compression increment", s.initial_step);
+    add("--max-step", "largest compression increment", s.max_step);
+    add("--min-step", "smallest compression increment before giving up", s.min_step);
+    m["--seed"] = {
+        "seed of the first sample (samples use seed, seed + 1, ...)",
+        [&s](const std::string& v) {
+            const int k = integer("--seed", v);
+            require(k >= 0, "--seed", k, ">= 0");
+            s.sample.seed = static_cast<std::uint64_t>(k);
+        },
+        [&s] { return std::to_string(s.sample.seed); }};
+    m["--samples"] = {
+        "number of samples (successive seeds); several go to OUT/sample-SEED/",
+        [&o](const std::string& v) { o.samples = integer("--samples", v); },
+        [&o] { return std::to_string(o.samples); }};
+    m["--output-every"] = {
+        "a ParaView frame every k increments (0: none)",
+        [&s](const std::string& v) { s.output_every = integer("--output-every", v); },
+        [&s] { return std::to_string(s.output_every); }};
+    m["--checkpoint-every"] = {
+        "a checkpoint every k increments (0: none)",
+        [&s](const std::string& v) { s.checkpoint_every = integer("--checkpoint-every", v); },
+        [&s] { return std::to_string(s.checkpoint_every); }};
+    m["--stop-after"] = {
+        "stop cleanly after k increments, leaving a checkpoint (0: never)",
+        [&s](const std::string& v) { s.stop_after = integer("--stop-after", v); },
+        [&s] { return std::to_string(s.stop_after); }};
+    m["--out"] = {
+        "results folder",
+        [&s](const std::string& v) { s.output = v; },
+        [&s] { return s.output.string(); }};
+    m["--resume"] = {
+        "continue the run in this folder from its checkpoint (its settings.txt decides)",
+        [&o](const std::string& v) { o.resume = v; },
+        [] { return std::string("-"); }};
+    return m;
+}
+
+void usage(Options& o) {
+    std::cout << "compress_sample [options]\n"
+                 "  Compression of random periodic samples of entangled fibres (Durville 2004).\n"
+                 "  Defaults: the paper's sample (unit box, r = 0.0166, R = 0.27, 2 %, mu = 0.2,\n"
+                 "  quadratic elements, compression to 0.9).\n\n";
+    for (auto& [name, f] : flags(o)) {
+        std::printf("  %-20s %s (default %s)\n", name.c_str(), f.help, f.show().c_str());
+    }
+    std::cout << "  --no-plots           do not call scripts/plot_compression.py at the end\n"
+                 "  --quiet              no progress lines\n"
+                 "  --help               this list\n";
+}
+
+Options parse(int argc, char** argv) {
+    Options o;
+    o.settings.output = "results/compression";
+    auto table = flags(o);
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--help" || a == "-h") {
+            Options d;
+            d.settings.output = o.settings.output;
+            usage(d);
+            std::exit(0);
+        }
+        if (a == "--no-plots") {
+            o.plots = false;
+            continue;
+        }
+        if (a == "--quiet") {
+            o.quiet = true;
+            continue;
+        }
+        const auto it = table.find(a);
+        if (it == table.end()) {
+            throw InvalidArgument("unknown option " + a + ": see --help for the list");
+        }
+        if (i + 1 >= argc) {
+            throw InvalidArgument("option " + a + ": expected a value after it");
+        }
+        it->second.set(argv[++i]);
+    }
+    require(o.samples >= 1, "--samples", o.samples, ">= 1");
+    return o;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    try {
+        Options o = parse(argc, argv);
+        std::ostream* progress = o.quiet ? nullptr : &std::cout;
+        std::vector<std::filesystem::path> folders;
+        if (!o.resume.empty()) {
+            std::ifstream in(o.resume / "settings.txt");
+            require(
+                static_cast<bool>(in), "--resume: settings", (o.resume / "settings.txt").string(),
+                "the settings.txt of an earlier run");
+            ex::CompressionSettings s = ex::read_settings(in);
+            s.output = o.resume;
+            s.stop_after = o.settings.stop_after;
+            ex::run_compression(s, progress, true);
+            folders.push_back(o.resume);
+        } else {
+            // Every value checked before any sample is generated.
+            o.settings.check();
+            for (int k = 0; k < o.samples; ++k) {
+                ex::CompressionSettings s = o.settings;
+                s.sample.seed = o.settings.sample.seed + static_cast<std::uint64_t>(k);
+                if (o.samples > 1) {
+                    s.output = o.settings.output / ("sample-" + std::to_string(s.sample.seed));
+                }
+                const auto r = ex::run_compression(s, progress);
+                folders.push_back(s.output);
+                if (!r.completed && progress != nullptr) {
+                    *progress << "sample " << s.sample.seed << " ended early: " << r.message
+                              << " (its files are kept)\n";
+                }
+            }
+        }
+        if (o.plots) {
+            const std::filesystem::path script = TANGLE_PLOT_SCRIPT;
+            const std::filesystem::path at =
+                o.resume.empty() ? o.settings.output : o.resume;
+            if (script.empty() || !std::filesystem::exists(script)) {
+                std::cout << "plots: scripts/plot_compression.py not found; run it by hand\n";
+            } else {
+                std::string cmd = "/usr/bin/python3 '" + script.string() + "' --out '" + at.string() + "'";
+                for (const auto& f : folders) {
+                    cmd += " '" + f.string() + "'";
+                }
+                if (std::system(cmd.c_str()) != 0) {
+                    std::cout << "plots: " << cmd << " failed (results kept; needs Debian's "
+                                 "python3-matplotlib)\n";
+                }
+            }
+        }
+        return 0;
+    } catch (const std::exception& e) {
+        std::cerr << "compress_sample: " << e.what() << '\n';
+        return 2;
+    }
+}
