@@ -85,7 +85,8 @@ std::map<std::string, Flag> flags(Options& o) {
     add("--box", "side of the cubic box (x, y, z alike)", s.sample.box.x());
     m["--box"].set = [&s](const std::string& v) { s.sample.box.setConstant(number("--box", v)); };
     add("--radius", "fibre radius", s.sample.radius);
-    add("--curvature-radius", "mean radius of curvature of the random line", s.sample.curvature_radius);
+    add("--curvature-radius", "mean radius of curvature of the random line",
+        s.sample.curvature_radius);
     add("--volume-fraction", "initial volume fraction of fibres", s.sample.volume_fraction);
     add("--walk-step", "step of the random walk generating the line", s.sample.walk_step);
     add("--clearance", "initial gap kept between fibres, fraction of 2r (< 0: no steering)",
@@ -130,13 +131,11 @@ std::map<std::string, Flag> flags(Options& o) {
         [&s](const std::string& v) { s.stop_after = integer("--stop-after", v); },
         [&s] { return std::to_string(s.stop_after); }};
     m["--out"] = {
-        "results folder",
-        [&s](const std::string& v) { s.output = v; },
+        "results folder", [&s](const std::string& v) { s.output = v; },
         [&s] { return s.output.string(); }};
     m["--resume"] = {
         "continue the run in this folder from its checkpoint (its settings.txt decides)",
-        [&o](const std::string& v) { o.resume = v; },
-        [] { return std::string("-"); }};
+        [&o](const std::string& v) { o.resume = v; }, [] { return std::string("-"); }};
     return m;
 }
 
@@ -222,17 +221,18 @@ int main(int argc, char** argv) {
         }
         if (o.plots) {
             const std::filesystem::path script = TANGLE_PLOT_SCRIPT;
-            const std::filesystem::path at =
-                o.resume.empty() ? o.settings.output : o.resume;
+            const std::filesystem::path at = o.resume.empty() ? o.settings.output : o.resume;
             if (script.empty() || !std::filesystem::exists(script)) {
                 std::cout << "plots: scripts/plot_compression.py not found; run it by hand\n";
             } else {
-                std::string cmd = "/usr/bin/python3 '" + script.string() + "' --out '" + at.string() + "'";
+                std::string cmd =
+                    "/usr/bin/python3 '" + script.string() + "' --out '" + at.string() + "'";
                 for (const auto& f : folders) {
                     cmd += " '" + f.string() + "'";
                 }
                 if (std::system(cmd.c_str()) != 0) {
-                    std::cout << "plots: " << cmd << " failed (results kept; needs Debian's "
+                    std::cout << "plots: " << cmd
+                              << " failed (results kept; needs Debian's "
                                  "python3-matplotlib)\n";
                 }
             }

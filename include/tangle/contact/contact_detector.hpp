@@ -45,6 +45,14 @@ struct DetectionSettings {
     /// fibre pair (within two contact steps of material abscissa), so that no normal flips
     /// between iterations, even when the rule switches or the centres pass each other.
     bool keep_orientation = true;
+    /// Anchor the contact-element grid of a crossing zone at the closest approach of the centre
+    /// lines (one element on it, the others every step from it) instead of the zone's middle.
+    /// A crossing is narrower than the step, and the middle of the zone moves with its
+    /// distance threshold, so an unanchored grid samples the penetration peak at a place that
+    /// jumps between detections: in dense samples loop A then cycles between two contact sets.
+    /// Off by default: with it the validation cases of tests/contact need more loop-A passes
+    /// than their tight tolerance allows (work in progress); the compression driver uses it.
+    bool anchor_crossings = false;
 };
 
 /// A proximity zone PZ = ([a_l, b_l] on fibre l, [a_m, b_m] on fibre m), fibre m seen through
@@ -574,10 +582,117 @@ class ContactDetector {
         pz.length = len;
         int k = 2 * static_cast<int>(std::ceil(len / (2 * h)));
         k = std::max(k, 2);
+        // The grid of contact elements is anchored at the closest approach of the two centre
+        // lines in the zone (one element sits there, the others every 1/k of the zone from it):
+        // at a crossing the contact is narrower than the spacing, so a grid anchored at the
+        // zone's ends, which move with the distance threshold, would sample the penetration
+        // peak at a place that jumps from one detection to the next, and the contact set would
+        // not settle (loop A cycling between two sets).
+        auto gap2 = [&](double t) {
+            return (vl.position(pz.s_l(t)) - vm.position(pz.s_m(t))).squaredNorm();
+        };
+        double t_star = 0;
+        {
+            const int coarse = 4 * k;
+            double best = gap2(0.0);
+            for (int i = 1; i <= coarse; ++i) {
+                const double g = gap2(static_cast<double>(i) / coarse);
+                if (g < best) {
+                    best = g;
+                    t_star = static_cast<double>(i) / coarse;
+                }
+            }
+            double lo = std::max(0.0, t_star - 1.0 / coarse);
+            double hi = std::min(1.0, t_star + 1.0 / coarse);
+            constexpr double golden = 0.6180339887498949;
+            double x1 = hi - golden * (hi - lo);
+            double x2 = lo + golden * (hi - lo);
+            double f1 = gap2(x1);
+            double f2 = gap2(x2);
+            for (int it = 0; it < 40 && hi - lo > 1e-12; ++it) {
+                if (f1 < f2) {
+                    hi = x2;
+                    x2 = x1;
+                    f2 = f1;
+                    x1 = hi - golden * (hi - lo);
+                    f1 = gap2(x1);
+                } else {
+                    lo = x1;
+                    x1 = x2;
+                    f1 = f2;
+                    x2 = lo + golden * (hi - lo);
+                    f2 = gap2(x2);
+                }
+            }
+            double t_fine = 0.5 * (lo + hi);
+            // The minimum of a flat function is found to sqrt(eps) only: finish on the root of
+            // its derivative (Illinois regula falsi), so that t_star is reproducible to round-off
+            // and the contact set settles to the loop's tolerance.
+            const double dsm = pz.reversed ? (pz.a_m - pz.b_m) : (pz.b_m - pz.a_m);
+            auto slope = [&](double t) {
+                const SectionState a = vl.at(pz.s_l(t));
+                const SectionState b = vm.at(pz.s_m(t));
+                return (a.x0 - b.x0).dot(a.dx0 * (pz.b_l - pz.a_l) - b.dx0 * dsm);
+            };
+            double a = std::max(0.0, t_fine - 2.0 / coarse);
+            double b = std::min(1.0, t_fine + 2.0 / coarse);
+            double fa = slope(a);
+            double fb = slope(b);
+            if (fa < 0 && fb > 0) {
+                int side = 0;
+                for (int it = 0; it < 60 && b - a > 1e-15; ++it) {
+                    const double t = (a * fb - b * fa) / (fb - fa);
+                    const double ft = slope(t);
+                    if (ft == 0) {
+                        a = b = t;
+                        break;
+                    }
+                    if (ft < 0) {
+                        a = t;
+                        fa = ft;
+                        if (side == -1) {
+                            fb *= 0.5;
+                        }
+                        side = -1;
+                    } else {
+                        b = t;
+                        fb = ft;
+                        if (side == 1) {
+                            fa *= 0.5;
+                        }
+                        side = 1;
+                    }
+                }
+                t_fine = 0.5 * (a + b);
+            }
+            if (gap2(t_fine) <= best * (1 + 1e-12)) {
+                t_star = t_fine;
+            }
+        }
+        {
+            // Only a crossing has a narrow contact to follow; along (nearly) parallel fibres the
+            // distance is flat and its minimum meaningless: the grid stays centred on the zone.
+            const Vec3<double> tl = vl.at(pz.s_l(t_star)).dx0.normalized();
+            const Vec3<double> tm = vm.at(pz.s_m(t_star)).dx0.normalized();
+            const double sin_angle = tl.cross(tm).norm();
+            if (!m_settings.anchor_crossings
+                || !(
+                    sin_angle > std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180))) {
+                t_star = 0.5;
+            }
+        }
+        // Ends at 0 and 1, inner points every dt shifted by delta so that the one nearest the
+        // closest approach sits on it: k + 1 elements always, weights by the midpoint rule (they
+        // sum to the zone's length and vary continuously with the shift).
+        const double dt = 1.0 / k;
+        const double delta = std::clamp(t_star - dt * std::round(t_star / dt), -0.5 * dt, 0.5 * dt);
+        auto grid = [&](int i) {
+            return i <= 0 ? 0.0 : i >= k ? 1.0 : std::clamp(i * dt + delta, 0.0, 1.0);
+        };
         pz.first_element = static_cast<int>(out.elements.size());
         const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
         for (int i = 0; i <= k; ++i) {
-            const double t = static_cast<double>(i) / k;
+            const double t = grid(i);
             const double sl0 = pz.s_l(t);
             const double sm0 = pz.s_m(t);
             const SectionState l0 = vl.at(sl0);
@@ -603,7 +718,7 @@ class ContactDetector {
             ce.element_m = m.element;
             ce.zeta_m = m.zeta;
             Vec3<double> d = m.x0 - l.x0;
-            ce.weight = len / k * ((i == 0 || i == k) ? 0.5 : 1.0);
+            ce.weight = len * 0.5 * (grid(i + 1) - grid(i - 1));
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight);
             std::tie(ce.normal, ce.rule) =

@@ -23,13 +23,13 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <istream>
 #include <limits>
 #include <numbers>
 #include <numeric>
-#include <tuple>
-#include <istream>
 #include <ostream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace tangle::contact {
@@ -279,8 +279,8 @@ class FibreContact {
         }
         for (const auto& z : m_committed_zones) {
             out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
-                << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m
-                << ' ' << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
+                << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
+                << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
         }
         for (Index i = 0; i < m_q_n.size(); ++i) {
             out << m_q_n[i] << '\n';
@@ -312,7 +312,8 @@ class FibreContact {
         m_committed_zones.resize(nz);
         for (auto& z : m_committed_zones) {
             in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
-            for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
+            for (double* v :
+                 {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
                 *v = read_double(in);
             }
         }

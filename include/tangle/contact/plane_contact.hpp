@@ -18,12 +18,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <istream>
 #include <limits>
 #include <numeric>
-#include <tuple>
-#include <istream>
 #include <ostream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace tangle::contact {

@@ -25,8 +25,8 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <ostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -52,7 +52,7 @@ struct CompressionSettings {
     /// without contacts is held by bending alone and its twist modes are about 1e-8 of its
     /// stretching stiffness, so plain Newton steps fly off along them.
     double damping = 1e-3;
-    double compression = 0.9;   ///< final 1 - height / initial height
+    double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
     double min_step = 1e-5;
@@ -112,9 +112,9 @@ struct IncrementRow {
     double load_bottom = 0; ///< force of the fibres on the bottom face (downwards)
     std::size_t active_elements = 0;
     std::size_t active_zones = 0;
-    int iterations = 0;   ///< Newton iterations of the increment (all levels of the loop)
-    int contact_sets = 0; ///< loop A passes
-    int cuts = 0;         ///< failed attempts before it converged
+    int iterations = 0;         ///< Newton iterations of the increment (all levels of the loop)
+    int contact_sets = 0;       ///< loop A passes
+    int cuts = 0;               ///< failed attempts before it converged
     double max_penetration = 0; ///< largest penetration / radius, fibre-fibre contact
     double seconds = 0;         ///< wall time since the start of the run
 };
@@ -129,11 +129,8 @@ struct PowerLaw {
 };
 
 /// Fits y = a x^b over the rows with x in [from, to] and y > 0 (NaN below three points).
-inline PowerLaw fit_power_law(
-    const std::vector<double>& x,
-    const std::vector<double>& y,
-    double from,
-    double to) {
+inline PowerLaw
+fit_power_law(const std::vector<double>& x, const std::vector<double>& y, double from, double to) {
     PowerLaw p;
     p.from = from;
     p.to = to;
@@ -176,6 +173,10 @@ struct CompressionResult {
     int iterations = 0;
     double seconds = 0;
     bool resumed = false;
+    /// Full configuration (every node's 9 coordinates) at the last converged increment, and its
+    /// compression: what the checks of a finished run need (ties, faces, ParaView).
+    Vector configuration;
+    double final_lambda = 0;
     /// Load and active contact elements against the volume fraction: 0.05-0.15 and above 0.15.
     PowerLaw load_mid, load_high, contacts_mid, contacts_high;
 
@@ -342,7 +343,8 @@ inline CompressionSettings read_settings(std::istream& in) {
 }
 
 /// Writes summary.json: the sample, the final state, the fitted exponents, the cost.
-inline void write_summary(std::ostream& out, const CompressionSettings& s, const CompressionResult& r) {
+inline void
+write_summary(std::ostream& out, const CompressionSettings& s, const CompressionResult& r) {
     using detail::json_number;
     const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
     std::string msg;
@@ -352,9 +354,9 @@ inline void write_summary(std::ostream& out, const CompressionSettings& s, const
         }
         msg += ch == '\n' ? ' ' : ch;
     }
-    out << "{\n  \"seed\": " << s.sample.seed << ",\n  \"completed\": "
-        << (r.completed ? "true" : "false") << ",\n  \"message\": \"" << msg
-        << "\",\n  \"fibres\": " << r.fibres << ",\n  \"nodes\": " << r.nodes
+    out << "{\n  \"seed\": " << s.sample.seed
+        << ",\n  \"completed\": " << (r.completed ? "true" : "false") << ",\n  \"message\": \""
+        << msg << "\",\n  \"fibres\": " << r.fibres << ",\n  \"nodes\": " << r.nodes
         << ",\n  \"dofs\": " << r.dofs << ",\n  \"periodic_links\": " << r.links
         << ",\n  \"initial_volume_fraction\": " << json_number(r.initial_volume_fraction)
         << ",\n  \"target_compression\": " << json_number(s.compression)
@@ -364,8 +366,9 @@ inline void write_summary(std::ostream& out, const CompressionSettings& s, const
         << ",\n  \"final_load_bottom\": " << json_number(last.load_bottom)
         << ",\n  \"final_contact_elements\": " << last.active_elements
         << ",\n  \"final_contact_zones\": " << last.active_zones
-        << ",\n  \"increments\": " << r.rows.size() << ",\n  \"newton_iterations\": "
-        << r.iterations << ",\n  \"wall_seconds\": " << json_number(r.seconds)
+        << ",\n  \"increments\": " << r.rows.size()
+        << ",\n  \"newton_iterations\": " << r.iterations
+        << ",\n  \"wall_seconds\": " << json_number(r.seconds)
         << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
     detail::write_power_law(out, "load_5_15", r.load_mid);
     out << ",\n";
@@ -399,9 +402,7 @@ inline void write_summary(std::ostream& out, const CompressionSettings& s, const
 /// increment with completed = false and the reason; every file is kept.
 template<beam::BeamElement Element = beam::QuadraticBeam>
 CompressionResult run_compression(
-    const CompressionSettings& s,
-    std::ostream* progress = nullptr,
-    bool resume = false) {
+    const CompressionSettings& s, std::ostream* progress = nullptr, bool resume = false) {
     using clock = std::chrono::steady_clock;
     s.check();
     const bool files = !s.output.empty();
@@ -472,7 +473,9 @@ CompressionResult run_compression(
         contact::FibreContact<Element, contact::RegularizedPenalty, contact::RegularizedCoulomb>;
     using Faces =
         contact::PlaneContact<Element, contact::RegularizedPenalty, contact::RegularizedCoulomb>;
-    Fibres between(fibres, cell, law, coulomb, cs);
+    contact::DetectionSettings ds;
+    ds.anchor_crossings = true;
+    Fibres between(fibres, cell, law, coulomb, cs, ds);
     {
         // All fibres are parts of one line: no contact across the junctions of the line.
         std::vector<std::pair<int, double>> chains;
@@ -615,8 +618,8 @@ CompressionResult run_compression(
             s.output / "settings.txt", [&](std::ostream& o) { write_settings(o, s); });
         csv.open(s.output / "curves.csv", std::ios::out | std::ios::trunc);
         require(
-            static_cast<bool>(csv), "compression: output file",
-            (s.output / "curves.csv").string(), "writable");
+            static_cast<bool>(csv), "compression: output file", (s.output / "curves.csv").string(),
+            "writable");
         csv.precision(12);
         detail::write_csv_header(csv);
         for (const auto& row : res.rows) {
@@ -695,8 +698,7 @@ CompressionResult run_compression(
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
               << res.iterations << '\n';
-            o << std::hexfloat << std::chrono::duration<double>(clock::now() - t0).count()
-              << '\n';
+            o << std::hexfloat << std::chrono::duration<double>(clock::now() - t0).count() << '\n';
             o << std::dec;
             const auto exact = [&o](const Vector& v) {
                 o << v.size() << '\n' << std::hexfloat;
@@ -713,8 +715,7 @@ CompressionResult run_compression(
                   << row.volume_fraction << ' ' << row.load << ' ' << row.load_bottom << ' '
                   << std::dec << row.active_elements << ' ' << row.active_zones << ' '
                   << row.iterations << ' ' << row.contact_sets << ' ' << row.cuts << ' '
-                  << std::hexfloat << row.max_penetration << ' ' << row.seconds << std::dec
-                  << '\n';
+                  << std::hexfloat << row.max_penetration << ' ' << row.seconds << std::dec << '\n';
             }
             o << frame_times.size() << '\n' << std::hexfloat;
             for (const double t : frame_times) {
@@ -770,9 +771,8 @@ CompressionResult run_compression(
                 *progress << "increment " << row.increment << ": compression " << row.compression
                           << ", volume fraction " << row.volume_fraction << ", load " << row.load
                           << " (bottom " << row.load_bottom << "), contact elements "
-                          << row.active_elements << " (zones " << row.active_zones
-                          << "), Newton " << row.iterations << ", " << row.seconds << " s"
-                          << std::endl;
+                          << row.active_elements << " (zones " << row.active_zones << "), Newton "
+                          << row.iterations << ", " << row.seconds << " s" << std::endl;
             }
             if (s.output_every > 0 && rec.index % s.output_every == 0) {
                 frame(qr, rec.lambda);
@@ -790,6 +790,8 @@ CompressionResult run_compression(
         frame(q, rep.lambda);
         frame_times.push_back(c * rep.lambda);
     }
+    model.expand(q, rep.lambda, res.configuration);
+    res.final_lambda = rep.lambda;
     res.completed = rep.completed;
     if (rep.completed) {
         res.message = "target compression reached";
@@ -806,8 +808,8 @@ CompressionResult run_compression(
     if (progress != nullptr) {
         *progress << "sample " << s.sample.seed << ": " << res.message << "; compression "
                   << (res.rows.empty() ? 0.0 : res.rows.back().compression) << " in "
-                  << res.rows.size() << " increments, " << res.iterations
-                  << " Newton iterations, " << res.seconds << " s" << std::endl;
+                  << res.rows.size() << " increments, " << res.iterations << " Newton iterations, "
+                  << res.seconds << " s" << std::endl;
     }
     return res;
 }

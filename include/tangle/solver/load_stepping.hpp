@@ -59,11 +59,11 @@ struct SteppingReport {
 /// Where an incremental run stands between two increments: enough to continue it exactly
 /// (checkpoints). solve_incremental_with() updates it after every converged increment.
 struct SteppingState {
-    double step = 0;          ///< next step (0: SteppingOptions::initial_step)
-    Vector q_previous;        ///< converged state before the last one (extrapolation)
+    double step = 0;   ///< next step (0: SteppingOptions::initial_step)
+    Vector q_previous; ///< converged state before the last one (extrapolation)
     double lambda_previous = 0;
     bool have_previous = false;
-    int increments = 0;       ///< converged increments so far (the next one gets increments + 1)
+    int increments = 0; ///< converged increments so far (the next one gets increments + 1)
     /// Commit the starting state before the first increment (false when the problem's history
     /// was restored from a checkpoint).
     bool commit_start = true;
