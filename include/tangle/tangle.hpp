@@ -9,6 +9,7 @@
 #include <tangle/core.hpp>
 #include <tangle/geometry.hpp>
 #include <tangle/io.hpp>
+#include <tangle/experiment/compression.hpp>
 #include <tangle/sample.hpp>
 #include <tangle/search.hpp>
 #include <tangle/solver.hpp>
