@@ -7,9 +7,9 @@
 #include <tangle/beam.hpp>
 #include <tangle/contact.hpp>
 #include <tangle/core.hpp>
+#include <tangle/experiment/compression.hpp>
 #include <tangle/geometry.hpp>
 #include <tangle/io.hpp>
-#include <tangle/experiment/compression.hpp>
 #include <tangle/sample.hpp>
 #include <tangle/search.hpp>
 #include <tangle/solver.hpp>
