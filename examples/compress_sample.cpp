@@ -71,16 +71,11 @@ std::string str(double v) {
 
 std::map<std::string, Flag> flags(Options& o) {
     auto& s = o.settings;
-    auto real = [](double& x, const char* name) {
-        return std::pair{
-            std::function<void(const std::string&)>(
-                [&x, name](const std::string& v) { x = number(name, v); }),
-            std::function<std::string()>([&x] { return str(x); })};
-    };
     std::map<std::string, Flag> m;
-    auto add = [&](const char* name, const char* help, double& x) {
-        auto [set, show] = real(x, name);
-        m[name] = {help, set, show};
+    auto add = [&m](const char* name, const char* help, double& x) {
+        m[name] = {
+            help, [&x, name](const std::string& v) { x = number(name, v); },
+            [&x] { return str(x); }};
     };
     add("--box", "side of the cubic box (x, y, z alike)", s.sample.box.x());
     m["--box"].set = [&s](const std::string& v) { s.sample.box.setConstant(number("--box", v)); };
@@ -130,6 +125,10 @@ std::map<std::string, Flag> flags(Options& o) {
         "stop cleanly after k increments, leaving a checkpoint (0: never)",
         [&s](const std::string& v) { s.stop_after = integer("--stop-after", v); },
         [&s] { return std::to_string(s.stop_after); }};
+    m["--verbose-solver"] = {
+        "1: also print the contact loop's levels and Newton's iterations",
+        [&s](const std::string& v) { s.solver_verbose = integer("--verbose-solver", v) != 0; },
+        [&s] { return std::to_string(s.solver_verbose ? 1 : 0); }};
     m["--out"] = {
         "results folder", [&s](const std::string& v) { s.output = v; },
         [&s] { return s.output.string(); }};

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 #include <support/cantilever.hpp>
+#include <vector>
 
 using namespace tangle;
 
@@ -59,6 +60,76 @@ TEST_CASE_TEMPLATE(
     model.expand(q, 1.0, full);
     // Elastica at lambda = 2: v / L = 0.49346 (Mattiasson 1981).
     CHECK(full[fibres.dof(0, tip, bc::y)] == doctest::Approx(0.49346).epsilon(3e-3));
+}
+
+TEST_CASE("Newton: the Levenberg-Marquardt damping converges to the undamped equilibrium") {
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    const double r = 0.01;
+    const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+    auto model = test::make_cantilever<beam::QuadraticBeam>(1.0, r, 8, mat);
+    auto& fibres = model.term<assembly::ElasticFibres<beam::QuadraticBeam>>();
+    const int tip = test::tip_node(model);
+    model.term<bc::NodalLoads>().add(fibres.dof(0, tip, bc::y), 0.3 * ei);
+    solver::Factorization<solver::Ldlt> lin;
+    Vector plain = model.initial_guess();
+    const auto a = solver::newton_solve(model, plain, 1.0, lin);
+    REQUIRE(a.converged);
+    for (const double mu : {1e-3}) {
+        CAPTURE(mu);
+        solver::NewtonOptions no;
+        no.damping = mu;
+        no.max_iterations = 100;
+        Vector damped = model.initial_guess();
+        const auto b = solver::newton_solve(model, damped, 1.0, lin, no);
+        REQUIRE(b.converged);
+        MESSAGE(
+            "damping ", mu, ": ", b.iterations, " iterations (plain Newton: ", a.iterations, ")");
+        CHECK((damped - plain).norm() <= 1e-9 * plain.norm());
+    }
+}
+
+TEST_CASE("Load stepping: a run stopped after some increments and continued from its "
+          "SteppingState follows the uninterrupted increments exactly") {
+    const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+    const double r = 0.01;
+    const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+    auto model = test::make_cantilever<beam::QuadraticBeam>(1.0, r, 8, mat);
+    auto& fibres = model.term<assembly::ElasticFibres<beam::QuadraticBeam>>();
+    const int tip = test::tip_node(model);
+    model.term<bc::NodalLoads>().add(fibres.dof(0, tip, bc::y), 3.0 * ei);
+    solver::Factorization<solver::Ldlt> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.05;
+    so.growth = 1.3;
+    auto step = [&](auto& p, Vector& x, double l) { return solver::newton_solve(p, x, l, lin); };
+    std::vector<double> whole;
+    Vector q_whole = model.initial_guess();
+    const auto w = solver::solve_incremental_with(
+        model, q_whole, 0.0, so, step,
+        [&](const auto& rec, const auto&) { whole.push_back(rec.lambda); });
+    REQUIRE(w.completed);
+    REQUIRE(whole.size() >= 6);
+
+    std::vector<double> sliced;
+    Vector q = model.initial_guess();
+    solver::SteppingState state;
+    solver::SteppingOptions first = so;
+    first.max_increments = 3;
+    const auto a = solver::solve_incremental_with(
+        model, q, 0.0, first, step,
+        [&](const auto& rec, const auto&) { sliced.push_back(rec.lambda); }, state);
+    CHECK_FALSE(a.completed);
+    CHECK(state.increments == 3);
+    state.commit_start = false;
+    const auto b = solver::solve_incremental_with(
+        model, q, a.lambda, so, step,
+        [&](const auto& rec, const auto&) { sliced.push_back(rec.lambda); }, state);
+    REQUIRE(b.completed);
+    REQUIRE(sliced.size() == whole.size());
+    for (std::size_t i = 0; i < whole.size(); ++i) {
+        CHECK(sliced[i] == whole[i]);
+    }
+    CHECK((q - q_whole).norm() == 0.0);
 }
 
 TEST_CASE("Load stepping: a failed increment is cut and retried, then grows when easy") {

@@ -559,35 +559,15 @@ class ContactDetector {
         return (match != nullptr && best <= 4 * weight + 1e-300) ? &match->normal : nullptr;
     }
 
+    /// Zone parameter t of the closest approach of the two centre lines in a crossing zone
+    /// (coarse samples, golden section, then the root of the distance's derivative, so that it is
+    /// reproducible to round-off); 0.5, the zone's middle, for a zone of (nearly) parallel fibres.
     template<class Element>
-    void build_elements(
+    double crossing_anchor(
         const CentrelineView<Element>& vl,
         const CentrelineView<Element>& vm,
-        ProximityZone& pz,
-        double h,
-        int zone_index,
-        Detection& out) const {
-        auto centre = [&](double t) -> Vec3<double> {
-            return 0.5 * (vl.position(pz.s_l(t)) + vm.position(pz.s_m(t)));
-        };
-        // Length of the intermediate geometry.
-        constexpr int sub = 16;
-        double len = 0;
-        Vec3<double> prev = centre(0);
-        for (int i = 1; i <= sub; ++i) {
-            const Vec3<double> x = centre(static_cast<double>(i) / sub);
-            len += (x - prev).norm();
-            prev = x;
-        }
-        pz.length = len;
-        int k = 2 * static_cast<int>(std::ceil(len / (2 * h)));
-        k = std::max(k, 2);
-        // The grid of contact elements is anchored at the closest approach of the two centre
-        // lines in the zone (one element sits there, the others every 1/k of the zone from it):
-        // at a crossing the contact is narrower than the spacing, so a grid anchored at the
-        // zone's ends, which move with the distance threshold, would sample the penetration
-        // peak at a place that jumps from one detection to the next, and the contact set would
-        // not settle (loop A cycling between two sets).
+        const ProximityZone& pz,
+        int k) const {
         auto gap2 = [&](double t) {
             return (vl.position(pz.s_l(t)) - vm.position(pz.s_m(t))).squaredNorm();
         };
@@ -675,12 +655,43 @@ class ContactDetector {
             const Vec3<double> tl = vl.at(pz.s_l(t_star)).dx0.normalized();
             const Vec3<double> tm = vm.at(pz.s_m(t_star)).dx0.normalized();
             const double sin_angle = tl.cross(tm).norm();
-            if (!m_settings.anchor_crossings
-                || !(
-                    sin_angle > std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180))) {
-                t_star = 0.5;
+            if (!(sin_angle > std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180))) {
+                return 0.5;
             }
         }
+        return t_star;
+    }
+
+    template<class Element>
+    void build_elements(
+        const CentrelineView<Element>& vl,
+        const CentrelineView<Element>& vm,
+        ProximityZone& pz,
+        double h,
+        int zone_index,
+        Detection& out) const {
+        auto centre = [&](double t) -> Vec3<double> {
+            return 0.5 * (vl.position(pz.s_l(t)) + vm.position(pz.s_m(t)));
+        };
+        // Length of the intermediate geometry.
+        constexpr int sub = 16;
+        double len = 0;
+        Vec3<double> prev = centre(0);
+        for (int i = 1; i <= sub; ++i) {
+            const Vec3<double> x = centre(static_cast<double>(i) / sub);
+            len += (x - prev).norm();
+            prev = x;
+        }
+        pz.length = len;
+        int k = 2 * static_cast<int>(std::ceil(len / (2 * h)));
+        k = std::max(k, 2);
+        // With anchor_crossings the grid of contact elements is anchored at the closest approach of
+        // the two centre lines in the zone (one element sits there, the others every 1/k of the
+        // zone from it): at a crossing the contact is narrower than the spacing, so a grid anchored
+        // at the zone's ends, which move with the distance threshold, would sample the penetration
+        // peak at a place that jumps from one detection to the next, and the contact set would
+        // not settle (loop A cycling between two sets).
+        const double t_star = m_settings.anchor_crossings ? crossing_anchor(vl, vm, pz, k) : 0.5;
         // Ends at 0 and 1, inner points every dt shifted by delta so that the one nearest the
         // closest approach sits on it: k + 1 elements always, weights by the midpoint rule (they
         // sum to the zone's length and vary continuously with the shift).

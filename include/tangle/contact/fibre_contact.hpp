@@ -271,7 +271,7 @@ class FibreContact {
         const auto flags = out.flags();
         out << std::hexfloat;
         out << "fibre_contact " << m_history.size() << ' ' << m_committed_zones.size() << ' '
-            << m_q_n.size() << ' ' << m_lambda_n << '\n';
+            << m_lambda_n << '\n';
         for (const auto& h : m_history) {
             out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' '
                 << h.shift[2] << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1]
@@ -282,9 +282,7 @@ class FibreContact {
                 << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
                 << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
         }
-        for (Index i = 0; i < m_q_n.size(); ++i) {
-            out << m_q_n[i] << '\n';
-        }
+        write_vector(out, m_q_n);
         out.flags(flags);
     }
 
@@ -294,8 +292,7 @@ class FibreContact {
         std::string tag;
         std::size_t nh = 0;
         std::size_t nz = 0;
-        Index nq = 0;
-        in >> tag >> nh >> nz >> nq;
+        in >> tag >> nh >> nz;
         m_lambda_n = read_double(in);
         require(
             static_cast<bool>(in) && tag == "fibre_contact", "FibreContact::load_state: section",
@@ -317,15 +314,9 @@ class FibreContact {
                 *v = read_double(in);
             }
         }
-        m_q_n.resize(nq);
-        for (Index i = 0; i < nq; ++i) {
-            m_q_n[i] = read_double(in);
-        }
+        m_q_n = read_vector(in);
         require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");
-        m_zones = m_committed_zones;
-        m_elements.clear();
-        m_coefficients.clear();
-        m_pattern_dirty = true;
+        revert();
         m_has_commit = true;
     }
 

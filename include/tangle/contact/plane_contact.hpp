@@ -215,7 +215,7 @@ class PlaneContact {
         const auto flags = out.flags();
         out << std::hexfloat;
         out << "plane_contact " << m_history.size() << ' ' << m_committed_kc.size() << ' '
-            << m_q_n.size() << ' ' << m_lambda_n << '\n';
+            << m_lambda_n << '\n';
         for (const auto& h : m_history) {
             out << h.plane << ' ' << h.fibre << ' ' << h.s << ' ' << h.e[0] << ' ' << h.e[1] << ' '
                 << h.e[2] << '\n';
@@ -223,9 +223,7 @@ class PlaneContact {
         for (const double kc : m_committed_kc) {
             out << kc << '\n';
         }
-        for (Index i = 0; i < m_q_n.size(); ++i) {
-            out << m_q_n[i] << '\n';
-        }
+        write_vector(out, m_q_n);
         out.flags(flags);
     }
 
@@ -234,8 +232,7 @@ class PlaneContact {
         std::string tag;
         std::size_t nh = 0;
         std::size_t nk = 0;
-        Index nq = 0;
-        in >> tag >> nh >> nk >> nq;
+        in >> tag >> nh >> nk;
         m_lambda_n = read_double(in);
         require(
             static_cast<bool>(in) && tag == "plane_contact" && nk == m_zone_kc.size(),
@@ -252,14 +249,9 @@ class PlaneContact {
         for (double& kc : m_committed_kc) {
             kc = read_double(in);
         }
-        m_q_n.resize(nq);
-        for (Index i = 0; i < nq; ++i) {
-            m_q_n[i] = read_double(in);
-        }
+        m_q_n = read_vector(in);
         require(static_cast<bool>(in), "PlaneContact::load_state: data", "truncated", "complete");
-        m_zone_kc = m_committed_kc;
-        m_elements.clear();
-        m_pattern_dirty = true;
+        revert();
         m_has_commit = true;
     }
 

@@ -61,6 +61,8 @@ struct CompressionSettings {
     /// Stop (cleanly, with a checkpoint) after this many increments of this invocation
     /// (0: never): long runs in slices, and the resume tests.
     int stop_after = 0;
+    /// Also print the contact loop's levels and Newton's iterations (std::clog).
+    bool solver_verbose = false;
     std::filesystem::path output; ///< results folder (empty: no files)
 
     /// Throws InvalidArgument naming the first value out of range.
@@ -210,6 +212,17 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << '\n';
 }
 
+/// A row in a checkpoint, every number exact; read back by read_row_exact().
+inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
+    const auto flags = out.flags();
+    out << std::dec << r.increment << ' ' << std::hexfloat << r.compression << ' '
+        << r.volume_fraction << ' ' << r.load << ' ' << r.load_bottom << ' ' << std::dec
+        << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
+        << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
+        << r.seconds << '\n';
+    out.flags(flags);
+}
+
 inline IncrementRow read_row_exact(std::istream& in) {
     IncrementRow r;
     in >> r.increment;
@@ -221,17 +234,6 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.max_penetration = read_double(in);
     r.seconds = read_double(in);
     return r;
-}
-
-inline Vector read_vector(std::istream& in) {
-    Index n = -1;
-    in >> n;
-    require(static_cast<bool>(in) && n >= 0, "checkpoint: vector size", n, ">= 0");
-    Vector v(n);
-    for (Index i = 0; i < n; ++i) {
-        v[i] = read_double(in);
-    }
-    return v;
 }
 
 /// Writes through a temporary file renamed into place, so a run killed while writing leaves the
@@ -589,18 +591,15 @@ CompressionResult run_compression(
         checkpoint_in >> have >> state.increments >> res.iterations;
         state.have_previous = have != 0;
         const double seconds_before = read_double(checkpoint_in);
-        q = detail::read_vector(checkpoint_in);
-        state.q_previous = detail::read_vector(checkpoint_in);
+        q = read_vector(checkpoint_in);
+        state.q_previous = read_vector(checkpoint_in);
         std::size_t rows = 0;
         checkpoint_in >> rows;
         for (std::size_t i = 0; i < rows && checkpoint_in; ++i) {
             res.rows.push_back(detail::read_row_exact(checkpoint_in));
         }
-        std::size_t nf = 0;
-        checkpoint_in >> nf;
-        for (std::size_t i = 0; i < nf && checkpoint_in; ++i) {
-            frame_times.push_back(read_double(checkpoint_in));
-        }
+        const Vector frames = read_vector(checkpoint_in);
+        frame_times.assign(frames.begin(), frames.end());
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
         require(
@@ -651,8 +650,8 @@ CompressionResult run_compression(
     no.residual_tolerance = 1e-8;
     no.damping = s.damping;
     solver::ContactLoopOptions loop;
-    loop.verbose = std::getenv("TANGLE_LOOP_VERBOSE") != nullptr;
-    no.verbose = std::getenv("TANGLE_NEWTON_VERBOSE") != nullptr;
+    loop.verbose = s.solver_verbose;
+    no.verbose = s.solver_verbose;
 
     if (!resume) {
         // Relaxation at lambda = 0: a sample generated without steering starts with
@@ -700,28 +699,15 @@ CompressionResult run_compression(
               << res.iterations << '\n';
             o << std::hexfloat << std::chrono::duration<double>(clock::now() - t0).count() << '\n';
             o << std::dec;
-            const auto exact = [&o](const Vector& v) {
-                o << v.size() << '\n' << std::hexfloat;
-                for (Index i = 0; i < v.size(); ++i) {
-                    o << v[i] << '\n';
-                }
-                o << std::dec;
-            };
-            exact(qr);
-            exact(state.have_previous ? state.q_previous : qr);
+            write_vector(o, qr);
+            write_vector(o, state.have_previous ? state.q_previous : qr);
             o << res.rows.size() << '\n';
             for (const auto& row : res.rows) {
-                o << row.increment << ' ' << std::hexfloat << row.compression << ' '
-                  << row.volume_fraction << ' ' << row.load << ' ' << row.load_bottom << ' '
-                  << std::dec << row.active_elements << ' ' << row.active_zones << ' '
-                  << row.iterations << ' ' << row.contact_sets << ' ' << row.cuts << ' '
-                  << std::hexfloat << row.max_penetration << ' ' << row.seconds << std::dec << '\n';
+                detail::write_row_exact(o, row);
             }
-            o << frame_times.size() << '\n' << std::hexfloat;
-            for (const double t : frame_times) {
-                o << t << '\n';
-            }
-            o << std::dec;
+            write_vector(
+                o, Eigen::Map<const Vector>(
+                       frame_times.data(), static_cast<Index>(frame_times.size())));
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
         });

@@ -41,10 +41,6 @@ struct NewtonOptions {
     double line_search_ratio = 0.8;
     int line_search_max = 6;
     double min_step = 0.05;
-    /// Step-length limit: a Newton step whose largest component exceeds this is scaled down to
-    /// it (0: no limit). Near a bifurcation (a fibre buckling) the tangent is nearly singular and
-    /// the full step would throw the configuration far away.
-    double max_increment = 0;
     /// Levenberg-Marquardt damping (pseudo-transient continuation): the step solves
     /// (K + mu diag|K|) du = -r, mu starting at this value and following the residual
     /// (mu_{k+1} = mu_k (||r_{k+1}|| / ||r_k||)^2 when it falls, times the ratio (at most 4)
@@ -136,12 +132,6 @@ NewtonReport newton_solve(
             linear.factorize(k, problem_pattern_version(problem));
         }
         linear.solve(-r, du);
-        if (opt.max_increment > 0 && du.size() > 0) {
-            const double big = du.cwiseAbs().maxCoeff();
-            if (big > opt.max_increment) {
-                du *= opt.max_increment / big;
-            }
-        }
         const double g0 = du.dot(r);
         if (energy0 < 0) {
             energy0 = std::abs(g0);
