@@ -742,4 +742,33 @@ TEST_CASE("Fibres that are parts of one periodic line: no contact across their j
     CHECK_THROWS_AS(plane.exclude_end(1, 0, true, 0.1), InvalidArgument);
 }
 
+TEST_CASE("PlaneContact with initial_penetration_free: a penetration present in the reference "
+          "configuration carries no force, only what comes on top of it does") {
+    using Term = PlaneContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    const double rise = 0.02 * r; // the plane rises by this much at lambda = 1
+    // Force on the plane of a straight fibre lying at height z0 over the plane z = 0.
+    auto force = [&](double z0, bool free, double lambda) {
+        assembly::ElasticFibres<Beam> fibres({straight({0, 0, z0}, {0.3, 0, z0}, 8)});
+        const Vector ref = fibres.reference();
+        PlaneContactSettings where;
+        where.initial_penetration_free = free;
+        Term term(
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, rise}}}, RegularizedPenalty(0.01 * r),
+            RegularizedCoulomb(0.2, 1e-4), ContactSettings{.penalty = 1.0}, where);
+        assembly::Model<assembly::ElasticFibres<Beam>, Term> model(
+            assembly::DofMap(fibres.dofs()), ref, fibres, term);
+        model.term<Term>().refresh_elements(ref, lambda);
+        model.term_residual<Term>(model.initial_guess(), lambda);
+        return model.term<Term>().force_on_plane(0).z();
+    };
+    // A fibre whose centre starts 0.6 r above the plane penetrates it by 0.4 r.
+    CHECK(force(0.6 * r, false, 0.0) < 0);
+    CHECK(force(0.6 * r, true, 0.0) == 0.0);
+    // Once the plane has risen, it is loaded as a fibre that started just touching it.
+    const double touching = force(r, false, 1.0);
+    REQUIRE(touching < 0);
+    CHECK(force(0.6 * r, true, 1.0) == doctest::Approx(touching).epsilon(1e-12));
+    CHECK(force(r, true, 1.0) == doctest::Approx(touching).epsilon(1e-12));
+}
+
 TEST_SUITE_END();

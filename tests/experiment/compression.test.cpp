@@ -70,11 +70,20 @@ TEST_SUITE("experiment") {
             // The adaptive penalty keeps every zone within its target.
             CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
         }
-        // At the end the faces carry the load and balance each other (no other support in z).
+        // The faces carry the load and balance each other (no other support in z) at every
+        // increment that carries some.
         const auto& end = r.rows.back();
         CHECK(end.load > r.rows.front().load);
-        CHECK(end.load > 0);
-        CHECK(std::abs(end.load - end.load_bottom) <= 0.01 * end.load);
+        int loaded = 0;
+        for (const auto& row : r.rows) {
+            CHECK(row.load >= -1e-12 * end.load);
+            if (row.load > 1e-3 * end.load) {
+                CAPTURE(row.increment);
+                ++loaded;
+                CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
+            }
+        }
+        CHECK(loaded >= 5);
 
         // Periodic ties and face conditions on the final configuration.
         const auto smp = sample::generate_sample(s.sample);
@@ -125,37 +134,8 @@ TEST_SUITE("experiment") {
         CHECK(text.find("\"fibres\": " + std::to_string(r.fibres)) != std::string::npos);
     }
 
-    // Known defects, kept visible (doctest reports them as expected failures and flags the day
-    // they pass): see docs/compression.md, "Open problems".
-    TEST_CASE(
-        "Compression, known defect: fibre parts held by the face conditions instead of plane "
-        "contact (those starting within 1.5 r of a face) can rise above the top face, and the "
-        "faces do not balance at every loaded increment"
-        * doctest::should_fail()) {
-        const auto s = small_sample("");
-        const auto r = ex::run_compression(s);
-        REQUIRE(r.completed);
-        const auto smp = sample::generate_sample(s.sample);
-        const beam::TwoLawKirchhoff<double> mat(s.young, s.poisson);
-        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
-            sample::mesh_sample<beam::QuadraticBeam>(smp, s.element_length, mat));
-        const double height = s.sample.box.z() * (1 - s.compression);
-        double highest = -1e300;
-        for (std::size_t f = 0; f < fibres.fibres(); ++f) {
-            for (int n = 0; n < fibres.fibre(f).nodes(); ++n) {
-                highest = std::max(highest, r.configuration[fibres.dof(f, n, 2)]);
-            }
-        }
-        MESSAGE("highest centre line point ", highest, ", box height ", height);
-        CHECK(highest <= height + 1e-12);
-        for (const auto& row : r.rows) {
-            CHECK(row.load >= 0);
-            if (row.load > 1e-3 * r.rows.back().load) {
-                CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
-            }
-        }
-    }
-
+    // A known defect, kept visible (doctest reports it as an expected failure and flags the day
+    // it passes): see docs/compression.md, "Open problems".
     TEST_CASE(
         "Compression, known defect: a run stopped after a few increments and resumed from its "
         "checkpoint gives the curve of the uninterrupted run (the resumed run does not yet follow "

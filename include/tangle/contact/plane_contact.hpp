@@ -46,6 +46,12 @@ struct PlaneContactSettings {
     /// A point becomes a contact element when its centre is closer to the plane than
     /// r (1 + margin).
     double margin = 0.5;
+    /// A particle that already penetrates a plane in the reference configuration (the ends of
+    /// fibres held on a face, and the parts near them) is in contact only beyond that initial
+    /// penetration: the gap is measured from where it started (a stress-free initial
+    /// interference), so it can neither be pushed out nor go further in. Off: every
+    /// penetration is resisted.
+    bool initial_penetration_free = false;
 };
 
 /// One fibre-plane contact element: the particle of the section (element, zeta) of a fibre
@@ -61,6 +67,7 @@ struct PlaneElementState {
     Eigen::Vector2d xi = Eigen::Vector2d::Zero();
     double weight = 0;
     double kc = 0;
+    double offset = 0; ///< initial penetration left unresisted (initial_penetration_free)
     Vec3<double> d_n = Vec3<double>::Zero();
     Vec3<double> e_n = Vec3<double>::Zero();
     double penetration = 0;
@@ -92,7 +99,8 @@ class PlaneContact {
         ContactSettings settings,
         PlaneContactSettings where = {})
         : m_fibres(std::move(fibres)), m_planes(std::move(planes)), m_normal(std::move(normal_law)),
-          m_friction(std::move(friction_law)), m_settings(settings), m_where(where) {
+          m_friction(std::move(friction_law)), m_settings(settings), m_where(where),
+          m_reference(m_fibres.reference()) {
         require(
             std::isfinite(settings.penalty) && settings.penalty > 0, "PlaneContact: penalty kc",
             settings.penalty, "a finite value > 0");
@@ -304,6 +312,11 @@ class PlaneContact {
                         c.weight = el.length() / np;
                         c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
                         const auto co = P::coefficients(c.zeta, c.xi);
+                        if (m_where.initial_penetration_free) {
+                            const Vec3<double> x_ref =
+                                P::position(m_fibres.element_vector(m_reference, f, e), co);
+                            c.offset = std::max(0.0, -pl.normal.dot(x_ref - pl.point(0.0)));
+                        }
                         c.d_n = relative_position(m_q_n, m_lambda_n, c, co);
                         c.e_n = recovered_slip(c);
                         c.penetration = -pl.normal.dot(relative_position(q, lambda, c, co));
@@ -420,8 +433,9 @@ class PlaneContact {
         double lambda,
         const PlaneElementState& c,
         const typename P::Coefficients& co) const {
-        return P::position(m_fibres.element_vector(q, c.fibre, c.element), co)
-               - m_planes[c.plane].point(lambda);
+        const auto& pl = m_planes[c.plane];
+        return P::position(m_fibres.element_vector(q, c.fibre, c.element), co) - pl.point(lambda)
+               + c.offset * pl.normal;
     }
 
     Vec3<double> recovered_slip(const PlaneElementState& c) const {
@@ -448,6 +462,7 @@ class PlaneContact {
     FL m_friction;
     ContactSettings m_settings;
     PlaneContactSettings m_where;
+    Vector m_reference; ///< reference configuration (initial penetrations)
     mutable std::vector<PlaneElementState> m_elements;
     std::vector<double> m_zone_kc;
     std::vector<double> m_committed_kc;

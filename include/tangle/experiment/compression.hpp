@@ -488,37 +488,11 @@ CompressionResult run_compression(
     }
     const contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
     const contact::RigidPlane top{{0, 0, h0}, {0, 0, -1}, {0, 0, -c * h0}};
-    Faces faces(fibres, {bottom, top}, law, coulomb, cs);
-    // Fibre parts whose centre starts within 1.5 r of the top or bottom face (the ends held on a
-    // face, and parts that graze it) are held by the face conditions, not by contact.
-    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
-        const auto& fb = fibres.fibre(f);
-        const int nn = fb.nodes();
-        std::vector<double> arc(static_cast<std::size_t>(nn), 0.0);
-        for (int e = 0; e < fb.elements(); ++e) {
-            for (int k = 1; k <= Element::order; ++k) {
-                arc[static_cast<std::size_t>(e * Element::order + k)] =
-                    arc[static_cast<std::size_t>(e * Element::order)]
-                    + fb.element(e).length() * k / Element::order;
-            }
-        }
-        for (int plane = 0; plane < 2; ++plane) {
-            const double zf = plane == 0 ? 0.0 : h0;
-            int start = -1;
-            for (int n = 0; n <= nn; ++n) {
-                const bool near = n < nn && std::abs(ref[fibres.dof(f, n, 2)] - zf) < 1.5 * r;
-                if (near && start < 0) {
-                    start = n;
-                }
-                if (!near && start >= 0) {
-                    const double s0 = arc[static_cast<std::size_t>(std::max(start - 1, 0))] - 1e-9;
-                    const double s1 = arc[static_cast<std::size_t>(std::min(n, nn - 1))] + 1e-9;
-                    faces.exclude_range(static_cast<std::size_t>(plane), f, s0, s1);
-                    start = -1;
-                }
-            }
-        }
-    }
+    // Every fibre point has contact with both faces; the ends held on a face and the parts near
+    // them start closer than r to it, and that initial penetration is left unresisted.
+    contact::PlaneContactSettings where;
+    where.initial_penetration_free = true;
+    Faces faces(fibres, {bottom, top}, law, coulomb, cs, where);
     assembly::Model<assembly::ElasticFibres<Element>, Fibres, Faces> model(
         std::move(dofs), ref, fibres, between, faces);
     res.dofs = model.size();
@@ -650,6 +624,10 @@ CompressionResult run_compression(
     no.residual_tolerance = 1e-8;
     no.damping = s.damping;
     solver::ContactLoopOptions loop;
+    // The levels of the loop accept a state whose residual with refreshed contact elements is
+    // below 1e-5 E r^2 (3e-10 for the paper's fibres): the faces then balance to 1 % from the
+    // first contact on (loads from 5e-8), which the default 1e-4 does not give.
+    loop.tolerance = 1e-5;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
