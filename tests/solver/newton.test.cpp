@@ -74,7 +74,7 @@ TEST_CASE("Newton: the Levenberg-Marquardt damping converges to the undamped equ
     Vector plain = model.initial_guess();
     const auto a = solver::newton_solve(model, plain, 1.0, lin);
     REQUIRE(a.converged);
-    for (const double mu : {1e-3}) {
+    for (const double mu : {1e-3, 0.1, 1.0}) {
         CAPTURE(mu);
         solver::NewtonOptions no;
         no.damping = mu;

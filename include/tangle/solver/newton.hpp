@@ -43,8 +43,8 @@ struct NewtonOptions {
     double min_step = 0.05;
     /// Levenberg-Marquardt damping (pseudo-transient continuation): the step solves
     /// (K + mu diag|K|) du = -r, mu starting at this value and following the residual
-    /// (mu_{k+1} = mu_k (||r_{k+1}|| / ||r_k||)^2 when it falls, times the ratio (at most 4)
-    /// when it grows; switched off below 1e-10), so the converged state
+    /// (mu_{k+1} = mu_k min((||r_{k+1}|| / ||r_k||)^2, 0.3) when it falls, times the ratio (at
+    /// most 4) when it grows; switched off below 1e-10), so the converged state
     /// is the undamped equilibrium. It keeps a nearly singular tangent (slender fibres held by
     /// few supports, whose softest modes are a million times softer than their stretching) from
     /// throwing the iterate along those modes. 0: plain Newton.
@@ -189,9 +189,11 @@ NewtonReport newton_solve(
         rep.residual = r.norm();
         if (mu > 0 && previous > 0) {
             // Square of the residual ratio: once the iterate is in Newton's basin the damping
-            // vanishes quadratically, so the slowest modes are resolved by plain Newton steps.
+            // vanishes quadratically, so the slowest modes are resolved by plain Newton steps;
+            // at least a factor 0.3 per step that reduces the residual, or a strong damping
+            // (slow, steady decrease) would never let go.
             const double ratio = rep.residual / previous;
-            mu *= ratio < 1 ? ratio * ratio : std::min(ratio, 4.0);
+            mu *= ratio < 1 ? std::min(ratio * ratio, 0.3) : std::min(ratio, 4.0);
             mu = std::min(mu, 1e6);
         }
         // Energy of the step: |du . r| at the new point, relative to the first step's.
