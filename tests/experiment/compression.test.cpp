@@ -134,14 +134,8 @@ TEST_SUITE("experiment") {
         CHECK(text.find("\"fibres\": " + std::to_string(r.fibres)) != std::string::npos);
     }
 
-    // A known defect, kept visible (doctest reports it as an expected failure and flags the day
-    // it passes): see docs/compression.md, "Open problems".
-    TEST_CASE(
-        "Compression, known defect: a run stopped after a few increments and resumed from its "
-        "checkpoint gives the curve of the uninterrupted run (the resumed run does not yet follow "
-        "the same increments: the detector's orientation memory and Verlet list are not in the "
-        "checkpoint)"
-        * doctest::should_fail()) {
+    TEST_CASE("Compression: a run stopped after a few increments and resumed from its checkpoint "
+              "gives the curve of the uninterrupted run") {
         auto whole = small_sample("compression-whole");
         const auto a = ex::run_compression(whole);
         REQUIRE(a.completed);
@@ -170,6 +164,11 @@ TEST_SUITE("experiment") {
         }
         MESSAGE("largest relative load difference, resumed vs uninterrupted: ", worst);
         CHECK(worst <= 1e-9);
+        // curves.csv of the resumed run (rows before the checkpoint rewritten from it) is the
+        // uninterrupted run's, wall time aside.
+        CHECK(
+            curve_without_time(sliced.output / "curves.csv")
+            == curve_without_time(whole.output / "curves.csv"));
     }
 
     TEST_CASE("Compression: bad input is refused before any work, naming the value") {

@@ -747,7 +747,8 @@ CompressionResult run_compression(
                 save_checkpoint(qr, rec.lambda);
                 write_progress_files();
             }
-        });
+        },
+        state);
     const bool stopped = s.stop_after > 0 && this_run >= s.stop_after && !rep.completed;
     if (s.output_every > 0 && !stopped && !res.rows.empty()
         && res.rows.back().increment % s.output_every != 0) {
