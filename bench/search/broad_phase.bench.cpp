@@ -230,10 +230,13 @@ void sizes(benchmark::internal::Benchmark* b, std::int64_t max_n) {
 
 } // namespace
 
+BENCHMARK_TEMPLATE(BM_rebuild, CellSweep)->Apply([](auto* b) { sizes(b, 1000000); });
 BENCHMARK_TEMPLATE(BM_rebuild, CellGrid)->Apply([](auto* b) { sizes(b, 1000000); });
 BENCHMARK_TEMPLATE(BM_rebuild, Bvh)->Apply([](auto* b) { sizes(b, 1000000); });
 BENCHMARK_TEMPLATE(BM_rebuild, SweepAndPrune)->Apply([](auto* b) { sizes(b, 100000); });
+BENCHMARK_TEMPLATE(BM_find, CellSweep)->Apply([](auto* b) { sizes(b, 1000000); });
 BENCHMARK_TEMPLATE(BM_find, CellGrid)->Apply([](auto* b) { sizes(b, 1000000); });
+BENCHMARK_TEMPLATE(BM_verlet_step, CellSweep)->Apply([](auto* b) { sizes(b, 1000000); });
 BENCHMARK_TEMPLATE(BM_verlet_step, CellGrid)->Apply([](auto* b) { sizes(b, 1000000); });
 #ifdef TANGLE_HAVE_CGAL
 BENCHMARK(BM_rebuild_Cgal)->Apply([](auto* b) { sizes(b, 1000000); });

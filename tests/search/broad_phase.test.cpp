@@ -1,6 +1,7 @@
 #include <tangle/search/brute_force.hpp>
 #include <tangle/search/bvh.hpp>
 #include <tangle/search/cell_grid.hpp>
+#include <tangle/search/cell_sweep.hpp>
 #include <tangle/search/sweep_and_prune.hpp>
 #include <tangle/search/verlet_list.hpp>
 
@@ -62,6 +63,7 @@ TEST_CASE_TEMPLATE(
     "BroadPhase: same sorted pair set as BruteForce on random soups",
     B,
     CellGrid,
+    CellSweep,
     SweepAndPrune,
     Bvh) {
     for (double phi : {0.01, 0.02, 0.1, 0.3}) {
@@ -78,7 +80,7 @@ TEST_CASE_TEMPLATE(
     }
 }
 
-TEST_CASE_TEMPLATE("BroadPhase: corner cases", B, CellGrid, SweepAndPrune, Bvh) {
+TEST_CASE_TEMPLATE("BroadPhase: corner cases", B, CellGrid, CellSweep, SweepAndPrune, Bvh) {
     const geometry::PeriodicCell cell(Vec3<double>(1.0, 2.0, 0.5));
     SUBCASE("empty input") {
         B bp;
@@ -144,6 +146,51 @@ TEST_CASE_TEMPLATE("BroadPhase: corner cases", B, CellGrid, SweepAndPrune, Bvh) 
     }
 }
 
+TEST_CASE_TEMPLATE(
+    "BroadPhase: few columns, wide boxes, touching boxes, shifted origin",
+    B,
+    CellGrid,
+    CellSweep) {
+    // Soups scaled into small, anisotropic cells (one or two columns per axis), a cell whose
+    // origin is not zero, boxes that touch exactly (decided by the exact test), and boxes far
+    // wider than the others (kept out of the columns).
+    for (const Vec3<double>& side :
+         {Vec3<double>(0.2, 0.05, 0.3), Vec3<double>(0.1, 0.12, 0.07), Vec3<double>(3, 0.1, 1)}) {
+        CAPTURE(side.transpose());
+        for (const std::array<bool, 3> periodic :
+             {std::array{true, true, true}, std::array{false, true, false},
+              std::array{true, false, true}}) {
+            CAPTURE(periodic[0]);
+            CAPTURE(periodic[1]);
+            const auto soup = test::make_soup(300, 0.1, true, 21);
+            const double k = 1.0 / soup.cell.lengths().x();
+            const Vec3<double> origin(-0.3, 1.7, 0.01);
+            std::vector<Piece> p;
+            for (auto q : soup.pieces) {
+                q.box.lo = origin + q.box.lo.cwiseProduct(side) * k;
+                q.box.hi = origin + q.box.hi.cwiseProduct(side) * k;
+                p.push_back(q);
+            }
+            // Exactly touching neighbours: a box and its copy moved by its own extent in x.
+            for (std::size_t i = 0; i < 20; ++i) {
+                Piece q = p[i];
+                const double e = q.box.hi.x() - q.box.lo.x();
+                q.box.lo.x() += e;
+                q.box.hi.x() += e;
+                q.chain = 1000 + static_cast<std::int32_t>(i);
+                p.push_back(q);
+            }
+            // Wide boxes.
+            p.push_back(piece(origin, origin + side.cwiseProduct(Vec3<double>(0.3, 0.9, 0.2)), 2000));
+            p.push_back(piece(origin - side, origin + 0.5 * side, 2001));
+            const geometry::PeriodicCell cell(side, periodic, origin);
+            SearchSettings s;
+            s.exclusion_length = 0.01;
+            check_same_as_brute_force<B>(p, cell, s);
+        }
+    }
+}
+
 TEST_CASE("BroadPhase: bad input is a clear error") {
     CHECK_THROWS_WITH_AS(
         geometry::PeriodicCell(Vec3<double>(1.0, 0.0, 1.0)), doctest::Contains("axis 1 = 0"),
@@ -155,6 +202,10 @@ TEST_CASE("BroadPhase: bad input is a clear error") {
     CellGrid grid;
     CHECK_THROWS_WITH_AS(
         grid.build(p, geometry::PeriodicCell(Vec3<double>::Ones()), {}),
+        doctest::Contains("box of piece 0"), InvalidArgument);
+    CellSweep sweep;
+    CHECK_THROWS_WITH_AS(
+        sweep.build(p, geometry::PeriodicCell(Vec3<double>::Ones()), {}),
         doctest::Contains("box of piece 0"), InvalidArgument);
     p[0].box.hi = Vec3<double>(1, std::nan(""), 1);
     BruteForce bf;
