@@ -88,6 +88,7 @@ void BM_rebuild(benchmark::State& state) {
     }
     std::vector<CandidatePair> out;
     out.reserve(c.reference.size());
+    bp.find_pairs(out); // touches the output's pages once, outside the timing
     for (auto _ : state) {
         out.clear();
         bp.build(c.soup.pieces, c.soup.cell, c.settings);
@@ -110,6 +111,7 @@ void BM_find(benchmark::State& state) {
     }
     std::vector<CandidatePair> out;
     out.reserve(c.reference.size());
+    bp.find_pairs(out); // touches the output's pages once, outside the timing
     for (auto _ : state) {
         out.clear();
         bp.find_pairs(out);

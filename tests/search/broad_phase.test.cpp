@@ -147,10 +147,7 @@ TEST_CASE_TEMPLATE("BroadPhase: corner cases", B, CellGrid, CellSweep, SweepAndP
 }
 
 TEST_CASE_TEMPLATE(
-    "BroadPhase: few columns, wide boxes, touching boxes, shifted origin",
-    B,
-    CellGrid,
-    CellSweep) {
+    "BroadPhase: few columns, wide boxes, touching boxes, shifted origin", B, CellGrid, CellSweep) {
     // Soups scaled into small, anisotropic cells (one or two columns per axis), a cell whose
     // origin is not zero, boxes that touch exactly (decided by the exact test), and boxes far
     // wider than the others (kept out of the columns).
@@ -181,7 +178,8 @@ TEST_CASE_TEMPLATE(
                 p.push_back(q);
             }
             // Wide boxes.
-            p.push_back(piece(origin, origin + side.cwiseProduct(Vec3<double>(0.3, 0.9, 0.2)), 2000));
+            p.push_back(
+                piece(origin, origin + side.cwiseProduct(Vec3<double>(0.3, 0.9, 0.2)), 2000));
             p.push_back(piece(origin - side, origin + 0.5 * side, 2001));
             const geometry::PeriodicCell cell(side, periodic, origin);
             SearchSettings s;

@@ -1,9 +1,9 @@
 #pragma once
 /// @file
 /// @brief A periodic cell list in two axes with a sweep along the third: every box goes into
-/// one column of the (y, z) grid, the columns are sorted on x, and each column is swept against
-/// itself and four neighbours. One entry per box, no empty-cell overhead, and a half stencil
-/// that meets each (pair, image) exactly once.
+/// each (y, z) column it overlaps, each column is sorted on lower x and swept against itself
+/// with block tests of eight boxes at a time, and a pair is kept only in the column that holds
+/// the (y, z) lower corner of the two boxes' intersection.
 
 #include <tangle/search/concepts.hpp>
 
@@ -15,9 +15,10 @@
 #include <limits>
 #include <span>
 #include <string_view>
+#include <utility>
 #include <vector>
 
-#if defined(__AVX__) || defined(__SSE2__)
+#if defined(__SSE2__)
 #include <immintrin.h>
 #endif
 
@@ -25,28 +26,32 @@ namespace tangle::search {
 
 /// Settings of the CellSweep.
 struct CellSweepSettings {
-    /// Boxes whose y or z extent exceeds this multiple of the mean (y, z) extent are kept out of
-    /// the columns (they would widen every column) and tested against every box instead.
-    double oversize_factor = 3.0;
+    /// Column width as a multiple of the mean (y, z) box extent. Wider columns hold fewer copies
+    /// of each box (about (1 + 1 / factor)^2 per box) but more boxes per scan. 0: chosen from
+    /// the density by a cost model (copies built against blocks scanned), about 6 at 2 %
+    /// volume fraction of the fibre soups, 4 at 10 %, 2.5 at 30 %.
+    double column_factor = 0.0;
     /// Upper bound on the number of columns, as a multiple of the number of boxes.
     double max_columns_per_piece = 1.0;
 };
 
-/// Columns of width h >= the largest (y, z) extent of the boxes they hold, over the cell
-/// (periodic axes) or the boxes' bounds (open axes). A box goes into the column of its lower
-/// corner, translated into the primary cell along the periodic axes (the copy box - w L), so
-/// two overlapping boxes sit in the same or in adjacent columns. Each column is sorted on
-/// lower x and met with itself and with the four columns (+1, 0), (-1, +1), (0, +1), (+1, +1)
-/// by a merged sweep on x: the box with the smaller lower x scans the other list while the
-/// other's lower x is below its upper x. Along a periodic x the boxes reaching past the cell
-/// also scan the other list's start, once per image. Every (pair, image) is met once.
+/// Columns of a uniform (y, z) grid over the cell (periodic axes) or over the boxes' bounds
+/// (open axes). A box spanning the unwrapped columns u0..u1 along y (and z) is inserted in
+/// each, the wrapped column u mod n holding the copy box - w L with w = floor(u / n), and
+/// translated along a periodic x so that its lower x lies in the cell. Two entries of a column
+/// meet as box_p and box_q + (w_p - w_q) L. Each column is sorted on lower x; each entry scans
+/// the entries after it while their lower x is below its upper x, and the entries at the
+/// column's start under the images k >= 1 of a periodic x when it reaches past the cell. A
+/// (pair, image) is met in every column both copies share and kept in one: the column where
+/// one of the two copies starts along y and along z (the column of the intersection's lower
+/// corner, an exact integer test made with the box test).
 ///
-/// The entries hold single-precision boxes; a candidate is accepted outright when its
-/// single-precision overlap clears a tolerance that bounds every rounding error, rejected when
-/// it misses by more, and decided by the exact double-precision test shared by every model
-/// otherwise (rare), so the pair set is BruteForce's bit for bit. Boxes too wide for the
-/// columns go through the BruteForce test against all others. Buffers persist across builds;
-/// find_pairs() allocates nothing once the output has grown.
+/// The block test runs in single precision on the copies (rounded to nearest), with a
+/// tolerance that bounds every rounding: a pair clearing it is accepted outright, one missing
+/// by more is rejected, and the rare pair in between is decided by the exact double-precision
+/// test shared by every model, so the pair set is BruteForce's bit for bit. Boxes of any size
+/// are handled (a box longer than the cell has several copies in one column). Buffers persist
+/// across builds; find_pairs() allocates nothing once the output has grown.
 class CellSweep : detail::SearchInput {
   public:
     static constexpr std::string_view name = "CellSweep";
@@ -59,44 +64,29 @@ class CellSweep : detail::SearchInput {
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
         store(pieces, cell, settings);
-        m_oversize.clear();
-        m_entries.clear();
-        m_start.assign(2, 0);
         m_dims = {1, 1};
+        m_start.assign(2, 0);
+        m_end.assign(1, 0);
         const std::size_t n = pieces.size();
         if (n == 0) {
             return;
         }
-        // Extents across the columns, bounds of the open axes, largest coordinate.
+        // Mean (y, z) extent, largest x extent, bounds of the open axes, largest coordinate.
         double sum_extent = 0;
+        double sum_extent_x = 0;
         double max_extent = 0;
-        double max_extent_x = 0;
-        double max_abs = 0;
         Vec3<double> lo = Vec3<double>::Constant(std::numeric_limits<double>::infinity());
         Vec3<double> hi = -lo;
         for (const auto& p : pieces) {
             const Vec3<double> e = p.box.hi - p.box.lo;
-            const double eyz = std::max(e.y(), e.z());
-            sum_extent += eyz;
-            max_extent = std::max(max_extent, eyz);
-            max_extent_x = std::max(max_extent_x, e.x());
+            sum_extent += e.y() + e.z();
+            sum_extent_x += e.x();
+            max_extent = std::max(max_extent, e.maxCoeff());
             lo = lo.cwiseMin(p.box.lo);
             hi = hi.cwiseMax(p.box.hi);
         }
-        max_abs = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
-        const double mean_extent = sum_extent / static_cast<double>(n);
-        const double cap = m_grid_settings.oversize_factor * mean_extent;
-        double width = max_extent;
-        if (max_extent > cap) {
-            width = 0;
-            for (const auto& p : pieces) {
-                const double eyz =
-                    std::max(p.box.hi.y() - p.box.lo.y(), p.box.hi.z() - p.box.lo.z());
-                if (eyz <= cap) {
-                    width = std::max(width, eyz);
-                }
-            }
-        }
+        const double max_abs = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+        const double mean_extent = 0.5 * sum_extent / static_cast<double>(n);
         for (int a = 0; a < 3; ++a) {
             if (m_cell.periodic(a)) {
                 m_origin[a] = cell.origin()[a];
@@ -106,10 +96,17 @@ class CellSweep : detail::SearchInput {
                 m_span[a] = std::max(hi[a] - lo[a], 1e-300);
             }
         }
-        // Column counts: as many as the width allows, at most max_columns_per_piece * n.
         const double max_columns =
             std::max(1.0, m_grid_settings.max_columns_per_piece * static_cast<double>(n));
-        double h = width > 0 ? width : std::sqrt(m_span[1] * m_span[2] / static_cast<double>(n));
+        const double mean_extent_x = sum_extent_x / static_cast<double>(n);
+        double h = m_grid_settings.column_factor > 0
+                       ? m_grid_settings.column_factor * mean_extent
+                       : modelled_width(
+                           mean_extent, mean_extent_x,
+                           static_cast<double>(n) / (m_span[0] * m_span[1] * m_span[2]));
+        if (!(h > 0)) {
+            h = std::sqrt(m_span[1] * m_span[2] / static_cast<double>(n));
+        }
         for (int it = 0; it < 64; ++it) {
             const double cols = std::clamp(std::floor(m_span[1] / h), 1.0, double(1 << 20))
                                 * std::clamp(std::floor(m_span[2] / h), 1.0, double(1 << 20));
@@ -122,451 +119,513 @@ class CellSweep : detail::SearchInput {
             const auto ua = static_cast<std::size_t>(a - 1);
             m_dims[ua] =
                 static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
-            m_width[ua] = m_span[a] / m_dims[ua];
-            m_inv_width[ua] = 1.0 / m_width[ua];
+            m_inv_width[ua] = m_dims[ua] / m_span[a];
         }
         const std::size_t n_columns = static_cast<std::size_t>(m_dims[0]) * m_dims[1];
-        // Tolerance of the single-precision test: stored coordinates, relative to the origin,
-        // are below m (the primary cell plus one box, or the open bounds), translations too;
-        // each of the at most four roundings of a compared value is below 2^-24 m, the
-        // normalisation's double rounding below 2^-51 of the largest input coordinate.
-        const double m = 2.0 * (m_span.maxCoeff() + std::max(max_extent, max_extent_x));
+        // Tolerance of the single-precision test. Stored coordinates are relative to the
+        // origin and below m = the cell plus the largest box (translations k L along x too); a
+        // compared value carries at most four roundings of 2^-24 m each, plus the double
+        // rounding of the translation, below 2^-50 of the largest input coordinate.
+        const double m = 2.0 * (m_span.maxCoeff() + max_extent);
         m_tol = static_cast<float>(0x1p-20 * m + 0x1p-44 * max_abs);
-        m_max_extent_x = static_cast<float>(max_extent_x);
-        // Pass 1: column of every box, counts.
-        m_column.resize(n);
-        m_count.assign(n_columns + 1, 0);
+        // Same for the arc-length gap of chain neighbours (three roundings of 2^-24 s).
+        double max_s = 0;
+        for (const auto& p : pieces) {
+            max_s = std::max(max_s, std::max(std::abs(p.s0), std::abs(p.s1)));
+        }
+        m_exclusion = settings.exclusion_length < 0
+                          ? -std::numeric_limits<float>::infinity()
+                          : static_cast<float>(settings.exclusion_length - 0x1p-20 * max_s);
+        m_inv_lx = 1.0 / m_span.x();
+        // Pass 1: column ranges of every box, copies per column.
+        m_ranges.resize(n);
+        m_count.assign(n_columns, 0);
         for (std::size_t i = 0; i < n; ++i) {
             const auto& b = pieces[i].box;
-            const double ey = b.hi.y() - b.lo.y();
-            const double ez = b.hi.z() - b.lo.z();
-            // A margin of 1e-9 keeps two overlapping boxes within one column of each other
-            // despite the rounding of the column index.
-            if (ey > m_width[0] * (1 - 1e-9) || ez > m_width[1] * (1 - 1e-9)) {
-                m_column[i] = -1;
-                m_oversize.push_back(static_cast<std::int32_t>(i));
-                continue;
-            }
-            const int cy = column_index(b.lo.y() - m_origin[1] - wrap(1, b.lo.y()) * m_span[1], 0);
-            const int cz = column_index(b.lo.z() - m_origin[2] - wrap(2, b.lo.z()) * m_span[2], 1);
-            const auto c = static_cast<std::int32_t>(cy + m_dims[0] * cz);
-            m_column[i] = c;
-            ++m_count[static_cast<std::size_t>(c)];
+            auto& r = m_ranges[i];
+            r = {
+                cell_of(1, b.lo.y(), -kIndexMargin), cell_of(1, b.hi.y(), kIndexMargin),
+                cell_of(2, b.lo.z(), -kIndexMargin), cell_of(2, b.hi.z(), kIndexMargin)};
+            for_each_column(r, [&](std::size_t c, int, int, unsigned) { ++m_count[c]; });
         }
-        // Column c holds its boxes at [m_start[c], m_start[c] + m_count[c]), then kPad sentinels
-        // (lower x = +inf) that end every scan without a bounds check.
-        m_start.assign(n_columns + 1, 0);
+        // Column c holds its copies at [m_start[c], m_end[c]), then kPad sentinels (lower x =
+        // +inf) that end every scan without a bounds check.
+        m_start.resize(n_columns + 1);
+        m_end.resize(n_columns);
+        m_start[0] = 0;
         for (std::size_t c = 0; c < n_columns; ++c) {
+            m_end[c] = m_start[c];
             m_start[c + 1] = m_start[c] + m_count[c] + kPad;
         }
-        std::copy(m_start.begin(), m_start.end() - 1, m_count.begin());
-        // Pass 2: entries, translated into the primary cell, relative to the origin.
         const std::size_t total = m_start[n_columns];
-        m_entries.resize(total);
+        m_stage.resize(total);
+        m_info.resize(total);
+        // Pass 2: the copies, relative to the origin, translated into the cell, in column
+        // order (unsorted).
         for (std::size_t i = 0; i < n; ++i) {
-            if (m_column[i] < 0) {
-                continue;
-            }
-            const auto& p = pieces[i];
-            Entry& e = m_entries[m_count[static_cast<std::size_t>(m_column[i])]++];
-            for (int a = 0; a < 3; ++a) {
-                const auto ua = static_cast<std::size_t>(a);
-                const int w = wrap(a, p.box.lo[a]);
-                require(
-                    w >= std::numeric_limits<std::int16_t>::min()
-                        && w <= std::numeric_limits<std::int16_t>::max(),
-                    "CellSweep: box lower corner", p.box.lo[a], "within 32767 cell lengths");
-                const double t = m_origin[a] + w * m_span[a];
-                e.lo[ua] = static_cast<float>(p.box.lo[a] - t);
-                e.hi[ua] = static_cast<float>(p.box.hi[a] - t);
-                e.w[ua] = static_cast<std::int16_t>(w);
-            }
-            e.piece = static_cast<std::int32_t>(i);
-            e.chain = p.chain;
-            e.s0 = p.s0;
-            e.s1 = p.s1;
+            const Piece& p = pieces[i];
+            const int wx = wrap_x(p.box.lo.x());
+            require(
+                std::abs(wx) < std::numeric_limits<std::int16_t>::max(), "CellSweep: box lower x",
+                p.box.lo.x(), "within 32767 cell lengths of the cell");
+            const double tx = m_origin.x() + wx * m_span.x();
+            const float lx = static_cast<float>(p.box.lo.x() - tx);
+            const float hx = static_cast<float>(p.box.hi.x() - tx);
+            for_each_column(m_ranges[i], [&](std::size_t c, int wy, int wz, unsigned flags) {
+                const std::size_t k = m_end[c]++;
+                const double ty = m_origin.y() + wy * m_span.y();
+                const double tz = m_origin.z() + wz * m_span.z();
+                m_stage[k] = {
+                    {lx, hx, static_cast<float>(p.box.lo.y() - ty),
+                     static_cast<float>(p.box.hi.y() - ty), static_cast<float>(p.box.lo.z() - tz),
+                     static_cast<float>(p.box.hi.z() - tz)},
+                    static_cast<std::int32_t>(flags),
+                    static_cast<std::uint32_t>(k),
+                    p.chain,
+                    static_cast<float>(p.s0),
+                    static_cast<float>(p.s1),
+                    static_cast<std::int32_t>(i),
+                    {static_cast<std::int16_t>(wx), static_cast<std::int16_t>(wy),
+                     static_cast<std::int16_t>(wz), 0}};
+                m_info[k] = {p.s0, p.s1};
+            });
         }
-        // Each column sorted on lower x, then its bounds copied into the arrays the scans read.
+        // Each column sorted on lower x into the arrays the scans read, closed by sentinels.
         for (auto* v : {&m_lox, &m_hix, &m_loy, &m_hiy, &m_loz, &m_hiz}) {
             v->resize(total);
         }
+        m_flags.resize(total);
+        m_index.resize(total);
+        // A scan meets at most one column and the blocks reaching into its sentinels.
+        std::size_t longest = 0;
+        for (std::size_t c = 0; c < n_columns; ++c) {
+            longest = std::max(longest, m_count[c]);
+        }
+        m_hits.resize(longest + 2 * kPad);
+        m_chain.resize(total);
+        m_s0.resize(total);
+        m_s1.resize(total);
+        m_piece.resize(total);
+        m_w.resize(total);
         constexpr float inf = std::numeric_limits<float>::infinity();
         for (std::size_t c = 0; c < n_columns; ++c) {
-            Entry* first = m_entries.data() + m_start[c];
-            Entry* last = m_entries.data() + m_count[c];
-            if (last - first < 24) {
-                insertion_sort(first, last);
-            } else {
-                std::sort(first, last, [](const Entry& a, const Entry& b) {
-                    return a.lo[0] < b.lo[0];
-                });
-            }
-            for (std::size_t k = m_start[c]; k < m_count[c]; ++k) {
-                const Entry& e = m_entries[k];
-                m_lox[k] = e.lo[0];
-                m_hix[k] = e.hi[0];
-                m_loy[k] = e.lo[1];
-                m_hiy[k] = e.hi[1];
-                m_loz[k] = e.lo[2];
-                m_hiz[k] = e.hi[2];
-            }
-            for (std::size_t k = m_count[c]; k < m_start[c + 1]; ++k) {
+            sort_column(m_start[c], m_end[c]);
+            for (std::size_t k = m_end[c]; k < m_start[c + 1]; ++k) {
                 m_lox[k] = m_loy[k] = m_loz[k] = inf;
                 m_hix[k] = m_hiy[k] = m_hiz[k] = -inf;
+                m_flags[k] = 0;
+                m_index[k] = 0;
+                m_chain[k] = 0;
+                m_s0[k] = m_s1[k] = 0;
+                m_piece[k] = -1;
+                m_w[k] = {0, 0, 0, 0};
             }
         }
-        // m_count[c] is now the end of column c's boxes.
     }
 
     void find_pairs(std::vector<CandidatePair>& out) const {
         if (m_pieces.empty()) {
             return;
         }
-        const int ny = m_dims[0];
-        const int nz = m_dims[1];
-        const bool py = m_cell.periodic(1);
-        const bool pz = m_cell.periodic(2);
-        constexpr std::array<std::array<int, 2>, 4> stencil{{{1, 0}, {-1, 1}, {0, 1}, {1, 1}}};
-        for (int cz = 0; cz < nz; ++cz) {
-            for (int cy = 0; cy < ny; ++cy) {
-                const std::size_t c = static_cast<std::size_t>(cy + ny * cz);
-                const Column a{m_start[c], m_count[c]};
-                if (a.first == a.last) {
-                    continue;
-                }
-                sweep_self(a, out);
-                for (const auto& d : stencil) {
-                    int uy = cy + d[0];
-                    int uz = cz + d[1];
-                    int wy = 0;
-                    int wz = 0;
-                    if (uy < 0 || uy >= ny) {
-                        if (!py) {
-                            continue;
-                        }
-                        wy = uy < 0 ? -1 : 1;
-                        uy -= wy * ny;
-                    }
-                    if (uz >= nz) {
-                        if (!pz) {
-                            continue;
-                        }
-                        wz = 1;
-                        uz -= nz;
-                    }
-                    const std::size_t cb = static_cast<std::size_t>(uy + ny * uz);
-                    const Column b{m_start[cb], m_count[cb]};
-                    if (b.first != b.last) {
-                        sweep_pair(a, b, wy, wz, out);
+        const bool px = m_cell.periodic(0);
+        const std::size_t n_columns = m_end.size();
+        for (std::size_t c = 0; c < n_columns; ++c) {
+            const std::size_t first = m_start[c];
+            const std::size_t last = m_end[c];
+            for (std::size_t p = first; p < last; ++p) {
+                scan(p, 0, p + 1, out);
+                if (px) {
+                    // Images k >= 1 of the column's boxes (k <= -1: the same pairs from the
+                    // other box).
+                    for (int k = 1; m_lox[first] + offset(k) <= m_hix[p] + m_tol; ++k) {
+                        scan(p, k, first, out);
                     }
                 }
             }
         }
-        test_oversize(out);
     }
 
     /// Columns along y and z.
     std::array<int, 2> dims() const noexcept { return m_dims; }
-    /// Boxes kept out of the columns (too wide).
-    std::size_t oversize() const noexcept { return m_oversize.size(); }
+    /// Copies of the boxes held in the columns.
+    std::size_t entries() const noexcept { return m_lox.size() - kPad * m_end.size(); }
     /// Bytes held by the buffers (capacity).
     std::size_t memory_bytes() const noexcept {
-        return m_entries.capacity() * sizeof(Entry) + 6 * m_lox.capacity() * sizeof(float)
-               + (m_start.capacity() + m_count.capacity()) * sizeof(std::size_t)
-               + (m_column.capacity() + m_oversize.capacity()) * sizeof(std::int32_t);
+        return 8 * m_lox.capacity() * sizeof(float)
+               + (m_flags.capacity() + m_index.capacity() + m_chain.capacity() + m_piece.capacity()
+                  + 2 * m_w.capacity())
+                     * sizeof(std::int32_t)
+               + m_info.capacity() * sizeof(Info) + m_stage.capacity() * sizeof(Staged)
+               + (m_bucket.capacity() + m_key_bucket.capacity()) * sizeof(std::size_t)
+               + (m_start.capacity() + m_end.capacity() + m_count.capacity()) * sizeof(std::size_t)
+               + m_ranges.capacity() * sizeof(std::array<int, 4>)
+               + m_keys.capacity() * sizeof(std::pair<float, std::uint32_t>)
+               + m_hits.capacity() * sizeof(std::uint32_t);
     }
 
   private:
-    /// One box translated into the primary cell (by -w L) relative to the origin, in single
-    /// precision (rounded to nearest; the tolerance of the test covers it).
-    struct Entry {
-        float lo[3];
-        float hi[3];
-        std::int32_t piece;
-        std::int32_t chain;
-        std::int16_t w[3];
-        double s0; ///< arc-length range, for the exclusion of chain neighbours
+    /// The exact arc-length range of a copy's piece, for the exclusion of chain neighbours the
+    /// block test could not decide.
+    struct Info {
+        double s0;
         double s1;
     };
 
-    /// Boxes of one column: indices [first, last) into the entries and the bound arrays.
-    struct Column {
-        std::size_t first;
-        std::size_t last;
-    };
-
-    /// The bounds a scanned box must meet (tolerance included): lo <= h and hi >= l per axis.
-    struct Limits {
-        float lx, hx, ly, hy, lz, hz;
+    /// A copy as pass 2 writes it, before the sort: bounds, start flags, index of its Info.
+    struct Staged {
+        float b[6];
+        std::int32_t flags;
+        std::uint32_t info;
+        std::int32_t chain;
+        float s0;
+        float s1;
+        std::int32_t piece;
+        std::array<std::int16_t, 4> w;
     };
 
     /// Sentinels after each column: a scan reads blocks of kPad boxes.
     static constexpr std::size_t kPad = 8;
 
-    /// Image index bringing coordinate x into the primary cell along axis a (0 on open axes).
-    int wrap(int a, double x) const noexcept {
-        if (!m_cell.periodic(a)) {
+    /// The column width w minimising copies(w) * (build + scan * blocks(w)) per box: a box of
+    /// mean extent e has (1 + e / w)^2 copies, and a scan meets about rho (w + e)^2 ex copies
+    /// (rho boxes per unit volume, ex the mean x extent), read kPad at a time. The costs (about
+    /// 20 ns to build a copy, 8 ns to test a block) were measured on the fibre soups of the
+    /// benchmark; only their ratio matters.
+    static double modelled_width(double e, double ex, double rho) noexcept {
+        if (!(e > 0) || !(rho > 0) || !std::isfinite(rho)) {
             return 0;
         }
-        return static_cast<int>(std::floor((x - m_origin[a]) / m_span[a]));
-    }
-
-    int column_index(double x, std::size_t axis) const noexcept {
-        const int c = static_cast<int>(std::floor(x * m_inv_width[axis]));
-        return std::clamp(c, 0, m_dims[axis] - 1);
-    }
-
-    static void insertion_sort(Entry* first, Entry* last) noexcept {
-        for (Entry* i = first + 1; i < last; ++i) {
-            const Entry v = *i;
-            Entry* j = i;
-            for (; j > first && (j - 1)->lo[0] > v.lo[0]; --j) {
-                *j = *(j - 1);
+        constexpr double build = 2.5; // per copy, in units of one block test
+        double best = e;
+        double best_cost = std::numeric_limits<double>::infinity();
+        for (double f = 1; f <= 16; f *= 1.125) {
+            const double w = f * e;
+            const double copies = (1 + e / w) * (1 + e / w);
+            const double blocks = 1 + rho * (w + e) * (w + e) * ex / static_cast<double>(kPad);
+            const double cost = copies * (build + blocks);
+            if (cost < best_cost) {
+                best_cost = cost;
+                best = w;
             }
-            *j = v;
+        }
+        return best;
+    }
+
+    /// Column ranges are widened by this fraction of a column at both ends, so that the ranges
+    /// of two overlapping boxes (one translated by a whole number of cells) always share the
+    /// column of their intersection's lower corner despite the rounding of the index.
+    static constexpr double kIndexMargin = 1e-9;
+
+    /// Unwrapped column index of coordinate x along axis a (1 or 2), moved by margin (in
+    /// columns); clamped on open axes.
+    int cell_of(int a, double x, double margin) const noexcept {
+        const auto ua = static_cast<std::size_t>(a - 1);
+        const int c = static_cast<int>(std::floor((x - m_origin[a]) * m_inv_width[ua] + margin));
+        return m_cell.periodic(a) ? c : std::clamp(c, 0, m_dims[ua] - 1);
+    }
+
+    /// Image that brings a lower x near the cell (exactness is not needed: the scans are
+    /// correct for any translation, this one keeps the image indices small).
+    int wrap_x(double x) const noexcept {
+        return m_cell.periodic(0) ? static_cast<int>(std::floor((x - m_origin.x()) * m_inv_lx)) : 0;
+    }
+
+    /// w = floor(u / n) and c = u - w n in [0, n): no division for the usual |w| <= 1.
+    static int wrap_index(int u, int n, int& c) noexcept {
+        int w = 0;
+        if (u >= -n && u < 2 * n) {
+            w = u < 0 ? -1 : (u >= n ? 1 : 0);
+        } else {
+            w = u >= 0 ? u / n : -((-u + n - 1) / n);
+        }
+        c = u - w * n;
+        return w;
+    }
+
+    /// f(column, wy, wz, flags) for every column of the unwrapped range r = {y0, y1, z0, z1};
+    /// flags bit 0 (1) when the copy starts in this column along y (z).
+    template<class F>
+    void for_each_column(const std::array<int, 4>& r, F&& f) const {
+        const int ny = m_dims[0];
+        const int nz = m_dims[1];
+        int cz = 0;
+        int wz = wrap_index(r[2], nz, cz);
+        int cy0 = 0;
+        const int wy0 = wrap_index(r[0], ny, cy0);
+        for (int uz = r[2]; uz <= r[3]; ++uz) {
+            int wy = wy0;
+            int cy = cy0;
+            for (int uy = r[0]; uy <= r[1]; ++uy) {
+                f(static_cast<std::size_t>(cy + ny * cz), wy, wz,
+                  (uy == r[0] ? 1u : 0u) | (uz == r[2] ? 2u : 0u));
+                if (++cy == ny) {
+                    cy = 0;
+                    ++wy;
+                }
+            }
+            if (++cz == nz) {
+                cz = 0;
+                ++wz;
+            }
         }
     }
 
-    /// Translation of image k along axis a, in single precision.
-    float offset(int a, int k) const noexcept { return static_cast<float>(k * m_span[a]); }
-
-    /// The limits for the boxes met by box k translated by (tx, ty, tz).
-    Limits limits(std::size_t k, float tx, float ty, float tz) const noexcept {
-        const float tol = m_tol;
-        return {m_lox[k] + tx - tol, m_hix[k] + tx + tol, m_loy[k] + ty - tol,
-                m_hiy[k] + ty + tol, m_loz[k] + tz - tol, m_hiz[k] + tz + tol};
+    /// Writes the staged copies [first, last) sorted on lower x into the scan arrays: a
+    /// counting sort on about one bucket per copy, then an insertion pass over the nearly sorted
+    /// keys (insertion alone for short columns).
+    void sort_column(std::size_t first, std::size_t last) {
+        const std::size_t n = last - first;
+        m_keys.resize(n);
+        const Staged* st = m_stage.data() + first;
+        if (n >= 32) {
+            float lo = st[0].b[0];
+            float hi = lo;
+            for (std::size_t k = 1; k < n; ++k) {
+                lo = std::min(lo, st[k].b[0]);
+                hi = std::max(hi, st[k].b[0]);
+            }
+            const double scale = hi > lo ? static_cast<double>(n) / (double(hi) - lo) : 0.0;
+            m_bucket.assign(n + 1, 0);
+            m_key_bucket.resize(n);
+            for (std::size_t k = 0; k < n; ++k) {
+                const auto b =
+                    std::min(n - 1, static_cast<std::size_t>((double(st[k].b[0]) - lo) * scale));
+                m_key_bucket[k] = static_cast<std::uint32_t>(b);
+                ++m_bucket[b + 1];
+            }
+            for (std::size_t b = 0; b < n; ++b) {
+                m_bucket[b + 1] += m_bucket[b];
+            }
+            for (std::size_t k = 0; k < n; ++k) {
+                m_keys[m_bucket[m_key_bucket[k]]++] = {st[k].b[0], static_cast<std::uint32_t>(k)};
+            }
+        } else {
+            for (std::size_t k = 0; k < n; ++k) {
+                m_keys[k] = {st[k].b[0], static_cast<std::uint32_t>(k)};
+            }
+        }
+        for (std::size_t i = 1; i < n; ++i) {
+            const auto v = m_keys[i];
+            std::size_t j = i;
+            for (; j > 0 && v.first < m_keys[j - 1].first; --j) {
+                m_keys[j] = m_keys[j - 1];
+            }
+            m_keys[j] = v;
+        }
+        for (std::size_t k = 0; k < n; ++k) {
+            const Staged& e = st[m_keys[k].second];
+            const std::size_t d = first + k;
+            m_lox[d] = e.b[0];
+            m_hix[d] = e.b[1];
+            m_loy[d] = e.b[2];
+            m_hiy[d] = e.b[3];
+            m_loz[d] = e.b[4];
+            m_hiz[d] = e.b[5];
+            m_flags[d] = e.flags;
+            m_index[d] = e.info;
+            m_chain[d] = e.chain;
+            m_s0[d] = e.s0;
+            m_s1[d] = e.s1;
+            m_piece[d] = e.piece;
+            m_w[d] = e.w;
+        }
     }
 
-    /// Bit k set when box k of the block meets the limits (kPad = 8 boxes).
+    /// Translation of image k along x, in single precision.
+    float offset(int k) const noexcept { return static_cast<float>(k * m_span.x()); }
+
+    /// The bounds a scanned copy must meet (tolerance included): lo <= h and hi >= l per axis,
+    /// and the start flags it must have (those p lacks).
+    struct Limits {
+        float lx, hx, ly, hy, lz, hz;
+        std::int32_t need;
+        std::int32_t chain;
+        float s0, s1;
+        float exclusion;
+    };
+
+    /// Bit k set when copy k of the block meets the limits (kPad = 8 copies).
     static unsigned block_mask(
         const Limits& l,
-        const float* lox,
-        const float* hix,
-        const float* loy,
-        const float* hiy,
-        const float* loz,
-        const float* hiz) noexcept {
-#if defined(__AVX__)
-        const auto le = [](const float* v, float x) {
-            return _mm256_cmp_ps(_mm256_loadu_ps(v), _mm256_set1_ps(x), _CMP_LE_OQ);
+        const float* const* v,
+        const std::int32_t* flags,
+        const std::int32_t* chain) noexcept {
+#if defined(__AVX2__)
+        const auto le = [](const float* x, float y) {
+            return _mm256_cmp_ps(_mm256_loadu_ps(x), _mm256_set1_ps(y), _CMP_LE_OQ);
         };
-        const auto ge = [](const float* v, float x) {
-            return _mm256_cmp_ps(_mm256_loadu_ps(v), _mm256_set1_ps(x), _CMP_GE_OQ);
+        const auto ge = [](const float* x, float y) {
+            return _mm256_cmp_ps(_mm256_loadu_ps(x), _mm256_set1_ps(y), _CMP_GE_OQ);
         };
+        const __m256i need = _mm256_set1_epi32(l.need);
+        const __m256i f = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(flags));
+        const __m256 fl = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(f, need), need));
         const __m256 m = _mm256_and_ps(
-            _mm256_and_ps(_mm256_and_ps(le(lox, l.hx), ge(hix, l.lx)),
-                          _mm256_and_ps(le(loy, l.hy), ge(hiy, l.ly))),
-            _mm256_and_ps(le(loz, l.hz), ge(hiz, l.lz)));
-        return static_cast<unsigned>(_mm256_movemask_ps(m));
+            _mm256_and_ps(
+                _mm256_and_ps(le(v[0], l.hx), ge(v[1], l.lx)),
+                _mm256_and_ps(le(v[2], l.hy), ge(v[3], l.ly))),
+            _mm256_and_ps(_mm256_and_ps(le(v[4], l.hz), ge(v[5], l.lz)), fl));
+        // Surely excluded chain neighbours: same chain, arc-length gap below the threshold.
+        const __m256 same = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(chain)),
+            _mm256_set1_epi32(l.chain)));
+        const __m256 gap = _mm256_sub_ps(
+            _mm256_max_ps(_mm256_loadu_ps(v[6]), _mm256_set1_ps(l.s0)),
+            _mm256_min_ps(_mm256_loadu_ps(v[7]), _mm256_set1_ps(l.s1)));
+        const __m256 excluded =
+            _mm256_and_ps(same, _mm256_cmp_ps(gap, _mm256_set1_ps(l.exclusion), _CMP_LT_OQ));
+        return static_cast<unsigned>(_mm256_movemask_ps(_mm256_andnot_ps(excluded, m)));
 #elif defined(__SSE2__)
         unsigned mask = 0;
-        for (int h = 0; h < 2; ++h) {
-            const int o = 4 * h;
-            const auto le = [o](const float* v, float x) {
-                return _mm_cmple_ps(_mm_loadu_ps(v + o), _mm_set1_ps(x));
+        for (int half = 0; half < 2; ++half) {
+            const int o = 4 * half;
+            const auto le = [o](const float* x, float y) {
+                return _mm_cmple_ps(_mm_loadu_ps(x + o), _mm_set1_ps(y));
             };
-            const auto ge = [o](const float* v, float x) {
-                return _mm_cmpge_ps(_mm_loadu_ps(v + o), _mm_set1_ps(x));
+            const auto ge = [o](const float* x, float y) {
+                return _mm_cmpge_ps(_mm_loadu_ps(x + o), _mm_set1_ps(y));
             };
+            const __m128i need = _mm_set1_epi32(l.need);
+            const __m128i f = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + o));
+            const __m128 fl = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(f, need), need));
             const __m128 m = _mm_and_ps(
-                _mm_and_ps(_mm_and_ps(le(lox, l.hx), ge(hix, l.lx)),
-                           _mm_and_ps(le(loy, l.hy), ge(hiy, l.ly))),
-                _mm_and_ps(le(loz, l.hz), ge(hiz, l.lz)));
-            mask |= static_cast<unsigned>(_mm_movemask_ps(m)) << o;
+                _mm_and_ps(
+                    _mm_and_ps(le(v[0], l.hx), ge(v[1], l.lx)),
+                    _mm_and_ps(le(v[2], l.hy), ge(v[3], l.ly))),
+                _mm_and_ps(_mm_and_ps(le(v[4], l.hz), ge(v[5], l.lz)), fl));
+            const __m128 same = _mm_castsi128_ps(_mm_cmpeq_epi32(
+                _mm_loadu_si128(reinterpret_cast<const __m128i*>(chain + o)),
+                _mm_set1_epi32(l.chain)));
+            const __m128 gap = _mm_sub_ps(
+                _mm_max_ps(_mm_loadu_ps(v[6] + o), _mm_set1_ps(l.s0)),
+                _mm_min_ps(_mm_loadu_ps(v[7] + o), _mm_set1_ps(l.s1)));
+            const __m128 excluded = _mm_and_ps(same, _mm_cmplt_ps(gap, _mm_set1_ps(l.exclusion)));
+            mask |= static_cast<unsigned>(_mm_movemask_ps(_mm_andnot_ps(excluded, m))) << o;
         }
         return mask;
 #else
         unsigned mask = 0;
         for (unsigned k = 0; k < kPad; ++k) {
-            const bool ok = (lox[k] <= l.hx) & (hix[k] >= l.lx) & (loy[k] <= l.hy)
-                            & (hiy[k] >= l.ly) & (loz[k] <= l.hz) & (hiz[k] >= l.lz);
+            const bool excluded =
+                (chain[k] == l.chain)
+                & (std::max(v[6][k], l.s0) - std::min(v[7][k], l.s1) < l.exclusion);
+            const bool ok = (v[0][k] <= l.hx) & (v[1][k] >= l.lx) & (v[2][k] <= l.hy)
+                            & (v[3][k] >= l.ly) & (v[4][k] <= l.hz) & (v[5][k] >= l.lz)
+                            & ((flags[k] & l.need) == l.need) & !excluded;
             mask |= static_cast<unsigned>(ok) << k;
         }
         return mask;
 #endif
     }
 
-    /// Calls hit(j) for every box j from index first on (sorted on lower x, ended by sentinels)
-    /// whose bounds meet the limits, kPad boxes at a time with a branch-free test per block.
-    template<class Hit>
-    void scan(const Limits& l, std::size_t first, Hit&& hit) const {
-        const float* lox = m_lox.data();
-        const float* hix = m_hix.data();
-        const float* loy = m_loy.data();
-        const float* hiy = m_hiy.data();
-        const float* loz = m_loz.data();
-        const float* hiz = m_hiz.data();
+    /// Copy p against the copies of its column from index first on, under image k along x:
+    /// every copy passing the block test goes to accept().
+    void scan(std::size_t p, int k, std::size_t first, std::vector<CandidatePair>& out) const {
+        const float tol = m_tol;
+        const float ox = offset(k);
+        const Limits l{m_lox[p] - ox - tol,
+                       m_hix[p] - ox + tol,
+                       m_loy[p] - tol,
+                       m_hiy[p] + tol,
+                       m_loz[p] - tol,
+                       m_hiz[p] + tol,
+                       3 & ~m_flags[p],
+                       m_chain[p],
+                       m_s0[p],
+                       m_s1[p],
+                       m_exclusion};
+        // The block tests append their hits to a buffer without branching; the hits are
+        // decided afterwards.
+        std::uint32_t* hits = m_hits.data();
+        std::size_t n_hits = 0;
+        const float* const base[8] = {m_lox.data(), m_hix.data(), m_loy.data(), m_hiy.data(),
+                                      m_loz.data(), m_hiz.data(), m_s0.data(),  m_s1.data()};
+        const std::int32_t* flags = m_flags.data();
+        const std::int32_t* chain = m_chain.data();
         for (std::size_t j = first;; j += kPad) {
-            unsigned mask = block_mask(l, lox + j, hix + j, loy + j, hiy + j, loz + j, hiz + j);
-            while (mask != 0) {
-                hit(j + static_cast<std::size_t>(std::countr_zero(mask)));
-                mask &= mask - 1;
+            const float* v[8];
+            for (int a = 0; a < 8; ++a) {
+                v[a] = base[a] + j;
             }
-            if (lox[j + kPad - 1] > l.hx) {
+            const unsigned mask = block_mask(l, v, flags + j, chain + j);
+            for (unsigned b = 0; b < kPad; ++b) {
+                hits[n_hits] = static_cast<std::uint32_t>(j + b);
+                n_hits += (mask >> b) & 1u;
+            }
+            if (base[0][j + kPad - 1] > l.hx) {
+                break;
+            }
+        }
+        for (std::size_t h = 0; h < n_hits; ++h) {
+            accept(p, hits[h], k, ox, out);
+        }
+    }
+
+    /// Copy p against copy q translated by image k along x, past the block test: identity,
+    /// exclusion of chain neighbours, and the exact test when the single-precision overlap does
+    /// not clear the tolerance.
+    void
+    accept(std::size_t p, std::size_t q, int k, float ox, std::vector<CandidatePair>& out) const {
+        const std::int32_t a = m_piece[p];
+        const std::int32_t b = m_piece[q];
+        if (a == b) {
+            return;
+        }
+        if (m_chain[p] == m_chain[q]) {
+            // excluded(), on the copies of the arc lengths (the block test dropped the pairs
+            // surely excluded).
+            const Info& ip = m_info[m_index[p]];
+            const Info& iq = m_info[m_index[q]];
+            if (m_settings.exclusion_length >= 0
+                && std::max(ip.s0, iq.s0) - std::min(ip.s1, iq.s1) < m_settings.exclusion_length) {
                 return;
             }
         }
-    }
-
-    /// Box p against box q translated by the image (kx, wy, wz) of q's column: the pair passed
-    /// the single-precision test with tolerance; identity, exclusion, and the exact test when
-    /// the single-precision overlap does not clear the tolerance.
-    void accept(
-        std::size_t p,
-        std::size_t q,
-        int kx,
-        int wy,
-        int wz,
-        std::vector<CandidatePair>& out) const {
-        const Entry& ep = m_entries[p];
-        const Entry& eq = m_entries[q];
-        if (ep.piece == eq.piece) {
-            return;
-        }
-        // excluded(), on the copies of the chain and arc lengths.
-        if (ep.chain == eq.chain && m_settings.exclusion_length >= 0
-            && std::max(ep.s0, eq.s0) - std::min(ep.s1, eq.s1) < m_settings.exclusion_length) {
-            return;
-        }
-        const geometry::Shift s{
-            ep.w[0] - eq.w[0] + kx, ep.w[1] - eq.w[1] + wy, ep.w[2] - eq.w[2] + wz};
-        const float ox = offset(0, kx);
-        const float oy = offset(1, wy);
-        const float oz = offset(2, wz);
+        const auto& wp = m_w[p];
+        const auto& wq = m_w[q];
+        const geometry::Shift s{wp[0] - wq[0] + k, wp[1] - wq[1], wp[2] - wq[2]};
         const float tol = m_tol;
-        const bool sure = m_lox[q] + ox <= m_hix[p] - tol && m_hix[q] + ox >= m_lox[p] + tol
-                          && m_loy[q] + oy <= m_hiy[p] - tol && m_hiy[q] + oy >= m_loy[p] + tol
-                          && m_loz[q] + oz <= m_hiz[p] - tol && m_hiz[q] + oz >= m_loz[p] + tol;
+        const bool sure = (m_lox[q] + ox <= m_hix[p] - tol) & (m_hix[q] + ox >= m_lox[p] + tol)
+                          & (m_loy[q] <= m_hiy[p] - tol) & (m_hiy[q] >= m_loy[p] + tol)
+                          & (m_loz[q] <= m_hiz[p] - tol) & (m_hiz[q] >= m_loz[p] + tol);
         if (!sure
             && !detail::overlaps(
-                m_pieces[static_cast<std::size_t>(ep.piece)],
-                m_pieces[static_cast<std::size_t>(eq.piece)], m_cell, s)) {
+                m_pieces[static_cast<std::size_t>(a)], m_pieces[static_cast<std::size_t>(b)],
+                m_cell, s)) {
             return;
         }
-        detail::emit(out, ep.piece, eq.piece, s);
-    }
-
-    /// Advances j to the first box whose lower x is >= key (the boxes are sorted, the column
-    /// ends with +inf sentinels). The usual advance is zero to two boxes: the first steps are
-    /// branch-free.
-    std::size_t advance(std::size_t j, float key) const noexcept {
-        const float* lox = m_lox.data();
-        j += lox[j] < key ? 1 : 0;
-        j += lox[j] < key ? 1 : 0;
-        while (lox[j] < key) {
-            ++j;
-        }
-        return j;
-    }
-
-    /// A column against itself: each box meets the boxes after it (image 0) and, along a
-    /// periodic x, the images k >= 1 of all of them (the images k <= -1 are the same pairs met
-    /// from the other box).
-    void sweep_self(Column a, std::vector<CandidatePair>& out) const {
-        const bool px = m_cell.periodic(0);
-        for (std::size_t p = a.first; p != a.last; ++p) {
-            scan(limits(p, 0, 0, 0), p + 1, [&](std::size_t q) { accept(p, q, 0, 0, 0, out); });
-            if (px) {
-                for (int k = 1; m_lox[a.first] + offset(0, k) <= m_hix[p] + m_tol; ++k) {
-                    scan(limits(p, -offset(0, k), 0, 0), a.first,
-                         [&](std::size_t q) { accept(p, q, k, 0, 0, out); });
-                }
-            }
-        }
-    }
-
-    /// Column a against column b translated by (wy, wz) cells: every box of a scans the boxes
-    /// of b whose lower x lies in [lo - largest x extent, hi], under every image along a
-    /// periodic x.
-    void sweep_pair(Column a, Column b, int wy, int wz, std::vector<CandidatePair>& out) const {
-        const float oy = offset(1, wy);
-        const float oz = offset(2, wz);
-        const bool px = m_cell.periodic(0);
-        const float reach = m_max_extent_x + m_tol;
-        const float b_min = m_lox[b.first];
-        const float b_max = m_lox[b.last - 1];
-        std::size_t j = b.first;
-        for (std::size_t p = a.first; p != a.last; ++p) {
-            j = advance(j, m_lox[p] - reach);
-            scan(limits(p, 0, -oy, -oz), j, [&](std::size_t q) { accept(p, q, 0, wy, wz, out); });
-            if (!px) {
-                continue;
-            }
-            for (int k = 1; b_min + offset(0, k) <= m_hix[p] + m_tol; ++k) {
-                scan(limits(p, -offset(0, k), -oy, -oz), b.first,
-                     [&](std::size_t q) { accept(p, q, k, wy, wz, out); });
-            }
-            for (int k = 1;; ++k) {
-                const float key = m_lox[p] + offset(0, k) - reach;
-                if (key > b_max) {
-                    break;
-                }
-                const std::size_t start = static_cast<std::size_t>(
-                    std::lower_bound(m_lox.data() + b.first, m_lox.data() + b.last, key)
-                    - m_lox.data());
-                scan(limits(p, offset(0, k), -oy, -oz), start,
-                     [&](std::size_t q) { accept(p, q, -k, wy, wz, out); });
-            }
-        }
-    }
-
-    /// Boxes too wide for the columns: against every other box, under every image their bounds
-    /// allow (the BruteForce test).
-    void test_oversize(std::vector<CandidatePair>& out) const {
-        if (m_oversize.empty()) {
-            return;
-        }
-        const Vec3<double>& len = m_cell.lengths();
-        const auto n = static_cast<std::int32_t>(m_pieces.size());
-        for (const std::int32_t i : m_oversize) {
-            const Piece& a = m_pieces[static_cast<std::size_t>(i)];
-            for (std::int32_t j = 0; j < n; ++j) {
-                // Oversize against oversize once (j > i); against the others always.
-                if (j == i || (m_column[static_cast<std::size_t>(j)] < 0 && j < i)) {
-                    continue;
-                }
-                const Piece& b = m_pieces[static_cast<std::size_t>(j)];
-                if (excluded(a, b, m_settings)) {
-                    continue;
-                }
-                std::array<int, 3> k0{0, 0, 0};
-                std::array<int, 3> k1{0, 0, 0};
-                for (int ax = 0; ax < 3; ++ax) {
-                    if (m_cell.periodic(ax)) {
-                        const auto u = static_cast<std::size_t>(ax);
-                        detail::shift_range(
-                            a.box.lo[ax], a.box.hi[ax], b.box.lo[ax], b.box.hi[ax], len[ax], k0[u],
-                            k1[u]);
-                    }
-                }
-                for (int kx = k0[0]; kx <= k1[0]; ++kx) {
-                    for (int ky = k0[1]; ky <= k1[1]; ++ky) {
-                        for (int kz = k0[2]; kz <= k1[2]; ++kz) {
-                            const geometry::Shift s{kx, ky, kz};
-                            if (detail::overlaps(a, b, m_cell, s)) {
-                                detail::emit(out, i, j, s);
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        // detail::emit() without branches: the smaller index first, the shift negated if the
+        // order is swapped.
+        const bool swap = b < a;
+        const int sign = swap ? -1 : 1;
+        out.push_back({swap ? b : a, swap ? a : b, {sign * s[0], sign * s[1], sign * s[2]}});
     }
 
     CellSweepSettings m_grid_settings;
     std::array<int, 2> m_dims{1, 1};
-    std::array<double, 2> m_width{1, 1};
     std::array<double, 2> m_inv_width{1, 1};
     Vec3<double> m_origin = Vec3<double>::Zero();
     Vec3<double> m_span = Vec3<double>::Ones();
     float m_tol = 0;
-    float m_max_extent_x = 0;
-    std::vector<Entry> m_entries;
     std::vector<float> m_lox, m_hix, m_loy, m_hiy, m_loz, m_hiz;
+    std::vector<std::int32_t> m_flags;
+    std::vector<std::uint32_t> m_index;
+    std::vector<std::int32_t> m_chain;
+    std::vector<float> m_s0, m_s1;
+    std::vector<std::int32_t> m_piece;
+    mutable std::vector<std::uint32_t> m_hits; ///< scratch of find_pairs(), sized by build()
+    std::vector<std::array<std::int16_t, 4>> m_w;
+    float m_exclusion = 0; ///< below it, a same-chain arc-length gap is surely excluded
+    std::vector<Info> m_info;
+    std::vector<Staged> m_stage;
+    double m_inv_lx = 1;
     std::vector<std::size_t> m_start;
+    std::vector<std::size_t> m_end;
     std::vector<std::size_t> m_count;
-    std::vector<std::int32_t> m_column;
-    std::vector<std::int32_t> m_oversize;
+    std::vector<std::array<int, 4>> m_ranges;
+    std::vector<std::pair<float, std::uint32_t>> m_keys;
+    std::vector<std::size_t> m_bucket;
+    std::vector<std::uint32_t> m_key_bucket;
 };
 
 static_assert(BroadPhase<CellSweep>);
