@@ -4,7 +4,7 @@
 // 50 elements per fibre) at 2, 10 and 30 % volume fraction.
 // Names: BM_detect<Broad>/<elements>/<percent>.
 #include <tangle/contact/contact_detector.hpp>
-#include <tangle/search/cell_grid.hpp>
+#include <tangle/search/cell_sweep.hpp>
 
 #include <benchmark/benchmark.h>
 
@@ -87,7 +87,7 @@ void BM_detect(benchmark::State& state) {
 
 } // namespace
 
-BENCHMARK_TEMPLATE(BM_detect, search::CellGrid)
+BENCHMARK_TEMPLATE(BM_detect, search::CellSweep)
     ->Args({10000, 2})
     ->Args({10000, 10})
     ->Args({10000, 30})

@@ -1,6 +1,7 @@
 #include <tangle/contact/contact_detector.hpp>
 #include <tangle/search/brute_force.hpp>
 #include <tangle/search/cell_grid.hpp>
+#include <tangle/search/cell_sweep.hpp>
 
 #include <doctest/doctest.h>
 
@@ -50,7 +51,8 @@ TEST_CASE_TEMPLATE(
     "ContactDetector: straight fibres crossing at 90, 30 and 5 degrees",
     Broad,
     search::BruteForce,
-    search::CellGrid) {
+    search::CellGrid,
+    search::CellSweep) {
     for (double angle : {90.0, 30.0, 5.0}) {
         CAPTURE(angle);
         const double d = 1.5 * r; // centre distance: overlap 2r - d
@@ -84,7 +86,8 @@ TEST_CASE_TEMPLATE(
     "ContactDetector: parallel fibres give a line contact over the overlap",
     Broad,
     search::BruteForce,
-    search::CellGrid) {
+    search::CellGrid,
+    search::CellSweep) {
     const double d = 1.8 * r;
     assembly::ElasticFibres<Beam> fibres(
         {straight({0, 0, 0}, {1, 0, 0}, 20), straight({0.5, d, 0}, {1.5, d, 0}, 20)});

@@ -17,7 +17,7 @@
 #include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
-#include <tangle/search/cell_grid.hpp>
+#include <tangle/search/cell_sweep.hpp>
 
 #include <algorithm>
 #include <array>
@@ -97,7 +97,7 @@ struct ZoneState {
 
 /// Contact-friction between fibres (Durville 2004), an assembly term composed at compile time
 /// from a beam element, a normal law, a friction law and a broad phase:
-///   FibreContact<Element, RegularizedPenalty, RegularizedCoulomb, search::CellGrid>.
+///   FibreContact<Element, RegularizedPenalty, RegularizedCoulomb, search::CellSweep>.
 /// Its contact elements come from a ContactDetector; with them and their normals fixed, the
 /// gap of each is linear in the DOFs of its two sections (particles x0 + xi1 g1 + xi2 g2 with
 /// fixed xi, the dependence on the deformed section vectors included) and the element reduces to
@@ -108,7 +108,7 @@ template<
     beam::BeamElement Element,
     NormalLaw NL = RegularizedPenalty,
     FrictionLaw FL = RegularizedCoulomb,
-    search::BroadPhase Broad = search::CellGrid>
+    search::BroadPhase Broad = search::CellSweep>
 class FibreContact {
   public:
     using CellFunction = std::function<geometry::PeriodicCell(double)>;

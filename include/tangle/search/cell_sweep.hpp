@@ -18,7 +18,14 @@
 #include <utility>
 #include <vector>
 
-#if defined(__SSE2__)
+// The block test uses AVX2 or SSE2 where the compiler targets them; TANGLE_NO_SIMD selects the
+// portable scalar test (the three give the same masks, see tests/simd/).
+#if !defined(TANGLE_NO_SIMD) && defined(__AVX2__)
+#define TANGLE_CELL_SWEEP_AVX2 1
+#elif !defined(TANGLE_NO_SIMD) && defined(__SSE2__)
+#define TANGLE_CELL_SWEEP_SSE2 1
+#endif
+#if defined(TANGLE_CELL_SWEEP_AVX2) || defined(TANGLE_CELL_SWEEP_SSE2)
 #include <immintrin.h>
 #endif
 
@@ -56,6 +63,17 @@ class CellSweep : detail::SearchInput {
   public:
     static constexpr std::string_view name = "CellSweep";
 
+    /// The block test compiled in: "avx2", "sse2" or "scalar".
+    static constexpr std::string_view simd() noexcept {
+#if defined(TANGLE_CELL_SWEEP_AVX2)
+        return "avx2";
+#elif defined(TANGLE_CELL_SWEEP_SSE2)
+        return "sse2";
+#else
+        return "scalar";
+#endif
+    }
+
     CellSweep() = default;
     explicit CellSweep(CellSweepSettings s) : m_grid_settings(s) {}
 
@@ -63,34 +81,61 @@ class CellSweep : detail::SearchInput {
         std::span<const Piece> pieces,
         const geometry::PeriodicCell& cell,
         const SearchSettings& settings = {}) {
-        store(pieces, cell, settings);
+        // The boxes are checked in pass 1 below (one read of the input instead of two); a
+        // failed build leaves an empty structure.
+        m_pieces = {};
+        m_cell = cell;
+        m_settings = settings;
         m_dims = {1, 1};
         m_start.assign(2, 0);
-        m_end.assign(1, 0);
+        m_end.clear();
         const std::size_t n = pieces.size();
         if (n == 0) {
             return;
         }
-        // Mean (y, z) extent, largest x extent, bounds of the open axes, largest coordinate.
+        try {
+            build_columns(pieces);
+        } catch (...) {
+            m_pieces = {};
+            m_end.clear();
+            throw;
+        }
+        m_pieces = pieces;
+    }
+
+  private:
+    void build_columns(std::span<const Piece> pieces) {
+        const std::size_t n = pieces.size();
+        const geometry::PeriodicCell& cell = m_cell;
+        const SearchSettings& settings = m_settings;
+        // Mean extents (for the column width) on a sample of the boxes, unless y or z is open:
+        // then all boxes, for the bounds of the columns. Any width gives the same pairs.
+        const bool open_yz = !m_cell.periodic(1) || !m_cell.periodic(2);
+        const std::size_t stride = open_yz ? 1 : std::max<std::size_t>(1, n / 4096);
         double sum_extent = 0;
         double sum_extent_x = 0;
-        double max_extent = 0;
+        std::size_t sampled = 0;
         Vec3<double> lo = Vec3<double>::Constant(std::numeric_limits<double>::infinity());
         Vec3<double> hi = -lo;
-        for (const auto& p : pieces) {
-            const Vec3<double> e = p.box.hi - p.box.lo;
+        for (std::size_t i = 0; i < n; i += stride) {
+            const auto& b = pieces[i].box;
+            detail::check_piece(i, pieces[i]);
+            const Vec3<double> e = b.hi - b.lo;
             sum_extent += e.y() + e.z();
             sum_extent_x += e.x();
-            max_extent = std::max(max_extent, e.maxCoeff());
-            lo = lo.cwiseMin(p.box.lo);
-            hi = hi.cwiseMax(p.box.hi);
+            lo = lo.cwiseMin(b.lo);
+            hi = hi.cwiseMax(b.hi);
+            ++sampled;
         }
-        const double max_abs = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
-        const double mean_extent = 0.5 * sum_extent / static_cast<double>(n);
+        const double mean_extent = 0.5 * sum_extent / static_cast<double>(sampled);
         for (int a = 0; a < 3; ++a) {
             if (m_cell.periodic(a)) {
                 m_origin[a] = cell.origin()[a];
                 m_span[a] = cell.lengths()[a];
+            } else if (a == 0) {
+                // Open x: no translation, no columns; the origin only shifts the coordinates.
+                m_origin[a] = 0.5 * (lo[a] + hi[a]);
+                m_span[a] = std::max(hi[a] - lo[a], 1e-300);
             } else {
                 m_origin[a] = lo[a];
                 m_span[a] = std::max(hi[a] - lo[a], 1e-300);
@@ -98,7 +143,7 @@ class CellSweep : detail::SearchInput {
         }
         const double max_columns =
             std::max(1.0, m_grid_settings.max_columns_per_piece * static_cast<double>(n));
-        const double mean_extent_x = sum_extent_x / static_cast<double>(n);
+        const double mean_extent_x = sum_extent_x / static_cast<double>(sampled);
         double h = m_grid_settings.column_factor > 0
                        ? m_grid_settings.column_factor * mean_extent
                        : modelled_width(
@@ -122,32 +167,44 @@ class CellSweep : detail::SearchInput {
             m_inv_width[ua] = m_dims[ua] / m_span[a];
         }
         const std::size_t n_columns = static_cast<std::size_t>(m_dims[0]) * m_dims[1];
-        // Tolerance of the single-precision test. Stored coordinates are relative to the
-        // origin and below m = the cell plus the largest box (translations k L along x too); a
-        // compared value carries at most four roundings of 2^-24 m each, plus the double
-        // rounding of the translation, below 2^-50 of the largest input coordinate.
-        const double m = 2.0 * (m_span.maxCoeff() + max_extent);
-        m_tol = static_cast<float>(0x1p-20 * m + 0x1p-44 * max_abs);
-        // Same for the arc-length gap of chain neighbours (three roundings of 2^-24 s).
-        double max_s = 0;
-        for (const auto& p : pieces) {
-            max_s = std::max(max_s, std::max(std::abs(p.s0), std::abs(p.s1)));
-        }
-        m_exclusion = settings.exclusion_length < 0
-                          ? -std::numeric_limits<float>::infinity()
-                          : static_cast<float>(settings.exclusion_length - 0x1p-20 * max_s);
         m_inv_lx = 1.0 / m_span.x();
-        // Pass 1: column ranges of every box, copies per column.
+        // Pass 1: the check of every box, column ranges, copies per column, and the largest
+        // extent, coordinates and arc lengths (for the tolerances).
         m_ranges.resize(n);
         m_count.assign(n_columns, 0);
+        double max_extent = 0;
+        double max_abs = 0;
+        double max_x = 0;
+        double max_s = 0;
         for (std::size_t i = 0; i < n; ++i) {
-            const auto& b = pieces[i].box;
+            const Piece& p = pieces[i];
+            const auto& b = p.box;
+            detail::check_piece(i, p);
+            max_extent = std::max(max_extent, (b.hi - b.lo).maxCoeff());
+            max_abs =
+                std::max(max_abs, std::max(b.lo.cwiseAbs().maxCoeff(), b.hi.cwiseAbs().maxCoeff()));
+            max_x = std::max(
+                max_x,
+                std::max(std::abs(b.lo.x() - m_origin.x()), std::abs(b.hi.x() - m_origin.x())));
+            max_s = std::max(max_s, std::max(std::abs(p.s0), std::abs(p.s1)));
             auto& r = m_ranges[i];
             r = {
                 cell_of(1, b.lo.y(), -kIndexMargin), cell_of(1, b.hi.y(), kIndexMargin),
                 cell_of(2, b.lo.z(), -kIndexMargin), cell_of(2, b.hi.z(), kIndexMargin)};
             for_each_column(r, [&](std::size_t c, int, int, unsigned) { ++m_count[c]; });
         }
+        // Tolerance of the single-precision test. Stored coordinates are relative to the
+        // origin and below m = the cell (or the open x range) plus the largest box,
+        // translations k L along x too; a compared value carries at most four roundings of
+        // 2^-24 m each, plus the double rounding of the translation, below 2^-50 of the largest
+        // input coordinate.
+        const double span_x = m_cell.periodic(0) ? m_span.x() : max_x;
+        const double m = 2.0 * (std::max({span_x, m_span.y(), m_span.z()}) + max_extent);
+        m_tol = static_cast<float>(0x1p-20 * m + 0x1p-44 * max_abs);
+        // Same for the arc-length gap of chain neighbours (three roundings of 2^-24 s).
+        m_exclusion = settings.exclusion_length < 0
+                          ? -std::numeric_limits<float>::infinity()
+                          : static_cast<float>(settings.exclusion_length - 0x1p-20 * max_s);
         // Column c holds its copies at [m_start[c], m_end[c]), then kPad sentinels (lower x =
         // +inf) that end every scan without a bounds check.
         m_start.resize(n_columns + 1);
@@ -159,7 +216,6 @@ class CellSweep : detail::SearchInput {
         }
         const std::size_t total = m_start[n_columns];
         m_stage.resize(total);
-        m_info.resize(total);
         // Pass 2: the copies, relative to the origin, translated into the cell, in column
         // order (unsorted).
         for (std::size_t i = 0; i < n; ++i) {
@@ -180,14 +236,14 @@ class CellSweep : detail::SearchInput {
                      static_cast<float>(p.box.hi.y() - ty), static_cast<float>(p.box.lo.z() - tz),
                      static_cast<float>(p.box.hi.z() - tz)},
                     static_cast<std::int32_t>(flags),
-                    static_cast<std::uint32_t>(k),
                     p.chain,
                     static_cast<float>(p.s0),
                     static_cast<float>(p.s1),
                     static_cast<std::int32_t>(i),
                     {static_cast<std::int16_t>(wx), static_cast<std::int16_t>(wy),
-                     static_cast<std::int16_t>(wz), 0}};
-                m_info[k] = {p.s0, p.s1};
+                     static_cast<std::int16_t>(wz), 0},
+                    p.s0,
+                    p.s1};
             });
         }
         // Each column sorted on lower x into the arrays the scans read, closed by sentinels.
@@ -195,7 +251,6 @@ class CellSweep : detail::SearchInput {
             v->resize(total);
         }
         m_flags.resize(total);
-        m_index.resize(total);
         // A scan meets at most one column and the blocks reaching into its sentinels.
         std::size_t longest = 0;
         for (std::size_t c = 0; c < n_columns; ++c) {
@@ -205,6 +260,7 @@ class CellSweep : detail::SearchInput {
         m_chain.resize(total);
         m_s0.resize(total);
         m_s1.resize(total);
+        m_arc.resize(total);
         m_piece.resize(total);
         m_w.resize(total);
         constexpr float inf = std::numeric_limits<float>::infinity();
@@ -214,15 +270,16 @@ class CellSweep : detail::SearchInput {
                 m_lox[k] = m_loy[k] = m_loz[k] = inf;
                 m_hix[k] = m_hiy[k] = m_hiz[k] = -inf;
                 m_flags[k] = 0;
-                m_index[k] = 0;
                 m_chain[k] = 0;
                 m_s0[k] = m_s1[k] = 0;
+                m_arc[k] = {0, 0};
                 m_piece[k] = -1;
                 m_w[k] = {0, 0, 0, 0};
             }
         }
     }
 
+  public:
     void find_pairs(std::vector<CandidatePair>& out) const {
         if (m_pieces.empty()) {
             return;
@@ -248,14 +305,16 @@ class CellSweep : detail::SearchInput {
     /// Columns along y and z.
     std::array<int, 2> dims() const noexcept { return m_dims; }
     /// Copies of the boxes held in the columns.
-    std::size_t entries() const noexcept { return m_lox.size() - kPad * m_end.size(); }
+    std::size_t entries() const noexcept {
+        return m_pieces.empty() ? 0 : m_lox.size() - kPad * m_end.size();
+    }
     /// Bytes held by the buffers (capacity).
     std::size_t memory_bytes() const noexcept {
         return 8 * m_lox.capacity() * sizeof(float)
-               + (m_flags.capacity() + m_index.capacity() + m_chain.capacity() + m_piece.capacity()
-                  + 2 * m_w.capacity())
+               + (m_flags.capacity() + m_chain.capacity() + m_piece.capacity() + 2 * m_w.capacity())
                      * sizeof(std::int32_t)
-               + m_info.capacity() * sizeof(Info) + m_stage.capacity() * sizeof(Staged)
+               + m_stage.capacity() * sizeof(Staged)
+               + m_arc.capacity() * sizeof(std::array<double, 2>)
                + (m_bucket.capacity() + m_key_bucket.capacity()) * sizeof(std::size_t)
                + (m_start.capacity() + m_end.capacity() + m_count.capacity()) * sizeof(std::size_t)
                + m_ranges.capacity() * sizeof(std::array<int, 4>)
@@ -264,23 +323,17 @@ class CellSweep : detail::SearchInput {
     }
 
   private:
-    /// The exact arc-length range of a copy's piece, for the exclusion of chain neighbours the
-    /// block test could not decide.
-    struct Info {
-        double s0;
-        double s1;
-    };
-
-    /// A copy as pass 2 writes it, before the sort: bounds, start flags, index of its Info.
+    /// A copy as pass 2 writes it, before the sort.
     struct Staged {
         float b[6];
         std::int32_t flags;
-        std::uint32_t info;
         std::int32_t chain;
         float s0;
         float s1;
         std::int32_t piece;
         std::array<std::int16_t, 4> w;
+        double s0d; ///< the exact arc lengths, for the exclusions the block test leaves open
+        double s1d;
     };
 
     /// Sentinels after each column: a scan reads blocks of kPad boxes.
@@ -422,10 +475,10 @@ class CellSweep : detail::SearchInput {
             m_loz[d] = e.b[4];
             m_hiz[d] = e.b[5];
             m_flags[d] = e.flags;
-            m_index[d] = e.info;
             m_chain[d] = e.chain;
             m_s0[d] = e.s0;
             m_s1[d] = e.s1;
+            m_arc[d] = {e.s0d, e.s1d};
             m_piece[d] = e.piece;
             m_w[d] = e.w;
         }
@@ -450,7 +503,7 @@ class CellSweep : detail::SearchInput {
         const float* const* v,
         const std::int32_t* flags,
         const std::int32_t* chain) noexcept {
-#if defined(__AVX2__)
+#if defined(TANGLE_CELL_SWEEP_AVX2)
         const auto le = [](const float* x, float y) {
             return _mm256_cmp_ps(_mm256_loadu_ps(x), _mm256_set1_ps(y), _CMP_LE_OQ);
         };
@@ -475,7 +528,7 @@ class CellSweep : detail::SearchInput {
         const __m256 excluded =
             _mm256_and_ps(same, _mm256_cmp_ps(gap, _mm256_set1_ps(l.exclusion), _CMP_LT_OQ));
         return static_cast<unsigned>(_mm256_movemask_ps(_mm256_andnot_ps(excluded, m)));
-#elif defined(__SSE2__)
+#elif defined(TANGLE_CELL_SWEEP_SSE2)
         unsigned mask = 0;
         for (int half = 0; half < 2; ++half) {
             const int o = 4 * half;
@@ -572,12 +625,12 @@ class CellSweep : detail::SearchInput {
             return;
         }
         if (m_chain[p] == m_chain[q]) {
-            // excluded(), on the copies of the arc lengths (the block test dropped the pairs
-            // surely excluded).
-            const Info& ip = m_info[m_index[p]];
-            const Info& iq = m_info[m_index[q]];
+            // The block test dropped the pairs surely excluded; the others are decided here.
+            // excluded(), on the copies of the arc lengths.
+            const auto& sp = m_arc[p];
+            const auto& sq = m_arc[q];
             if (m_settings.exclusion_length >= 0
-                && std::max(ip.s0, iq.s0) - std::min(ip.s1, iq.s1) < m_settings.exclusion_length) {
+                && std::max(sp[0], sq[0]) - std::min(sp[1], sq[1]) < m_settings.exclusion_length) {
                 return;
             }
         }
@@ -609,14 +662,13 @@ class CellSweep : detail::SearchInput {
     float m_tol = 0;
     std::vector<float> m_lox, m_hix, m_loy, m_hiy, m_loz, m_hiz;
     std::vector<std::int32_t> m_flags;
-    std::vector<std::uint32_t> m_index;
     std::vector<std::int32_t> m_chain;
     std::vector<float> m_s0, m_s1;
+    std::vector<std::array<double, 2>> m_arc;
     std::vector<std::int32_t> m_piece;
     mutable std::vector<std::uint32_t> m_hits; ///< scratch of find_pairs(), sized by build()
     std::vector<std::array<std::int16_t, 4>> m_w;
     float m_exclusion = 0; ///< below it, a same-chain arc-length gap is surely excluded
-    std::vector<Info> m_info;
     std::vector<Staged> m_stage;
     double m_inv_lx = 1;
     std::vector<std::size_t> m_start;

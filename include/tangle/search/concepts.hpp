@@ -36,15 +36,20 @@ concept BroadPhase = std::default_initializable<B>
 
 namespace detail {
 
+/// Checks piece i of the input of a broad phase: a finite, non-empty box.
+inline void check_piece(std::size_t i, const Piece& p) {
+    const auto& b = p.box;
+    if (!(b.lo.allFinite() && b.hi.allFinite()) || b.empty()) {
+        throw InvalidArgument(tangle::detail::concat(
+            "broad phase: box of piece ", i, " = [", b.lo.transpose(), "] x [", b.hi.transpose(),
+            "]: expected finite corners with lo <= hi"));
+    }
+}
+
 /// Checks the input of a broad phase: finite, non-empty boxes.
 inline void check_pieces(std::span<const Piece> pieces) {
     for (std::size_t i = 0; i < pieces.size(); ++i) {
-        const auto& b = pieces[i].box;
-        if (!(b.lo.allFinite() && b.hi.allFinite()) || b.empty()) {
-            throw InvalidArgument(tangle::detail::concat(
-                "broad phase: box of piece ", i, " = [", b.lo.transpose(), "] x [",
-                b.hi.transpose(), "]: expected finite corners with lo <= hi"));
-        }
+        check_piece(i, pieces[i]);
     }
 }
 
