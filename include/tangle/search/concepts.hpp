@@ -19,7 +19,7 @@ namespace tangle::search {
 /// build() takes the pieces (kept by reference until the next build) and the cell; it may
 /// allocate. find_pairs() appends each pair exactly once (a < b, with its image shift) and does
 /// not allocate once its buffers are warm.
-/// Semantic: the same sorted pair set as BruteForce. Models: BruteForce, CellGrid,
+/// Semantic: the same sorted pair set as BruteForce. Models: BruteForce, CellSweep, CellGrid,
 /// SweepAndPrune, Bvh.
 template<class B>
 concept BroadPhase = std::default_initializable<B>
