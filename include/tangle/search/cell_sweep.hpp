@@ -237,8 +237,6 @@ class CellSweep : detail::SearchInput {
                      static_cast<float>(p.box.hi.z() - tz)},
                     static_cast<std::int32_t>(flags),
                     p.chain,
-                    static_cast<float>(p.s0),
-                    static_cast<float>(p.s1),
                     static_cast<std::int32_t>(i),
                     {static_cast<std::int16_t>(wx), static_cast<std::int16_t>(wy),
                      static_cast<std::int16_t>(wz), 0},
@@ -323,13 +321,11 @@ class CellSweep : detail::SearchInput {
     }
 
   private:
-    /// A copy as pass 2 writes it, before the sort.
-    struct Staged {
+    /// A copy as pass 2 writes it, before the sort: one cache line.
+    struct alignas(64) Staged {
         float b[6];
         std::int32_t flags;
         std::int32_t chain;
-        float s0;
-        float s1;
         std::int32_t piece;
         std::array<std::int16_t, 4> w;
         double s0d; ///< the exact arc lengths, for the exclusions the block test leaves open
@@ -476,8 +472,8 @@ class CellSweep : detail::SearchInput {
             m_hiz[d] = e.b[5];
             m_flags[d] = e.flags;
             m_chain[d] = e.chain;
-            m_s0[d] = e.s0;
-            m_s1[d] = e.s1;
+            m_s0[d] = static_cast<float>(e.s0d);
+            m_s1[d] = static_cast<float>(e.s1d);
             m_arc[d] = {e.s0d, e.s1d};
             m_piece[d] = e.piece;
             m_w[d] = e.w;
