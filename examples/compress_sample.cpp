@@ -198,7 +198,9 @@ int main(int argc, char** argv) {
                 "the settings.txt of an earlier run");
             ex::CompressionSettings s = ex::read_settings(in);
             s.output = o.resume;
+            // Run control, not physics: taken from this command line.
             s.stop_after = o.settings.stop_after;
+            s.solver_verbose = o.settings.solver_verbose;
             ex::run_compression(s, progress, true);
             folders.push_back(o.resume);
         } else {
