@@ -97,6 +97,10 @@ std::map<std::string, Flag> flags(Options& o) {
         s.regularization);
     add("--penalty", "initial penalty coefficient kc (0: E)", s.penalty);
     add("--damping", "Levenberg-Marquardt damping of Newton (0: plain Newton)", s.damping);
+    add("--loop-tolerance",
+        "tolerance of the contact loop's levels, times E r^2 (looser: fewer failures, faces "
+        "balanced less well)",
+        s.loop_tolerance);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

@@ -195,6 +195,9 @@ TEST_SUITE("experiment") {
         t = s;
         t.sample.radius = std::nan("");
         expect(t, "fibre radius");
+        t = s;
+        t.loop_tolerance = 0;
+        expect(t, "contact loop tolerance");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());

@@ -52,6 +52,10 @@ struct CompressionSettings {
     /// without contacts is held by bending alone and its twist modes are about 1e-8 of its
     /// stretching stiffness, so plain Newton steps fly off along them.
     double damping = 1e-3;
+    /// Tolerance of the contact loop's levels, times E r^2 (solver::ContactLoopOptions::
+    /// tolerance): 1e-5 makes the faces balance to 1 % from the first contact on; a looser one
+    /// accepts contact sets that change the residual by more on a refresh.
+    double loop_tolerance = 1e-5;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -92,6 +96,9 @@ struct CompressionSettings {
             ">= 0 (0: the Young modulus)");
         require(
             std::isfinite(damping) && damping >= 0, "compression: Newton damping", damping, ">= 0");
+        require(
+            std::isfinite(loop_tolerance) && loop_tolerance > 0 && loop_tolerance < 1,
+            "compression: contact loop tolerance", loop_tolerance, "in (0, 1)");
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
@@ -285,10 +292,10 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
         << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
         << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
-        << s.damping << "\ncompression " << s.compression << "\ninitial_step " << s.initial_step
-        << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
-        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
-        << '\n';
+        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\ncompression " << s.compression
+        << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step "
+        << s.min_step << std::dec << "\noutput_every " << s.output_every << "\ncheckpoint_every "
+        << s.checkpoint_every << '\n';
     out.flags(flags);
 }
 
@@ -321,6 +328,7 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"regularization", &s.regularization},
         {"penalty", &s.penalty},
         {"damping", &s.damping},
+        {"loop_tolerance", &s.loop_tolerance},
         {"compression", &s.compression},
         {"initial_step", &s.initial_step},
         {"max_step", &s.max_step},
@@ -388,7 +396,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"element_length\": " << json_number(s.element_length)
         << ", \"friction\": " << json_number(s.friction)
         << ", \"penetration_target\": " << json_number(s.penetration_target)
-        << ", \"damping\": " << json_number(s.damping) << "}\n}\n";
+        << ", \"damping\": " << json_number(s.damping)
+        << ", \"loop_tolerance\": " << json_number(s.loop_tolerance) << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -625,9 +634,10 @@ CompressionResult run_compression(
     no.damping = s.damping;
     solver::ContactLoopOptions loop;
     // The levels of the loop accept a state whose residual with refreshed contact elements is
-    // below 1e-5 E r^2 (3e-10 for the paper's fibres): the faces then balance to 1 % from the
-    // first contact on (loads from 5e-8), which the default 1e-4 does not give.
-    loop.tolerance = 1e-5;
+    // below loop_tolerance E r^2 (by default 1e-5, 2.8e-9 for the paper's fibres): the faces then
+    // balance to 1 % from the first contact on (loads from 5e-8), which the loop's own default
+    // 1e-4 does not give.
+    loop.tolerance = s.loop_tolerance;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
