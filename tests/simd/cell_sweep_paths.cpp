@@ -67,23 +67,8 @@ int main() {
         for (const std::array<bool, 3> periodic :
              {std::array{true, true, true}, std::array{false, true, false},
               std::array{true, false, true}}) {
-            const auto soup = test::make_soup(300, 0.1, true, 21);
-            const double k = 1.0 / soup.cell.lengths().x();
             const Vec3<double> origin(-0.3, 1.7, 0.01);
-            std::vector<Piece> p;
-            for (auto q : soup.pieces) {
-                q.box.lo = origin + q.box.lo.cwiseProduct(side) * k;
-                q.box.hi = origin + q.box.hi.cwiseProduct(side) * k;
-                p.push_back(q);
-            }
-            for (std::size_t i = 0; i < 20; ++i) {
-                Piece q = p[i];
-                const double e = q.box.hi.x() - q.box.lo.x();
-                q.box.lo.x() += e;
-                q.box.hi.x() += e;
-                q.chain = 1000 + static_cast<std::int32_t>(i);
-                p.push_back(q);
-            }
+            std::vector<Piece> p = test::small_cell_pieces(side, origin);
             Piece wide;
             wide.box = {origin - side, origin + 0.5 * side};
             wide.chain = 2000;

@@ -83,4 +83,29 @@ inline Soup make_soup(
     return s;
 }
 
+/// A 300-piece soup scaled into a small cell of the given sides and origin (one or two columns
+/// or cells per axis), plus 20 copies of its first boxes moved by their own x extent so that
+/// they touch exactly (the pairs decided by the exact test). For the corner cases of the broad
+/// phases.
+inline std::vector<search::Piece>
+small_cell_pieces(const Vec3<double>& side, const Vec3<double>& origin) {
+    const auto soup = make_soup(300, 0.1, true, 21);
+    const double k = 1.0 / soup.cell.lengths().x();
+    std::vector<search::Piece> p;
+    for (auto q : soup.pieces) {
+        q.box.lo = origin + q.box.lo.cwiseProduct(side) * k;
+        q.box.hi = origin + q.box.hi.cwiseProduct(side) * k;
+        p.push_back(q);
+    }
+    for (std::size_t i = 0; i < 20; ++i) {
+        search::Piece q = p[i];
+        const double e = q.box.hi.x() - q.box.lo.x();
+        q.box.lo.x() += e;
+        q.box.hi.x() += e;
+        q.chain = 1000 + static_cast<std::int32_t>(i);
+        p.push_back(q);
+    }
+    return p;
+}
+
 } // namespace tangle::test

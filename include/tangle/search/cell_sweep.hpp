@@ -662,7 +662,8 @@ class CellSweep : detail::SearchInput {
     std::vector<float> m_s0, m_s1;
     std::vector<std::array<double, 2>> m_arc;
     std::vector<std::int32_t> m_piece;
-    mutable std::vector<std::uint32_t> m_hits; ///< scratch of find_pairs(), sized by build()
+    /// Scratch of find_pairs(), sized by build(): one CellSweep serves one thread at a time.
+    mutable std::vector<std::uint32_t> m_hits;
     std::vector<std::array<std::int16_t, 4>> m_w;
     float m_exclusion = 0; ///< below it, a same-chain arc-length gap is surely excluded
     std::vector<Staged> m_stage;
