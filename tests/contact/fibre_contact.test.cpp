@@ -195,7 +195,7 @@ TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied 
         dofs.set_fixed_value(iz, ref[iz], -delta);
     }
     ContactSettings cs;
-    cs.penalty = 0.01; // deliberately soft: the adaptation must raise it
+    cs.penalty = 0.002; // deliberately soft: the adaptation must raise it
     cs.penetration_target = 0.05;
     FrictionlessContact contact(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs);
     assembly::Model<assembly::ElasticFibres<Beam>, FrictionlessContact> model(
@@ -278,7 +278,8 @@ DragRun drag_on_rigid_fibre(
     double lambda_end,
     double step,
     double history_reach = 4.0,
-    double loop_tolerance = 1e-6) {
+    double loop_tolerance = 1e-6,
+    double keep_reach = 0.25) {
     const double p0 = 0.02 * r;
     assembly::ElasticFibres<Beam> fibres(
         {straight({-0.3, 0, 0}, {0.5, 0, 0}, 16),
@@ -302,6 +303,7 @@ DragRun drag_on_rigid_fibre(
     ContactSettings cs;
     cs.penalty = 1.0;
     cs.history_reach = history_reach;
+    cs.keep_reach = keep_reach;
     CoulombContact contact(
         fibres, box, RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, slip), cs);
     assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, CoulombContact> model(
@@ -401,34 +403,48 @@ TEST_CASE("Stick-slip: linear in the reversible range, plateau mu N while slidin
 
 TEST_CASE("Friction history follows the material: a contact point travelling along the fibre "
           "keeps sliding at mu N across rebuilt contact elements") {
-    // Drag over 8 contact steps of the lower fibre: the contact point moves along its material,
-    // contact elements are rebuilt at new abscissae at every increment, and the elastic slip is
-    // recovered from the records of the previous increment. Without that recovery the force
-    // would drop back into the reversible range each time an element is rebuilt.
+    // Drag over 4 contact steps of the lower fibre: the contact point moves along its material.
+    // An element keeps its particles and history while the detection moves it by less than
+    // keep_reach steps; rebuilt, it recovers its elastic slip from the records of the previous
+    // increment. Without that recovery the force would drop back into the reversible range at
+    // each rebuild.
     const double mu = 0.2;
     const double slip = 0.1 * r;
     const double n_load = 2e-6;
     const double travel = 0.1; // four contact steps of the lower fibre (elements of 0.05)
-    const double step = 0.01;  // half the reversible slip per increment
+    const double step = 0.01;  // 0.001 of travel per increment, 0.6 of the reversible slip
     auto path = [travel](double l) { return l <= 1 ? 0.0 : travel * (l - 1); };
-    const DragRun run = drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step);
-    INFO(run.message);
-    REQUIRE(run.completed);
-    double worst = 0;
-    for (std::size_t i = 0; i < run.u.size(); ++i) {
-        if (run.u[i] > 2 * slip) {
-            worst = std::max(worst, std::abs(run.force[i] / (mu * n_load) - 1));
+    auto worst_of = [&](const DragRun& run) {
+        double worst = 0;
+        for (std::size_t i = 0; i < run.u.size(); ++i) {
+            if (run.u[i] > 2 * slip) {
+                worst = std::max(worst, std::abs(run.force[i] / (mu * n_load) - 1));
+            }
         }
+        return worst;
+    };
+    // keep_reach 0.02 (a twentieth of the travel per increment): every element is rebuilt at
+    // each increment and recovers its slip from the records; the default keep_reach: elements
+    // kept for about six increments, then rebuilt.
+    for (const double keep : {0.02, 0.25}) {
+        CAPTURE(keep);
+        const DragRun run = drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step, 4.0, 1e-6, keep);
+        INFO(run.message);
+        REQUIRE(run.completed);
+        CHECK(run.u.back() == doctest::Approx(travel));
+        // Within the contact loop's tolerance (set to 1e-6 of the contact forces here).
+        const double worst = worst_of(run);
+        CHECK(worst < 1e-5);
+        MESSAGE(
+            "travelling contact, keep_reach ", keep,
+            ": largest |T / (mu N) - 1| while sliding = ", worst);
     }
-    CHECK(run.u.back() == doctest::Approx(travel));
-    // Within the contact loop's tolerance (set to 1e-6 of the contact forces here).
-    CHECK(worst < 1e-5);
     // Control: with the history looked up at the exact abscissae only, every rebuilt element
     // starts from zero slip and the force falls to half the plateau (one increment's slip).
-    const DragRun forgetful = drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step, 1e-9);
+    const DragRun forgetful =
+        drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step, 1e-9, 1e-6, 0.02);
     REQUIRE(forgetful.completed);
     CHECK(std::abs(forgetful.force.back()) / (mu * n_load) == doctest::Approx(0.5).epsilon(1e-3));
-    MESSAGE("travelling contact: largest |T / (mu N) - 1| while sliding = ", worst);
 }
 
 TEST_CASE("Parallel beams pushed together: line contact over the overlap, uniform pressure") {

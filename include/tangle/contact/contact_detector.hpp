@@ -111,7 +111,8 @@ outline_point(const SectionState& st, double r, const Vec3<double>& d, const Vec
 /// node would then see its normal flip between two tilts from one detection to the next). They
 /// differ from the tangent by the shear angle only. The rule switches at the angle whose sine is @p
 /// sin_switch; the sign is that of the centre direction x0_l - x0_m, or, when @p keep is given,
-/// that of *keep (so a normal never flips between iterations).
+/// that of *keep (so a normal never flips between iterations). The crossing rule also needs
+/// the centre direction within 60 degrees of the cross product (see below).
 inline std::pair<Vec3<double>, NormalRule> normal_direction(
     const Vec3<double>& x0_l,
     const Vec3<double>& t_l,
@@ -123,7 +124,13 @@ inline std::pair<Vec3<double>, NormalRule> normal_direction(
     const Vec3<double> cross = t_l.normalized().cross(t_m.normalized());
     Vec3<double> n;
     NormalRule rule;
-    if (cross.norm() >= sin_switch && cross.norm() > 0) {
+    // The crossing rule only where the centres face each other across the crossing (the centre
+    // direction within 60 degrees of the cross product): near fibre ends the closest sections
+    // need not (two tips, an end beside another fibre), and a gap measured along the cross
+    // product would report a penetration between sections that are far apart.
+    const double dn = d.norm();
+    const bool facing = !(dn > 0) || std::abs(d.dot(cross)) >= 0.5 * dn * cross.norm();
+    if (cross.norm() >= sin_switch && cross.norm() > 0 && facing) {
         n = cross.normalized();
         rule = NormalRule::crossing;
         if (n.dot(d) < 0) {
@@ -157,6 +164,7 @@ struct ContactElement {
     double gap = 0;
     double penetration = 0;
     double weight = 0; ///< length of intermediate geometry this element stands for
+    double step = 0;   ///< the zone's contact step h (the spacing of its inner elements)
 };
 
 /// Result of one detection: zones and their contact elements (zone.first_element ..).
@@ -178,8 +186,10 @@ struct Detection {
 ///     and closest points on the other, done from both sides and merged, so that the result
 ///     does not depend on which fibre is called l;
 ///  3. the intermediate geometry x_PZ(t) = (x0_l(s_l(t)) + x0_m(s_m(t))) / 2 and contact
-///     elements at t_i = i / k, k even (a point sits at the middle of the zone), spaced about
-///     step_fraction times the smallest element length;
+///     elements at both ends of the zone and every h (step_fraction times the smallest element
+///     length) of intermediate geometry from an anchor: the zone's middle, or with
+///     anchor_crossings the closest approach of a crossing; zone ends at the threshold crossing
+///     of the distance, so that zones, elements and weights move continuously;
 ///  4. at each point the plane normal to the intermediate geometry cut with both centre lines
 ///     (scalar Newton on each abscissa), the particles on the deformed section outlines in the
 ///     direction of the other section's centre, the normal direction and the gap.
@@ -327,7 +337,12 @@ class ContactDetector {
         double a_l, b_l, a_m, b_m;
     };
 
-    /// Zones found by sampling `from` on its candidate ranges and projecting on `to`.
+    /// Zones found by sampling `from` on its candidate ranges and projecting on `to`. A zone
+    /// ends where the distance to `to` crosses the threshold, found between the two samples that
+    /// bracket it (Illinois regula falsi, to round-off): the zone's ends, and with them its
+    /// contact elements, then move continuously with the configuration, where ends at the
+    /// samples would jump by a sample spacing each time a sample crosses the threshold (and the
+    /// contact loop could cycle between two contact sets).
     template<class Element>
     void sample_zones(
         const CentrelineView<Element>& from,
@@ -337,6 +352,71 @@ class ContactDetector {
         double threshold,
         double self_exclusion,
         std::vector<Interval2>& zones) const {
+        // Distance from the point of `from` at s to `to`, and the abscissa of its closest point.
+        auto distance = [&](double s) {
+            const Vec3<double> p = from.position(s);
+            double best = std::numeric_limits<double>::infinity();
+            double best_t = 0;
+            for (const auto& [ra_to, rb_to] : to_ranges) {
+                // Self-contact: never project a sample onto its own neighbourhood.
+                std::array<std::pair<double, double>, 2> parts{
+                    std::pair{ra_to, rb_to}, std::pair{1.0, 0.0}};
+                if (self_exclusion > 0) {
+                    parts = {
+                        std::pair{ra_to, std::min(rb_to, s - self_exclusion)},
+                        std::pair{std::max(ra_to, s + self_exclusion), rb_to}};
+                }
+                for (const auto& [ta, tb] : parts) {
+                    if (!(ta <= tb)) {
+                        continue;
+                    }
+                    const double t = to.closest_abscissa(p, ta, tb);
+                    const double d = (to.position(t) - p).norm();
+                    if (d < best) {
+                        best = d;
+                        best_t = t;
+                    }
+                }
+            }
+            return std::pair{best, best_t};
+        };
+        // Threshold crossing between s_out (distance >= threshold) and s_in (below).
+        auto crossing = [&](double s_out, double f_out, double s_in, double f_in) {
+            double a = s_out;
+            double b = s_in;
+            double fa = f_out - threshold;
+            double fb = f_in - threshold;
+            double s = b;
+            int side = 0;
+            for (int it = 0; it < 60 && std::abs(b - a) > 1e-15 * (1 + std::abs(a)); ++it) {
+                s = std::isfinite(fa) && fa != fb ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
+                if (!(std::min(a, b) < s && s < std::max(a, b))) {
+                    s = 0.5 * (a + b);
+                }
+                const double fs = distance(s).first - threshold;
+                if (fs == 0) {
+                    break;
+                }
+                if (fs > 0) {
+                    a = s;
+                    fa = fs;
+                    if (side == 1) {
+                        fb *= 0.5;
+                    }
+                    side = 1;
+                } else {
+                    b = s;
+                    fb = fs;
+                    if (side == -1) {
+                        fa *= 0.5;
+                    }
+                    side = -1;
+                }
+            }
+            // The inside end of the final bracket, with its closest point.
+            const auto fin = distance(b);
+            return std::pair{b, fin.second};
+        };
         for (const auto& [ra, rb] : from_ranges) {
             const int n_el =
                 std::max(1, static_cast<int>(std::round((rb - ra) / from.element_length(0))));
@@ -344,46 +424,37 @@ class ContactDetector {
             const double step = (rb - ra) / (n - 1);
             bool open = false;
             Interval2 z{};
+            double s_prev = ra;
+            double d_prev = 0;
             for (int i = 0; i < n; ++i) {
-                const double s = ra + step * i;
-                const Vec3<double> p = from.position(s);
-                double best = std::numeric_limits<double>::infinity();
-                double best_t = 0;
-                for (const auto& [ra_to, rb_to] : to_ranges) {
-                    // Self-contact: never project a sample onto its own neighbourhood.
-                    std::array<std::pair<double, double>, 2> parts{
-                        std::pair{ra_to, rb_to}, std::pair{1.0, 0.0}};
-                    if (self_exclusion > 0) {
-                        parts = {
-                            std::pair{ra_to, std::min(rb_to, s - self_exclusion)},
-                            std::pair{std::max(ra_to, s + self_exclusion), rb_to}};
-                    }
-                    for (const auto& [ta, tb] : parts) {
-                        if (!(ta <= tb)) {
-                            continue;
-                        }
-                        const double t = to.closest_abscissa(p, ta, tb);
-                        const double d = (to.position(t) - p).norm();
-                        if (d < best) {
-                            best = d;
-                            best_t = t;
-                        }
-                    }
-                }
+                const double s = i + 1 == n ? rb : ra + step * i;
+                const auto [best, best_t] = distance(s);
                 const bool close = best < threshold;
                 if (close && !open) {
                     open = true;
-                    z = {std::max(ra, s - 0.5 * step), s, best_t, best_t};
+                    z = {s, s, best_t, best_t};
+                    if (i > 0) {
+                        const auto [se, te] = crossing(s_prev, d_prev, s, best);
+                        z.a_l = se;
+                        z.a_m = std::min(z.a_m, te);
+                        z.b_m = std::max(z.b_m, te);
+                    }
                 }
                 if (close) {
-                    z.b_l = std::min(rb, s + 0.5 * step);
+                    z.b_l = s;
                     z.a_m = std::min(z.a_m, best_t);
                     z.b_m = std::max(z.b_m, best_t);
                 }
                 if (!close && open) {
+                    const auto [se, te] = crossing(s, best, s_prev, d_prev);
+                    z.b_l = se;
+                    z.a_m = std::min(z.a_m, te);
+                    z.b_m = std::max(z.b_m, te);
                     zones.push_back(z);
                     open = false;
                 }
+                s_prev = s;
+                d_prev = best;
             }
             if (open) {
                 zones.push_back(z);
@@ -536,7 +607,7 @@ class ContactDetector {
     /// Normal of the nearest element of the previous detection on the same fibres and image
     /// (material abscissae within four contact steps), or nullptr.
     const Vec3<double>*
-    previous_normal(const ProximityZone& z, double s_l, double s_m, double weight) const {
+    previous_normal(const ProximityZone& z, double s_l, double s_m, double step) const {
         if (!m_settings.keep_orientation || m_previous.elements.empty()) {
             return nullptr;
         }
@@ -556,7 +627,7 @@ class ContactDetector {
                 }
             }
         }
-        return (match != nullptr && best <= 4 * weight + 1e-300) ? &match->normal : nullptr;
+        return (match != nullptr && best <= 4 * step + 1e-300) ? &match->normal : nullptr;
     }
 
     /// Zone parameter t of the closest approach of the two centre lines in a crossing zone
@@ -683,23 +754,41 @@ class ContactDetector {
             prev = x;
         }
         pz.length = len;
-        int k = 2 * static_cast<int>(std::ceil(len / (2 * h)));
-        k = std::max(k, 2);
-        // With anchor_crossings the grid of contact elements is anchored at the closest approach of
-        // the two centre lines in the zone (one element sits there, the others every 1/k of the
-        // zone from it): at a crossing the contact is narrower than the spacing, so a grid anchored
-        // at the zone's ends, which move with the distance threshold, would sample the penetration
-        // peak at a place that jumps from one detection to the next, and the contact set would
-        // not settle (loop A cycling between two sets).
-        const double t_star = m_settings.anchor_crossings ? crossing_anchor(vl, vm, pz, k) : 0.5;
-        // Ends at 0 and 1, inner points every dt shifted by delta so that the one nearest the
-        // closest approach sits on it: k + 1 elements always, weights by the midpoint rule (they
-        // sum to the zone's length and vary continuously with the shift).
-        const double dt = 1.0 / k;
-        const double delta = std::clamp(t_star - dt * std::round(t_star / dt), -0.5 * dt, 0.5 * dt);
-        auto grid = [&](int i) {
-            return i <= 0 ? 0.0 : i >= k ? 1.0 : std::clamp(i * dt + delta, 0.0, 1.0);
-        };
+        // The grid of contact elements: both ends of the zone, and inner points one step h of
+        // intermediate geometry apart (dt = h / len in the zone parameter), anchored at t_star.
+        // With anchor_crossings t_star is the closest approach of the two centre lines in a
+        // crossing zone, so that one element sits on the narrow contact of a crossing; otherwise
+        // (and in zones of nearly parallel fibres) the zone's middle. The step does not depend
+        // on the zone's length: when the zone grows, points appear at its ends, where the
+        // fibres are a margin apart and carry no force, and the inner points move with the
+        // anchor. The forces of a zone therefore vary continuously with the configuration
+        // (with a step of len / k, a change of k moved and reweighted every point at once).
+        const double dt = len > h ? h / len : 1.0;
+        const int coarse = std::max(2, static_cast<int>(1 / dt));
+        const double t_star =
+            m_settings.anchor_crossings ? crossing_anchor(vl, vm, pz, coarse) : 0.5;
+        std::vector<double> ts{0.0};
+        {
+            const int below = static_cast<int>(std::ceil(t_star / dt)) - 1;
+            for (int j = below; j >= 1; --j) {
+                ts.push_back(t_star - j * dt);
+            }
+            if (t_star > 0 && t_star < 1) {
+                ts.push_back(t_star);
+            }
+            for (int j = 1; t_star + j * dt < 1; ++j) {
+                ts.push_back(t_star + j * dt);
+            }
+            ts.push_back(1.0);
+        }
+        const int k = static_cast<int>(ts.size()) - 1;
+        // Weights by the midpoint rule: they sum to the zone's length, or to two steps in a zone
+        // shorter than that. Only a zone cut at fibre ends is that short (a contacting crossing
+        // spans more than 4 r of distances under the threshold): the tips of two fibres, or the
+        // end of one on the side of another, whose intermediate geometry has no length to measure
+        // the contact by; it would give the contact a weight that jumps with the projections of
+        // the ends (loop A then cycles). max() keeps the weights continuous in the length.
+        auto grid = [&](int i) { return ts[static_cast<std::size_t>(std::clamp(i, 0, k))]; };
         pz.first_element = static_cast<int>(out.elements.size());
         const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
         for (int i = 0; i <= k; ++i) {
@@ -729,9 +818,10 @@ class ContactDetector {
             ce.element_m = m.element;
             ce.zeta_m = m.zeta;
             Vec3<double> d = m.x0 - l.x0;
-            ce.weight = len * 0.5 * (grid(i + 1) - grid(i - 1));
+            ce.weight = std::max(len, 2 * h) * 0.5 * (grid(i + 1) - grid(i - 1));
+            ce.step = h;
             // Orientation memory: the normal of the nearest element of the previous detection.
-            const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, ce.weight);
+            const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
             std::tie(ce.normal, ce.rule) =
                 normal_direction(l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
             // Particles facing each other along the normal's side: when the centres have passed

@@ -53,6 +53,18 @@ struct ContactSettings {
     /// Friction history is recovered from the committed record nearest in material abscissae
     /// (|ds_l| + |ds_m|) within history_reach contact steps of the new element.
     double history_reach = 4.0;
+    /// Loop A keeps an element's material particles (sections and outline points on both
+    /// fibres, normal, slip history) when the new detection places it within keep_reach contact
+    /// steps (|ds_l| + |ds_m|) of them, with outline points turned by less than keep_angle
+    /// (radians) on both sections. Without it loop A chases the contact point of every loaded
+    /// element by a fraction of a step at each pass (the fibres move under the forces of the
+    /// new particles, which moves the closest approach again), converging slowly or not at
+    /// all in soft samples; with it a refresh at equilibrium returns the same elements, a fixed
+    /// point. The price: the contact point is located to within keep_reach steps along the
+    /// fibres, and the particles to keep_angle on the outlines (a gap error of at most
+    /// r keep_angle^2 / 2). 0: always take the new detection's particles.
+    double keep_reach = 0.25;
+    double keep_angle = 0.1;
 };
 
 /// One contact element during an increment: fixed particles (sections (element, zeta) with
@@ -70,6 +82,7 @@ struct ContactElementState {
     Vec3<double> normal = Vec3<double>::UnitZ();
     NormalRule rule = NormalRule::centres;
     double weight = 0;
+    double step = 0; ///< the zone's contact step (history_reach and keep_reach count in it)
     double kc = 0;
     Vec3<double> d_n = Vec3<double>::Zero();
     Vec3<double> e_n = Vec3<double>::Zero();
@@ -359,6 +372,20 @@ class FibreContact {
             zones.push_back(zs);
         }
         m_zones = std::move(zones);
+        // The previous elements, by fibre pair, image and abscissa on l, for kept_element().
+        m_keep_index.clear();
+        if (m_settings.keep_reach > 0) {
+            for (std::size_t i = 0; i < m_elements.size(); ++i) {
+                m_keep_index.push_back(i);
+            }
+            std::sort(m_keep_index.begin(), m_keep_index.end(), [&](std::size_t x, std::size_t y) {
+                const auto& a = m_elements[x];
+                const auto& b = m_elements[y];
+                return std::tie(a.fibre_l, a.fibre_m, a.shift, a.s_l)
+                       < std::tie(b.fibre_l, b.fibre_m, b.shift, b.s_l);
+            });
+        }
+        std::vector<char> taken(m_elements.size(), 0);
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
         m_coefficients.clear();
@@ -381,11 +408,25 @@ class FibreContact {
             c.normal = e.normal;
             c.rule = e.rule;
             c.weight = e.weight;
+            c.step = e.step;
             c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
+            const ContactElementState* kept = kept_element(c, taken);
+            if (kept != nullptr) {
+                c.element_l = kept->element_l;
+                c.element_m = kept->element_m;
+                c.zeta_l = kept->zeta_l;
+                c.zeta_m = kept->zeta_m;
+                c.s_l = kept->s_l;
+                c.s_m = kept->s_m;
+                c.xi_l = kept->xi_l;
+                c.xi_m = kept->xi_m;
+                c.normal = kept->normal;
+                c.rule = kept->rule;
+            }
             const auto& [cl, cm] = m_coefficients.emplace_back(
                 coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
             c.d_n = relative_position(m_q_n, cell_n, c, cl, cm);
-            c.e_n = recovered_slip(c);
+            c.e_n = kept != nullptr ? kept->e_n : recovered_slip(c);
             c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
             elements.push_back(c);
@@ -554,6 +595,48 @@ class FibreContact {
                - cell.translation(c.shift);
     }
 
+    /// The previous element that new element c keeps (see ContactSettings::keep_reach), or
+    /// nullptr; each previous element is kept at most once.
+    const ContactElementState*
+    kept_element(const ContactElementState& c, std::vector<char>& taken) const {
+        if (m_settings.keep_reach <= 0 || m_keep_index.empty()) {
+            return nullptr;
+        }
+        const double reach = m_settings.keep_reach * c.step;
+        const double lo_s = c.s_l - reach;
+        auto it =
+            std::lower_bound(m_keep_index.begin(), m_keep_index.end(), 0, [&](std::size_t i, int) {
+                const auto& o = m_elements[i];
+                return std::tie(o.fibre_l, o.fibre_m, o.shift, o.s_l)
+                       < std::tie(c.fibre_l, c.fibre_m, c.shift, lo_s);
+            });
+        std::size_t best = m_elements.size();
+        double best_d = std::numeric_limits<double>::infinity();
+        for (; it != m_keep_index.end(); ++it) {
+            const auto& o = m_elements[*it];
+            if (!(o.fibre_l == c.fibre_l && o.fibre_m == c.fibre_m && o.shift == c.shift)
+                || o.s_l > c.s_l + reach) {
+                break;
+            }
+            const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
+            if (taken[*it] == 0 && dist <= reach && dist < best_d
+                && angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
+                && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle) {
+                best_d = dist;
+                best = *it;
+            }
+        }
+        if (best == m_elements.size()) {
+            return nullptr;
+        }
+        taken[best] = 1;
+        return &m_elements[best];
+    }
+
+    static double angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+        return std::atan2(std::abs(a[0] * b[1] - a[1] * b[0]), a.dot(b));
+    }
+
     double inherited_penalty(const ZoneState& z) const {
         const double pad =
             2 * std::max(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
@@ -574,7 +657,7 @@ class FibreContact {
             m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
                 return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
             });
-        const double reach = m_settings.history_reach * c.weight;
+        const double reach = m_settings.history_reach * c.step;
         double best = std::numeric_limits<double>::infinity();
         Vec3<double> e = Vec3<double>::Zero();
         for (; it != m_history.end() && it->fl == c.fibre_l && it->fm == c.fibre_m
@@ -599,6 +682,7 @@ class FibreContact {
 
     Detection m_detection;
     mutable std::vector<ContactElementState> m_elements;
+    std::vector<std::size_t> m_keep_index;
     /// Particle coefficients of each contact element (l, m): fixed while the element lives.
     std::vector<std::pair<Coefficients, Coefficients>> m_coefficients;
     std::vector<ZoneState> m_zones;

@@ -152,7 +152,18 @@ NewtonReport solve_contact_step(
         detail::for_each_contact_term(
             problem, [&](auto& t) { raised += static_cast<int>(t.adapt_penalty(qf, lambda)); });
         total.penalty_updates += raised;
-        detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+        if (loop.verbose) {
+            int index = 0;
+            detail::for_each_contact_term(problem, [&](auto& t) {
+                t.refresh_elements(qf, lambda);
+                problem.assemble(q, lambda, false);
+                std::clog << "    term " << index++
+                          << " refreshed: |r| = " << problem.residual().norm() << '\n';
+            });
+        } else {
+            detail::for_each_contact_term(
+                problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+        }
         ++total.contact_sets;
         problem.assemble(q, lambda, false);
         const double ra = problem.residual().norm();
