@@ -275,3 +275,77 @@ TEST_CASE("ContactDetector: the Verlet skin reuses the broad phase for small mot
 }
 
 TEST_SUITE_END();
+
+TEST_SUITE_BEGIN("contact");
+
+TEST_CASE("ContactDetector: zones and contact elements move continuously with the fibres") {
+    // A fibre at 40 degrees over another, moved in 400 steps of r / 100 along the lower one
+    // (and slightly down):
+    // zone ends cross sample positions many times. The zone ends (at the threshold crossing of
+    // the distance), the load-bearing elements' abscissae and the total of w * penetration must
+    // change in proportion to the motion, with no jump of a sample spacing (the ends used to be
+    // the samples +- half a spacing) or of a reweighting (the step used to be len / k).
+    const double dz = 1.9 * r;
+    const double step = 0.01 * r;
+    double previous_a = 0;
+    double previous_b = 0;
+    double previous_load = 0;
+    double worst_end = 0;
+    double worst_load = 0;
+    ContactDetector<search::BruteForce> det;
+    for (int i = 0; i <= 400; ++i) {
+        // Along the lower fibre, and down by a twentieth of that: the penetration grows from
+        // 0.1 r to 0.3 r.
+        const Vec3<double> shift(i * step, 0, dz - 0.05 * i * step);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({-0.5, 0, 0}, {0.5, 0, 0}, 20),
+             straight(
+                 Vec3<double>(-0.3 * dir(40)) + shift, Vec3<double>(0.3 * dir(40)) + shift, 12)});
+        const Detection d = run(det, fibres, fibres.reference());
+        REQUIRE(d.zones.size() == 1);
+        const auto& z = d.zones[0];
+        double load = 0;
+        for (const auto& e : d.elements) {
+            load += e.weight * e.penetration;
+        }
+        if (i > 0) {
+            // The ends move with the crossing, the load changes smoothly.
+            worst_end = std::max(
+                {worst_end, std::abs(z.a_l - previous_a - step) / step,
+                 std::abs(z.b_l - previous_b - step) / step});
+            worst_load = std::max(worst_load, std::abs(load - previous_load) / previous_load);
+        }
+        previous_a = z.a_l;
+        previous_b = z.b_l;
+        previous_load = load;
+    }
+    // A sample spacing is half an element (0.025, 125 steps): a jump would give 125 here.
+    CHECK(worst_end < 0.5);
+    // The load triples over the 400 steps: about 0.3 % per step where it is smooth; the old
+    // grid's reweightings changed it by tens of percent at once.
+    CHECK(worst_load < 0.01);
+    MESSAGE(
+        "continuity: largest |d(zone end) / d(motion) - 1| = ", worst_end,
+        ", largest relative change of sum w p per step = ", worst_load);
+}
+
+TEST_CASE("ContactDetector: two fibre tips that do not face each other across the crossing "
+          "report no penetration") {
+    // Fibre l starts at the origin and runs up z; fibre m starts 0.5 r aside and 2.5 r below l's
+    // tip and runs away at 45 degrees: the tips are 2.55 r apart, inside the zone threshold
+    // (3 r) but not touching. The cross product of the tangents is y, along which the tips are
+    // only 0.5 r apart: a gap measured along it would report a penetration of 1.5 r.
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0, 0, 0}, {0, 0, 0.4}, 16),
+         straight({0, 0.5 * r, -2.5 * r}, Vec3<double>(0.3, 0.5 * r, -2.5 * r - 0.3), 16)});
+    ContactDetector<search::BruteForce> det;
+    const Detection d = run(det, fibres, fibres.reference());
+    REQUIRE_FALSE(d.zones.empty());
+    for (const auto& e : d.elements) {
+        CHECK(e.penetration == 0);
+        CHECK(e.gap > 0.5 * r);
+        CHECK(e.rule == NormalRule::centres);
+    }
+}
+
+TEST_SUITE_END();
