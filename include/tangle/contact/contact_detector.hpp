@@ -47,11 +47,11 @@ struct DetectionSettings {
     bool keep_orientation = true;
     /// Anchor the contact-element grid of a crossing zone at the closest approach of the centre
     /// lines (one element on it, the others every step from it) instead of the zone's middle.
-    /// A crossing is narrower than the step, and the middle of the zone moves with its
-    /// distance threshold, so an unanchored grid samples the penetration peak at a place that
-    /// jumps between detections: in dense samples loop A then cycles between two contact sets.
-    /// Off by default: with it the validation cases of tests/contact need more loop-A passes
-    /// than their tight tolerance allows (work in progress); the compression driver uses it.
+    /// A crossing is narrower than the step: anchored at the middle, the element nearest the
+    /// penetration peak may sit up to half a step from it (the middle of an asymmetric zone is
+    /// not the crossing), and the peak is under-sampled. Off by default (the validation cases
+    /// of tests/contact are symmetric crossings, where both agree); the compression driver uses
+    /// it.
     bool anchor_crossings = false;
 };
 
