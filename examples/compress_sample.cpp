@@ -101,6 +101,12 @@ std::map<std::string, Flag> flags(Options& o) {
         "tolerance of the contact loop's levels, times E r^2 (looser: fewer failures, faces "
         "balanced less well)",
         s.loop_tolerance);
+    add("--keep-reach",
+        "loop A keeps a contact element's particles while the detection moves them by less than "
+        "this, in contact steps (0: always new particles)",
+        s.keep_reach);
+    add("--keep-angle", "... and turns them by less than this on the outlines (radians)",
+        s.keep_angle);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

@@ -198,6 +198,12 @@ TEST_SUITE("experiment") {
         t = s;
         t.loop_tolerance = 0;
         expect(t, "contact loop tolerance");
+        t = s;
+        t.keep_reach = -0.5;
+        expect(t, "keep reach");
+        t = s;
+        t.keep_angle = std::nan("");
+        expect(t, "keep angle");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());

@@ -274,6 +274,7 @@ class FibreContact {
         m_q_n = q;
         m_lambda_n = lambda;
         m_committed_zones = m_zones;
+        m_committed_elements = m_elements;
         m_has_commit = true;
     }
 
@@ -296,6 +297,20 @@ class FibreContact {
                 << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
         }
         write_vector(out, m_q_n);
+        // The committed contact elements: the next refresh keeps their particles (keep_reach).
+        out << "elements " << m_committed_elements.size() << '\n';
+        for (const auto& c : m_committed_elements) {
+            out << c.fibre_l << ' ' << c.fibre_m << ' ' << c.shift[0] << ' ' << c.shift[1] << ' '
+                << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
+                << static_cast<int>(c.rule);
+            for (const double v :
+                 {c.zeta_l,  c.zeta_m,    c.s_l,       c.s_m,       c.xi_l[0], c.xi_l[1], c.xi_m[0],
+                  c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,  c.step,    c.kc,
+                  c.d_n[0],  c.d_n[1],    c.d_n[2],    c.e_n[0],    c.e_n[1],  c.e_n[2]}) {
+                out << ' ' << v;
+            }
+            out << '\n';
+        }
         out.flags(flags);
     }
 
@@ -328,17 +343,39 @@ class FibreContact {
             }
         }
         m_q_n = read_vector(in);
+        std::size_t ne = 0;
+        in >> tag >> ne;
+        require(
+            static_cast<bool>(in) && tag == "elements", "FibreContact::load_state: elements", tag,
+            "the committed contact elements");
+        m_committed_elements.assign(ne, ContactElementState{});
+        for (auto& c : m_committed_elements) {
+            int rule = 0;
+            in >> c.fibre_l >> c.fibre_m >> c.shift[0] >> c.shift[1] >> c.shift[2] >> c.zone
+                >> c.element_l >> c.element_m >> rule;
+            c.rule = static_cast<NormalRule>(rule);
+            for (double* v : {&c.zeta_l,    &c.zeta_m,  &c.s_l,     &c.s_m,       &c.xi_l[0],
+                              &c.xi_l[1],   &c.xi_m[0], &c.xi_m[1], &c.normal[0], &c.normal[1],
+                              &c.normal[2], &c.weight,  &c.step,    &c.kc,        &c.d_n[0],
+                              &c.d_n[1],    &c.d_n[2],  &c.e_n[0],  &c.e_n[1],    &c.e_n[2]}) {
+                *v = read_double(in);
+            }
+        }
         require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");
         revert();
         m_has_commit = true;
     }
 
-    /// Back to the last commit: the zones' penalties; contact elements are rebuilt by the next
-    /// refresh_elements().
+    /// Back to the last commit: the zones' penalties and the committed contact elements (whose
+    /// particles the next refresh_elements() keeps where they still fit, see keep_reach).
     void revert() {
         m_zones = m_committed_zones;
-        m_elements.clear();
+        m_elements = m_committed_elements;
         m_coefficients.clear();
+        for (const auto& c : m_elements) {
+            m_coefficients.emplace_back(
+                coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
+        }
         m_pattern_dirty = true;
     }
 
@@ -687,6 +724,7 @@ class FibreContact {
     std::vector<std::pair<Coefficients, Coefficients>> m_coefficients;
     std::vector<ZoneState> m_zones;
     std::vector<ZoneState> m_committed_zones;
+    std::vector<ContactElementState> m_committed_elements;
     std::vector<HistoryRecord> m_history;
     Vector m_q_n;
     double m_lambda_n = 0;

@@ -56,6 +56,14 @@ struct CompressionSettings {
     /// tolerance): 1e-5 makes the faces balance to 1 % from the first contact on; a looser one
     /// accepts contact sets that change the residual by more on a refresh.
     double loop_tolerance = 1e-5;
+    /// Loop A keeps a contact element's particles while the new detection moves them by less
+    /// than keep_reach contact steps and turns them by less than keep_angle radians
+    /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
+    /// The paper sample needs more: at 21 % compression a sliding crossing moves its contact
+    /// point by half a step at every pass of the loop, which never settles with 0.25 (the run
+    /// stopped there) and settles with 0.75 (the run goes on past 38 %).
+    double keep_reach = 0.75;
+    double keep_angle = 0.25;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -99,6 +107,12 @@ struct CompressionSettings {
         require(
             std::isfinite(loop_tolerance) && loop_tolerance > 0 && loop_tolerance < 1,
             "compression: contact loop tolerance", loop_tolerance, "in (0, 1)");
+        require(
+            std::isfinite(keep_reach) && keep_reach >= 0 && keep_reach <= 2,
+            "compression: keep reach (contact steps)", keep_reach, "in [0, 2]");
+        require(
+            std::isfinite(keep_angle) && keep_angle >= 0 && keep_angle <= 1,
+            "compression: keep angle (radians)", keep_angle, "in [0, 1]");
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
@@ -292,10 +306,11 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
         << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
         << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
-        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\ncompression " << s.compression
-        << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step "
-        << s.min_step << std::dec << "\noutput_every " << s.output_every << "\ncheckpoint_every "
-        << s.checkpoint_every << '\n';
+        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nkeep_reach " << s.keep_reach
+        << "\nkeep_angle " << s.keep_angle << "\ncompression " << s.compression << "\ninitial_step "
+        << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
+        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
+        << '\n';
     out.flags(flags);
 }
 
@@ -329,6 +344,8 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"penalty", &s.penalty},
         {"damping", &s.damping},
         {"loop_tolerance", &s.loop_tolerance},
+        {"keep_reach", &s.keep_reach},
+        {"keep_angle", &s.keep_angle},
         {"compression", &s.compression},
         {"initial_step", &s.initial_step},
         {"max_step", &s.max_step},
@@ -397,7 +414,9 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"friction\": " << json_number(s.friction)
         << ", \"penetration_target\": " << json_number(s.penetration_target)
         << ", \"damping\": " << json_number(s.damping)
-        << ", \"loop_tolerance\": " << json_number(s.loop_tolerance) << "}\n}\n";
+        << ", \"loop_tolerance\": " << json_number(s.loop_tolerance)
+        << ", \"keep_reach\": " << json_number(s.keep_reach)
+        << ", \"keep_angle\": " << json_number(s.keep_angle) << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -478,6 +497,8 @@ CompressionResult run_compression(
     contact::ContactSettings cs;
     cs.penalty = s.penalty > 0 ? s.penalty : s.young;
     cs.penetration_target = s.penetration_target;
+    cs.keep_reach = s.keep_reach;
+    cs.keep_angle = s.keep_angle;
     const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
     const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
     using Fibres =
