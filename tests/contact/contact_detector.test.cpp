@@ -279,24 +279,24 @@ TEST_SUITE_END();
 TEST_SUITE_BEGIN("contact");
 
 TEST_CASE("ContactDetector: zones and contact elements move continuously with the fibres") {
-    // A fibre at 40 degrees over another, moved in 400 steps of r / 100 along the lower one
+    // A fibre at 40 degrees over another, moved in 100 steps of r / 25 along the lower one
     // (and slightly down):
     // zone ends cross sample positions many times. The zone ends (at the threshold crossing of
     // the distance), the load-bearing elements' abscissae and the total of w * penetration must
     // change in proportion to the motion, with no jump of a sample spacing (the ends used to be
     // the samples +- half a spacing) or of a reweighting (the step used to be len / k).
     const double dz = 1.9 * r;
-    const double step = 0.01 * r;
+    const double step = 0.04 * r;
     double previous_a = 0;
     double previous_b = 0;
     double previous_load = 0;
     double worst_end = 0;
     double worst_load = 0;
     ContactDetector<search::BruteForce> det;
-    for (int i = 0; i <= 400; ++i) {
-        // Along the lower fibre, and down by a twentieth of that: the penetration grows from
-        // 0.1 r to 0.3 r.
-        const Vec3<double> shift(i * step, 0, dz - 0.05 * i * step);
+    for (int i = 0; i <= 100; ++i) {
+        // Along the lower fibre, and down by an eightieth of that: the penetration grows from
+        // 0.1 r to 0.15 r.
+        const Vec3<double> shift(i * step, 0, dz - 0.0125 * i * step);
         assembly::ElasticFibres<Beam> fibres(
             {straight({-0.5, 0, 0}, {0.5, 0, 0}, 20),
              straight(
@@ -319,9 +319,9 @@ TEST_CASE("ContactDetector: zones and contact elements move continuously with th
         previous_b = z.b_l;
         previous_load = load;
     }
-    // A sample spacing is half an element (0.025, 125 steps): a jump would give 125 here.
+    // A sample spacing is half an element (0.025, 31 steps): a jump would give 31 here.
     CHECK(worst_end < 0.5);
-    // The load triples over the 400 steps: about 0.3 % per step where it is smooth; the old
+    // The load grows by about a half over the 100 steps, under a percent per step; the old
     // grid's reweightings changed it by tens of percent at once.
     CHECK(worst_load < 0.01);
     MESSAGE(

@@ -363,19 +363,22 @@ class FibreContact {
         }
         require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");
         revert();
-        m_has_commit = true;
-    }
-
-    /// Back to the last commit: the zones' penalties and the committed contact elements (whose
-    /// particles the next refresh_elements() keeps where they still fit, see keep_reach).
-    void revert() {
-        m_zones = m_committed_zones;
+        // As right after the commit: the committed elements are the ones the next refresh keeps.
         m_elements = m_committed_elements;
-        m_coefficients.clear();
         for (const auto& c : m_elements) {
             m_coefficients.emplace_back(
                 coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
         }
+        m_has_commit = true;
+    }
+
+    /// Back to the last commit: the zones' penalties; contact elements are rebuilt by the next
+    /// refresh_elements() (after a failed attempt none is kept: keeping the committed ones made
+    /// the retries of the frictionless two-ply rope fail again, 1339 increments instead of 53).
+    void revert() {
+        m_zones = m_committed_zones;
+        m_elements.clear();
+        m_coefficients.clear();
         m_pattern_dirty = true;
     }
 
