@@ -381,9 +381,10 @@ class ContactDetector {
             return std::pair{best, best_t};
         };
         // Threshold crossing between s_out (distance >= threshold) and s_in (below).
-        auto crossing = [&](double s_out, double f_out, double s_in, double f_in) {
+        auto crossing = [&](double s_out, double f_out, double s_in, double f_in, double t_in) {
             double a = s_out;
             double b = s_in;
+            double t_b = t_in; // closest abscissa on `to` of the point at b
             double fa = f_out - threshold;
             double fb = f_in - threshold;
             double s = b;
@@ -393,7 +394,8 @@ class ContactDetector {
                 if (!(std::min(a, b) < s && s < std::max(a, b))) {
                     s = 0.5 * (a + b);
                 }
-                const double fs = distance(s).first - threshold;
+                const auto [d_s, t_s] = distance(s);
+                const double fs = d_s - threshold;
                 if (fs == 0) {
                     break;
                 }
@@ -407,6 +409,7 @@ class ContactDetector {
                 } else {
                     b = s;
                     fb = fs;
+                    t_b = t_s;
                     if (side == -1) {
                         fa *= 0.5;
                     }
@@ -414,8 +417,7 @@ class ContactDetector {
                 }
             }
             // The inside end of the final bracket, with its closest point.
-            const auto fin = distance(b);
-            return std::pair{b, fin.second};
+            return std::pair{b, t_b};
         };
         for (const auto& [ra, rb] : from_ranges) {
             const int n_el =
@@ -426,6 +428,7 @@ class ContactDetector {
             Interval2 z{};
             double s_prev = ra;
             double d_prev = 0;
+            double t_prev = 0;
             for (int i = 0; i < n; ++i) {
                 const double s = i + 1 == n ? rb : ra + step * i;
                 const auto [best, best_t] = distance(s);
@@ -434,7 +437,7 @@ class ContactDetector {
                     open = true;
                     z = {s, s, best_t, best_t};
                     if (i > 0) {
-                        const auto [se, te] = crossing(s_prev, d_prev, s, best);
+                        const auto [se, te] = crossing(s_prev, d_prev, s, best, best_t);
                         z.a_l = se;
                         z.a_m = std::min(z.a_m, te);
                         z.b_m = std::max(z.b_m, te);
@@ -446,7 +449,7 @@ class ContactDetector {
                     z.b_m = std::max(z.b_m, best_t);
                 }
                 if (!close && open) {
-                    const auto [se, te] = crossing(s, best, s_prev, d_prev);
+                    const auto [se, te] = crossing(s, best, s_prev, d_prev, t_prev);
                     z.b_l = se;
                     z.a_m = std::min(z.a_m, te);
                     z.b_m = std::max(z.b_m, te);
@@ -455,6 +458,7 @@ class ContactDetector {
                 }
                 s_prev = s;
                 d_prev = best;
+                t_prev = best_t;
             }
             if (open) {
                 zones.push_back(z);

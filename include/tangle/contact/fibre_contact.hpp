@@ -415,9 +415,8 @@ class FibreContact {
         // The previous elements, by fibre pair, image and abscissa on l, for kept_element().
         m_keep_index.clear();
         if (m_settings.keep_reach > 0) {
-            for (std::size_t i = 0; i < m_elements.size(); ++i) {
-                m_keep_index.push_back(i);
-            }
+            m_keep_index.resize(m_elements.size());
+            std::iota(m_keep_index.begin(), m_keep_index.end(), std::size_t{0});
             std::sort(m_keep_index.begin(), m_keep_index.end(), [&](std::size_t x, std::size_t y) {
                 const auto& a = m_elements[x];
                 const auto& b = m_elements[y];
