@@ -349,3 +349,78 @@ TEST_CASE("ContactDetector: two fibre tips that do not face each other across th
 }
 
 TEST_SUITE_END();
+
+TEST_SUITE_BEGIN("contact");
+
+TEST_CASE("ContactDetector: a crossing that moves through a periodic junction keeps its load, "
+          "counted once") {
+    // Two periodic lines, each cut at the face x = 1 (= 0) into two fibres: A along x at
+    // z = 0.5, B at 40 degrees over it, 1.9 r higher (penetration 0.1 r). The crossing is moved
+    // from x = 0.9 through the face to x = 1.1 (= 0.1): near the face the contact is shared by the
+    // zones on both sides of the junction, and the fibre ends there touch the other line's
+    // continuation through the image. Steps of r / 16. The total of w * penetration over all
+    // elements must stay that of the crossing away from the face (a zone cut at a junction given
+    // two contact steps of weight, as at a real tip, counted the contact twice) and move
+    // continuously.
+    const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1));
+    const double dz = 1.9 * r;
+    const Vec3<double> u = dir(40);
+    auto fibre = [](const Vec3<double>& a, const Vec3<double>& b) {
+        return straight(a, b, std::max(2, static_cast<int>(std::round((b - a).norm() / 0.025))));
+    };
+    double reference = 0;
+    double worst = 0;
+    double worst_step = 0;
+    double previous = 0;
+    int junction_zones = 0;
+    const int n = 160;
+    for (int i = 0; i <= n; ++i) {
+        const double xc = 0.9 + 0.2 * i / n;
+        const Vec3<double> c(xc, 0.5, 0.5 + dz);
+        const double s1 = (1 - xc) / u.x(); // where B crosses x = 1
+        const Vec3<double> back(1, 0, 0);
+        std::vector<beam::Fibre<Beam>> fs{
+            fibre({0.6, 0.5, 0.5}, {1.0, 0.5, 0.5}), fibre({0.0, 0.5, 0.5}, {0.4, 0.5, 0.5}),
+            fibre(Vec3<double>(c - 0.3 * u), Vec3<double>(c + s1 * u)),
+            fibre(Vec3<double>(c + s1 * u - back), Vec3<double>(c + 0.3 * u - back))};
+        assembly::ElasticFibres<Beam> fibres(std::move(fs));
+        DetectionSettings ds;
+        ds.anchor_crossings = true; // as the compression driver
+        ContactDetector<search::BruteForce> det(ds);
+        det.set_chains({{0, 0.0}, {0, 0.4}, {1, 0.0}, {1, 0.3 + s1}});
+        const Detection d = run(det, fibres, fibres.reference(), cell);
+        double load = 0;
+        for (const auto& e : d.elements) {
+            load += e.weight * e.penetration;
+        }
+        int zones_in_contact = 0;
+        for (const auto& z : d.zones) {
+            bool loaded = false;
+            for (int k = z.first_element; k < z.first_element + z.n_elements; ++k) {
+                loaded = loaded || d.elements[static_cast<std::size_t>(k)].penetration > 0;
+            }
+            zones_in_contact += loaded ? 1 : 0;
+        }
+        junction_zones = std::max(junction_zones, zones_in_contact);
+        if (i == 0) {
+            reference = load;
+            REQUIRE(reference > 0);
+        } else {
+            worst_step = std::max(worst_step, std::abs(load - previous) / reference);
+        }
+        worst = std::max(worst, std::abs(load / reference - 1));
+        previous = load;
+    }
+    // Near the face the contact is shared by several zones.
+    CHECK(junction_zones >= 2);
+    // Measured 7 % and 2.7 % (before: 2.5 times the load and jumps of 95 % of it). The rest of
+    // the variation is the crossing's sampling as its closest approach reaches a zone's end.
+    CHECK(worst < 0.15);
+    CHECK(worst_step < 0.05);
+    MESSAGE(
+        "crossing through a junction: largest |sum w p / away from the face - 1| = ", worst,
+        ", largest change per step of r / 16 = ", worst_step, ", zones in contact at most ",
+        junction_zones);
+}
+
+TEST_SUITE_END();

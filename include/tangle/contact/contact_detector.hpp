@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <tuple>
 #include <vector>
 
@@ -65,6 +66,9 @@ struct ProximityZone {
     geometry::Shift shift{0, 0, 0};
     double a_l = 0, b_l = 0, a_m = 0, b_m = 0;
     bool reversed = false;
+    /// The zone reaches the end of a fibre that is a tip (not a periodic junction): its
+    /// elements then stand for at least two contact steps (see ContactDetector).
+    bool at_tip = false;
     double length = 0; ///< length of the intermediate geometry
     int first_element = 0;
     int n_elements = 0;
@@ -243,6 +247,7 @@ class ContactDetector {
                 m_pieces[i].s1 += offset;
             }
         }
+        find_junctions(fibres, q, cell);
         search::SearchSettings ss;
         ss.exclusion_length = m_settings.self_exclusion_radii * rmax;
         if (m_verlet.margin() != m_settings.skin * rmax) {
@@ -308,6 +313,49 @@ class ContactDetector {
     std::size_t broad_phase_rebuilds() const noexcept { return m_verlet.rebuilds(); }
 
   private:
+    /// Marks the fibre ends that are periodic junctions: the end of a fibre that coincides,
+    /// through a periodic translation of the cell, with the start of the next fibre of its chain
+    /// (set_chains). There the line goes on through the opposite face, and a zone cut at the end
+    /// is continued by the zone of the continuation: it is no tip (see build_elements). Ends on a
+    /// face that is not periodic (the compressed faces) stay tips.
+    template<class Element>
+    void find_junctions(
+        const assembly::ElasticFibres<Element>& fibres,
+        const Vector& q,
+        const geometry::PeriodicCell& cell) {
+        m_junction.assign(fibres.fibres(), {false, false});
+        if (m_chains.empty() || !cell.any_periodic()) {
+            return;
+        }
+        // Fibres by (chain, offset): the successor of f starts where f ends along its line.
+        std::vector<std::size_t> order(fibres.fibres());
+        std::iota(order.begin(), order.end(), std::size_t{0});
+        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+            return m_chains[a] < m_chains[b];
+        });
+        for (std::size_t k = 0; k + 1 < order.size(); ++k) {
+            const std::size_t f = order[k];
+            const std::size_t g = order[k + 1];
+            if (m_chains[f].first != m_chains[g].first) {
+                continue;
+            }
+            const CentrelineView<Element> vf(fibres, f, q);
+            const CentrelineView<Element> vg(fibres, g, q);
+            const double end = m_chains[f].second + vf.length();
+            if (std::abs(end - m_chains[g].second) > 1e-9 * (1 + std::abs(end))) {
+                continue;
+            }
+            const Vec3<double> d = cell.minimum_image(vf.position(vf.length()) - vg.position(0.0));
+            const Vec3<double> direct = vf.position(vf.length()) - vg.position(0.0);
+            const double tol = 1e-6 * std::min(vf.radius(), vg.radius());
+            // Through a translation only: a joint without one is an ordinary kink of the line.
+            if (d.norm() <= tol && direct.norm() > tol) {
+                m_junction[f][1] = true;
+                m_junction[g][0] = true;
+            }
+        }
+    }
+
     struct GroupEntry {
         std::size_t fl, fm;
         geometry::Shift shift;
@@ -545,6 +593,16 @@ class ContactDetector {
             const Vec3<double> tl = vl.at(0.5 * (z.a_l + z.b_l)).dx0;
             const Vec3<double> tm = vm.at(0.5 * (z.a_m + z.b_m)).dx0;
             pz.reversed = tl.dot(tm) < 0;
+            {
+                // Before the trim, which moves the intervals off the fibre ends.
+                const double tol_l = 1e-12 * (1 + vl.length());
+                const double tol_m = 1e-12 * (1 + vm.length());
+                auto tip = [&](std::size_t f, int side) { return !m_junction[f][side]; };
+                pz.at_tip = (z.a_l <= tol_l && tip(g.fl, 0))
+                            || (z.b_l >= vl.length() - tol_l && tip(g.fl, 1))
+                            || (z.a_m <= tol_m && tip(g.fm, 0))
+                            || (z.b_m >= vm.length() - tol_m && tip(g.fm, 1));
+            }
             trim_at_fibre_ends(vl, vm, pz);
             build_elements(vl, vm, pz, h, static_cast<int>(out.zones.size()), out);
             out.zones.push_back(pz);
@@ -562,12 +620,16 @@ class ContactDetector {
         const double tol_m = 1e-12 * (1 + vm.length());
         // Ends of m's interval at m's fibre ends trim l's interval, and vice versa. An end of m
         // at a_m faces l's a_l side unless the zone is reversed.
+        // The projection is clamped to the interval: when the end projects beyond it on the
+        // kept side, the whole interval faces the other fibre and nothing is cut; beyond it on
+        // the cut side, nothing faces it and the interval shrinks to a point, continuously (an
+        // interval cut only where the projection falls inside it went from full to nothing as
+        // the projection left it at the cut end, and loop A cycled between the two).
         auto trim = [](const auto& self, const auto& other, double other_end, bool at_low_side,
                        double& lo, double& hi) {
-            const double p = self.closest_abscissa(other.position(other_end), lo, hi);
-            if (p > lo && p < hi) {
-                (at_low_side ? lo : hi) = p;
-            }
+            const double p =
+                std::clamp(self.closest_abscissa(other.position(other_end), lo, hi), lo, hi);
+            (at_low_side ? lo : hi) = p;
         };
         const double a_l = z.a_l;
         const double b_l = z.b_l;
@@ -787,11 +849,14 @@ class ContactDetector {
         }
         const int k = static_cast<int>(ts.size()) - 1;
         // Weights by the midpoint rule: they sum to the zone's length, or to two steps in a zone
-        // shorter than that. Only a zone cut at fibre ends is that short (a contacting crossing
-        // spans more than 4 r of distances under the threshold): the tips of two fibres, or the
-        // end of one on the side of another, whose intermediate geometry has no length to measure
-        // the contact by; it would give the contact a weight that jumps with the projections of
-        // the ends (loop A then cycles). max() keeps the weights continuous in the length.
+        // at a fibre tip shorter than that. Only a zone cut at fibre ends is that short while in
+        // contact (a contacting crossing spans more than 4 r of distances under the threshold):
+        // the tips of two fibres, or the end of one on the side of another, whose intermediate
+        // geometry has no length to measure the contact by; it would give the contact a weight
+        // that jumps with the projections of the ends (loop A then cycles). max() keeps the
+        // weights continuous in the length. A zone cut at a periodic junction is continued by
+        // the zone of the continuation through the opposite face, which carries the rest of the
+        // contact: it keeps its own length (padded, the two would count the contact twice).
         auto grid = [&](int i) { return ts[static_cast<std::size_t>(std::clamp(i, 0, k))]; };
         pz.first_element = static_cast<int>(out.elements.size());
         const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
@@ -822,7 +887,8 @@ class ContactDetector {
             ce.element_m = m.element;
             ce.zeta_m = m.zeta;
             Vec3<double> d = m.x0 - l.x0;
-            ce.weight = std::max(len, 2 * h) * 0.5 * (grid(i + 1) - grid(i - 1));
+            ce.weight =
+                (pz.at_tip ? std::max(len, 2 * h) : len) * 0.5 * (grid(i + 1) - grid(i - 1));
             ce.step = h;
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
@@ -853,6 +919,7 @@ class ContactDetector {
     std::vector<std::pair<std::size_t, int>> m_piece_element;
     std::vector<GroupEntry> m_groups;
     std::vector<std::pair<int, double>> m_chains;
+    std::vector<std::array<bool, 2>> m_junction; ///< per fibre: start, end a periodic junction
 };
 
 } // namespace tangle::contact
