@@ -114,9 +114,10 @@ outline_point(const SectionState& st, double r, const Vec3<double>& d, const Vec
 /// where the centre-line tangent of C0 elements jumps at every node (a contact point sitting on a
 /// node would then see its normal flip between two tilts from one detection to the next). They
 /// differ from the tangent by the shear angle only. The rule switches at the angle whose sine is @p
-/// sin_switch; the sign is that of the centre direction x0_l - x0_m, or, when @p keep is given,
-/// that of *keep (so a normal never flips between iterations). The crossing rule also needs
-/// the centre direction within 60 degrees of the cross product (see below).
+/// sin_switch (blended up to 2 sin_switch); the sign is that of the centre direction x0_l - x0_m,
+/// or, when @p keep is given, that of *keep (so a normal never flips between iterations). The
+/// crossing rule also needs the centre direction near the cross product; both switches are smooth
+/// blends (see below).
 inline std::pair<Vec3<double>, NormalRule> normal_direction(
     const Vec3<double>& x0_l,
     const Vec3<double>& t_l,
@@ -126,20 +127,40 @@ inline std::pair<Vec3<double>, NormalRule> normal_direction(
     const Vec3<double>* keep = nullptr) {
     const Vec3<double> d = x0_l - x0_m;
     const Vec3<double> cross = t_l.normalized().cross(t_m.normalized());
+    // The crossing rule only where the centres face each other across the crossing (the centre
+    // direction near the cross product): near fibre ends the closest sections need not (two
+    // tips, an end beside another fibre), and a gap measured along the cross product would
+    // report a penetration between sections that are far apart. Both switches are blended
+    // (smoothstep weights from the sine of the fibres' angle, sin_switch to 2 sin_switch, and
+    // from the cosine between the centre direction and the cross product, cos 75 to cos 45
+    // degrees), so that the normal is a continuous function of the configuration: a hard switch
+    // turned normals by up to 70 degrees between two passes of loop B, where the two rules
+    // disagree, and the contact loop could not settle.
+    const double dn = d.norm();
+    const double c = cross.norm();
+    auto smooth = [](double x) {
+        x = std::clamp(x, 0.0, 1.0);
+        return x * x * (3 - 2 * x);
+    };
+    double w = 0;
+    if (c > 0 && dn > 0) {
+        const double facing = std::abs(d.dot(cross)) / (dn * c);
+        const double by_angle = sin_switch > 0 ? smooth((c - sin_switch) / sin_switch) : 1.0;
+        w = by_angle
+            * smooth((facing - 0.25881904510252074) / (0.7071067811865476 - 0.25881904510252074));
+    } else if (c > 0) {
+        w = 1; // centres on top of each other: only the crossing says anything
+    }
     Vec3<double> n;
     NormalRule rule;
-    // The crossing rule only where the centres face each other across the crossing (the centre
-    // direction within 60 degrees of the cross product): near fibre ends the closest sections
-    // need not (two tips, an end beside another fibre), and a gap measured along the cross
-    // product would report a penetration between sections that are far apart.
-    const double dn = d.norm();
-    const bool facing = !(dn > 0) || std::abs(d.dot(cross)) >= 0.5 * dn * cross.norm();
-    if (cross.norm() >= sin_switch && cross.norm() > 0 && facing) {
-        n = cross.normalized();
-        rule = NormalRule::crossing;
-        if (n.dot(d) < 0) {
-            n = -n;
+    if (w > 0) {
+        Vec3<double> nc = cross / c;
+        if (nc.dot(d) < 0) {
+            nc = -nc;
         }
+        n = dn > 0 ? Vec3<double>(w * nc + (1 - w) * d / dn) : nc;
+        n.normalize();
+        rule = w >= 0.5 ? NormalRule::crossing : NormalRule::centres;
     } else {
         n = d.normalized();
         rule = NormalRule::centres;
