@@ -424,3 +424,60 @@ TEST_CASE("ContactDetector: a crossing that moves through a periodic junction ke
 }
 
 TEST_SUITE_END();
+
+TEST_SUITE_BEGIN("contact");
+
+TEST_CASE("Normal direction: continuous through the switches between the crossing and centre "
+          "rules") {
+    // Fibres at 40 degrees in the xy plane; the centre direction turned from the cross product
+    // (z) to the in-plane direction y in steps of 0.1 degree, then the fibres' angle taken from
+    // 40 degrees down to 0 with the centre direction 20 degrees off z. The normal must be the
+    // cross product and the centre direction at the ends of the first sweep, and turn in
+    // proportion to the step everywhere (a hard switch turned it by 60 degrees at once).
+    const double sin_switch = std::sin(3.0 * std::numbers::pi / 180);
+    const Vec3<double> tl(1, 0, 0);
+    const Vec3<double> tm = dir(40);
+    const double step = 0.1 * std::numbers::pi / 180;
+    double worst = 0;
+    Vec3<double> previous = Vec3<double>::Zero();
+    for (int i = 0; i <= 900; ++i) {
+        const double a = i * step;
+        const Vec3<double> d(0, std::sin(a), std::cos(a));
+        const auto [n, rule] = normal_direction(d, tl, Vec3<double>::Zero(), tm, sin_switch);
+        if (i == 0) {
+            CHECK(n.isApprox(Vec3<double>::UnitZ(), 1e-12));
+            CHECK(rule == NormalRule::crossing);
+        } else {
+            worst = std::max(worst, std::acos(std::clamp(n.dot(previous), -1.0, 1.0)) / step);
+        }
+        if (i == 900) {
+            CHECK(n.isApprox(Vec3<double>::UnitY(), 1e-12));
+            CHECK(rule == NormalRule::centres);
+        }
+        previous = n;
+    }
+    CHECK(worst < 5);
+    double worst_angle = 0;
+    const double off = 20 * std::numbers::pi / 180;
+    const Vec3<double> d(0, std::sin(off), std::cos(off));
+    for (int i = 0; i <= 400; ++i) {
+        const Vec3<double> t = dir(40 - 0.1 * i);
+        const auto [n, rule] = normal_direction(d, tl, Vec3<double>::Zero(), t, sin_switch);
+        if (i > 0) {
+            worst_angle =
+                std::max(worst_angle, std::acos(std::clamp(n.dot(previous), -1.0, 1.0)) / step);
+        }
+        if (i == 400) {
+            CHECK(n.isApprox(d, 1e-12)); // parallel fibres: the centre direction
+        }
+        previous = n;
+    }
+    // The 20 degrees between the rules are turned over the 3-degree blend window (sin 3 to
+    // 2 sin 3 degrees), at most 1.5 times the mean rate with the smoothstep: about 10.
+    CHECK(worst_angle < 15);
+    MESSAGE(
+        "normal turn per degree of centre direction at most ", worst,
+        " degrees; per degree of fibre angle at most ", worst_angle, " degrees");
+}
+
+TEST_SUITE_END();
