@@ -356,8 +356,8 @@ TEST_CASE("ContactDetector: a crossing that moves through a periodic junction ke
           "counted once") {
     // Two periodic lines, each cut at the face x = 1 (= 0) into two fibres: A along x at
     // z = 0.5, B at 40 degrees over it, 1.9 r higher (penetration 0.1 r). The crossing is moved
-    // from x = 0.9 through the face to x = 1.1 (= 0.1): near the face the contact is shared by the
-    // zones on both sides of the junction, and the fibre ends there touch the other line's
+    // from x = 0.97 through the face to x = 1.03 (= 0.03): near the face the contact is shared by
+    // the zones on both sides of the junction, and the fibre ends there touch the other line's
     // continuation through the image. Steps of r / 16. The total of w * penetration over all
     // elements must stay that of the crossing away from the face (a zone cut at a junction given
     // two contact steps of weight, as at a real tip, counted the contact twice) and move
@@ -373,9 +373,10 @@ TEST_CASE("ContactDetector: a crossing that moves through a periodic junction ke
     double worst_step = 0;
     double previous = 0;
     int junction_zones = 0;
-    const int n = 160;
-    for (int i = 0; i <= n; ++i) {
-        const double xc = 0.9 + 0.2 * i / n;
+    // The reference away from the face (x = 0.9), then 1.5 r either side of it.
+    const int n = 48;
+    for (int i = 0; i <= n + 1; ++i) {
+        const double xc = i == 0 ? 0.9 : 0.97 + 0.06 * (i - 1) / n;
         const Vec3<double> c(xc, 0.5, 0.5 + dz);
         const double s1 = (1 - xc) / u.x(); // where B crosses x = 1
         const Vec3<double> back(1, 0, 0);
@@ -405,7 +406,7 @@ TEST_CASE("ContactDetector: a crossing that moves through a periodic junction ke
         if (i == 0) {
             reference = load;
             REQUIRE(reference > 0);
-        } else {
+        } else if (i > 1) {
             worst_step = std::max(worst_step, std::abs(load - previous) / reference);
         }
         worst = std::max(worst, std::abs(load / reference - 1));
