@@ -144,10 +144,11 @@ inline std::pair<Vec3<double>, NormalRule> normal_direction(
     };
     double w = 0;
     if (c > 0 && dn > 0) {
+        constexpr double cos75 = 0.25881904510252074;
+        constexpr double cos45 = 0.7071067811865476;
         const double facing = std::abs(d.dot(cross)) / (dn * c);
         const double by_angle = sin_switch > 0 ? smooth((c - sin_switch) / sin_switch) : 1.0;
-        w = by_angle
-            * smooth((facing - 0.25881904510252074) / (0.7071067811865476 - 0.25881904510252074));
+        w = by_angle * smooth((facing - cos75) / (cos45 - cos75));
     } else if (c > 0) {
         w = 1; // centres on top of each other: only the crossing says anything
     }
@@ -324,6 +325,11 @@ class ContactDetector {
     /// line (the default).
     void set_chains(std::vector<std::pair<int, double>> chains) {
         m_chains = std::move(chains);
+        m_chain_order.resize(m_chains.size());
+        std::iota(m_chain_order.begin(), m_chain_order.end(), std::size_t{0});
+        std::sort(m_chain_order.begin(), m_chain_order.end(), [&](std::size_t a, std::size_t b) {
+            return m_chains[a] < m_chains[b];
+        });
         m_verlet.invalidate(); // the cached pairs were found with other exclusions
     }
 
@@ -348,15 +354,11 @@ class ContactDetector {
         if (m_chains.empty() || !cell.any_periodic()) {
             return;
         }
-        // Fibres by (chain, offset): the successor of f starts where f ends along its line.
-        std::vector<std::size_t> order(fibres.fibres());
-        std::iota(order.begin(), order.end(), std::size_t{0});
-        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-            return m_chains[a] < m_chains[b];
-        });
-        for (std::size_t k = 0; k + 1 < order.size(); ++k) {
-            const std::size_t f = order[k];
-            const std::size_t g = order[k + 1];
+        // Fibres by (chain, offset) (set_chains): the successor of f starts where f ends along
+        // its line.
+        for (std::size_t k = 0; k + 1 < m_chain_order.size(); ++k) {
+            const std::size_t f = m_chain_order[k];
+            const std::size_t g = m_chain_order[k + 1];
             if (m_chains[f].first != m_chains[g].first) {
                 continue;
             }
@@ -366,11 +368,10 @@ class ContactDetector {
             if (std::abs(end - m_chains[g].second) > 1e-9 * (1 + std::abs(end))) {
                 continue;
             }
-            const Vec3<double> d = cell.minimum_image(vf.position(vf.length()) - vg.position(0.0));
             const Vec3<double> direct = vf.position(vf.length()) - vg.position(0.0);
             const double tol = 1e-6 * std::min(vf.radius(), vg.radius());
             // Through a translation only: a joint without one is an ordinary kink of the line.
-            if (d.norm() <= tol && direct.norm() > tol) {
+            if (cell.minimum_image(direct).norm() <= tol && direct.norm() > tol) {
                 m_junction[f][1] = true;
                 m_junction[g][0] = true;
             }
@@ -641,16 +642,15 @@ class ContactDetector {
         const double tol_m = 1e-12 * (1 + vm.length());
         // Ends of m's interval at m's fibre ends trim l's interval, and vice versa. An end of m
         // at a_m faces l's a_l side unless the zone is reversed.
-        // The projection is clamped to the interval: when the end projects beyond it on the
+        // The projection is searched on the interval (closest_abscissa stays in it): when the
+        // end projects beyond it on the
         // kept side, the whole interval faces the other fibre and nothing is cut; beyond it on
         // the cut side, nothing faces it and the interval shrinks to a point, continuously (an
         // interval cut only where the projection falls inside it went from full to nothing as
         // the projection left it at the cut end, and loop A cycled between the two).
         auto trim = [](const auto& self, const auto& other, double other_end, bool at_low_side,
                        double& lo, double& hi) {
-            const double p =
-                std::clamp(self.closest_abscissa(other.position(other_end), lo, hi), lo, hi);
-            (at_low_side ? lo : hi) = p;
+            (at_low_side ? lo : hi) = self.closest_abscissa(other.position(other_end), lo, hi);
         };
         const double a_l = z.a_l;
         const double b_l = z.b_l;
@@ -940,6 +940,7 @@ class ContactDetector {
     std::vector<std::pair<std::size_t, int>> m_piece_element;
     std::vector<GroupEntry> m_groups;
     std::vector<std::pair<int, double>> m_chains;
+    std::vector<std::size_t> m_chain_order;      ///< fibres sorted by (chain, offset)
     std::vector<std::array<bool, 2>> m_junction; ///< per fibre: start, end a periodic junction
 };
 
