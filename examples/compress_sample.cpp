@@ -107,6 +107,10 @@ std::map<std::string, Flag> flags(Options& o) {
         s.keep_reach);
     add("--keep-angle", "... and turns them by less than this on the outlines (radians)",
         s.keep_angle);
+    add("--viscosity",
+        "viscous regularisation, times E: forces viscosity E m (q - q_affine) / dc on the free "
+        "DOFs, m the lumped length (0: none)",
+        s.viscosity);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

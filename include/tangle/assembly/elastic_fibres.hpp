@@ -100,6 +100,31 @@ class ElasticFibres {
         return w;
     }
 
+    /// Lumped geometric mass per full DOF, for inertia-like terms (ViscousRegularization):
+    /// the length a node carries (half the reference distance to each neighbour along its
+    /// fibre) on its three position components, times r^2 / 4 (the section's I / A, a disk) on
+    /// the six section-vector components. Positive for every node of a fibre of positive length.
+    Vector lumped_mass() const {
+        Vector m = Vector::Zero(dofs());
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            const auto& ref = fibre(f).reference();
+            const int n = fibre(f).nodes();
+            const double rr = static_cast<double>(fibre(f).radius());
+            for (int a = 0; a + 1 < n; ++a) {
+                const double half =
+                    0.5
+                    * (ref.template segment<3>(9 * (a + 1)) - ref.template segment<3>(9 * a))
+                          .norm();
+                for (const int node : {a, a + 1}) {
+                    for (int c = 0; c < 9; ++c) {
+                        m[dof(f, node, c)] += c < 3 ? half : half * rr * rr / 4;
+                    }
+                }
+            }
+        }
+        return m;
+    }
+
   private:
     struct Data {
         std::vector<FibreType> fibres;

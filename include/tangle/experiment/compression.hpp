@@ -6,6 +6,7 @@
 
 #include <tangle/assembly/elastic_fibres.hpp>
 #include <tangle/assembly/model.hpp>
+#include <tangle/assembly/viscous_regularization.hpp>
 #include <tangle/beam/enriched_beam.hpp>
 #include <tangle/beam/two_law_kirchhoff.hpp>
 #include <tangle/contact/fibre_contact.hpp>
@@ -64,6 +65,13 @@ struct CompressionSettings {
     /// stopped there) and settles with 0.75 (the run goes on past 38 %).
     double keep_reach = 0.75;
     double keep_angle = 0.25;
+    /// Viscous regularisation (assembly::ViscousRegularization), times E: forces
+    /// viscosity E m (q - q_aff) / dc on the free DOFs, m the lumped length (times r^2 / 4 on the
+    /// section vectors), q_aff the last converged state carried by the affine compression of
+    /// the increment, dc its compression increment. 0: none. It spreads a snap (a fibre
+    /// sliding over another within one increment) over increments; curves.csv reports the
+    /// work it dissipates beside the external work.
+    double viscosity = 0;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -114,6 +122,9 @@ struct CompressionSettings {
             std::isfinite(keep_angle) && keep_angle >= 0 && keep_angle <= 1,
             "compression: keep angle (radians)", keep_angle, "in [0, 1]");
         require(
+            std::isfinite(viscosity) && viscosity >= 0, "compression: viscosity", viscosity,
+            ">= 0 (0: none)");
+        require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
         require(
@@ -139,6 +150,8 @@ struct IncrementRow {
     int contact_sets = 0;       ///< loop A passes
     int cuts = 0;               ///< failed attempts before it converged
     double max_penetration = 0; ///< largest penetration / radius, fibre-fibre contact
+    double external_work = 0;   ///< work of the top face on the fibres since the start
+    double viscous_work = 0;    ///< work dissipated by the viscous regularisation since the start
     double seconds = 0;         ///< wall time since the start of the run
 };
 
@@ -223,14 +236,15 @@ namespace detail {
 
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
-           "active_zones,iterations,contact_sets,cuts,max_penetration,wall_seconds\n";
+           "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
+           "wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
     out << r.increment << ',' << r.compression << ',' << r.volume_fraction << ',' << r.load << ','
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
-        << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ',' << r.seconds
-        << '\n';
+        << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
+        << r.external_work << ',' << r.viscous_work << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -240,11 +254,12 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.volume_fraction << ' ' << r.load << ' ' << r.load_bottom << ' ' << std::dec
         << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
-        << r.seconds << '\n';
+        << r.external_work << ' ' << r.viscous_work << ' ' << r.seconds << '\n';
     out.flags(flags);
 }
 
-inline IncrementRow read_row_exact(std::istream& in) {
+/// @p version 1 (checkpoints before the work columns) has no external and viscous work.
+inline IncrementRow read_row_exact(std::istream& in, int version) {
     IncrementRow r;
     in >> r.increment;
     r.compression = read_double(in);
@@ -253,6 +268,10 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.load_bottom = read_double(in);
     in >> r.active_elements >> r.active_zones >> r.iterations >> r.contact_sets >> r.cuts;
     r.max_penetration = read_double(in);
+    if (version >= 2) {
+        r.external_work = read_double(in);
+        r.viscous_work = read_double(in);
+    }
     r.seconds = read_double(in);
     return r;
 }
@@ -307,10 +326,10 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
         << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
         << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nkeep_reach " << s.keep_reach
-        << "\nkeep_angle " << s.keep_angle << "\ncompression " << s.compression << "\ninitial_step "
-        << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
-        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
-        << '\n';
+        << "\nkeep_angle " << s.keep_angle << "\nviscosity " << s.viscosity << "\ncompression "
+        << s.compression << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step
+        << "\nmin_step " << s.min_step << std::dec << "\noutput_every " << s.output_every
+        << "\ncheckpoint_every " << s.checkpoint_every << '\n';
     out.flags(flags);
 }
 
@@ -346,6 +365,7 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"loop_tolerance", &s.loop_tolerance},
         {"keep_reach", &s.keep_reach},
         {"keep_angle", &s.keep_angle},
+        {"viscosity", &s.viscosity},
         {"compression", &s.compression},
         {"initial_step", &s.initial_step},
         {"max_step", &s.max_step},
@@ -394,6 +414,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"final_contact_elements\": " << last.active_elements
         << ",\n  \"final_contact_zones\": " << last.active_zones
         << ",\n  \"increments\": " << r.rows.size()
+        << ",\n  \"external_work\": " << json_number(last.external_work)
+        << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
         << ",\n  \"newton_iterations\": " << r.iterations
         << ",\n  \"wall_seconds\": " << json_number(r.seconds)
         << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
@@ -416,7 +438,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"damping\": " << json_number(s.damping)
         << ", \"loop_tolerance\": " << json_number(s.loop_tolerance)
         << ", \"keep_reach\": " << json_number(s.keep_reach)
-        << ", \"keep_angle\": " << json_number(s.keep_angle) << "}\n}\n";
+        << ", \"keep_angle\": " << json_number(s.keep_angle)
+        << ", \"viscosity\": " << json_number(s.viscosity) << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -523,8 +546,20 @@ CompressionResult run_compression(
     contact::PlaneContactSettings where;
     where.initial_penetration_free = true;
     Faces faces(fibres, {bottom, top}, law, coulomb, cs, where);
-    assembly::Model<assembly::ElasticFibres<Element>, Fibres, Faces> model(
-        std::move(dofs), ref, fibres, between, faces);
+    // The viscous forces resist the motion relative to the affine compression of the box (z
+    // scaled by the height's ratio), not the mean flow: the faces then see no systematic
+    // viscous force.
+    auto affine = [h0, c](const Vector& qn, double ln, double l, Vector& qref) {
+        qref = qn;
+        const double ratio = (1 - c * l) / (1 - c * ln);
+        for (Index i = 2; i < qref.size(); i += 9) {
+            qref[i] *= ratio;
+        }
+    };
+    assembly::ViscousRegularization viscous(fibres.lumped_mass(), s.viscosity * s.young, c, affine);
+    using Viscous = assembly::ViscousRegularization;
+    assembly::Model<assembly::ElasticFibres<Element>, Fibres, Faces, Viscous> model(
+        std::move(dofs), ref, fibres, between, faces, std::move(viscous));
     res.dofs = model.size();
 
     std::ofstream csv;
@@ -583,8 +618,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version == 1,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1");
+                && (version == 1 || version == 2),
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 or 2");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -600,7 +635,7 @@ CompressionResult run_compression(
         std::size_t rows = 0;
         checkpoint_in >> rows;
         for (std::size_t i = 0; i < rows && checkpoint_in; ++i) {
-            res.rows.push_back(detail::read_row_exact(checkpoint_in));
+            res.rows.push_back(detail::read_row_exact(checkpoint_in, version));
         }
         const Vector frames = read_vector(checkpoint_in);
         frame_times.assign(frames.begin(), frames.end());
@@ -613,6 +648,15 @@ CompressionResult run_compression(
             "complete (it is truncated or corrupt)");
         state.commit_start = false;
         res.resumed = true;
+        // The viscous term's reference is the checkpoint's state (its only history), and its
+        // work so far the last row's.
+        {
+            Vector qf;
+            model.expand(q, lambda0, qf);
+            auto& v = model.template term<Viscous>();
+            v.commit(qf, lambda0);
+            v.set_dissipated_work(res.rows.empty() ? 0.0 : res.rows.back().viscous_work);
+        }
         t0 -= std::chrono::duration_cast<clock::duration>(
             std::chrono::duration<double>(seconds_before));
     }
@@ -701,7 +745,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 1 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 2 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -751,6 +795,12 @@ CompressionResult run_compression(
             row.active_elements = t.active_elements();
             row.active_zones = t.active_zones();
             row.max_penetration = t.penetration_ratio() * s.penetration_target;
+            // The top face moves down by h0 c dlambda: trapezoidal work of its load.
+            const IncrementRow before = res.rows.empty() ? IncrementRow{} : res.rows.back();
+            row.external_work =
+                before.external_work
+                + 0.5 * (before.load + row.load) * h0 * (row.compression - before.compression);
+            row.viscous_work = model.template term<Viscous>().dissipated_work();
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;
@@ -767,7 +817,12 @@ CompressionResult run_compression(
                           << ", volume fraction " << row.volume_fraction << ", load " << row.load
                           << " (bottom " << row.load_bottom << "), contact elements "
                           << row.active_elements << " (zones " << row.active_zones << "), Newton "
-                          << row.iterations << ", " << row.seconds << " s" << std::endl;
+                          << row.iterations << ", " << row.seconds << " s";
+                if (s.viscosity > 0) {
+                    *progress << ", viscous work " << row.viscous_work << " (external "
+                              << row.external_work << ")";
+                }
+                *progress << std::endl;
             }
             if (s.output_every > 0 && rec.index % s.output_every == 0) {
                 frame(qr, rec.lambda);
