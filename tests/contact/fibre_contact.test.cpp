@@ -127,28 +127,83 @@ TEST_CASE("FibreContact: tangent equals finite differences of the residual (norm
     }
 }
 
-TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stick, slide)") {
-    for (double drag : {1e-5, 5e-3}) {
-        CAPTURE(drag);
-        assembly::ElasticFibres<Beam> fibres(
-            {straight({-0.3, 0.1, 0.9 * r}, {0.3, -0.1, 0.95 * r}, 4)});
+TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stick, slide); "
+          "with particles that follow their section, up to the particle's own derivative") {
+    for (const bool follow : {false, true}) {
+        for (double drag : {1e-5, 5e-3}) {
+            CAPTURE(drag);
+            CAPTURE(follow);
+            assembly::ElasticFibres<Beam> fibres(
+                {straight({-0.3, 0.1, 0.9 * r}, {0.3, -0.1, 0.95 * r}, 4)});
+            PlaneContactSettings where;
+            where.follow_section = follow;
+            PlaneContact<Beam> term(
+                fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}},
+                RegularizedPenalty(0.02 * r), RegularizedCoulomb(0.4, 1e-3),
+                ContactSettings{.penalty = 2.0}, where);
+            Vector q = fibres.reference();
+            term.refresh_elements(q, 0.0);
+            for (Index i = 0; i < q.size(); ++i) {
+                q[i] += test::uniform(-1e-4, 1e-4) * r;
+            }
+            for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+                q[fibres.dof(0, n, 1)] += drag;
+            }
+            term.refresh_elements(q, 0.5);
+            REQUIRE(term.elements().size() >= 8);
+            TermOnly<PlaneContact<Beam>> sys(q.size(), term);
+            sys.residual(term, q, 0.5);
+            REQUIRE(term.active_elements() >= 8);
+            // The tangent leaves out the derivative of the facing particle: a term of the order of
+            // the contact force's moment about the centre, 1e-4 of the penalty's here.
+            const double error = tangent_error(term, q, 0.5, 1e-8 * r);
+            MESSAGE("relative tangent error ", error);
+            CHECK(error < (follow ? 1e-3 : 1e-6));
+        }
+    }
+}
+
+TEST_CASE("PlaneContact: a section that rolls keeps its particle facing the plane, so a "
+          "refresh of the contact elements moves no force") {
+    for (const bool follow : {true, false}) {
+        CAPTURE(follow);
+        assembly::ElasticFibres<Beam> fibres({straight({0, 0, 0.9 * r}, {0.3, 0, 0.9 * r}, 4)});
+        PlaneContactSettings where;
+        where.follow_section = follow;
+        const ContactSettings cs{.penalty = 2.0};
         PlaneContact<Beam> term(
-            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}}, RegularizedPenalty(0.02 * r),
-            RegularizedCoulomb(0.4, 1e-3), ContactSettings{.penalty = 2.0});
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}}}, RegularizedPenalty(0.02 * r),
+            RegularizedCoulomb(0.4, 1e-3), cs, where);
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
-        for (Index i = 0; i < q.size(); ++i) {
-            q[i] += test::uniform(-1e-4, 1e-4) * r;
-        }
+        // Roll every section by 0.3 rad about the fibre's axis (x), its centre moved by r theta.
+        const double theta = 0.3;
+        const Eigen::Matrix3d rot = Eigen::AngleAxisd(theta, Vec3<double>::UnitX()).matrix();
         for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
-            q[fibres.dof(0, n, 1)] += drag;
+            q[fibres.dof(0, n, 1)] -= r * theta;
+            for (const int g : {3, 6}) {
+                const Index i = fibres.dof(0, n, g);
+                q.segment<3>(i) = rot * q.segment<3>(i);
+            }
         }
-        term.refresh_elements(q, 0.5);
-        REQUIRE(term.elements().size() >= 8);
         TermOnly<PlaneContact<Beam>> sys(q.size(), term);
-        sys.residual(term, q, 0.5);
-        REQUIRE(term.active_elements() >= 8);
-        CHECK(tangent_error(term, q, 0.5, 1e-8 * r) < 1e-6);
+        const Vector before = sys.residual(term, q, 0.0);
+        const double pen_before = term.penetration_ratio();
+        term.refresh_elements(q, 0.0);
+        const Vector after = sys.residual(term, q, 0.0);
+        const double jump = (after - before).norm() / after.norm();
+        MESSAGE(
+            "residual change at the refresh: ", jump, ", largest penetration ", pen_before,
+            " then ", term.penetration_ratio(), " x its target");
+        if (follow) {
+            CHECK(jump <= 1e-12);
+            // The particle is the lowest point: the penetration is the centre's, 0.1 r.
+            CHECK(
+                term.penetration_ratio() * cs.penetration_target * r
+                == doctest::Approx(0.1 * r).epsilon(1e-6));
+        } else {
+            CHECK(jump > 0.1); // the particle had turned off the bottom with its section
+        }
     }
 }
 

@@ -52,6 +52,15 @@ struct PlaneContactSettings {
     /// interference), so it can neither be pushed out nor go further in. Off: every
     /// penetration is resisted.
     bool initial_penetration_free = false;
+    /// The particle of each contact element is the point of the deformed outline facing the
+    /// plane (the one that minimises the gap) at every assembly, not only when loop A
+    /// refreshes the elements: a section that rolls or twists on a face keeps its contact at
+    /// its lowest point, so a refresh moves no particle and loop A settles at once. The
+    /// friction slip is then the motion, since the last commit, of the material point now
+    /// facing the plane (zero for rolling without sliding). The tangent leaves out the
+    /// derivative of the particle (a term proportional to the penetration). Off: particles
+    /// move with their section between refreshes, as between fibres (Durville 2004).
+    bool follow_section = true;
 };
 
 /// One fibre-plane contact element: the particle of the section (element, zeta) of a fibre
@@ -159,6 +168,9 @@ class PlaneContact {
         const bool matrix = sys.wants_matrix();
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
             auto& c = m_elements[i];
+            if (m_where.follow_section) {
+                place_particle(q, c);
+            }
             const auto co = P::coefficients(c.zeta, c.xi);
             const Vec3<double> d = relative_position(q, lambda, c, co);
             const auto& n = m_planes[c.plane].normal;
@@ -308,16 +320,13 @@ class PlaneContact {
                         c.element = e;
                         c.zeta = zeta;
                         c.s = s0 + el.length() * (zeta + 1) / 2;
-                        c.xi = outline_point(st, r, -pl.normal, -pl.normal);
+                        if (!facing_point(st.g1, st.g2, r, pl.normal, c.xi)) {
+                            c.xi = outline_point(st, r, -pl.normal, -pl.normal);
+                        }
                         c.weight = el.length() / np;
                         c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
                         const auto co = P::coefficients(c.zeta, c.xi);
-                        if (m_where.initial_penetration_free) {
-                            const Vec3<double> x_ref =
-                                P::position(m_fibres.element_vector(m_reference, f, e), co);
-                            c.offset = std::max(0.0, -pl.normal.dot(x_ref - pl.point(0.0)));
-                        }
-                        c.d_n = relative_position(m_q_n, m_lambda_n, c, co);
+                        set_offset_and_start(c, co);
                         c.e_n = recovered_slip(c);
                         c.penetration = -pl.normal.dot(relative_position(q, lambda, c, co));
                         next.push_back(c);
@@ -436,6 +445,46 @@ class PlaneContact {
         const auto& pl = m_planes[c.plane];
         return P::position(m_fibres.element_vector(q, c.fibre, c.element), co) - pl.point(lambda)
                + c.offset * pl.normal;
+    }
+
+    /// Section coordinates of the point of the deformed outline {x0 + G xi, |xi| = r} that
+    /// minimises n . x: xi = -r G^T n / |G^T n|. False (xi untouched) for a section parallel
+    /// to the plane (the fibre normal to it), which has no such point.
+    static bool facing_point(
+        const Vec3<double>& g1,
+        const Vec3<double>& g2,
+        double r,
+        const Vec3<double>& n,
+        Eigen::Vector2d& xi) {
+        const Eigen::Vector2d w(-g1.dot(n), -g2.dot(n));
+        if (!(w.norm() > 1e-6 * std::sqrt(g1.squaredNorm() + g2.squaredNorm()))) {
+            return false;
+        }
+        xi = r * w / w.norm();
+        return true;
+    }
+
+    /// The initial penetration left free and the particle's position at the last commit, for
+    /// the particle c.xi.
+    void set_offset_and_start(PlaneElementState& c, const typename P::Coefficients& co) const {
+        if (m_where.initial_penetration_free) {
+            const auto& pl = m_planes[c.plane];
+            const Vec3<double> x_ref =
+                P::position(m_fibres.element_vector(m_reference, c.fibre, c.element), co);
+            c.offset = std::max(0.0, -pl.normal.dot(x_ref - pl.point(0.0)));
+        }
+        c.d_n = relative_position(m_q_n, m_lambda_n, c, co);
+    }
+
+    /// Moves the particle of c to the point of its section facing the plane at q.
+    void place_particle(const Vector& q, PlaneElementState& c) const {
+        const auto& el = m_fibres.fibre(c.fibre).element(c.element);
+        const auto qe = m_fibres.element_vector(q, c.fibre, c.element);
+        if (facing_point(
+                el.section_vector(qe, c.zeta, 1), el.section_vector(qe, c.zeta, 2),
+                m_fibres.fibre(c.fibre).radius(), m_planes[c.plane].normal, c.xi)) {
+            set_offset_and_start(c, P::coefficients(c.zeta, c.xi));
+        } // else: a fibre normal to the plane keeps its particle
     }
 
     Vec3<double> recovered_slip(const PlaneElementState& c) const {

@@ -689,7 +689,7 @@ CompressionResult run_compression(
     so.max_step = s.max_step / c;
     so.min_step = s.min_step / c;
     so.extrapolate = true; // the sample keeps moving the way it moved
-    so.easy_iterations = 10;
+    so.easy_iterations = 20;
     solver::NewtonOptions no;
     no.max_iterations = 30;
     // Force scale E r^2: residuals below 1e-8 of it are equilibrium (loads at 2 % are about

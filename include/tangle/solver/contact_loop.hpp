@@ -9,8 +9,10 @@
 #include <tangle/solver/newton.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 #include <iostream>
+#include <limits>
 
 namespace tangle::solver {
 
@@ -45,6 +47,12 @@ struct ContactLoopOptions {
     double tolerance = 1e-4;
     /// Loop B also stops at once when no normal turned by more than this (radians).
     double normal_tolerance = 1e-9;
+    /// The Newton solves inside the loop stop once the residual is below inner_tolerance x
+    /// tolerance x the force scale (or below Newton's own criteria, if looser): a level accepts
+    /// a state by the residual its refresh leaves, tolerance x the force scale, so solving
+    /// each pass to Newton's round-off is work the next refresh undoes. 0: Newton's own
+    /// criteria (residual and energy) for every solve.
+    double inner_tolerance = 0.1;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -89,12 +97,23 @@ NewtonReport solve_contact_step(
     require(
         loop.max_normal_updates >= 1, "solve_contact_step: normal updates", loop.max_normal_updates,
         ">= 1");
+    require(
+        std::isfinite(loop.inner_tolerance) && loop.inner_tolerance >= 0
+            && loop.inner_tolerance <= 1,
+        "solve_contact_step: inner tolerance", loop.inner_tolerance, "in [0, 1]");
     NewtonReport total;
     total.newton_solves = 0;
     Vector qf;
     problem.expand(q, lambda, qf);
     detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
     NewtonOptions opt = newton;
+    if (loop.inner_tolerance > 0) {
+        // Newton's tolerance is relative to the largest of its own initial residual and
+        // opt.force_scale, which follows the increment's force scale below.
+        opt.residual_tolerance =
+            std::max(newton.residual_tolerance, loop.inner_tolerance * loop.tolerance);
+        opt.energy_tolerance = std::numeric_limits<double>::infinity();
+    }
     double ref = newton.force_scale;
     bool first = true;
     for (int a = 0;; ++a) {

@@ -27,10 +27,26 @@ static_assert(LinearSolver<Lu>);
 /// the matrix is singular: the solver reports it, or (for LDLT) a pivot is below
 /// pivot_tolerance times its row's diagonal entry, the signature of an unconstrained
 /// rigid-body mode.
+///
+/// LU solvers with threshold partial pivoting (Eigen::SparseLU) get lu_pivot_threshold: the
+/// diagonal entry stays the pivot while it is at least that fraction of its column's largest
+/// entry. Eigen's default, 1 (plain partial pivoting), swaps rows for any larger entry and
+/// fills the factors of a fibre network's tangent (diagonally dominant, nearly symmetric)
+/// with row exchanges it does not need: on the paper sample's tangent (16634 unknowns, COLAMD)
+/// 0.01 gives factors of 2.7e6 entries instead of 5.4e6, factorised 2.6 times faster, with the
+/// same residual of the solve (2e-11).
 template<LinearSolver L>
 class Factorization {
   public:
-    explicit Factorization(double pivot_tolerance = 1e-12) : m_pivot_tolerance(pivot_tolerance) {}
+    explicit Factorization(double pivot_tolerance = 1e-12, double lu_pivot_threshold = 0.01)
+        : m_pivot_tolerance(pivot_tolerance) {
+        require(
+            std::isfinite(lu_pivot_threshold) && lu_pivot_threshold >= 0 && lu_pivot_threshold <= 1,
+            "Factorization: LU pivot threshold", lu_pivot_threshold, "in [0, 1]");
+        if constexpr (requires(L& s) { s.setPivotThreshold(0.5); }) {
+            m_solver.setPivotThreshold(lu_pivot_threshold);
+        }
+    }
 
     void factorize(const SparseMatrix& a, std::size_t pattern_version) {
         if (a.rows() == 0) {
