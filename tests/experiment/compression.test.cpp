@@ -70,20 +70,50 @@ TEST_SUITE("experiment") {
             // The adaptive penalty keeps every zone within its target.
             CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
         }
-        // The faces carry the load and balance each other (no other support in z) at every
-        // increment that carries some.
+        // The faces carry the load and balance each other with the net viscous force (no
+        // other support in z) at every increment whose load is well above the equilibrium
+        // tolerance (the contact loop accepts residuals up to loop_tolerance E r^2).
         const auto& end = r.rows.back();
         CHECK(end.load > r.rows.front().load);
+        const double resolved = std::max(
+            1e-3 * end.load, 10 * s.loop_tolerance * s.young * s.sample.radius * s.sample.radius);
         int loaded = 0;
+        double viscous = 0;
         for (const auto& row : r.rows) {
             CHECK(row.load >= -1e-12 * end.load);
-            if (row.load > 1e-3 * end.load) {
+            if (row.load > resolved) {
                 CAPTURE(row.increment);
                 ++loaded;
-                CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
+                CHECK(std::abs(row.load - row.load_bottom + row.viscous_force) <= 0.01 * row.load);
+                viscous = std::max(viscous, std::abs(row.viscous_force) / row.load);
             }
         }
         CHECK(loaded >= 5);
+        CHECK(end.viscous_work > 0);
+        MESSAGE(
+            "viscous work ", end.viscous_work, " of an external work ", end.external_work,
+            "; net viscous force up to ", viscous, " of the load");
+        // Without the viscous regularisation the faces balance each other alone.
+        {
+            auto plain = s;
+            plain.viscosity = 0;
+            plain.output.clear();
+            const auto p = ex::run_compression(plain);
+            REQUIRE(p.completed);
+            for (const auto& row : p.rows) {
+                if (row.load > resolved) {
+                    CAPTURE(row.increment);
+                    CHECK(row.viscous_force == 0.0);
+                    CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
+                }
+            }
+            CHECK(p.rows.back().viscous_work == 0.0);
+            // The regularisation changes the final load by little.
+            MESSAGE(
+                "final load ", end.load, " with the viscous term, ", p.rows.back().load,
+                " without");
+            CHECK(end.load == doctest::Approx(p.rows.back().load).epsilon(0.05));
+        }
 
         // Periodic ties and face conditions on the final configuration.
         const auto smp = sample::generate_sample(s.sample);

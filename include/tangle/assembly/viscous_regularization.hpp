@@ -69,6 +69,10 @@ class ViscousRegularization {
     void set_dissipated_work(double w) noexcept { m_dissipated = w; }
     /// Whether a converged state has been committed (the term is active after it).
     bool has_reference() const noexcept { return m_have_previous; }
+    /// The viscous forces (as residual contributions, per full DOF) of the last committed
+    /// increment at its converged state: what the increment's equilibrium included. Empty
+    /// before a commit with an active term.
+    const Vector& last_forces() const noexcept { return m_last_forces; }
 
     void declare(SparseSystem& sys) {
         m_blocks.clear();
@@ -130,6 +134,14 @@ class ViscousRegularization {
 
     void commit(const Vector& q, double lambda) {
         m_dissipated += increment_work(q, lambda);
+        const double dt = pseudo_time(lambda);
+        m_last_forces.setZero(q.size());
+        if (dt > 0 && !m_blocks.empty()) {
+            const Vector& ref = reference(lambda);
+            for (const Index i : m_dof) {
+                m_last_forces[i] = m_coefficient * m_mass[i] * (q[i] - ref[i]) / dt;
+            }
+        }
         m_previous = q;
         m_lambda_previous = lambda;
         m_have_previous = true;
@@ -165,6 +177,7 @@ class ViscousRegularization {
     double m_lambda_previous = 0;
     bool m_have_previous = false;
     double m_dissipated = 0;
+    Vector m_last_forces;
     mutable Vector m_ref;
     mutable double m_ref_lambda = std::numeric_limits<double>::quiet_NaN();
 };

@@ -38,7 +38,8 @@ namespace tangle::experiment {
 /// compression to 0.9); and ours where the paper says nothing: E = 1 (loads are in units of
 /// E x length^2), nu = 0.3, elements of 0.025 (about the paper's 1800 nodes), largest
 /// penetration 0.1 r, regularisation a quarter of it, initial penalty kc = E, reversible slip
-/// 0.02 r, compression increments of 0.01 at most (adaptive: cut on failure, grown when easy).
+/// 0.02 r, compression increments of 0.01 at most (adaptive: cut on failure, grown when easy),
+/// viscous regularisation 1e-8 E.
 struct CompressionSettings {
     sample::SampleParameters sample;
     double young = 1.0;
@@ -70,8 +71,11 @@ struct CompressionSettings {
     /// section vectors), q_aff the last converged state carried by the affine compression of
     /// the increment, dc its compression increment. 0: none. It spreads a snap (a fibre
     /// sliding over another within one increment) over increments; curves.csv reports the
-    /// work it dissipates beside the external work.
-    double viscosity = 0;
+    /// work it dissipates beside the external work. The default, 1e-8, takes the paper sample
+    /// past the snap that stopped it at 37.5 % for a viscous work of about 3 % of the external
+    /// work (most of it dissipated in the snaps themselves), the faces still balancing to
+    /// 0.1 %; 1e-7 also passes, with a load 7 % higher at 42 % compression.
+    double viscosity = 1e-8;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -152,7 +156,10 @@ struct IncrementRow {
     double max_penetration = 0; ///< largest penetration / radius, fibre-fibre contact
     double external_work = 0;   ///< work of the top face on the fibres since the start
     double viscous_work = 0;    ///< work dissipated by the viscous regularisation since the start
-    double seconds = 0;         ///< wall time since the start of the run
+    /// Net z force of the viscous regularisation (as a residual, resisting): the faces balance
+    /// as load - load_bottom + viscous_force = 0.
+    double viscous_force = 0;
+    double seconds = 0; ///< wall time since the start of the run
 };
 
 /// A power law y = a x^b fitted by least squares on log y against log x.
@@ -237,14 +244,15 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "wall_seconds\n";
+           "viscous_force,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
     out << r.increment << ',' << r.compression << ',' << r.volume_fraction << ',' << r.load << ','
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
-        << r.external_work << ',' << r.viscous_work << ',' << r.seconds << '\n';
+        << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.seconds
+        << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -254,7 +262,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.volume_fraction << ' ' << r.load << ' ' << r.load_bottom << ' ' << std::dec
         << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
-        << r.external_work << ' ' << r.viscous_work << ' ' << r.seconds << '\n';
+        << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.seconds
+        << '\n';
     out.flags(flags);
 }
 
@@ -271,6 +280,7 @@ inline IncrementRow read_row_exact(std::istream& in, int version) {
     if (version >= 2) {
         r.external_work = read_double(in);
         r.viscous_work = read_double(in);
+        r.viscous_force = read_double(in);
     }
     r.seconds = read_double(in);
     return r;
@@ -800,7 +810,11 @@ CompressionResult run_compression(
             row.external_work =
                 before.external_work
                 + 0.5 * (before.load + row.load) * h0 * (row.compression - before.compression);
-            row.viscous_work = model.template term<Viscous>().dissipated_work();
+            const auto& visc = model.template term<Viscous>();
+            row.viscous_work = visc.dissipated_work();
+            for (Index i = 2; i < visc.last_forces().size(); i += 9) {
+                row.viscous_force += visc.last_forces()[i];
+            }
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;
