@@ -267,7 +267,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
     out.flags(flags);
 }
 
-/// @p version 1 (checkpoints before the work columns) has no external and viscous work.
+/// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
+/// viscous force.
 inline IncrementRow read_row_exact(std::istream& in, int version) {
     IncrementRow r;
     in >> r.increment;
@@ -280,6 +281,8 @@ inline IncrementRow read_row_exact(std::istream& in, int version) {
     if (version >= 2) {
         r.external_work = read_double(in);
         r.viscous_work = read_double(in);
+    }
+    if (version >= 3) {
         r.viscous_force = read_double(in);
     }
     r.seconds = read_double(in);
@@ -628,8 +631,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && (version == 1 || version == 2),
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 or 2");
+                && version >= 1 && version <= 3,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 3");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -699,7 +702,9 @@ CompressionResult run_compression(
     so.max_step = s.max_step / c;
     so.min_step = s.min_step / c;
     so.extrapolate = true; // the sample keeps moving the way it moved
-    so.easy_iterations = 20;
+    // An increment of the contact loop takes one Newton solve per pass of loop B (four to six
+    // passes, two to four iterations each): up to 30 iterations is an easy one.
+    so.easy_iterations = 30;
     solver::NewtonOptions no;
     no.max_iterations = 30;
     // Force scale E r^2: residuals below 1e-8 of it are equilibrium (loads at 2 % are about
@@ -755,7 +760,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 2 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 3 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
