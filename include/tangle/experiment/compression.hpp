@@ -562,7 +562,7 @@ CompressionResult run_compression(
     // The viscous forces resist the motion relative to the affine compression of the box (z
     // scaled by the height's ratio), not the mean flow: the faces then see no systematic
     // viscous force.
-    auto affine = [h0, c](const Vector& qn, double ln, double l, Vector& qref) {
+    auto affine = [c](const Vector& qn, double ln, double l, Vector& qref) {
         qref = qn;
         const double ratio = (1 - c * l) / (1 - c * ln);
         for (Index i = 2; i < qref.size(); i += 9) {
