@@ -111,6 +111,15 @@ std::map<std::string, Flag> flags(Options& o) {
         "viscous regularisation, times E: forces viscosity E m (q - q_affine) / dc on the free "
         "DOFs, m the lumped length (0: none)",
         s.viscosity);
+    m["--viscosity-raises"] = {
+        "tenfold raises of the viscosity allowed where an increment fails at the smallest step "
+        "(0: fixed viscosity)",
+        [&s](const std::string& v) { s.viscosity_raises = integer("--viscosity-raises", v); },
+        [&s] { return std::to_string(s.viscosity_raises); }};
+    m["--viscosity-hold"] = {
+        "converged increments at a raised viscosity before it is lowered tenfold",
+        [&s](const std::string& v) { s.viscosity_hold = integer("--viscosity-hold", v); },
+        [&s] { return std::to_string(s.viscosity_hold); }};
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

@@ -69,6 +69,12 @@ TEST_SUITE("experiment") {
         for (const auto& row : r.rows) {
             // The adaptive penalty keeps every zone within its target.
             CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
+            // The viscosity of every increment is a tenfold raise of the base, at most
+            // viscosity_raises of them.
+            const double raises = std::log10(row.viscosity / s.viscosity);
+            CHECK(raises == doctest::Approx(std::round(raises)).epsilon(1e-9));
+            CHECK(raises >= -1e-9);
+            CHECK(raises <= s.viscosity_raises + 1e-9);
         }
         // The faces carry the load and balance each other with the net viscous force (no
         // other support in z) at every increment whose load is well above the equilibrium
@@ -177,6 +183,9 @@ TEST_SUITE("experiment") {
         std::ifstream in(sliced.output / "settings.txt");
         REQUIRE(in);
         auto back = ex::read_settings(in);
+        CHECK(back.viscosity == sliced.viscosity);
+        CHECK(back.viscosity_raises == sliced.viscosity_raises);
+        CHECK(back.viscosity_hold == sliced.viscosity_hold);
         back.output = sliced.output;
         const auto c = ex::run_compression(back, nullptr, true);
         INFO(c.message);
@@ -234,6 +243,12 @@ TEST_SUITE("experiment") {
         t = s;
         t.keep_angle = std::nan("");
         expect(t, "keep angle");
+        t = s;
+        t.viscosity_raises = -1;
+        expect(t, "tenfold raises of the viscosity");
+        t = s;
+        t.viscosity_hold = 0;
+        expect(t, "increments at a raised viscosity");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());

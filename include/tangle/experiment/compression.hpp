@@ -16,6 +16,7 @@
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>
+#include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/contact_loop.hpp>
 
 #include <chrono>
@@ -26,6 +27,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <string>
@@ -76,6 +78,13 @@ struct CompressionSettings {
     /// work (most of it dissipated in the snaps themselves), the faces still balancing to
     /// 0.1 %; 1e-7 also passes, with a load 7 % higher at 42 % compression.
     double viscosity = 1e-8;
+    /// Adaptive viscosity: an increment that fails at the smallest step is retried with the
+    /// viscosity raised tenfold, at most viscosity_raises times (0: never raised); after
+    /// viscosity_hold converged increments at a raised level it is lowered tenfold again, down
+    /// to viscosity. curves.csv reports the level of every increment. The paper sample at 83 %
+    /// needs 1e-7 to pass a snap where 1e-8 stopped.
+    int viscosity_raises = 2;
+    int viscosity_hold = 10;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -129,6 +138,12 @@ struct CompressionSettings {
             std::isfinite(viscosity) && viscosity >= 0, "compression: viscosity", viscosity,
             ">= 0 (0: none)");
         require(
+            viscosity_raises >= 0 && viscosity_raises <= 6,
+            "compression: tenfold raises of the viscosity", viscosity_raises, "in [0, 6]");
+        require(
+            viscosity_hold >= 1, "compression: increments at a raised viscosity", viscosity_hold,
+            ">= 1");
+        require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
         require(
@@ -159,7 +174,8 @@ struct IncrementRow {
     /// Net z force of the viscous regularisation (as a residual, resisting): the faces balance
     /// as load - load_bottom + viscous_force = 0.
     double viscous_force = 0;
-    double seconds = 0; ///< wall time since the start of the run
+    double viscosity = 0; ///< viscous regularisation of the increment, times E (adaptive)
+    double seconds = 0;   ///< wall time since the start of the run
 };
 
 /// A power law y = a x^b fitted by least squares on log y against log x.
@@ -244,15 +260,15 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,wall_seconds\n";
+           "viscous_force,viscosity,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
     out << r.increment << ',' << r.compression << ',' << r.volume_fraction << ',' << r.load << ','
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
-        << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.seconds
-        << '\n';
+        << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
+        << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -262,14 +278,14 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.volume_fraction << ' ' << r.load << ' ' << r.load_bottom << ' ' << std::dec
         << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
-        << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.seconds
-        << '\n';
+        << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
+        << ' ' << r.seconds << '\n';
     out.flags(flags);
 }
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
-/// viscous force.
-inline IncrementRow read_row_exact(std::istream& in, int version) {
+/// viscous force, 3 no viscosity (those rows get @p viscosity, the run's fixed one).
+inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
     r.compression = read_double(in);
@@ -285,6 +301,7 @@ inline IncrementRow read_row_exact(std::istream& in, int version) {
     if (version >= 3) {
         r.viscous_force = read_double(in);
     }
+    r.viscosity = version >= 4 ? read_double(in) : viscosity;
     r.seconds = read_double(in);
     return r;
 }
@@ -342,7 +359,8 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\nkeep_angle " << s.keep_angle << "\nviscosity " << s.viscosity << "\ncompression "
         << s.compression << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step
         << "\nmin_step " << s.min_step << std::dec << "\noutput_every " << s.output_every
-        << "\ncheckpoint_every " << s.checkpoint_every << '\n';
+        << "\ncheckpoint_every " << s.checkpoint_every << "\nviscosity_raises "
+        << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold << '\n';
     out.flags(flags);
 }
 
@@ -392,6 +410,10 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.output_every;
         } else if (key == "checkpoint_every") {
             in >> s.checkpoint_every;
+        } else if (key == "viscosity_raises") {
+            in >> s.viscosity_raises;
+        } else if (key == "viscosity_hold") {
+            in >> s.viscosity_hold;
         } else {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
@@ -623,6 +645,10 @@ CompressionResult run_compression(
     double lambda0 = 0;
     solver::SteppingState state;
     std::vector<double> frame_times;
+    // Adaptive viscosity (solver::AdaptiveViscosity): tenfold raises in effect and converged
+    // increments since the last change (a checkpoint's, for a resumed run).
+    int raised = 0;
+    int at_level = 0;
     if (resume) {
         std::string tag;
         int version = 0;
@@ -631,8 +657,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 3,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 3");
+                && version >= 1 && version <= 4,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 4");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -648,10 +674,13 @@ CompressionResult run_compression(
         std::size_t rows = 0;
         checkpoint_in >> rows;
         for (std::size_t i = 0; i < rows && checkpoint_in; ++i) {
-            res.rows.push_back(detail::read_row_exact(checkpoint_in, version));
+            res.rows.push_back(detail::read_row_exact(checkpoint_in, version, s.viscosity));
         }
         const Vector frames = read_vector(checkpoint_in);
         frame_times.assign(frames.begin(), frames.end());
+        if (version >= 4) {
+            checkpoint_in >> raised >> at_level;
+        }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
         require(
@@ -753,6 +782,23 @@ CompressionResult run_compression(
         *progress << "sample " << s.sample.seed << ": resumed at increment " << state.increments
                   << ", compression " << c * lambda0 << std::endl;
     }
+    // Adaptive viscosity: a tenfold raise where an increment fails at the smallest step.
+    std::optional<solver::AdaptiveViscosity> adaptive;
+    if (s.viscosity > 0) {
+        solver::AdaptiveViscosityOptions ao;
+        ao.raises = s.viscosity_raises;
+        ao.hold = s.viscosity_hold;
+        adaptive.emplace(
+            model.template term<Viscous>(), ao,
+            [&](double l, double coefficient, const std::string& why) {
+                if (progress != nullptr) {
+                    *progress << "sample " << s.sample.seed << ": viscosity "
+                              << coefficient / s.young << " from the increment to compression "
+                              << c * l << " (" << why << ")" << std::endl;
+                }
+            });
+        adaptive->restore(raised, at_level);
+    }
     const double vf0 = smp.volume_fraction;
     int this_run = 0;
     auto save_checkpoint = [&](const Vector& qr, double lambda) {
@@ -760,7 +806,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 3 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 4 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -776,6 +822,8 @@ CompressionResult run_compression(
             write_vector(
                 o, Eigen::Map<const Vector>(
                        frame_times.data(), static_cast<Index>(frame_times.size())));
+            o << (adaptive ? adaptive->raised() : 0) << ' ' << (adaptive ? adaptive->at_level() : 0)
+              << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
         });
@@ -787,8 +835,14 @@ CompressionResult run_compression(
     if (s.stop_after > 0) {
         run_opt.max_increments = s.stop_after;
     }
-    const auto rep = solver::solve_contact_incremental(
-        model, q, lambda0, lin, run_opt, no, loop,
+    auto contact_step = [&](auto& p, Vector& x, double l) {
+        return solver::solve_contact_step(p, x, l, lin, no, loop);
+    };
+    auto step = [&](auto& p, Vector& x, double l) {
+        return adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
+    };
+    const auto rep = solver::solve_incremental_with(
+        model, q, lambda0, run_opt, step,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             IncrementRow row;
             row.increment = rec.index;
@@ -820,6 +874,7 @@ CompressionResult run_compression(
             for (Index i = 2; i < visc.last_forces().size(); i += 9) {
                 row.viscous_force += visc.last_forces()[i];
             }
+            row.viscosity = adaptive ? adaptive->level() / s.young : 0.0;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;
@@ -840,6 +895,9 @@ CompressionResult run_compression(
                 if (s.viscosity > 0) {
                     *progress << ", viscous work " << row.viscous_work << " (external "
                               << row.external_work << ")";
+                    if (row.viscosity > s.viscosity * (1 + 1e-9)) {
+                        *progress << ", viscosity " << row.viscosity;
+                    }
                 }
                 *progress << std::endl;
             }

@@ -1,0 +1,141 @@
+#pragma once
+/// @file
+/// @brief Adaptive viscous regularisation of a quasi-static path: an increment that fails at
+/// the smallest step is retried with a stiffer dashpot, which is lowered again once the path
+/// is smooth.
+///
+/// Past a limit point (a snap: a fibre sliding off another, a buckling) the quasi-static path
+/// has no equilibrium near the last one and the stepper cuts its step down to the minimum in
+/// vain. The viscous forces c m (q - q_ref) / dt of assembly::ViscousRegularization add
+/// c m / dt to the tangent's diagonal: with c large enough it is positive definite whatever the
+/// negative stiffness of the snap, and the increment is one backward-Euler step of a gradient
+/// flow, which always has a solution near the last state. The snap then runs over a few
+/// increments and its released energy goes into the dissipated work (reported by the term).
+/// AdaptiveViscosity raises c by a factor (10) only when an increment fails at the smallest
+/// step, and lowers it by the same factor after `hold` converged increments, back to the base
+/// value: the path stays quasi-static (viscous forces small against the loads) away from snaps.
+
+#include <tangle/assembly/viscous_regularization.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/solver/load_stepping.hpp>
+#include <tangle/solver/newton.hpp>
+
+#include <cmath>
+#include <functional>
+#include <string>
+#include <utility>
+
+namespace tangle::solver {
+
+struct AdaptiveViscosityOptions {
+    int raises = 2;     ///< most raises above the base coefficient (0: never raised)
+    int hold = 10;      ///< converged increments at a raised level before it is lowered
+    double factor = 10; ///< each raise multiplies c by it, each lowering divides
+};
+
+/// Drives the coefficient of a ViscousRegularization term that lives in the solved problem.
+/// Use solve() as the increment solver of solve_incremental_with() around any other one
+/// (solve_contact_step, newton_solve), and record level() in the increment callback.
+class AdaptiveViscosity {
+  public:
+    /// Called when the level changes: (lambda of the increment, new coefficient, why).
+    using Notify = std::function<void(double lambda, double coefficient, const std::string& why)>;
+
+    /// @p term the problem's viscous term, built with its base coefficient (> 0).
+    AdaptiveViscosity(
+        assembly::ViscousRegularization& term,
+        AdaptiveViscosityOptions opt = {},
+        Notify notify = {})
+        : m_term(&term), m_opt(opt), m_base(term.coefficient()), m_notify(std::move(notify)) {
+        require(
+            m_base > 0, "AdaptiveViscosity: base coefficient of the term", m_base,
+            "> 0 (a term built with c = 0 has nothing to adapt)");
+        require(opt.raises >= 0, "AdaptiveViscosity: raises", opt.raises, ">= 0");
+        require(opt.hold >= 1, "AdaptiveViscosity: hold", opt.hold, ">= 1");
+        require(
+            std::isfinite(opt.factor) && opt.factor > 1, "AdaptiveViscosity: factor", opt.factor,
+            "> 1");
+    }
+
+    double base() const noexcept { return m_base; }
+    /// The coefficient of the increment being (or last) solved.
+    double level() const noexcept { return m_term->coefficient(); }
+    /// Raises in effect (0: the base level).
+    int raised() const noexcept { return m_raised; }
+    /// Converged increments at the current raised level.
+    int at_level() const noexcept { return m_at_level; }
+
+    /// Restores a saved state (a resumed run): the level as a number of raises and the count.
+    void restore(int raised, int at_level) {
+        require(
+            raised >= 0 && raised <= m_opt.raises, "AdaptiveViscosity: restored raises", raised,
+            "in [0, options.raises]");
+        require(at_level >= 0, "AdaptiveViscosity: restored count", at_level, ">= 0");
+        m_raised = raised;
+        m_at_level = at_level;
+        m_term->set_coefficient(m_base * std::pow(m_opt.factor, raised));
+    }
+
+    /// Solves the increment to @p lambda with @p step (an IncrementSolver); where it fails and
+    /// the stepper's next cut would be below opt.min_step, raises the coefficient and solves
+    /// again from the same start, while raises are left. A level due to be lowered is lowered
+    /// first (after the last increment's commit, which dissipated at the old one).
+    template<class Problem, class Step>
+        requires IncrementSolver<Step, Problem>
+    NewtonReport
+    solve(Step& step, Problem& problem, Vector& q, double lambda, const SteppingOptions& opt) {
+        if (m_raised > 0 && m_at_level >= m_opt.hold) {
+            --m_raised;
+            m_at_level = 0;
+            m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
+            if (m_notify) {
+                m_notify(
+                    lambda, level(),
+                    tangle::detail::concat(m_opt.hold, " converged increments at the level above"));
+            }
+        }
+        const double h = lambda - m_term->committed_lambda();
+        const Vector start = q;
+        int failed_iterations = 0;
+        for (;;) {
+            NewtonReport nr;
+            try {
+                nr = step(problem, q, lambda);
+            } catch (const SingularSystem& e) {
+                nr = NewtonReport{};
+                nr.message = e.what();
+            }
+            if (nr.converged) {
+                nr.iterations += failed_iterations;
+                if (m_raised > 0) {
+                    ++m_at_level;
+                }
+                return nr;
+            }
+            if (h * opt.cut >= opt.min_step || m_raised >= m_opt.raises) {
+                return nr;
+            }
+            failed_iterations += nr.iterations;
+            problem.revert();
+            ++m_raised;
+            m_at_level = 0;
+            m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
+            if (m_notify) {
+                m_notify(
+                    lambda, level(),
+                    tangle::detail::concat("failed at the smallest step: ", nr.message));
+            }
+            q = start;
+        }
+    }
+
+  private:
+    assembly::ViscousRegularization* m_term;
+    AdaptiveViscosityOptions m_opt;
+    double m_base;
+    Notify m_notify;
+    int m_raised = 0;
+    int m_at_level = 0;
+};
+
+} // namespace tangle::solver
