@@ -101,6 +101,10 @@ std::map<std::string, Flag> flags(Options& o) {
         "tolerance of the contact loop's levels, times E r^2 (looser: fewer failures, faces "
         "balanced less well)",
         s.loop_tolerance);
+    add("--stall-tolerance",
+        "a level of the contact loop that spends its budget with its residual below this (same "
+        "units) is accepted and flagged in curves.csv (0: it fails the increment)",
+        s.stall_tolerance);
     add("--keep-reach",
         "loop A keeps a contact element's particles while the detection moves them by less than "
         "this, in contact steps (0: always new particles)",

@@ -566,8 +566,18 @@ TEST_CASE("Parallel beams pushed together: line contact over the overlap, unifor
         " contact elements, largest |R_N / q - 1| = ", worst);
 }
 
-TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi and pulled: "
-          "T_out / T_in = exp(mu theta)") {
+namespace {
+
+struct CapstanRun {
+    solver::SteppingReport report;
+    double ratio = 0; ///< T_out / T_in at the end
+    double penetration_ratio = 0;
+    int stalled = 0; ///< increments with a level accepted at the stall tolerance
+};
+
+/// A flexible fibre wrapped over a rigid cylinder by theta = pi, one end loaded by T_in, the
+/// other pulled until the whole strand slides.
+CapstanRun capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-6) {
     // The cylinder is a thick fibre (radius 0.1, every DOF fixed) along z; the strand (radius
     // 0.005) lies on it over half a turn, x >= 0, both ends pointing towards -x. End A (start)
     // carries a dead load T_in along -x; end B is clamped, then pulled along -x.
@@ -616,22 +626,72 @@ TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi
     so.initial_step = 0.1;
     so.max_step = 0.1;
     so.lambda_end = 2.0;
+    so.min_step = min_step;
     so.extrapolate = false;
+    CapstanRun out;
     double t_out = 0;
     const auto rep = solver::solve_contact_incremental(
-        model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, loop,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             t_out = -model.full_residual(qr, rec.lambda)[bx];
+            out.stalled += rec.stalled_levels > 0 ? 1 : 0;
         });
+    out.report = rep;
+    out.ratio = t_out / t_in;
+    out.penetration_ratio = model.term<CoulombContact>().penetration_ratio();
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi and pulled: "
+          "T_out / T_in = exp(mu theta)") {
+    const double mu = 0.2;
+    const CapstanRun run = capstan({});
+    const auto& rep = run.report;
     INFO(rep.message);
     REQUIRE(rep.completed);
-    const double ratio = t_out / t_in;
+    const double ratio = run.ratio;
     const double exact = std::exp(mu * std::numbers::pi);
     CHECK(ratio == doctest::Approx(exact).epsilon(0.03));
-    CHECK(model.term<CoulombContact>().penetration_ratio() <= 1.0);
+    CHECK(run.penetration_ratio <= 1.0);
+    CHECK(run.stalled == 0);
     MESSAGE(
         "capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ", ratio / exact - 1,
         "; ", rep.increments.size(), " increments, ", rep.total_iterations, " Newton iterations");
+}
+
+TEST_CASE("Contact loop stall tolerance: levels that spend their budget just above the "
+          "tolerance are accepted and counted, the capstan ratio unchanged; without it the "
+          "increment fails") {
+    const double exact = std::exp(0.2 * std::numbers::pi);
+    solver::ContactLoopOptions tight;
+    tight.tolerance = 1e-6;
+    tight.max_normal_updates = 4;
+    tight.max_element_updates = 3;
+    // Increments of 0.1, cut at most twice.
+    const double min_step = 0.03;
+    const CapstanRun strict = capstan(tight, min_step);
+    MESSAGE("strict: ", strict.report.message);
+    CHECK_FALSE(strict.report.completed);
+    auto lenient = tight;
+    lenient.stall_tolerance = 1e-4;
+    const CapstanRun run = capstan(lenient, min_step);
+    INFO(run.report.message);
+    REQUIRE(run.report.completed);
+    CHECK(run.stalled > 0);
+    CHECK(run.ratio == doctest::Approx(exact).epsilon(0.03));
+    // Against the run with the default budgets (no stall): within 1 %.
+    const CapstanRun full = capstan({});
+    REQUIRE(full.report.completed);
+    CHECK(run.ratio == doctest::Approx(full.ratio).epsilon(0.01));
+    MESSAGE(
+        "stall tolerance 1e-4: ", run.stalled, " of ", run.report.increments.size(),
+        " increments stalled, T_out / T_in = ", run.ratio, " (exp(mu pi) = ", exact, ")");
+    // A stall tolerance below the tolerance is refused.
+    auto bad = tight;
+    bad.stall_tolerance = 1e-7;
+    CHECK_THROWS_WITH_AS(capstan(bad), doctest::Contains("stall tolerance"), InvalidArgument);
 }
 
 TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes no force): two "

@@ -19,6 +19,7 @@
 #include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/contact_loop.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -60,6 +61,12 @@ struct CompressionSettings {
     /// tolerance): 1e-5 makes the faces balance to 1 % from the first contact on; a looser one
     /// accepts contact sets that change the residual by more on a refresh.
     double loop_tolerance = 1e-5;
+    /// A level of the contact loop that spends its budget with its residual between
+    /// loop_tolerance and stall_tolerance (same units) is accepted, the increment flagged in
+    /// curves.csv (stalled_levels, residual); 0: such a level fails the increment. The paper
+    /// sample stalled at 5 and 1.6 times the loop tolerance (seeds 1 and 2, at 83 % and 63 %),
+    /// out-of-balance forces of 3e-4 of the load.
+    double stall_tolerance = 1e-4;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
@@ -129,6 +136,12 @@ struct CompressionSettings {
             std::isfinite(loop_tolerance) && loop_tolerance > 0 && loop_tolerance < 1,
             "compression: contact loop tolerance", loop_tolerance, "in (0, 1)");
         require(
+            std::isfinite(stall_tolerance)
+                && (stall_tolerance == 0
+                    || (stall_tolerance >= loop_tolerance && stall_tolerance < 1)),
+            "compression: stall tolerance of the contact loop", stall_tolerance,
+            "0 (none) or in [loop tolerance, 1)");
+        require(
             std::isfinite(keep_reach) && keep_reach >= 0 && keep_reach <= 2,
             "compression: keep reach (contact steps)", keep_reach, "in [0, 2]");
         require(
@@ -174,8 +187,10 @@ struct IncrementRow {
     /// Net z force of the viscous regularisation (as a residual, resisting): the faces balance
     /// as load - load_bottom + viscous_force = 0.
     double viscous_force = 0;
-    double viscosity = 0; ///< viscous regularisation of the increment, times E (adaptive)
-    double seconds = 0;   ///< wall time since the start of the run
+    double viscosity = 0;   ///< viscous regularisation of the increment, times E (adaptive)
+    double residual = 0;    ///< out-of-balance |r| the increment converged to
+    int stalled_levels = 0; ///< contact loop levels accepted at the stall tolerance
+    double seconds = 0;     ///< wall time since the start of the run
 };
 
 /// A power law y = a x^b fitted by least squares on log y against log x.
@@ -260,7 +275,7 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,viscosity,wall_seconds\n";
+           "viscous_force,viscosity,residual,stalled_levels,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -268,7 +283,7 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
         << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
-        << ',' << r.seconds << '\n';
+        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -279,12 +294,14 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
         << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
-        << ' ' << r.seconds << '\n';
+        << ' ' << r.residual << ' ' << std::dec << r.stalled_levels << ' ' << std::hexfloat
+        << r.seconds << '\n';
     out.flags(flags);
 }
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
-/// viscous force, 3 no viscosity (those rows get @p viscosity, the run's fixed one).
+/// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
+/// run's fixed one).
 inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
@@ -301,7 +318,12 @@ inline IncrementRow read_row_exact(std::istream& in, int version, double viscosi
     if (version >= 3) {
         r.viscous_force = read_double(in);
     }
-    r.viscosity = version >= 4 ? read_double(in) : viscosity;
+    r.viscosity = viscosity;
+    if (version >= 4) {
+        r.viscosity = read_double(in);
+        r.residual = read_double(in);
+        in >> r.stalled_levels;
+    }
     r.seconds = read_double(in);
     return r;
 }
@@ -355,12 +377,13 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
         << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
         << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
-        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nkeep_reach " << s.keep_reach
-        << "\nkeep_angle " << s.keep_angle << "\nviscosity " << s.viscosity << "\ncompression "
-        << s.compression << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step
-        << "\nmin_step " << s.min_step << std::dec << "\noutput_every " << s.output_every
-        << "\ncheckpoint_every " << s.checkpoint_every << "\nviscosity_raises "
-        << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold << '\n';
+        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nstall_tolerance "
+        << s.stall_tolerance << "\nkeep_reach " << s.keep_reach << "\nkeep_angle " << s.keep_angle
+        << "\nviscosity " << s.viscosity << "\ncompression " << s.compression << "\ninitial_step "
+        << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
+        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
+        << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
+        << '\n';
     out.flags(flags);
 }
 
@@ -394,6 +417,7 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"penalty", &s.penalty},
         {"damping", &s.damping},
         {"loop_tolerance", &s.loop_tolerance},
+        {"stall_tolerance", &s.stall_tolerance},
         {"keep_reach", &s.keep_reach},
         {"keep_angle", &s.keep_angle},
         {"viscosity", &s.viscosity},
@@ -429,6 +453,12 @@ inline void
 write_summary(std::ostream& out, const CompressionSettings& s, const CompressionResult& r) {
     using detail::json_number;
     const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
+    int stalled = 0;
+    double viscosity_max = s.viscosity;
+    for (const auto& row : r.rows) {
+        stalled += row.stalled_levels > 0 ? 1 : 0;
+        viscosity_max = std::max(viscosity_max, row.viscosity);
+    }
     std::string msg;
     for (const char ch : r.message) {
         if (ch == '"' || ch == '\\') {
@@ -451,6 +481,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
+        << ",\n  \"largest_viscosity\": " << json_number(viscosity_max)
+        << ",\n  \"stalled_increments\": " << stalled
         << ",\n  \"newton_iterations\": " << r.iterations
         << ",\n  \"wall_seconds\": " << json_number(r.seconds)
         << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
@@ -474,7 +506,9 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"loop_tolerance\": " << json_number(s.loop_tolerance)
         << ", \"keep_reach\": " << json_number(s.keep_reach)
         << ", \"keep_angle\": " << json_number(s.keep_angle)
-        << ", \"viscosity\": " << json_number(s.viscosity) << "}\n}\n";
+        << ", \"viscosity\": " << json_number(s.viscosity)
+        << ", \"viscosity_raises\": " << s.viscosity_raises
+        << ", \"stall_tolerance\": " << json_number(s.stall_tolerance) << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -747,6 +781,7 @@ CompressionResult run_compression(
     // balance to 1 % from the first contact on (loads from 5e-8), which the loop's own default
     // 1e-4 does not give.
     loop.tolerance = s.loop_tolerance;
+    loop.stall_tolerance = s.stall_tolerance;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
@@ -875,6 +910,8 @@ CompressionResult run_compression(
                 row.viscous_force += visc.last_forces()[i];
             }
             row.viscosity = adaptive ? adaptive->level() / s.young : 0.0;
+            row.residual = rec.residual;
+            row.stalled_levels = rec.stalled_levels;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;

@@ -53,6 +53,14 @@ struct ContactLoopOptions {
     /// each pass to Newton's round-off is work the next refresh undoes. 0: Newton's own
     /// criteria (residual and energy) for every solve.
     double inner_tolerance = 0.1;
+    /// A level that has spent its budget (max_element_updates, max_normal_updates) with its
+    /// residual still above tolerance but below stall_tolerance x the force scale is accepted
+    /// (NewtonReport::stalled_levels counts it), and the rest of the increment's levels accept
+    /// at stall_tolerance too: a contact whose normal or particles keep moving by a little at
+    /// every refresh (a crossing sliding along a nearly parallel fibre) otherwise ends the run
+    /// for an out-of-balance far below the loads. 0: never (a level fails when its budget is
+    /// spent). Must be 0 or >= tolerance.
+    double stall_tolerance = 0;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -101,6 +109,9 @@ NewtonReport solve_contact_step(
         std::isfinite(loop.inner_tolerance) && loop.inner_tolerance >= 0
             && loop.inner_tolerance <= 1,
         "solve_contact_step: inner tolerance", loop.inner_tolerance, "in [0, 1]");
+    require(
+        loop.stall_tolerance == 0 || loop.stall_tolerance >= loop.tolerance,
+        "solve_contact_step: stall tolerance", loop.stall_tolerance, "0 or >= the tolerance");
     NewtonReport total;
     total.newton_solves = 0;
     Vector qf;
@@ -157,10 +168,21 @@ NewtonReport solve_contact_step(
                 std::clog << "  contact set " << a + 1 << ", normals " << b + 1 << ": largest turn "
                           << change << " rad, |r| = " << rb << '\n';
             }
-            if (rb <= std::max(loop.tolerance * ref, newton_tol)) {
+            const double tol_b = total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance;
+            if (rb <= std::max(tol_b * ref, newton_tol)) {
                 break;
             }
             if (b + 1 >= loop.max_normal_updates) {
+                if (loop.stall_tolerance > 0
+                    && rb <= std::max(loop.stall_tolerance * ref, newton_tol)) {
+                    ++total.stalled_levels;
+                    if (loop.verbose) {
+                        std::clog << "  contact set " << a + 1
+                                  << ": normals stalled at |r| = " << rb
+                                  << ", accepted (stall tolerance)\n";
+                    }
+                    break;
+                }
                 total.message = tangle::detail::concat(
                     "normal directions did not settle in ", loop.max_normal_updates,
                     " updates (|r| = ", rb, " > ", loop.tolerance * ref, ")");
@@ -190,12 +212,21 @@ NewtonReport solve_contact_step(
             std::clog << "  contact set " << a + 1 << ": " << raised
                       << " penalties raised, |r| with new elements = " << ra << '\n';
         }
-        if (raised == 0 && ra <= std::max(loop.tolerance * ref, newton_tol)) {
+        // Once a level of the increment has stalled, the others accept at the stall tolerance.
+        const double tol = total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance;
+        if (raised == 0 && ra <= std::max(tol * ref, newton_tol)) {
             total.converged = true;
             total.residual = ra;
             return total;
         }
         if (a + 1 >= loop.max_element_updates) {
+            if (raised == 0 && loop.stall_tolerance > 0
+                && ra <= std::max(loop.stall_tolerance * ref, newton_tol)) {
+                ++total.stalled_levels;
+                total.converged = true;
+                total.residual = ra;
+                return total;
+            }
             total.message = tangle::detail::concat(
                 "contact elements did not settle in ", loop.max_element_updates,
                 " updates (|r| with new elements = ", ra, ", tolerance ",

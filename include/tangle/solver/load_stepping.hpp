@@ -43,6 +43,7 @@ struct IncrementRecord {
     int normal_updates = 0;  ///< contact loop B iterations
     int penalty_updates = 0; ///< zone penalties raised
     int newton_solves = 0;
+    int stalled_levels = 0; ///< contact loop levels accepted at their stall tolerance
     double residual = 0;
     double seconds = 0; ///< wall time of the increment, failed attempts included
 };
@@ -166,6 +167,7 @@ SteppingReport solve_incremental_with(
         rec.normal_updates = nr.normal_updates;
         rec.penalty_updates = nr.penalty_updates;
         rec.newton_solves = nr.newton_solves;
+        rec.stalled_levels = nr.stalled_levels;
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();
         t_start = now;

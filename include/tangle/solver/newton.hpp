@@ -69,6 +69,8 @@ struct NewtonReport {
     int normal_updates = 0;  ///< loop B: normal directions recomputed
     int penalty_updates = 0; ///< zones whose penalty was raised
     int newton_solves = 0;   ///< Newton solves of the increment
+    /// Levels accepted at ContactLoopOptions::stall_tolerance once their budget was spent.
+    int stalled_levels = 0;
     std::string message;
 };
 
