@@ -482,3 +482,39 @@ TEST_CASE("Normal direction: continuous through the switches between the crossin
 }
 
 TEST_SUITE_END();
+
+TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a zone of "
+          "parallel fibres stay on a lattice of the step when the zone's ends move") {
+    // Fibre l along x over [0, 1]; fibre m parallel, 1.5 r away, over [x0, x0 + 0.6]: the zone
+    // is the overlap, its ends follow x0. Elements of 0.05 on both: contact step h = 0.025.
+    const double h = 0.025;
+    for (const bool anchored : {true, false}) {
+        CAPTURE(anchored);
+        double off_lattice = 0;
+        for (const double shift : {0.0, 0.3, 0.55, 0.8}) {
+            const double x0 = 0.2 + shift * h;
+            assembly::ElasticFibres<Beam> fibres(
+                {straight({0, 0, 0}, {1, 0, 0}, 20),
+                 straight({x0, 0, 1.5 * r}, {x0 + 0.6, 0, 1.5 * r}, 12)});
+            DetectionSettings ds;
+            ds.anchor_crossings = anchored;
+            ContactDetector<search::BruteForce> det(ds);
+            const Detection d = run(det, fibres, fibres.reference());
+            REQUIRE(d.zones.size() == 1);
+            const auto& z = d.zones[0];
+            REQUIRE(z.n_elements > 10);
+            // Inner elements: all but the zone's two ends.
+            for (int k = z.first_element + 1; k < z.first_element + z.n_elements - 1; ++k) {
+                const double s = d.elements[static_cast<std::size_t>(k)].s_l;
+                off_lattice = std::max(off_lattice, std::abs(s - h * std::round(s / h)));
+            }
+        }
+        MESSAGE("largest distance of an inner element from the lattice: ", off_lattice / h, " h");
+        if (anchored) {
+            CHECK(off_lattice <= 1e-9 * h);
+        } else {
+            // Centred on the zone's middle, they move with it (by half the ends' motion).
+            CHECK(off_lattice >= 0.1 * h);
+        }
+    }
+}

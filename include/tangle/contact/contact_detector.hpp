@@ -47,7 +47,11 @@ struct DetectionSettings {
     /// between iterations, even when the rule switches or the centres pass each other.
     bool keep_orientation = true;
     /// Anchor the contact-element grid of a crossing zone at the closest approach of the centre
-    /// lines (one element on it, the others every step from it) instead of the zone's middle.
+    /// lines (one element on it, the others every step from it) instead of the zone's middle,
+    /// and that of a zone of nearly parallel fibres (or longer than 8 steps) at the multiple of
+    /// the step (in the
+    /// abscissa of fibre l) nearest its middle, so that its inner points stay put when its ends
+    /// move.
     /// A crossing is narrower than the step: anchored at the middle, the element nearest the
     /// penetration peak may sit up to half a step from it (the middle of an asymmetric zone is
     /// not the crossing), and the peak is under-sampled. Off by default (the validation cases
@@ -814,7 +818,7 @@ class ContactDetector {
             const Vec3<double> tm = vm.at(pz.s_m(t_star)).dx0.normalized();
             const double sin_angle = tl.cross(tm).norm();
             if (!(sin_angle > std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180))) {
-                return 0.5;
+                return -1.0;
             }
         }
         return t_star;
@@ -852,8 +856,27 @@ class ContactDetector {
         // (with a step of len / k, a change of k moved and reweighted every point at once).
         const double dt = len > h ? h / len : 1.0;
         const int coarse = std::max(2, static_cast<int>(1 / dt));
-        const double t_star =
-            m_settings.anchor_crossings ? crossing_anchor(vl, vm, pz, coarse) : 0.5;
+        double t_star = 0.5;
+        if (m_settings.anchor_crossings) {
+            // A crossing is narrow: a few steps. A zone longer than 8 steps is a contact along
+            // a length (nearly parallel fibres, or crossing at a shallow angle), where the
+            // distance is flat and its minimum jumps between detections.
+            t_star = len > 8 * h ? -1.0 : crossing_anchor(vl, vm, pz, coarse);
+            if (t_star < 0) {
+                // Nearly parallel fibres: the grid point nearest the zone's middle on the
+                // lattice of multiples of h in the abscissa of fibre l. A zone whose ends move
+                // (the distance threshold along a flat distance) then keeps its inner points
+                // where they were; centred on the middle, all of them moved by half the ends'
+                // motion, and at 63 % of the paper sample (seed 3) loop A cycled for ever
+                // between two grids of a parallel contact half a step apart (its residual
+                // alternating 1.2e-6 / 5.6e-7).
+                const double span = pz.b_l - pz.a_l;
+                t_star =
+                    span > h
+                        ? std::clamp((std::round(pz.s_l(0.5) / h) * h - pz.a_l) / span, 0.0, 1.0)
+                        : 0.5;
+            }
+        }
         std::vector<double> ts{0.0};
         {
             const int below = static_cast<int>(std::ceil(t_star / dt)) - 1;
