@@ -77,6 +77,11 @@ std::map<std::string, Flag> flags(Options& o) {
             help, [&x, name](const std::string& v) { x = number(name, v); },
             [&x] { return str(x); }};
     };
+    auto add_int = [&m](const char* name, const char* help, int& x) {
+        m[name] = {
+            help, [&x, name](const std::string& v) { x = integer(name, v); },
+            [&x] { return std::to_string(x); }};
+    };
     add("--box", "side of the cubic box (x, y, z alike)", s.sample.box.x());
     m["--box"].set = [&s](const std::string& v) { s.sample.box.setConstant(number("--box", v)); };
     add("--radius", "fibre radius", s.sample.radius);
@@ -115,15 +120,15 @@ std::map<std::string, Flag> flags(Options& o) {
         "viscous regularisation, times E: forces viscosity E m (q - q_affine) / dc on the free "
         "DOFs, m the lumped length (0: none)",
         s.viscosity);
-    m["--viscosity-raises"] = {
+    add_int(
+        "--viscosity-raises",
         "tenfold raises of the viscosity allowed where an increment fails at the smallest step "
         "(0: fixed viscosity)",
-        [&s](const std::string& v) { s.viscosity_raises = integer("--viscosity-raises", v); },
-        [&s] { return std::to_string(s.viscosity_raises); }};
-    m["--viscosity-hold"] = {
+        s.viscosity_raises);
+    add_int(
+        "--viscosity-hold",
         "converged increments at a raised viscosity before it is lowered tenfold",
-        [&s](const std::string& v) { s.viscosity_hold = integer("--viscosity-hold", v); },
-        [&s] { return std::to_string(s.viscosity_hold); }};
+        s.viscosity_hold);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);
@@ -136,22 +141,14 @@ std::map<std::string, Flag> flags(Options& o) {
             s.sample.seed = static_cast<std::uint64_t>(k);
         },
         [&s] { return std::to_string(s.sample.seed); }};
-    m["--samples"] = {
-        "number of samples (successive seeds); several go to OUT/sample-SEED/",
-        [&o](const std::string& v) { o.samples = integer("--samples", v); },
-        [&o] { return std::to_string(o.samples); }};
-    m["--output-every"] = {
-        "a ParaView frame every k increments (0: none)",
-        [&s](const std::string& v) { s.output_every = integer("--output-every", v); },
-        [&s] { return std::to_string(s.output_every); }};
-    m["--checkpoint-every"] = {
-        "a checkpoint every k increments (0: none)",
-        [&s](const std::string& v) { s.checkpoint_every = integer("--checkpoint-every", v); },
-        [&s] { return std::to_string(s.checkpoint_every); }};
-    m["--stop-after"] = {
-        "stop cleanly after k increments, leaving a checkpoint (0: never)",
-        [&s](const std::string& v) { s.stop_after = integer("--stop-after", v); },
-        [&s] { return std::to_string(s.stop_after); }};
+    add_int(
+        "--samples", "number of samples (successive seeds); several go to OUT/sample-SEED/",
+        o.samples);
+    add_int("--output-every", "a ParaView frame every k increments (0: none)", s.output_every);
+    add_int("--checkpoint-every", "a checkpoint every k increments (0: none)", s.checkpoint_every);
+    add_int(
+        "--stop-after", "stop cleanly after k increments, leaving a checkpoint (0: never)",
+        s.stop_after);
     m["--verbose-solver"] = {
         "1: also print the contact loop's levels and Newton's iterations",
         [&s](const std::string& v) { s.solver_verbose = integer("--verbose-solver", v) != 0; },
