@@ -110,6 +110,15 @@ std::map<std::string, Flag> flags(Options& o) {
         "a level of the contact loop that spends its budget with its residual below this (same "
         "units) is accepted and flagged in curves.csv (0: it fails the increment)",
         s.stall_tolerance);
+    m["--accept-best"] = {
+        "1: a Newton solve of the contact loop that runs out of iterations is accepted at its "
+        "best iterate when that is within the level's tolerance; 0: it fails the increment",
+        [&s](const std::string& v) {
+            const int k = integer("--accept-best", v);
+            require(k == 0 || k == 1, "--accept-best", k, "0 or 1");
+            s.accept_best = k == 1;
+        },
+        [&s] { return std::to_string(s.accept_best ? 1 : 0); }};
     add("--keep-reach",
         "loop A keeps a contact element's particles while the detection moves them by less than "
         "this, in contact steps (0: always new particles)",

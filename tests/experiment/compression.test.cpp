@@ -262,5 +262,17 @@ TEST_SUITE("experiment") {
         CHECK_THROWS_WITH_AS(
             ex::run_compression(t, nullptr, true), doctest::Contains("checkpoint"),
             InvalidArgument);
+        // accept_best is stored as 0 or 1 and read back; another value is named.
+        t = s;
+        t.accept_best = false;
+        std::stringstream file_text;
+        ex::write_settings(file_text, t);
+        CHECK(file_text.str().find("accept_best 0") != std::string::npos);
+        CHECK_FALSE(ex::read_settings(file_text).accept_best);
+        std::string bad_text = file_text.str();
+        bad_text.replace(bad_text.find("accept_best 0"), 13, "accept_best 2");
+        std::istringstream bad_file(bad_text);
+        CHECK_THROWS_WITH_AS(
+            ex::read_settings(bad_file), doctest::Contains("accept_best"), InvalidArgument);
     }
 }

@@ -1,5 +1,6 @@
 #include <tangle/solver/load_stepping.hpp>
 #include <tangle/solver/newton.hpp>
+#include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <doctest/doctest.h>
 
@@ -32,10 +33,12 @@ TEST_CASE("Newton: a cantilever without supports is a singular system, named as 
 }
 
 TEST_CASE_TEMPLATE(
-    "Newton: SimplicialLDLT and SparseLU give the same large-deflection solution",
+    "Newton: SimplicialLDLT, SparseLU and SymmetricPatternLu give the same large-deflection "
+    "solution",
     Linear,
     solver::Ldlt,
-    solver::Lu) {
+    solver::Lu,
+    solver::SymmetricPatternLu) {
     const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
     const double r = 0.01;
     const double ei = std::numbers::pi * std::pow(r, 4) / 4;
@@ -151,6 +154,92 @@ TEST_CASE("Load stepping: a failed increment is cut and retried, then grows when
     REQUIRE(rep.completed);
     CHECK(rep.increments.front().cuts > 0);
     CHECK(rep.increments.front().step < 1.0);
+}
+
+namespace {
+
+// r(x) = x^3 - 2 x + 2: plain Newton from x = 0 cycles for ever between 0 (|r| = 2) and 1
+// (|r| = 1), the textbook 2-cycle.
+class Cubic {
+  public:
+    Index size() const { return 1; }
+    void assemble(const Vector& q, double /*lambda*/, bool matrix) {
+        const double x = q[0];
+        m_r.resize(1);
+        m_r[0] = x * x * x - 2 * x + 2;
+        ++assemblies;
+        if (matrix) {
+            m_k.resize(1, 1);
+            m_k.insert(0, 0) = 3 * x * x - 2;
+            m_k.makeCompressed();
+        }
+        assembled_at = x;
+    }
+    const Vector& residual() const { return m_r; }
+    const solver::SparseMatrix& matrix() const { return m_k; }
+    void commit(const Vector& /*q*/, double /*lambda*/) {}
+    void revert() {}
+    int assemblies = 0;
+    double assembled_at = 0;
+
+  private:
+    Vector m_r;
+    solver::SparseMatrix m_k;
+};
+
+} // namespace
+
+TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnation ends it early") {
+    static_assert(solver::StaticProblem<Cubic>);
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.line_search = false;
+    no.max_iterations = 10;
+    no.force_scale = 1.0;
+    {
+        Cubic p;
+        Vector q = Vector::Zero(1);
+        const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
+        CHECK_FALSE(rep.converged);
+        CHECK(rep.kept_best == 0);
+        CHECK(rep.iterations == 10);
+        CHECK(q[0] == doctest::Approx(0.0).epsilon(1e-12)); // an even iterate of the cycle
+        CHECK(rep.residual == doctest::Approx(2.0));
+    }
+    no.keep_best = true;
+    {
+        Cubic p;
+        Vector q = Vector::Zero(1);
+        const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
+        CHECK_FALSE(rep.converged);
+        CHECK(rep.kept_best == 1);
+        CHECK(rep.iterations == 10);
+        CHECK(q[0] == doctest::Approx(1.0));
+        CHECK(rep.residual == doctest::Approx(1.0));
+        // The problem is left assembled at the iterate it returns.
+        CHECK(p.assembled_at == q[0]);
+        CHECK(p.residual()[0] == doctest::Approx(1.0));
+        CHECK(rep.message.find("back at iterate 1") != std::string::npos);
+    }
+    no.stagnation = 3;
+    no.accept_residual = 1.5;
+    {
+        Cubic p;
+        Vector q = Vector::Zero(1);
+        const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
+        CHECK(rep.kept_best == 1);
+        // Best at iterate 1, not improved on at iterates 2, 3, 4.
+        CHECK(rep.iterations == 4);
+        CHECK(q[0] == doctest::Approx(1.0));
+    }
+    no.accept_residual = 0.5; // the best is not good enough: no early end
+    {
+        Cubic p;
+        Vector q = Vector::Zero(1);
+        const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
+        CHECK(rep.iterations == 10);
+        CHECK(rep.kept_best == 1);
+    }
 }
 
 TEST_SUITE_END();

@@ -18,6 +18,7 @@
 #include <tangle/sample/random_sample.hpp>
 #include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/contact_loop.hpp>
+#include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -67,6 +68,13 @@ struct CompressionSettings {
     /// sample stalled at 5 and 1.6 times the loop tolerance (seeds 1 and 2, at 83 % and 63 %),
     /// out-of-balance forces of 3e-4 of the load.
     double stall_tolerance = 1e-4;
+    /// A Newton solve of the contact loop that runs out of iterations is accepted at its best
+    /// iterate when that is within the level's tolerance (solver::ContactLoopOptions::
+    /// accept_best). Past 84 % the paper sample (seed 1) cut every other increment because an
+    /// inner solve cycled with period 4 (|r| from 9e-10 to 2e-8, a contact switching between
+    /// stick and slip) to its 30 iterations, its best iterate within the level's tolerance
+    /// (4e-9) but not the inner one (4e-10).
+    bool accept_best = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
@@ -383,7 +391,7 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
         << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
-        << '\n';
+        << "\naccept_best " << (s.accept_best ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -438,6 +446,13 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_raises;
         } else if (key == "viscosity_hold") {
             in >> s.viscosity_hold;
+        } else if (key == "accept_best") {
+            int flag = -1;
+            in >> flag;
+            require(
+                !in || flag == 0 || flag == 1, "compression: settings file, accept_best", flag,
+                "0 or 1");
+            s.accept_best = flag == 1;
         } else {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
@@ -508,7 +523,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"keep_angle\": " << json_number(s.keep_angle)
         << ", \"viscosity\": " << json_number(s.viscosity)
         << ", \"viscosity_raises\": " << s.viscosity_raises
-        << ", \"stall_tolerance\": " << json_number(s.stall_tolerance) << "}\n}\n";
+        << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
+        << ", \"accept_best\": " << (s.accept_best ? "true" : "false") << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -759,7 +775,9 @@ CompressionResult run_compression(
         }
     }
 
-    solver::Factorization<solver::Lu> lin;
+    // The tangent has a symmetric pattern and a skew part of about 1e-3 (slipping contacts):
+    // LU on that pattern without row exchanges, half the factorisation time of SparseLU's.
+    solver::Factorization<solver::SymmetricPatternLu> lin;
     solver::SteppingOptions so;
     so.initial_step = s.initial_step / c;
     so.max_step = s.max_step / c;
@@ -782,6 +800,7 @@ CompressionResult run_compression(
     // 1e-4 does not give.
     loop.tolerance = s.loop_tolerance;
     loop.stall_tolerance = s.stall_tolerance;
+    loop.accept_best = s.accept_best;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 

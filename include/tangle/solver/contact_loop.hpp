@@ -61,6 +61,19 @@ struct ContactLoopOptions {
     /// for an out-of-balance far below the loads. 0: never (a level fails when its budget is
     /// spent). Must be 0 or >= tolerance.
     double stall_tolerance = 0;
+    /// A Newton solve of the loop that runs out of iterations ends at its best iterate
+    /// (NewtonOptions::keep_best) and is accepted when that iterate's residual is within the
+    /// level's tolerance (tolerance, or stall_tolerance once a level has stalled, x the force
+    /// scale): the level's refresh then judges it as it judges a converged solve. The inner
+    /// solves aim ten times lower (inner_tolerance), and one that cycles between a few
+    /// iterates across a kink of a law (stick and slip of a contact) at residuals between the
+    /// two otherwise fails the increment. NewtonReport::kept_best counts them. false: a solve
+    /// that runs out of iterations fails the increment.
+    bool accept_best = false;
+    /// With accept_best: such a solve stops once its best iterate is within the level's
+    /// tolerance and has not been improved on for this many iterations
+    /// (NewtonOptions::stagnation; 0: it runs to its iteration limit).
+    int stagnation = 6;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -109,6 +122,7 @@ NewtonReport solve_contact_step(
         std::isfinite(loop.inner_tolerance) && loop.inner_tolerance >= 0
             && loop.inner_tolerance <= 1,
         "solve_contact_step: inner tolerance", loop.inner_tolerance, "in [0, 1]");
+    require(loop.stagnation >= 0, "solve_contact_step: stagnation window", loop.stagnation, ">= 0");
     require(
         loop.stall_tolerance == 0 || loop.stall_tolerance >= loop.tolerance,
         "solve_contact_step: stall tolerance", loop.stall_tolerance, "0 or >= the tolerance");
@@ -118,6 +132,7 @@ NewtonReport solve_contact_step(
     problem.expand(q, lambda, qf);
     detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
     NewtonOptions opt = newton;
+    opt.keep_best = opt.keep_best || loop.accept_best;
     if (loop.inner_tolerance > 0) {
         // Newton's tolerance is relative to the largest of its own initial residual and
         // opt.force_scale, which follows the increment's force scale below.
@@ -130,6 +145,16 @@ NewtonReport solve_contact_step(
     for (int a = 0;; ++a) {
         double newton_tol = 0;
         for (int b = 0;; ++b) {
+            if (loop.accept_best) {
+                // The level's threshold, from the force scales known before the solve.
+                double scale = ref;
+                detail::for_each_contact_term(problem, [&](const auto& t) {
+                    scale = std::max(scale, static_cast<double>(t.force_scale()));
+                });
+                opt.stagnation = loop.stagnation;
+                opt.accept_residual =
+                    (total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance) * scale;
+            }
             const NewtonReport nr = newton_solve(problem, q, lambda, linear, opt);
             ++total.newton_solves;
             total.iterations += nr.iterations;
@@ -141,7 +166,25 @@ NewtonReport solve_contact_step(
                 first = false;
             }
             newton_tol = nr.tolerance;
-            if (!nr.converged) {
+            bool accepted = nr.converged;
+            if (!accepted && loop.accept_best && nr.kept_best > 0) {
+                double scale = std::max(ref, nr.residual0);
+                detail::for_each_contact_term(problem, [&](const auto& t) {
+                    scale = std::max(scale, static_cast<double>(t.force_scale()));
+                });
+                const double level =
+                    total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance;
+                accepted = nr.residual <= level * scale;
+                if (accepted) {
+                    ++total.kept_best;
+                    if (loop.verbose) {
+                        std::clog << "  contact set " << a + 1 << ", normals " << b + 1
+                                  << ": Newton ran out of iterations, best iterate |r| = "
+                                  << nr.residual << " within " << level * scale << ", accepted\n";
+                    }
+                }
+            }
+            if (!accepted) {
                 total.message = tangle::detail::concat(
                     "Newton: ", nr.message, " (contact set ", a + 1, ", normals ", b + 1, ")");
                 return total;

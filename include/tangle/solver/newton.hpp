@@ -51,6 +51,19 @@ struct NewtonOptions {
     double damping = 0;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
+    /// When the iterations run out, put q back at the iterate with the smallest residual (the
+    /// problem assembled there) instead of leaving it at the last one: a law that switches
+    /// branch near the solution (stick and slip, contact opening) can make Newton cycle
+    /// between a few iterates whose best is far better than the last. The solve still reports
+    /// converged = false, with residual the best one and kept_best set; the caller decides
+    /// (solve_contact_step accepts it within its level's tolerance).
+    bool keep_best = false;
+    /// With keep_best: stop early, at the best iterate, once its residual is at most
+    /// accept_residual and the last `stagnation` iterations have not improved on it (a cycle
+    /// across a law's kink repeats its iterates; running it to max_iterations only costs).
+    /// 0: run to max_iterations.
+    int stagnation = 0;
+    double accept_residual = 0;
     /// Print one line per iteration (residual, energy ratio, step length) to std::clog.
     bool verbose = false;
 };
@@ -71,6 +84,9 @@ struct NewtonReport {
     int newton_solves = 0;   ///< Newton solves of the increment
     /// Levels accepted at ContactLoopOptions::stall_tolerance once their budget was spent.
     int stalled_levels = 0;
+    /// Newton solves that ran out of iterations and ended at their best iterate
+    /// (NewtonOptions::keep_best); in a contact loop, those it accepted within its tolerance.
+    int kept_best = 0;
     std::string message;
 };
 
@@ -102,6 +118,9 @@ NewtonReport newton_solve(
     SparseMatrix damped;
     Vector du;
     Vector trial;
+    Vector best_q;
+    double best_residual = std::numeric_limits<double>::infinity();
+    int best_iteration = 0;
     for (int it = 0;; ++it) {
         rep.iterations = it;
         const auto& k = problem.matrix();
@@ -121,6 +140,15 @@ NewtonReport newton_solve(
             return rep;
         }
         if (it == opt.max_iterations) {
+            break;
+        }
+        if (opt.keep_best && rep.residual < best_residual) {
+            best_residual = rep.residual;
+            best_q = q;
+            best_iteration = it;
+        }
+        if (opt.keep_best && opt.stagnation > 0 && best_residual <= opt.accept_residual
+            && it - best_iteration >= opt.stagnation) {
             break;
         }
         if (mu > 1e-10) {
@@ -215,9 +243,20 @@ NewtonReport newton_solve(
             return rep;
         }
     }
+    const double last = rep.residual;
+    if (opt.keep_best && best_residual < rep.residual) {
+        q = best_q;
+        problem.assemble(q, lambda, true);
+        rep.residual = problem.residual().norm();
+        rep.kept_best = 1;
+    }
     rep.message = tangle::detail::concat(
-        "no convergence in ", opt.max_iterations, " iterations (|r| = ", rep.residual,
+        "no convergence in ", rep.iterations, " iterations (|r| = ", last,
         ", |r0| = ", rep.residual0, ")");
+    if (rep.kept_best > 0) {
+        rep.message += tangle::detail::concat(
+            "; back at iterate ", best_iteration, " (|r| = ", rep.residual, ")");
+    }
     return rep;
 }
 

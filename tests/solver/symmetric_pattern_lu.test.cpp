@@ -1,0 +1,246 @@
+#include <tangle/solver/linear_solvers.hpp>
+#include <tangle/solver/symmetric_pattern_lu.hpp>
+
+#include <doctest/doctest.h>
+
+#include <random>
+#include <vector>
+
+using namespace tangle;
+
+namespace {
+
+using Triplet = Eigen::Triplet<double>;
+using solver::SparseMatrix;
+
+/// A fibre-network-like matrix: chains of 9 x 9 node blocks (stiff, symmetric positive
+/// definite), a few couplings between chains (contacts) with an unsymmetric part of relative
+/// size `skew`, and the symmetric part made indefinite by `negative` soft diagonal entries.
+SparseMatrix network(int chains, int nodes, double skew, int negative, unsigned seed) {
+    std::mt19937 gen(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const int n = chains * nodes * 9;
+    std::vector<Triplet> t;
+    auto block = [&](int a, int b, double scale, double asym) {
+        for (int i = 0; i < 9; ++i) {
+            for (int j = 0; j < 9; ++j) {
+                const double v = scale * u(gen);
+                const double w = asym * u(gen);
+                t.emplace_back(9 * a + i, 9 * b + j, v + w);
+                t.emplace_back(9 * b + j, 9 * a + i, v - w);
+            }
+        }
+    };
+    for (int c = 0; c < chains; ++c) {
+        for (int k = 0; k + 1 < nodes; ++k) {
+            block(c * nodes + k, c * nodes + k + 1, 0.1, 0.0);
+        }
+    }
+    for (int k = 0; k < chains * nodes / 4; ++k) {
+        const int a = static_cast<int>(gen() % static_cast<unsigned>(chains * nodes));
+        const int b = static_cast<int>(gen() % static_cast<unsigned>(chains * nodes));
+        if (a != b) {
+            block(a, b, 0.05, 0.05 * skew);
+        }
+    }
+    for (int i = 0; i < n; ++i) {
+        t.emplace_back(i, i, 4.0 + u(gen));
+    }
+    for (int k = 0; k < negative; ++k) {
+        const int i = static_cast<int>(gen() % static_cast<unsigned>(n));
+        t.emplace_back(i, i, -8.0);
+    }
+    SparseMatrix a(n, n);
+    a.setFromTriplets(t.begin(), t.end());
+    a.makeCompressed();
+    return a;
+}
+
+/// a with its first two unknowns cut from the rest and given the block [[a00, a01], [a10, a11]].
+SparseMatrix
+with_first_block(const SparseMatrix& a, double a00, double a01, double a10, double a11) {
+    std::vector<Triplet> t;
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+            if (it.row() >= 2 && c >= 2) {
+                t.emplace_back(static_cast<int>(it.row()), static_cast<int>(c), it.value());
+            }
+        }
+    }
+    t.emplace_back(0, 0, a00);
+    t.emplace_back(0, 1, a01);
+    t.emplace_back(1, 0, a10);
+    t.emplace_back(1, 1, a11);
+    SparseMatrix out(a.rows(), a.cols());
+    out.setFromTriplets(t.begin(), t.end());
+    out.makeCompressed();
+    return out;
+}
+
+Vector random_vector(Index n, unsigned seed) {
+    std::mt19937 gen(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Vector b(n);
+    for (Index i = 0; i < n; ++i) {
+        b[i] = u(gen);
+    }
+    return b;
+}
+
+} // namespace
+
+TEST_SUITE_BEGIN("solver");
+
+TEST_CASE("SymmetricPatternLu: a nearly symmetric network tangent solved as SparseLU solves it") {
+    const SparseMatrix a = network(6, 40, 0.01, 0, 1);
+    const Vector b = random_vector(a.rows(), 2);
+    solver::SymmetricPatternLu lu(1e-10, 0);
+    lu.compute(a);
+    REQUIRE(lu.info() == Eigen::Success);
+    CHECK(lu.perturbed_pivots() == 0);
+    const Vector x = lu.solve(b);
+    CHECK((a * x - b).norm() <= 1e-12 * b.norm());
+    solver::Lu reference;
+    reference.compute(a);
+    REQUIRE(reference.info() == Eigen::Success);
+    const Vector xr = reference.solve(b);
+    CHECK((x - xr).norm() <= 1e-11 * xr.norm());
+    // Same pattern, new values: the analysis is reused.
+    SparseMatrix a2 = a;
+    for (Index k = 0; k < a2.nonZeros(); ++k) {
+        a2.valuePtr()[k] *= 1.0 + 0.1 * std::sin(static_cast<double>(k));
+    }
+    lu.factorize(a2);
+    REQUIRE(lu.info() == Eigen::Success);
+    const Vector x2 = lu.solve(b);
+    CHECK((a2 * x2 - b).norm() <= 1e-12 * b.norm());
+    CHECK(lu.perturbed_pivots() == 0);
+}
+
+TEST_CASE("SymmetricPatternLu: fewer factor entries than SparseLU on a chain network") {
+    // L and U share the pattern of the Cholesky factor of the symmetric pattern.
+    const SparseMatrix a = network(8, 60, 0.01, 0, 3);
+    solver::SymmetricPatternLu lu;
+    lu.compute(a);
+    REQUIRE(lu.info() == Eigen::Success);
+    Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+    const SparseMatrix sym = SparseMatrix(0.5 * (a + SparseMatrix(a.transpose())));
+    ldlt.compute(sym);
+    REQUIRE(ldlt.info() == Eigen::Success);
+    // Eigen's L of LDL^T holds the entries below the diagonal, as ours.
+    const Index l_entries = ldlt.matrixL().nestedExpression().nonZeros();
+    CHECK(lu.nonZeros() == 2 * l_entries + a.rows());
+    solver::Lu pivoting;
+    pivoting.setPivotThreshold(0.01);
+    pivoting.compute(a);
+    REQUIRE(pivoting.info() == Eigen::Success);
+    CHECK(lu.nonZeros() < pivoting.nnzL() + pivoting.nnzU());
+}
+
+TEST_CASE("SymmetricPatternLu: an indefinite symmetric part, an unsymmetric pattern") {
+    // Negative diagonal entries: pivots of both signs, no row exchange needed.
+    const SparseMatrix a = network(4, 30, 0.05, 12, 5);
+    const Vector b = random_vector(a.rows(), 6);
+    solver::SymmetricPatternLu lu;
+    lu.compute(a);
+    REQUIRE(lu.info() == Eigen::Success);
+    CHECK((a * lu.solve(b) - b).norm() <= 1e-11 * b.norm());
+    // Entries on one side only (a one-sided coupling): the pattern is that of A + A^T.
+    std::vector<Triplet> t;
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+            if (it.row() >= it.col() || (it.row() + it.col()) % 3 != 0) {
+                t.emplace_back(static_cast<int>(it.row()), static_cast<int>(c), it.value());
+            }
+        }
+    }
+    SparseMatrix one_sided(a.rows(), a.cols());
+    one_sided.setFromTriplets(t.begin(), t.end());
+    one_sided.makeCompressed();
+    REQUIRE(one_sided.nonZeros() < a.nonZeros());
+    solver::SymmetricPatternLu lu2;
+    lu2.compute(one_sided);
+    REQUIRE(lu2.info() == Eigen::Success);
+    CHECK(lu2.perturbed_pivots() == 0);
+    CHECK((one_sided * lu2.solve(b) - b).norm() <= 1e-11 * b.norm());
+}
+
+TEST_CASE("SymmetricPatternLu: a zero pivot is perturbed and the solve refined to A's") {
+    // [[0, 1], [1, 0]] on the first two unknowns, coupled to nothing else: whichever comes
+    // first in the ordering is a zero pivot.
+    const SparseMatrix a = network(2, 10, 0.01, 0, 7);
+    const SparseMatrix swap = with_first_block(a, 0.0, 1.0, 1.0, 0.0);
+    const Vector b = random_vector(a.rows(), 8);
+    solver::SymmetricPatternLu lu;
+    lu.compute(swap);
+    REQUIRE(lu.info() == Eigen::Success);
+    CHECK(lu.perturbed_pivots() == 1);
+    const Vector x = lu.solve(b);
+    CHECK(lu.info() == Eigen::Success);
+    CHECK((swap * x - b).norm() <= 1e-12 * b.norm());
+    // The swap block's own solution: x0 = b1, x1 = b0.
+    CHECK(x[0] == doctest::Approx(b[1]).epsilon(1e-12));
+    CHECK(x[1] == doctest::Approx(b[0]).epsilon(1e-12));
+    lu.analyzePattern(a);
+    lu.factorize(a);
+    CHECK(lu.perturbed_pivots() == 0);
+    CHECK((a * lu.solve(b) - b).norm() <= 1e-11 * b.norm());
+}
+
+TEST_CASE("SymmetricPatternLu: singular matrices and changed patterns are reported") {
+    // A zero row and column: singular for any solver; Factorization names it.
+    SparseMatrix a = network(2, 10, 0.01, 0, 9);
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+            if (it.row() == 5 || c == 5) {
+                it.valueRef() = 0;
+            }
+        }
+    }
+    solver::Factorization<solver::SymmetricPatternLu> lin;
+    CHECK_THROWS_AS(lin.factorize(a, 1), SingularSystem);
+    // [[1, 1], [1, 1]]: a zero pivot, perturbed; refinement cannot reach a right-hand side
+    // outside the range, and the solve says so.
+    const SparseMatrix rank_deficient = with_first_block(network(2, 10, 0.01, 0, 9), 1, 1, 1, 1);
+    solver::Factorization<solver::SymmetricPatternLu> lin2;
+    lin2.factorize(rank_deficient, 1);
+    CHECK(lin2.solver().perturbed_pivots() == 1);
+    Vector b = random_vector(rank_deficient.rows(), 10);
+    b[0] = 1.0;
+    b[1] = -1.0;
+    Vector x;
+    CHECK_THROWS_AS(lin2.solve(b, x), SingularSystem);
+    // In the range (b0 = b1), the perturbed factorisation solves it.
+    b[1] = 1.0;
+    lin2.factorize(rank_deficient, 1);
+    lin2.solve(b, x);
+    CHECK((rank_deficient * x - b).norm() <= 1e-10 * b.norm());
+    // factorize() with a pattern it has not analysed.
+    solver::SymmetricPatternLu lu;
+    lu.analyzePattern(network(2, 10, 0.01, 0, 9));
+    lu.factorize(network(2, 11, 0.01, 0, 9));
+    CHECK(lu.info() == Eigen::InvalidInput);
+    SparseMatrix rect(3, 4);
+    lu.compute(rect);
+    CHECK(lu.info() == Eigen::InvalidInput);
+}
+
+TEST_CASE("SymmetricPatternLu: iterative refinement against A") {
+    // [[1e-9, 1], [1, 1e-9]]: kept on its diagonal, the block's second pivot is -1e9 (a growth
+    // of 1e9), and the unrefined solve loses about 9 digits; refinement recovers them.
+    const SparseMatrix a = with_first_block(network(3, 20, 0.05, 0, 11), 1e-9, 1.0, 1.0, 1e-9);
+    const Vector b = random_vector(a.rows(), 12);
+    solver::SymmetricPatternLu plain(1e-14, 0);
+    plain.compute(a);
+    solver::SymmetricPatternLu refined(1e-14, 3, 1e-15);
+    refined.compute(a);
+    REQUIRE(plain.info() == Eigen::Success);
+    REQUIRE(refined.info() == Eigen::Success);
+    const double r_plain = (a * plain.solve(b) - b).norm() / b.norm();
+    const double r_refined = (a * refined.solve(b) - b).norm() / b.norm();
+    CHECK(plain.perturbed_pivots() == 0);
+    CHECK(r_plain > 1e-12);
+    CHECK(r_refined <= 1e-14);
+}
+
+TEST_SUITE_END();
