@@ -26,3 +26,6 @@ target_link_libraries(bench_detection PRIVATE tangle::tangle tangle_warnings ben
 add_executable(bench_contact_solve contact/contact_solve.bench.cpp)
 target_link_libraries(bench_contact_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
 target_include_directories(bench_contact_solve PRIVATE "${PROJECT_SOURCE_DIR}/tests")
+
+add_executable(bench_linear_solve solver/linear_solve.bench.cpp)
+target_link_libraries(bench_linear_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)

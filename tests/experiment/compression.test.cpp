@@ -5,6 +5,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -168,6 +169,29 @@ TEST_SUITE("experiment") {
         const std::string text((std::istreambuf_iterator<char>(summary)), {});
         CHECK(text.find("\"completed\": true") != std::string::npos);
         CHECK(text.find("\"fibres\": " + std::to_string(r.fibres)) != std::string::npos);
+    }
+
+    TEST_CASE("Compression: the curve does not depend on the linear solver (SymmetricPatternLu "
+              "against SparseLU with row exchanges)") {
+        auto s = small_sample("");
+        const auto a = ex::run_compression(s);
+        const auto b = ex::run_compression<beam::QuadraticBeam, solver::Lu>(s);
+        INFO(a.message);
+        INFO(b.message);
+        REQUIRE(a.completed);
+        REQUIRE(b.completed);
+        // Same equilibrium path to the loop's tolerance: the same increments, loads and contact
+        // sets (the solvers differ by round-off, far below the tolerance).
+        REQUIRE(a.rows.size() == b.rows.size());
+        double worst = 0;
+        for (std::size_t i = 0; i < a.rows.size(); ++i) {
+            CHECK(a.rows[i].compression == doctest::Approx(b.rows[i].compression).epsilon(1e-12));
+            CHECK(a.rows[i].active_elements == b.rows[i].active_elements);
+            worst = std::max(worst, std::abs(a.rows[i].load - b.rows[i].load));
+        }
+        const double final_load = std::abs(b.rows.back().load);
+        MESSAGE("largest load difference ", worst, " (final load ", final_load, ")");
+        CHECK(worst <= 1e-8 * final_load);
     }
 
     TEST_CASE("Compression: a run stopped after a few increments and resumed from its checkpoint "

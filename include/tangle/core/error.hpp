@@ -2,7 +2,7 @@
 /// @file
 /// @brief Exceptions that name the offending value and what was expected.
 
-#include <Eigen/Core>
+#include <tangle/core/eigen.hpp>
 
 #include <cmath>
 #include <sstream>

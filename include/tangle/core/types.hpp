@@ -2,7 +2,7 @@
 /// @file
 /// @brief Scalar, index and fixed-size Eigen aliases shared by every module.
 
-#include <Eigen/Core>
+#include <tangle/core/eigen.hpp>
 
 #include <cstddef>
 

@@ -538,7 +538,13 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
 /// the checkpoint: the curve is the one of an uninterrupted run. Every value is checked and
 /// the output folder tried before any work. Non-convergence ends the run at its last converged
 /// increment with completed = false and the reason; every file is kept.
-template<beam::BeamElement Element = beam::QuadraticBeam>
+///
+/// Linear: the sparse solver of Newton's steps (solver::LinearSolver; the default,
+/// solver::SymmetricPatternLu, keeps the symmetric pattern of the tangent; solver::Lu pivots
+/// by rows).
+template<
+    beam::BeamElement Element = beam::QuadraticBeam,
+    solver::LinearSolver Linear = solver::SymmetricPatternLu>
 CompressionResult run_compression(
     const CompressionSettings& s, std::ostream* progress = nullptr, bool resume = false) {
     using clock = std::chrono::steady_clock;
@@ -777,7 +783,7 @@ CompressionResult run_compression(
 
     // The tangent has a symmetric pattern and a skew part of about 1e-3 (slipping contacts):
     // LU on that pattern without row exchanges, half the factorisation time of SparseLU's.
-    solver::Factorization<solver::SymmetricPatternLu> lin;
+    solver::Factorization<Linear> lin;
     solver::SteppingOptions so;
     so.initial_step = s.initial_step / c;
     so.max_step = s.max_step / c;
