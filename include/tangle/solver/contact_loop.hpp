@@ -89,6 +89,15 @@ void for_each_contact_term(P& problem, F&& f) {
     });
 }
 
+/// The largest of @p floor and the contact terms' force scales at the last assembly.
+template<class P>
+double contact_force_scale(P& problem, double floor) {
+    for_each_contact_term(problem, [&](const auto& t) {
+        floor = std::max(floor, static_cast<double>(t.force_scale()));
+    });
+    return floor;
+}
+
 } // namespace detail
 
 /// Solves one increment at load factor lambda with the contact loop:
@@ -147,10 +156,7 @@ NewtonReport solve_contact_step(
         for (int b = 0;; ++b) {
             if (loop.accept_best) {
                 // The level's threshold, from the force scales known before the solve.
-                double scale = ref;
-                detail::for_each_contact_term(problem, [&](const auto& t) {
-                    scale = std::max(scale, static_cast<double>(t.force_scale()));
-                });
+                const double scale = detail::contact_force_scale(problem, ref);
                 opt.stagnation = loop.stagnation;
                 opt.accept_residual =
                     (total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance) * scale;
@@ -168,10 +174,8 @@ NewtonReport solve_contact_step(
             newton_tol = nr.tolerance;
             bool accepted = nr.converged;
             if (!accepted && loop.accept_best && nr.kept_best > 0) {
-                double scale = std::max(ref, nr.residual0);
-                detail::for_each_contact_term(problem, [&](const auto& t) {
-                    scale = std::max(scale, static_cast<double>(t.force_scale()));
-                });
+                const double scale =
+                    detail::contact_force_scale(problem, std::max(ref, nr.residual0));
                 const double level =
                     total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance;
                 accepted = nr.residual <= level * scale;
@@ -193,9 +197,7 @@ NewtonReport solve_contact_step(
             // to the increment's force scale, not to their own small initial residual.
             ref = std::max(ref, nr.residual0);
             opt.force_scale = ref;
-            detail::for_each_contact_term(problem, [&](const auto& t) {
-                ref = std::max(ref, static_cast<double>(t.force_scale()));
-            });
+            ref = detail::contact_force_scale(problem, ref);
             problem.expand(q, lambda, qf);
             double change = 0;
             detail::for_each_contact_term(problem, [&](auto& t) {
