@@ -6,7 +6,7 @@
 //
 // The paper sample's tangent at 85 % compression (16634 unknowns, 1.4e6 entries), for
 // comparison: factors of 6.4e6 entries factorised in 258 ms by SparseLU, 2.7e6 entries in
-// 127 ms by SymmetricPatternLu (docs/compression.md).
+// 38 ms by the supernodal SymmetricPatternLu (127 ms column by column; docs/compression.md).
 #include <tangle/tangle.hpp>
 
 #include <benchmark/benchmark.h>
@@ -18,9 +18,9 @@ using namespace tangle;
 
 namespace {
 
-/// Chains of 9 x 9 node blocks (fibres) with `couplings` contact blocks between nodes of
-/// nearby chains, a skew part of 1e-3 on the contacts: the structure of a fibre network's
-/// tangent.
+/// Chains of 9 x 9 node blocks (fibres; each node's unknowns coupled with each other) with
+/// `couplings` contact blocks between nodes of nearby chains, a skew part of 1e-3 on the
+/// contacts: the structure of a fibre network's tangent.
 solver::SparseMatrix network(int chains, int nodes, int couplings) {
     std::mt19937 gen(7);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -40,6 +40,9 @@ solver::SparseMatrix network(int chains, int nodes, int couplings) {
             block(c * nodes + k, c * nodes + k + 1, 0.1, 0.0);
         }
         block(c * nodes + nodes - 1, c * nodes, 0.1, 0.0); // periodic: a closed line
+    }
+    for (int k = 0; k < chains * nodes; ++k) {
+        block(k, k, 0.05, 0.0);
     }
     std::uniform_int_distribution<int> node(0, nodes - 1);
     std::uniform_int_distribution<int> chain(0, chains - 1);
@@ -78,6 +81,7 @@ void BM_factorize(benchmark::State& state) {
             static_cast<double>(lin.solver().nnzL() + lin.solver().nnzU());
     } else {
         state.counters["factor_entries"] = static_cast<double>(lin.solver().nonZeros());
+        state.counters["supernodes"] = static_cast<double>(lin.solver().supernodes());
     }
 }
 BENCHMARK(BM_factorize<solver::Lu>)

@@ -1,6 +1,7 @@
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
+#include <Eigen/LU>
 #include <doctest/doctest.h>
 
 #include <random>
@@ -15,8 +16,10 @@ using solver::SparseMatrix;
 
 /// A fibre-network-like matrix: chains of 9 x 9 node blocks (stiff, symmetric positive
 /// definite), a few couplings between chains (contacts) with an unsymmetric part of relative
-/// size `skew`, and the symmetric part made indefinite by `negative` soft diagonal entries.
-SparseMatrix network(int chains, int nodes, double skew, int negative, unsigned seed) {
+/// size `skew`, and the symmetric part made indefinite by `negative` soft diagonal entries;
+/// with `full_nodes` the unknowns of a node are coupled with each other, as in a beam's tangent.
+SparseMatrix
+network(int chains, int nodes, double skew, int negative, unsigned seed, bool full_nodes = false) {
     std::mt19937 gen(seed);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     const int n = chains * nodes * 9;
@@ -34,6 +37,11 @@ SparseMatrix network(int chains, int nodes, double skew, int negative, unsigned 
     for (int c = 0; c < chains; ++c) {
         for (int k = 0; k + 1 < nodes; ++k) {
             block(c * nodes + k, c * nodes + k + 1, 0.1, 0.0);
+        }
+    }
+    if (full_nodes) {
+        for (int k = 0; k < chains * nodes; ++k) {
+            block(k, k, 0.05, 0.01);
         }
     }
     for (int k = 0; k < chains * nodes / 4; ++k) {
@@ -163,6 +171,67 @@ TEST_CASE("SymmetricPatternLu: an indefinite symmetric part, an unsymmetric patt
     REQUIRE(lu2.info() == Eigen::Success);
     CHECK(lu2.perturbed_pivots() == 0);
     CHECK((one_sided * lu2.solve(b) - b).norm() <= 1e-11 * b.norm());
+}
+
+TEST_CASE("SymmetricPatternLu: supernodes of node blocks, and small patterns against dense LU") {
+    // The 9 unknowns of a node share their pattern: at most one supernode per node.
+    const SparseMatrix a = network(6, 40, 0.01, 0, 13, true);
+    solver::SymmetricPatternLu lu;
+    lu.compute(a);
+    REQUIRE(lu.info() == Eigen::Success);
+    CHECK(lu.supernodes() >= 1);
+    CHECK(lu.supernodes() <= a.rows() / 9);
+    const Vector rhs = random_vector(a.rows(), 16);
+    CHECK((a * lu.solve(rhs) - rhs).norm() <= 1e-12 * rhs.norm());
+    // Patterns that make supernodes of every width: a tridiagonal (an elimination tree of
+    // single columns), an arrow (a dense last row and column joining every column to it), and
+    // random couplings, each unsymmetric in its values; the oracle is a dense LU with full
+    // pivoting, and the factor entries are those of the LDL^T of the symmetric pattern.
+    std::mt19937 gen(14);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const int n = 60;
+    for (int kind = 0; kind < 3; ++kind) {
+        CAPTURE(kind);
+        std::vector<Triplet> t;
+        for (int i = 0; i < n; ++i) {
+            t.emplace_back(i, i, 6.0 + u(gen));
+        }
+        auto couple = [&](int i, int j) {
+            t.emplace_back(i, j, u(gen));
+            t.emplace_back(j, i, u(gen));
+        };
+        for (int i = 0; i + 1 < n; ++i) {
+            if (kind == 0) {
+                couple(i, i + 1);
+            } else if (kind == 1) {
+                couple(i, n - 1);
+            } else {
+                for (int k = 0; k < 2; ++k) {
+                    const int j = static_cast<int>(gen() % static_cast<unsigned>(n));
+                    if (j != i) {
+                        couple(i, j);
+                    }
+                }
+            }
+        }
+        SparseMatrix m(n, n);
+        m.setFromTriplets(t.begin(), t.end());
+        m.makeCompressed();
+        const Vector b = random_vector(n, 15);
+        solver::SymmetricPatternLu small(1e-10, 0);
+        small.compute(m);
+        REQUIRE(small.info() == Eigen::Success);
+        CHECK(small.perturbed_pivots() == 0);
+        const Eigen::MatrixXd dense = Eigen::MatrixXd(m);
+        const Vector reference = dense.fullPivLu().solve(b);
+        CHECK((small.solve(b) - reference).norm() <= 1e-13 * reference.norm());
+        Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+        ldlt.compute(SparseMatrix(0.5 * (m + SparseMatrix(m.transpose()))));
+        REQUIRE(ldlt.info() == Eigen::Success);
+        CHECK(small.nonZeros() == 2 * ldlt.matrixL().nestedExpression().nonZeros() + n);
+        CHECK(small.supernodes() >= 1);
+        CHECK(small.supernodes() <= n);
+    }
 }
 
 TEST_CASE("SymmetricPatternLu: a zero pivot is perturbed and the solve refined to A's") {

@@ -10,32 +10,40 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <limits>
 #include <vector>
 
 namespace tangle::solver {
 
 /// A = P^T L D U P with P a fill-reducing permutation (approximate minimum degree on the
-/// pattern of A + A^T), L unit lower and U unit upper triangular with the same pattern (that of
-/// the Cholesky factor of the symmetric pattern), D diagonal: no row exchanges, so the factors
-/// keep the pattern of a symmetric factorisation.
+/// pattern of A + A^T, then the postorder of its elimination tree), L unit lower and U unit
+/// upper triangular with the same pattern (that of the Cholesky factor of the symmetric
+/// pattern), D diagonal: no row exchanges, so the factors keep the pattern of a symmetric
+/// factorisation.
 ///
 /// The tangent of a fibre network with friction is unsymmetric only through the slipping
 /// contacts (its skew part is about 1e-3 of it on the paper sample) and has a symmetric
 /// pattern; Eigen's SparseLU orders its columns for the pattern of A^T A and pivots by rows,
 /// which on the paper sample at 85 % compression (16634 unknowns, 1.4e6 entries) gives factors
-/// of 6.4e6 entries where this one has 2 x 1.3e6, factorised in about a third of the time.
+/// of 6.4e6 entries where this one has 2 x 1.3e6.
 ///
-/// The factorisation is up-looking (row k of L and column k of U from two sparse triangular
-/// solves along the elimination tree, as in Davis's LDL, T. A. Davis, ACM TOMS 31(4), 2005,
-/// extended to two factors). Without row exchanges a pivot can vanish: one with
-/// |d_k| <= pivot_tolerance x s_k, s_k the largest entry of row and column k of A, is replaced by
-/// pivot_tolerance x s_k with its sign (static pivoting, as in SuperLU_DIST and PARDISO: X. S. Li
-/// and J. W. Demmel, SC 1998; O. Schenk and K. Gaertner, FGCS 20, 2004), perturbed_pivots()
-/// counts them, and every solve is refined against A: at most refinement_steps corrections
-/// while the relative residual is above refinement_tolerance. A solve whose residual stays
-/// above sqrt(refinement_tolerance) after them sets info() to NumericalIssue (the matrix is
-/// singular, or too ill-conditioned for this factorisation), as does an empty row and column.
+/// The factorisation is supernodal and left-looking: consecutive columns of L with nested
+/// patterns (fundamental supernodes: the 9 unknowns of a beam node and their runs along a
+/// fibre) are stored as dense blocks, an L block and a U^T block with the same rows, and each
+/// supernode gathers the updates of those below it as dense matrix products (Eigen's GEMM)
+/// before its diagonal block is factorised and its off-diagonal blocks solved for (as in
+/// CHOLMOD: Y. Chen, T. A. Davis, W. W. Hager and S. Rajamanickam, ACM TOMS 35(3), 2008, with
+/// two factors). On the paper sample's tangent at 85 %: 1245 supernodes, 3.6e8 flops,
+/// factorised in 38 ms on one core where a column-by-column up-looking LDU (Davis's LDL,
+/// ACM TOMS 31(4), 2005, with two factors) took 127-146 ms.
+///
+/// Without row exchanges a pivot can vanish: one with |d_k| <= pivot_tolerance x s_k, s_k the
+/// largest entry of row and column k of A, is replaced by pivot_tolerance x s_k with its sign
+/// (static pivoting, as in SuperLU_DIST and PARDISO: X. S. Li and J. W. Demmel, SC 1998;
+/// O. Schenk and K. Gaertner, FGCS 20, 2004), perturbed_pivots() counts them, and every solve is
+/// refined against A: at most refinement_steps corrections while the relative residual is
+/// above refinement_tolerance. A solve whose residual stays above sqrt(refinement_tolerance)
+/// after them sets info() to NumericalIssue (the matrix is singular, or too ill-conditioned for
+/// this factorisation), as does an empty row and column.
 class SymmetricPatternLu {
   public:
     explicit SymmetricPatternLu(
@@ -46,6 +54,12 @@ class SymmetricPatternLu {
           m_refinement_tolerance(refinement_tolerance) {}
 
     void analyzePattern(const SparseMatrix& a) {
+        if (!a.isCompressed()) {
+            SparseMatrix compressed = a;
+            compressed.makeCompressed();
+            analyzePattern(compressed);
+            return;
+        }
         const Index n = a.rows();
         m_n = n;
         m_analyzed = false;
@@ -53,113 +67,50 @@ class SymmetricPatternLu {
             m_info = Eigen::InvalidInput;
             return;
         }
-        // Ordering on the pattern of A + A^T (Eigen's AMD symmetrises it).
+        const auto nn = static_cast<std::size_t>(n);
+        // Ordering on the pattern of A + A^T (Eigen's AMD symmetrises it), then the postorder
+        // of its elimination tree, which keeps the fill and makes every supernode a range of
+        // consecutive columns.
         Eigen::AMDOrdering<int> amd;
         Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> old_of_new;
         amd(a, old_of_new);
-        m_new_of_old.assign(static_cast<std::size_t>(n), 0);
+        m_new_of_old.assign(nn, 0);
         for (Index k = 0; k < n; ++k) {
             m_new_of_old[static_cast<std::size_t>(old_of_new.indices()[k])] = static_cast<int>(k);
         }
-        // Entries of C = P A P^T by column k: upper (row i <= k) and lower (C(k, j), j < k),
-        // each with the index of its value in a.
-        const auto nn = static_cast<std::size_t>(n);
-        std::vector<int> up_count(nn + 1, 0);
-        std::vector<int> lo_count(nn + 1, 0);
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
-                const int pc = m_new_of_old[static_cast<std::size_t>(c)];
-                if (pr <= pc) {
-                    ++up_count[static_cast<std::size_t>(pc) + 1];
-                } else {
-                    ++lo_count[static_cast<std::size_t>(pr) + 1];
-                }
+        symmetric_structure(a);
+        elimination_tree();
+        {
+            const std::vector<int> post = postorder();
+            std::vector<int> new_of_post(nn);
+            for (std::size_t k = 0; k < nn; ++k) {
+                new_of_post[static_cast<std::size_t>(post[k])] = static_cast<int>(k);
+            }
+            for (int& p : m_new_of_old) {
+                p = new_of_post[static_cast<std::size_t>(p)];
             }
         }
-        for (std::size_t k = 0; k < nn; ++k) {
-            up_count[k + 1] += up_count[k];
-            lo_count[k + 1] += lo_count[k];
-        }
-        m_up_ptr = up_count;
-        m_lo_ptr = lo_count;
-        m_up_index.resize(static_cast<std::size_t>(m_up_ptr[nn]));
-        m_up_source.resize(m_up_index.size());
-        m_lo_index.resize(static_cast<std::size_t>(m_lo_ptr[nn]));
-        m_lo_source.resize(m_lo_index.size());
-        const double* base = a.valuePtr();
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
-                const int pc = m_new_of_old[static_cast<std::size_t>(c)];
-                const int source = static_cast<int>(&it.value() - base);
-                if (pr <= pc) {
-                    const auto p =
-                        static_cast<std::size_t>(up_count[static_cast<std::size_t>(pc)]++);
-                    m_up_index[p] = pr;
-                    m_up_source[p] = source;
-                } else {
-                    const auto p =
-                        static_cast<std::size_t>(lo_count[static_cast<std::size_t>(pr)]++);
-                    m_lo_index[p] = pc;
-                    m_lo_source[p] = source;
-                }
-            }
-        }
-        // Elimination tree and column counts of the symmetric pattern (Davis's ldl_symbolic).
-        m_parent.assign(nn, -1);
-        m_flag.assign(nn, -1);
-        std::vector<int> count(nn, 0);
-        for (int k = 0; k < static_cast<int>(n); ++k) {
-            const auto kk = static_cast<std::size_t>(k);
-            m_flag[kk] = k;
-            auto climb = [&](int i) {
-                for (; m_flag[static_cast<std::size_t>(i)] != k;
-                     i = m_parent[static_cast<std::size_t>(i)]) {
-                    const auto ii = static_cast<std::size_t>(i);
-                    if (m_parent[ii] == -1) {
-                        m_parent[ii] = k;
-                    }
-                    ++count[ii];
-                    m_flag[ii] = k;
-                }
-            };
-            for (int p = m_up_ptr[kk]; p < m_up_ptr[kk + 1]; ++p) {
-                if (m_up_index[static_cast<std::size_t>(p)] < k) {
-                    climb(m_up_index[static_cast<std::size_t>(p)]);
-                }
-            }
-            for (int p = m_lo_ptr[kk]; p < m_lo_ptr[kk + 1]; ++p) {
-                climb(m_lo_index[static_cast<std::size_t>(p)]);
-            }
-        }
-        m_lp.assign(nn + 1, 0);
-        for (std::size_t k = 0; k < nn; ++k) {
-            m_lp[k + 1] = m_lp[k] + count[k];
-        }
-        const auto entries = static_cast<std::size_t>(m_lp[nn]);
-        m_li.resize(entries);
-        m_lx.resize(entries);
-        m_ux.resize(entries);
-        m_d.resize(nn);
-        m_y.assign(nn, 0.0);
-        m_z.assign(nn, 0.0);
-        m_pattern.resize(nn);
-        m_lnz.resize(nn);
+        symmetric_structure(a);
+        elimination_tree();
+        column_counts();
+        find_supernodes();
+        value_targets(a);
+        m_d.resize(n);
         m_analyzed = true;
         m_info = Eigen::Success;
     }
 
     void factorize(const SparseMatrix& a) {
-        // The value indices of the analysis hold for the same pattern only; a different count of
+        // The value targets of the analysis hold for the same pattern only; a different count of
         // entries is caught here, a different pattern with the same count is the caller's error.
         if (!m_analyzed || a.rows() != m_n || a.cols() != m_n
-            || a.nonZeros() != static_cast<Index>(m_up_index.size() + m_lo_index.size())) {
+            || a.nonZeros() != static_cast<Index>(m_entry_source.size())) {
             m_info = Eigen::InvalidInput;
             return;
         }
         m_a = a;
-        m_info = factorize_without_exchanges(a) ? Eigen::Success : Eigen::NumericalIssue;
+        m_a.makeCompressed();
+        m_info = factorize_without_exchanges(m_a) ? Eigen::Success : Eigen::NumericalIssue;
     }
 
     void compute(const SparseMatrix& a) {
@@ -195,136 +146,466 @@ class SymmetricPatternLu {
         return x;
     }
 
-    /// Entries of L and U (without their unit diagonals) and of D.
-    Index nonZeros() const { return 2 * static_cast<Index>(m_li.size()) + m_n; }
+    /// Entries of L and U (without their unit diagonals) and of D: those of the Cholesky
+    /// factor of the symmetric pattern, twice, plus n.
+    Index nonZeros() const {
+        Index entries = 0;
+        for (std::size_t s = 0; s + 1 < m_first.size(); ++s) {
+            const Index w = m_first[s + 1] - m_first[s];
+            const Index m = m_row_ptr[s + 1] - m_row_ptr[s];
+            entries += m * w - w * (w + 1) / 2;
+        }
+        return 2 * entries + m_n;
+    }
+
+    /// Supernodes: ranges of consecutive columns of L with the same pattern below their
+    /// diagonal block, factorised as dense blocks.
+    Index supernodes() const noexcept {
+        return m_first.empty() ? 0 : static_cast<Index>(m_first.size()) - 1;
+    }
 
     /// Pivots of the last factorisation replaced by +-pivot_tolerance x their row and column's
     /// largest entry.
     int perturbed_pivots() const noexcept { return m_perturbed; }
 
   private:
-    bool factorize_without_exchanges(const SparseMatrix& a) {
-        const auto n = static_cast<int>(m_n);
-        const double* ax = a.valuePtr();
-        m_perturbed = 0;
-        // Largest entry of each row and column of C = P A P^T.
-        m_scale.assign(static_cast<std::size_t>(n), 0.0);
+    using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>;
+    using Block = Eigen::Map<Matrix>;
+    using ConstBlock = Eigen::Map<const Matrix>;
+
+    static std::size_t at(int i) noexcept { return static_cast<std::size_t>(i); }
+
+    /// The pattern of C + C^T, C = P A P^T, off the diagonal: rows i < k of column k (upper)
+    /// and rows i > k of column k (lower), with repetitions where both C(i, k) and C(k, i) are
+    /// entries.
+    void symmetric_structure(const SparseMatrix& a) {
+        const auto nn = static_cast<std::size_t>(m_n);
+        m_up_ptr.assign(nn + 1, 0);
+        m_lo_ptr.assign(nn + 1, 0);
         for (Index c = 0; c < a.outerSize(); ++c) {
-            const auto pc = static_cast<std::size_t>(m_new_of_old[static_cast<std::size_t>(c)]);
+            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
             for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const auto pr =
-                    static_cast<std::size_t>(m_new_of_old[static_cast<std::size_t>(it.row())]);
-                const double v = std::abs(it.value());
-                m_scale[pc] = std::max(m_scale[pc], v);
-                m_scale[pr] = std::max(m_scale[pr], v);
+                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
+                if (pr != pc) {
+                    ++m_up_ptr[at(std::max(pr, pc)) + 1];
+                    ++m_lo_ptr[at(std::min(pr, pc)) + 1];
+                }
             }
         }
-        std::fill(m_lnz.begin(), m_lnz.end(), 0);
-        std::fill(m_flag.begin(), m_flag.end(), -1);
-        int* pattern = m_pattern.data();
-        double* y = m_y.data();
-        double* z = m_z.data();
-        const int* li = m_li.data();
-        for (int k = 0; k < n; ++k) {
-            const auto kk = static_cast<std::size_t>(k);
-            int top = n;
-            m_flag[kk] = k;
-            auto reach = [&](int i) {
-                int len = 0;
-                for (; m_flag[static_cast<std::size_t>(i)] != k;
-                     i = m_parent[static_cast<std::size_t>(i)]) {
-                    pattern[len++] = i;
-                    m_flag[static_cast<std::size_t>(i)] = k;
+        for (std::size_t k = 0; k < nn; ++k) {
+            m_up_ptr[k + 1] += m_up_ptr[k];
+            m_lo_ptr[k + 1] += m_lo_ptr[k];
+        }
+        m_up_index.resize(at(m_up_ptr[nn]));
+        m_lo_index.resize(at(m_lo_ptr[nn]));
+        std::vector<int> up_next(m_up_ptr.begin(), m_up_ptr.end() - 1);
+        std::vector<int> lo_next(m_lo_ptr.begin(), m_lo_ptr.end() - 1);
+        for (Index c = 0; c < a.outerSize(); ++c) {
+            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
+            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
+                if (pr != pc) {
+                    const int lo = std::min(pr, pc);
+                    const int hi = std::max(pr, pc);
+                    m_up_index[at(up_next[at(hi)]++)] = lo;
+                    m_lo_index[at(lo_next[at(lo)]++)] = hi;
                 }
-                while (len > 0) {
-                    pattern[--top] = pattern[--len];
+            }
+        }
+    }
+
+    /// Elimination tree of the symmetric pattern (Liu's algorithm with path compression, as in
+    /// T. A. Davis, Direct Methods for Sparse Linear Systems, SIAM 2006, section 4.1).
+    void elimination_tree() {
+        const auto nn = static_cast<std::size_t>(m_n);
+        m_parent.assign(nn, -1);
+        std::vector<int> ancestor(nn, -1);
+        for (int k = 0; k < static_cast<int>(m_n); ++k) {
+            for (int p = m_up_ptr[at(k)]; p < m_up_ptr[at(k) + 1]; ++p) {
+                for (int i = m_up_index[at(p)]; i != -1 && i < k;) {
+                    const int next = ancestor[at(i)];
+                    ancestor[at(i)] = k;
+                    if (next == -1) {
+                        m_parent[at(i)] = k;
+                    }
+                    i = next;
+                }
+            }
+        }
+    }
+
+    /// post[k]: the column numbered k in a depth-first postorder of the elimination tree.
+    std::vector<int> postorder() const {
+        const auto nn = static_cast<std::size_t>(m_n);
+        std::vector<int> head(nn, -1), next(nn, -1), stack, post;
+        post.reserve(nn);
+        for (std::size_t j = nn; j-- > 0;) {
+            if (m_parent[j] != -1) {
+                next[j] = head[at(m_parent[j])];
+                head[at(m_parent[j])] = static_cast<int>(j);
+            }
+        }
+        for (std::size_t root = 0; root < nn; ++root) {
+            if (m_parent[root] != -1) {
+                continue;
+            }
+            stack.push_back(static_cast<int>(root));
+            while (!stack.empty()) {
+                const int top = stack.back();
+                const int child = head[at(top)];
+                if (child == -1) {
+                    stack.pop_back();
+                    post.push_back(top);
+                } else {
+                    head[at(top)] = next[at(child)];
+                    stack.push_back(child);
+                }
+            }
+        }
+        return post;
+    }
+
+    /// m_count[k]: entries of column k of L below the diagonal, from the row subtrees
+    /// (Davis's ldl_symbolic).
+    void column_counts() {
+        const auto nn = static_cast<std::size_t>(m_n);
+        m_count.assign(nn, 0);
+        std::vector<int> flag(nn, -1);
+        for (int k = 0; k < static_cast<int>(m_n); ++k) {
+            flag[at(k)] = k;
+            for (int p = m_up_ptr[at(k)]; p < m_up_ptr[at(k) + 1]; ++p) {
+                for (int i = m_up_index[at(p)]; flag[at(i)] != k; i = m_parent[at(i)]) {
+                    ++m_count[at(i)];
+                    flag[at(i)] = k;
+                }
+            }
+        }
+    }
+
+    /// Fundamental supernodes (column j joins j - 1's when it is j - 1's parent and only child
+    /// and has its pattern less one row), their rows (the diagonal block's, then those below it,
+    /// increasing) and the offsets of their dense blocks.
+    void find_supernodes() {
+        const auto nn = static_cast<std::size_t>(m_n);
+        std::vector<int> children(nn, 0);
+        for (std::size_t j = 0; j < nn; ++j) {
+            if (m_parent[j] != -1) {
+                ++children[at(m_parent[j])];
+            }
+        }
+        m_first.clear();
+        m_super.assign(nn, 0);
+        for (std::size_t j = 0; j < nn; ++j) {
+            const bool joins = j > 0 && m_parent[j - 1] == static_cast<int>(j) && children[j] == 1
+                               && m_count[j - 1] == m_count[j] + 1;
+            if (!joins) {
+                m_first.push_back(static_cast<int>(j));
+            }
+            m_super[j] = static_cast<int>(m_first.size()) - 1;
+        }
+        m_first.push_back(static_cast<int>(nn));
+        const std::size_t ns = m_first.size() - 1;
+        // Rows below each supernode's diagonal block: its columns' own rows and those of its
+        // children supernodes, past its last column (the children come first in a postorder).
+        std::vector<int> child_head(ns, -1), child_next(ns, -1);
+        for (std::size_t s = ns; s-- > 0;) {
+            const int parent = m_parent[at(m_first[s + 1] - 1)];
+            if (parent != -1) {
+                const auto t = at(m_super[at(parent)]);
+                child_next[s] = child_head[t];
+                child_head[t] = static_cast<int>(s);
+            }
+        }
+        m_row_ptr.assign(ns + 1, 0);
+        m_rows.clear();
+        std::vector<int> mark(nn, -1);
+        for (std::size_t s = 0; s < ns; ++s) {
+            const int f = m_first[s];
+            const int l = m_first[s + 1];
+            for (int c = f; c < l; ++c) {
+                m_rows.push_back(c);
+            }
+            const auto below = m_rows.size();
+            auto add = [&](int r) {
+                if (r >= l && mark[at(r)] != static_cast<int>(s)) {
+                    mark[at(r)] = static_cast<int>(s);
+                    m_rows.push_back(r);
                 }
             };
-            double akk = 0;
-            for (int p = m_up_ptr[kk]; p < m_up_ptr[kk + 1]; ++p) {
-                const int i = m_up_index[static_cast<std::size_t>(p)];
-                const double v = ax[m_up_source[static_cast<std::size_t>(p)]];
-                if (i == k) {
-                    akk += v;
+            for (int c = f; c < l; ++c) {
+                for (int p = m_lo_ptr[at(c)]; p < m_lo_ptr[at(c) + 1]; ++p) {
+                    add(m_lo_index[at(p)]);
+                }
+            }
+            for (int t = child_head[s]; t != -1; t = child_next[at(t)]) {
+                for (int p = m_row_ptr[at(t)] + m_first[at(t) + 1] - m_first[at(t)];
+                     p < m_row_ptr[at(t) + 1]; ++p) {
+                    add(m_rows[at(p)]);
+                }
+            }
+            std::sort(m_rows.begin() + static_cast<std::ptrdiff_t>(below), m_rows.end());
+            m_row_ptr[s + 1] = static_cast<int>(m_rows.size());
+        }
+        m_l_offset.assign(ns + 1, 0);
+        for (std::size_t s = 0; s < ns; ++s) {
+            const auto w = static_cast<std::size_t>(m_first[s + 1] - m_first[s]);
+            const auto m = static_cast<std::size_t>(m_row_ptr[s + 1] - m_row_ptr[s]);
+            m_l_offset[s + 1] = m_l_offset[s] + m * w;
+        }
+        m_values.resize(2 * m_l_offset[ns]);
+    }
+
+    /// Position of row r in supernode s's rows.
+    int position(std::size_t s, int r) const {
+        const int f = m_first[s];
+        const int l = m_first[s + 1];
+        if (r < l) {
+            return r - f;
+        }
+        const auto begin = m_rows.begin() + m_row_ptr[s] + (l - f);
+        const auto end = m_rows.begin() + m_row_ptr[s + 1];
+        return (l - f) + static_cast<int>(std::lower_bound(begin, end, r) - begin);
+    }
+
+    /// Where the entries of A go in the blocks, supernode by supernode (each supernode's blocks
+    /// are filled just before it is factorised, while they are in cache). Entry C(r, c), r >= c or
+    /// both in one supernode, goes to the L block (its column-major m x w array) of c's supernode;
+    /// C(r, c) with r < c and c past r's supernode goes to the U^T block of r's supernode, at row
+    /// c, column r.
+    void value_targets(const SparseMatrix& a) {
+        const std::size_t ns = m_first.size() - 1;
+        const auto entries = static_cast<std::size_t>(a.nonZeros());
+        const std::size_t u_base = m_l_offset.back();
+        std::vector<std::size_t> target(entries);
+        std::vector<int> owner(entries);
+        m_entry_ptr.assign(ns + 1, 0);
+        for (Index c = 0; c < a.outerSize(); ++c) {
+            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
+            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
+                const auto e = static_cast<std::size_t>(&it.value() - a.valuePtr());
+                const auto sr = at(m_super[at(pr)]);
+                const auto sc = at(m_super[at(pc)]);
+                if (pr >= pc || sr == sc) {
+                    const auto m = static_cast<std::size_t>(m_row_ptr[sc + 1] - m_row_ptr[sc]);
+                    target[e] = m_l_offset[sc] + at(pc - m_first[sc]) * m + at(position(sc, pr));
+                    owner[e] = static_cast<int>(sc);
                 } else {
-                    y[i] += v;
-                    reach(i);
+                    const auto m = static_cast<std::size_t>(m_row_ptr[sr + 1] - m_row_ptr[sr]);
+                    target[e] =
+                        u_base + m_l_offset[sr] + at(pr - m_first[sr]) * m + at(position(sr, pc));
+                    owner[e] = static_cast<int>(sr);
+                }
+                ++m_entry_ptr[at(owner[e]) + 1];
+            }
+        }
+        for (std::size_t t = 0; t < ns; ++t) {
+            m_entry_ptr[t + 1] += m_entry_ptr[t];
+        }
+        std::vector<std::size_t> next(m_entry_ptr.begin(), m_entry_ptr.end() - 1);
+        std::vector<std::size_t> order(entries);
+        for (std::size_t e = 0; e < entries; ++e) {
+            order[next[at(owner[e])]++] = e;
+        }
+        m_entry_target.resize(entries);
+        m_entry_source.resize(entries);
+        for (std::size_t p = 0; p < entries; ++p) {
+            m_entry_target[p] = target[order[p]];
+            m_entry_source[p] = order[p];
+        }
+    }
+
+    /// Left-looking supernodal factorisation: each supernode gathers the updates of the
+    /// supernodes below it that reach its columns (linked lists as in CHOLMOD: Y. Chen,
+    /// T. A. Davis, W. W. Hager and S. Rajamanickam, ACM TOMS 35(3), 2008), as dense products,
+    /// then factorises its diagonal block and solves for its off-diagonal blocks.
+    bool factorize_without_exchanges(const SparseMatrix& a) {
+        const auto nn = static_cast<std::size_t>(m_n);
+        const std::size_t ns = m_first.size() - 1;
+        const double* ax = a.valuePtr();
+        m_perturbed = 0;
+        // Largest entry of each row and column of A, then of C = P A P^T.
+        m_work.assign(nn, 0.0);
+        const int* outer = a.outerIndexPtr();
+        const int* inner = a.innerIndexPtr();
+        for (Index c = 0; c < a.outerSize(); ++c) {
+            const int begin = outer[c];
+            const int end = outer[c + 1];
+            if (end > begin) {
+                const double column =
+                    Eigen::Map<const Vector>(ax + begin, end - begin).cwiseAbs().maxCoeff();
+                double& own = m_work[static_cast<std::size_t>(c)];
+                own = std::max(own, column);
+            }
+            for (int p = begin; p < end; ++p) {
+                double& row = m_work[at(inner[p])];
+                row = std::max(row, std::abs(ax[p]));
+            }
+        }
+        m_scale.resize(nn);
+        for (std::size_t r = 0; r < nn; ++r) {
+            m_scale[at(m_new_of_old[r])] = m_work[r];
+        }
+        const std::size_t u_base = m_l_offset.back();
+        std::vector<int> head(ns, -1), next(ns, -1), next_row(ns, 0);
+        m_map.resize(nn);
+        for (std::size_t s = 0; s < ns; ++s) {
+            const int f = m_first[s];
+            const int w = m_first[s + 1] - f;
+            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+            const int* rows = m_rows.data() + m_row_ptr[s];
+            for (int i = 0; i < m; ++i) {
+                m_map[at(rows[i])] = i;
+            }
+            Block ls(m_values.data() + m_l_offset[s], m, w);
+            Block us(m_values.data() + u_base + m_l_offset[s], m, w);
+            ls.setZero();
+            us.setZero();
+            for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
+                m_values[m_entry_target[p]] += ax[m_entry_source[p]];
+            }
+            // Updates from the supernodes whose next rows fall in this one's columns.
+            int d = head[s];
+            head[s] = -1;
+            while (d != -1) {
+                const auto dd = at(d);
+                const int d_next = next[dd];
+                const int fd = m_first[dd];
+                const int wd = m_first[dd + 1] - fd;
+                const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+                const int* rows_d = m_rows.data() + m_row_ptr[dd];
+                const int p1 = next_row[dd];
+                int p2 = p1;
+                while (p2 < md && rows_d[p2] < f + w) {
+                    ++p2;
+                }
+                const int k = p2 - p1;
+                const int r = md - p1;
+                ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
+                ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
+                const auto dv = m_d.segment(fd, wd);
+                // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
+                m_scaled = ud.middleRows(p1, k) * dv.asDiagonal();
+                m_product.noalias() = ld.bottomRows(r) * m_scaled.transpose();
+                m_relative.resize(at(r));
+                for (int i = 0; i < r; ++i) {
+                    m_relative[at(i)] = m_map[at(rows_d[p1 + i])];
+                }
+                const int* relative = m_relative.data();
+                for (int c = 0; c < k; ++c) {
+                    double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+                    const double* update = m_product.data() + static_cast<std::ptrdiff_t>(c) * r;
+                    for (int i = 0; i < r; ++i) {
+                        column[relative[i]] -= update[i];
+                    }
+                }
+                if (p2 < md) {
+                    // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
+                    m_scaled = ld.middleRows(p1, k) * dv.asDiagonal();
+                    m_product.noalias() = ud.bottomRows(md - p2) * m_scaled.transpose();
+                    const int below = md - p2;
+                    for (int c = 0; c < k; ++c) {
+                        double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+                        const double* update =
+                            m_product.data() + static_cast<std::ptrdiff_t>(c) * below;
+                        for (int i = 0; i < below; ++i) {
+                            column[relative[k + i]] -= update[i];
+                        }
+                    }
+                    next_row[dd] = p2;
+                    const auto t = at(m_super[at(rows_d[p2])]);
+                    next[dd] = head[t];
+                    head[t] = d;
+                }
+                d = d_next;
+            }
+            // The diagonal block: L11 D U11 in place, without exchanges.
+            auto diag = ls.topRows(w);
+            for (int j = 0; j < w; ++j) {
+                double dj = diag(j, j);
+                const double floor = m_pivot_tolerance * m_scale[at(f + j)];
+                if (!std::isfinite(dj) || !(floor > 0)) {
+                    // A non-finite entry, or an empty row and column: singular.
+                    return false;
+                }
+                if (!(std::abs(dj) > floor)) {
+                    dj = dj < 0 ? -floor : floor;
+                    ++m_perturbed;
+                }
+                m_d[f + j] = dj;
+                const int rest = w - j - 1;
+                if (rest > 0) {
+                    diag.col(j).tail(rest) /= dj;
+                    // diag(j, j+1..) is U's row times dj: the update uses it before scaling.
+                    diag.bottomRightCorner(rest, rest).noalias() -=
+                        diag.col(j).tail(rest) * diag.row(j).tail(rest);
+                    diag.row(j).tail(rest) /= dj;
                 }
             }
-            for (int p = m_lo_ptr[kk]; p < m_lo_ptr[kk + 1]; ++p) {
-                const int j = m_lo_index[static_cast<std::size_t>(p)];
-                z[j] += ax[m_lo_source[static_cast<std::size_t>(p)]];
-                reach(j);
+            if (m > w) {
+                const Vector inverse = m_d.segment(f, w).cwiseInverse();
+                auto l21 = ls.bottomRows(m - w);
+                diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
+                l21 = l21 * inverse.asDiagonal();
+                auto u21 = us.bottomRows(m - w);
+                diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(
+                    u21);
+                u21 = u21 * inverse.asDiagonal();
+                next_row[s] = w;
+                const auto t = at(m_super[at(rows[w])]);
+                next[s] = head[t];
+                head[t] = static_cast<int>(s);
             }
-            double d = akk;
-            for (; top < n; ++top) {
-                const int i = pattern[top];
-                const auto ii = static_cast<std::size_t>(i);
-                const double yi = y[i];
-                const double zi = z[i];
-                y[i] = 0;
-                z[i] = 0;
-                const int p0 = m_lp[ii];
-                const int p2 = p0 + m_lnz[ii];
-                const double* lx = m_lx.data();
-                const double* ux = m_ux.data();
-                for (int p = p0; p < p2; ++p) {
-                    const int r = li[p];
-                    y[r] -= lx[p] * yi;
-                    z[r] -= ux[p] * zi;
-                }
-                const double di = m_d[ii];
-                const double lki = zi / di;
-                d -= lki * yi;
-                m_li[static_cast<std::size_t>(p2)] = k;
-                m_lx[static_cast<std::size_t>(p2)] = lki;
-                m_ux[static_cast<std::size_t>(p2)] = yi / di;
-                ++m_lnz[ii];
-            }
-            const double floor = m_pivot_tolerance * m_scale[kk];
-            if (!std::isfinite(d) || !(floor > 0)) {
-                // A non-finite entry, or an empty row and column: singular.
-                std::fill(m_y.begin(), m_y.end(), 0.0);
-                std::fill(m_z.begin(), m_z.end(), 0.0);
-                return false;
-            }
-            if (!(std::abs(d) > floor)) {
-                d = d < 0 ? -floor : floor;
-                ++m_perturbed;
-            }
-            m_d[kk] = d;
         }
         return true;
     }
 
     Vector solve_once(const Vector& b) const {
-        const auto n = static_cast<std::size_t>(m_n);
+        const auto nn = static_cast<std::size_t>(m_n);
+        const std::size_t ns = m_first.size() - 1;
+        const std::size_t u_base = m_l_offset.back();
         Vector w(m_n);
-        for (std::size_t r = 0; r < n; ++r) {
+        for (std::size_t r = 0; r < nn; ++r) {
             w[m_new_of_old[r]] = b[static_cast<Index>(r)];
         }
-        // L w = y, column by column.
-        for (std::size_t j = 0; j < n; ++j) {
-            const double wj = w[static_cast<Index>(j)];
-            if (wj != 0) {
-                for (int p = m_lp[j]; p < m_lp[j + 1]; ++p) {
-                    w[m_li[static_cast<std::size_t>(p)]] -= m_lx[static_cast<std::size_t>(p)] * wj;
+        Vector t;
+        // L w = y, supernode by supernode.
+        for (std::size_t s = 0; s < ns; ++s) {
+            const int f = m_first[s];
+            const int ws = m_first[s + 1] - f;
+            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+            ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
+            auto x = w.segment(f, ws);
+            ls.topRows(ws).triangularView<Eigen::UnitLower>().solveInPlace(x);
+            if (m > ws) {
+                t.noalias() = ls.bottomRows(m - ws) * x;
+                const int* rows = m_rows.data() + m_row_ptr[s] + ws;
+                for (int i = 0; i < m - ws; ++i) {
+                    w[rows[i]] -= t[i];
                 }
             }
         }
-        for (std::size_t j = 0; j < n; ++j) {
-            w[static_cast<Index>(j)] /= m_d[j];
-        }
-        // U w = ..., row j of U being column j of U^T.
-        for (std::size_t j = n; j-- > 0;) {
-            double s = w[static_cast<Index>(j)];
-            for (int p = m_lp[j]; p < m_lp[j + 1]; ++p) {
-                s -= m_ux[static_cast<std::size_t>(p)] * w[m_li[static_cast<std::size_t>(p)]];
+        w.array() /= m_d.array();
+        // U w = ..., the off-diagonal rows of U being the columns of the U^T blocks.
+        for (std::size_t s = ns; s-- > 0;) {
+            const int f = m_first[s];
+            const int ws = m_first[s + 1] - f;
+            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+            ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
+            ConstBlock us(m_values.data() + u_base + m_l_offset[s], m, ws);
+            auto x = w.segment(f, ws);
+            if (m > ws) {
+                t.resize(m - ws);
+                const int* rows = m_rows.data() + m_row_ptr[s] + ws;
+                for (int i = 0; i < m - ws; ++i) {
+                    t[i] = w[rows[i]];
+                }
+                x.noalias() -= us.bottomRows(m - ws).transpose() * t;
             }
-            w[static_cast<Index>(j)] = s;
+            ls.topRows(ws).triangularView<Eigen::UnitUpper>().solveInPlace(x);
         }
         Vector x(m_n);
-        for (std::size_t r = 0; r < n; ++r) {
+        for (std::size_t r = 0; r < nn; ++r) {
             x[static_cast<Index>(r)] = w[m_new_of_old[r]];
         }
         return x;
@@ -339,10 +620,13 @@ class SymmetricPatternLu {
     mutable Eigen::ComputationInfo m_info = Eigen::InvalidInput;
     SparseMatrix m_a;
     std::vector<int> m_new_of_old;
-    std::vector<int> m_up_ptr, m_up_index, m_up_source;
-    std::vector<int> m_lo_ptr, m_lo_index, m_lo_source;
-    std::vector<int> m_parent, m_flag, m_lp, m_lnz, m_li, m_pattern;
-    std::vector<double> m_lx, m_ux, m_d, m_y, m_z, m_scale;
+    std::vector<int> m_up_ptr, m_up_index, m_lo_ptr, m_lo_index;
+    std::vector<int> m_parent, m_count, m_super, m_first, m_row_ptr, m_rows, m_map;
+    std::vector<std::size_t> m_l_offset, m_entry_ptr, m_entry_target, m_entry_source;
+    std::vector<int> m_relative;
+    std::vector<double> m_values, m_scale, m_work;
+    Vector m_d;
+    Matrix m_scaled, m_product;
 };
 
 static_assert(LinearSolver<SymmetricPatternLu>);
