@@ -517,4 +517,44 @@ TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a
             CHECK(off_lattice >= 0.1 * h);
         }
     }
+    // Concentric arcs (radii R and R - 1.5 r): the intermediate geometry is shorter than the
+    // zone's span on l, so points spaced by h along it drift off l's lattice away from the
+    // anchor (0.6 h at the ends of a 16-step zone in the paper sample, where loop A then
+    // alternated between two grids); every inner point of the grid is a lattice point of l.
+    // (The element's particles are then where the plane normal to the intermediate geometry
+    // there cuts the fibres, which depends on the zone's pairing of abscissae: 0.39 h off the
+    // lattice here.)
+    const double big = 0.2;
+    auto arc = [&](double radius, double from, double length, int n_el) {
+        return beam::make_fibre<Beam>(
+            [=](double t) -> Vec3<double> {
+                const double phi = (from + t * length) / radius;
+                return {radius * std::sin(phi), radius * (1 - std::cos(phi)), 0};
+            },
+            n_el, r, mat, Vec3<double>::UnitZ());
+    };
+    double off_arc = 0;
+    for (const double shift : {0.0, 0.3, 0.55, 0.8}) {
+        const double rm = big - 1.5 * r;
+        // Fibre m inside l's arc, its ends at fractions of a step along it.
+        assembly::ElasticFibres<Beam> fibres(
+            {arc(big, 0.0, 1.0, 20), arc(rm, (0.2 + shift * h) * rm / big, 0.6, 12)});
+        DetectionSettings ds;
+        ds.anchor_crossings = true;
+        ContactDetector<search::BruteForce> det(ds);
+        const Detection d = run(det, fibres, fibres.reference());
+        REQUIRE(d.zones.size() == 1);
+        const auto& z = d.zones[0];
+        REQUIRE(z.n_elements > 10);
+        for (int k = z.first_element + 1; k < z.first_element + z.n_elements - 1; ++k) {
+            // The step of the zone: half the smaller element length, measured on the
+            // quadratic elements of the arcs (within 1e-5 of 0.025).
+            const auto& e = d.elements[static_cast<std::size_t>(k)];
+            CHECK(e.step == doctest::Approx(h).epsilon(1e-4));
+            const double s = z.s_l(e.t);
+            off_arc = std::max(off_arc, std::abs(s - e.step * std::round(s / e.step)));
+        }
+    }
+    MESSAGE("arcs: largest distance of an inner element from the lattice: ", off_arc / h, " h");
+    CHECK(off_arc <= 1e-9 * h);
 }

@@ -180,6 +180,63 @@ TEST_CASE("AdaptiveViscosity: the quasi-static path of a slider stops at its ana
     }
 }
 
+TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments in a row without "
+          "a cut; a cut restarts the count") {
+    // A scripted increment solver (each call converges or not as told) on the slider's model:
+    // the driver's steps decide only whether a failure raises (a step below the smallest the
+    // stepper may cut to) or leaves the cut to the stepper.
+    assembly::DofMap dofs(2);
+    dofs.fix(0, 0.0, 1.0);
+    Vector mass(2);
+    mass << 0.0, 1.0;
+    const double pi = std::numbers::pi;
+    assembly::Model<Slider, ViscousRegularization> model(
+        std::move(dofs), Vector::Zero(2), Slider(1.0, 2 / (4 * pi * pi), 2 * pi),
+        ViscousRegularization(mass, 1e-6));
+    solver::AdaptiveViscosityOptions ao;
+    ao.raises = 2;
+    ao.hold = 3;
+    solver::AdaptiveViscosity adaptive(model.term<ViscousRegularization>(), ao);
+    solver::SteppingOptions so;
+    so.min_step = 1e-4; // with the default cut of 0.5: steps below 2e-4 raise on failure
+    std::vector<bool> script;
+    std::size_t next = 0;
+    auto scripted = [&](auto& /*problem*/, Vector& /*q*/, double /*lambda*/) {
+        solver::NewtonReport nr;
+        nr.converged = script.at(next++);
+        nr.iterations = 1;
+        return nr;
+    };
+    Vector q = model.initial_guess();
+    auto increment = [&](double step, std::vector<bool> attempts) {
+        script = std::move(attempts);
+        next = 0;
+        const solver::NewtonReport nr = adaptive.solve(scripted, model, q, step, so);
+        CHECK(next == script.size());
+        return nr.converged;
+    };
+    // A failure at the smallest step: raised once, the retry converges.
+    CHECK(increment(1e-4, {false, true}));
+    CHECK(adaptive.raised() == 1);
+    CHECK(adaptive.at_level() == 1);
+    CHECK(adaptive.level() == doctest::Approx(1e-5));
+    CHECK(increment(1e-2, {true}));
+    CHECK(adaptive.at_level() == 2);
+    // A failure at a step the stepper can still cut: no raise, but the count restarts.
+    CHECK_FALSE(increment(1e-2, {false}));
+    CHECK(adaptive.raised() == 1);
+    CHECK(adaptive.at_level() == 0);
+    for (int k = 1; k <= 3; ++k) {
+        CHECK(increment(5e-3, {true}));
+        CHECK(adaptive.raised() == 1);
+        CHECK(adaptive.at_level() == k);
+    }
+    // Three in a row: the next increment starts at the base level.
+    CHECK(increment(5e-3, {true}));
+    CHECK(adaptive.raised() == 0);
+    CHECK(adaptive.level() == doctest::Approx(1e-6));
+}
+
 TEST_CASE("AdaptiveViscosity: bad input is named") {
     ViscousRegularization zero(Vector::Ones(1), 0.0);
     CHECK_THROWS_WITH_AS(

@@ -857,28 +857,43 @@ class ContactDetector {
         const double dt = len > h ? h / len : 1.0;
         const int coarse = std::max(2, static_cast<int>(1 / dt));
         double t_star = 0.5;
+        bool on_lattice = false;
         if (m_settings.anchor_crossings) {
             // A crossing is narrow: a few steps. A zone longer than 8 steps is a contact along
             // a length (nearly parallel fibres, or crossing at a shallow angle), where the
             // distance is flat and its minimum jumps between detections.
             t_star = len > 8 * h ? -1.0 : crossing_anchor(vl, vm, pz, coarse);
             if (t_star < 0) {
-                // Nearly parallel fibres: the grid point nearest the zone's middle on the
-                // lattice of multiples of h in the abscissa of fibre l. A zone whose ends move
-                // (the distance threshold along a flat distance) then keeps its inner points
-                // where they were; centred on the middle, all of them moved by half the ends'
-                // motion, and at 63 % of the paper sample (seed 3) loop A cycled for ever
-                // between two grids of a parallel contact half a step apart (its residual
-                // alternating 1.2e-6 / 5.6e-7).
+                // Nearly parallel fibres: every inner point on the lattice of multiples of h in
+                // the abscissa of fibre l, fixed material points of l whatever the zone's ends
+                // do (the distance threshold along a flat distance moves them). Centred on the
+                // zone's middle, all the points moved by half the ends' motion, and at 63 % of
+                // the paper sample (seed 3) loop A cycled for ever between two grids of a
+                // parallel contact half a step apart (its residual alternating 1.2e-6 /
+                // 5.6e-7). Anchored at the lattice point nearest the middle but spaced by h of
+                // intermediate geometry, the points away from the anchor still moved with the
+                // zone's length and jumped when the anchor did: at 77 % (seed 3 again) two
+                // crossings at the ends of a 16-step parallel zone alternated between grids
+                // 0.6 step apart (residual 3.2e-6 / 2.5e-6 with the new elements).
                 const double span = pz.b_l - pz.a_l;
-                t_star =
-                    span > h
-                        ? std::clamp((std::round(pz.s_l(0.5) / h) * h - pz.a_l) / span, 0.0, 1.0)
-                        : 0.5;
+                on_lattice = span > h;
+                t_star = 0.5;
             }
         }
         std::vector<double> ts{0.0};
-        {
+        if (on_lattice) {
+            const double span = pz.b_l - pz.a_l;
+            for (double j = std::floor(pz.a_l / h) + 1;; ++j) {
+                const double t = (j * h - pz.a_l) / span;
+                if (!(t < 1)) {
+                    break;
+                }
+                if (t > 0) {
+                    ts.push_back(t);
+                }
+            }
+            ts.push_back(1.0);
+        } else {
             const int below = static_cast<int>(std::ceil(t_star / dt)) - 1;
             for (int j = below; j >= 1; --j) {
                 ts.push_back(t_star - j * dt);

@@ -12,8 +12,12 @@
 /// flow, which always has a solution near the last state. The snap then runs over a few
 /// increments and its released energy goes into the dissipated work (reported by the term).
 /// AdaptiveViscosity raises c by a factor (10) only when an increment fails at the smallest
-/// step, and lowers it by the same factor after `hold` converged increments, back to the base
-/// value: the path stays quasi-static (viscous forces small against the loads) away from snaps.
+/// step, and lowers it by the same factor after `hold` converged increments in a row without a
+/// cut of the step (a cut restarts the count: the path is not smooth yet at that level), back
+/// to the base value: the path stays quasi-static (viscous forces small against the loads) away
+/// from snaps. Counting every converged increment instead lowered the level in the middle of
+/// a run of snaps: past 87 % compression of the paper sample, increments fell back to the
+/// smallest step within a few increments of every lowering.
 
 #include <tangle/assembly/viscous_regularization.hpp>
 #include <tangle/core/error.hpp>
@@ -28,8 +32,10 @@
 namespace tangle::solver {
 
 struct AdaptiveViscosityOptions {
-    int raises = 2;     ///< most raises above the base coefficient (0: never raised)
-    int hold = 10;      ///< converged increments at a raised level before it is lowered
+    int raises = 2; ///< most raises above the base coefficient (0: never raised)
+    /// Converged increments in a row at a raised level, without a failed attempt (a cut of the
+    /// step) between them, before the level is lowered.
+    int hold = 10;
     double factor = 10; ///< each raise multiplies c by it, each lowering divides
 };
 
@@ -62,7 +68,7 @@ class AdaptiveViscosity {
     double level() const noexcept { return m_term->coefficient(); }
     /// Raises in effect (0: the base level).
     int raised() const noexcept { return m_raised; }
-    /// Converged increments at the current raised level.
+    /// Converged increments in a row, without a cut, at the current raised level.
     int at_level() const noexcept { return m_at_level; }
 
     /// Restores a saved state (a resumed run): the level as a number of raises and the count.
@@ -113,6 +119,9 @@ class AdaptiveViscosity {
                 return nr;
             }
             if (h * opt.cut >= opt.min_step || m_raised >= m_opt.raises) {
+                // The stepper cuts: the path is not smooth yet at this level, which is held
+                // for `hold` converged increments from here.
+                m_at_level = 0;
                 return nr;
             }
             failed_iterations += nr.iterations;
