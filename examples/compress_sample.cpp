@@ -136,8 +136,13 @@ std::map<std::string, Flag> flags(Options& o) {
         s.viscosity_raises);
     add_int(
         "--viscosity-hold",
-        "converged increments at a raised viscosity before it is lowered tenfold",
+        "converged increments in a row without a cut at a raised viscosity before it is lowered "
+        "tenfold",
         s.viscosity_hold);
+    add("--viscosity-imbalance",
+        "a raised viscosity is lowered at once after an increment whose net viscous force "
+        "exceeds this fraction of the load (0: no limit)",
+        s.viscosity_imbalance);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

@@ -210,6 +210,7 @@ TEST_SUITE("experiment") {
         CHECK(back.viscosity == sliced.viscosity);
         CHECK(back.viscosity_raises == sliced.viscosity_raises);
         CHECK(back.viscosity_hold == sliced.viscosity_hold);
+        CHECK(back.viscosity_imbalance == sliced.viscosity_imbalance);
         back.output = sliced.output;
         const auto c = ex::run_compression(back, nullptr, true);
         INFO(c.message);
@@ -273,6 +274,9 @@ TEST_SUITE("experiment") {
         t = s;
         t.viscosity_hold = 0;
         expect(t, "increments at a raised viscosity");
+        t = s;
+        t.viscosity_imbalance = 1.5;
+        expect(t, "viscous force allowed against the load");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());

@@ -235,6 +235,14 @@ TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments 
     CHECK(increment(5e-3, {true}));
     CHECK(adaptive.raised() == 0);
     CHECK(adaptive.level() == doctest::Approx(1e-6));
+    // lower(): at once, from a raised level only.
+    CHECK_FALSE(adaptive.lower(0.1, "at the base"));
+    CHECK(increment(1e-4, {false, true}));
+    CHECK(adaptive.raised() == 1);
+    CHECK(adaptive.lower(0.1, "viscous force too large"));
+    CHECK(adaptive.raised() == 0);
+    CHECK(adaptive.at_level() == 0);
+    CHECK(adaptive.level() == doctest::Approx(1e-6));
 }
 
 TEST_CASE("AdaptiveViscosity: bad input is named") {

@@ -100,6 +100,12 @@ struct CompressionSettings {
     /// needs 1e-7 to pass a snap where 1e-8 stopped.
     int viscosity_raises = 2;
     int viscosity_hold = 10;
+    /// A raised viscosity is lowered tenfold at once after an increment whose net viscous force
+    /// on the fibres (what unbalances the faces: load - load_bottom) exceeds this fraction of
+    /// the load (0: never for this reason). At 1e-6 the viscous force of the paper sample
+    /// (seed 3) was 2 % of the load on average between 77 % and 85 % compression, up to 3.9 %;
+    /// seed 1 at 87-89 %, 0.3 % on average.
+    double viscosity_imbalance = 0.01;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -164,6 +170,11 @@ struct CompressionSettings {
         require(
             viscosity_hold >= 1, "compression: increments at a raised viscosity", viscosity_hold,
             ">= 1");
+        require(
+            std::isfinite(viscosity_imbalance) && viscosity_imbalance >= 0
+                && viscosity_imbalance <= 1,
+            "compression: viscous force allowed against the load", viscosity_imbalance,
+            "in [0, 1] (0: no limit)");
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
@@ -391,7 +402,8 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
         << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
-        << "\naccept_best " << (s.accept_best ? 1 : 0) << '\n';
+        << "\naccept_best " << (s.accept_best ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
+        << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
 
@@ -432,7 +444,8 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"compression", &s.compression},
         {"initial_step", &s.initial_step},
         {"max_step", &s.max_step},
-        {"min_step", &s.min_step}};
+        {"min_step", &s.min_step},
+        {"viscosity_imbalance", &s.viscosity_imbalance}};
     while (in >> key) {
         if (auto it = doubles.find(key); it != doubles.end()) {
             *it->second = read_double(in);
@@ -523,6 +536,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"keep_angle\": " << json_number(s.keep_angle)
         << ", \"viscosity\": " << json_number(s.viscosity)
         << ", \"viscosity_raises\": " << s.viscosity_raises
+        << ", \"viscosity_hold\": " << s.viscosity_hold
+        << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
         << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
         << ", \"accept_best\": " << (s.accept_best ? "true" : "false") << "}\n}\n";
 }
@@ -935,6 +950,13 @@ CompressionResult run_compression(
                 row.viscous_force += visc.last_forces()[i];
             }
             row.viscosity = adaptive ? adaptive->level() / s.young : 0.0;
+            if (adaptive && s.viscosity_imbalance > 0
+                && std::abs(row.viscous_force) > s.viscosity_imbalance * std::abs(row.load)) {
+                adaptive->lower(
+                    rec.lambda, tangle::detail::concat(
+                                    "net viscous force ", std::abs(row.viscous_force), " above ",
+                                    s.viscosity_imbalance, " of the load ", row.load));
+            }
             row.residual = rec.residual;
             row.stalled_levels = rec.stalled_levels;
             row.iterations = rec.iterations;

@@ -82,6 +82,21 @@ class AdaptiveViscosity {
         m_term->set_coefficient(m_base * std::pow(m_opt.factor, raised));
     }
 
+    /// Lowers a raised level by one factor now (between increments: a driver that finds the
+    /// viscous forces too large against its loads), restarting the count; false at the base.
+    bool lower(double lambda, const std::string& why) {
+        if (m_raised == 0) {
+            return false;
+        }
+        --m_raised;
+        m_at_level = 0;
+        m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
+        if (m_notify) {
+            m_notify(lambda, level(), why);
+        }
+        return true;
+    }
+
     /// Solves the increment to @p lambda with @p step (an IncrementSolver); where it fails and
     /// the stepper's next cut would be below opt.min_step, raises the coefficient and solves
     /// again from the same start, while raises are left. A level due to be lowered is lowered
