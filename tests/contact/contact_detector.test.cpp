@@ -488,6 +488,16 @@ TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a
     // Fibre l along x over [0, 1]; fibre m parallel, 1.5 r away, over [x0, x0 + 0.6]: the zone
     // is the overlap, its ends follow x0. Elements of 0.05 on both: contact step h = 0.025.
     const double h = 0.025;
+    // The detection of a pair of fibres that must make one zone of more than 10 elements.
+    auto one_zone = [](const assembly::ElasticFibres<Beam>& fibres, bool anchored) {
+        DetectionSettings ds;
+        ds.anchor_crossings = anchored;
+        ContactDetector<search::BruteForce> det(ds);
+        Detection d = run(det, fibres, fibres.reference());
+        REQUIRE(d.zones.size() == 1);
+        REQUIRE(d.zones[0].n_elements > 10);
+        return d;
+    };
     for (const bool anchored : {true, false}) {
         CAPTURE(anchored);
         double off_lattice = 0;
@@ -496,13 +506,8 @@ TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a
             assembly::ElasticFibres<Beam> fibres(
                 {straight({0, 0, 0}, {1, 0, 0}, 20),
                  straight({x0, 0, 1.5 * r}, {x0 + 0.6, 0, 1.5 * r}, 12)});
-            DetectionSettings ds;
-            ds.anchor_crossings = anchored;
-            ContactDetector<search::BruteForce> det(ds);
-            const Detection d = run(det, fibres, fibres.reference());
-            REQUIRE(d.zones.size() == 1);
+            const Detection d = one_zone(fibres, anchored);
             const auto& z = d.zones[0];
-            REQUIRE(z.n_elements > 10);
             // Inner elements: all but the zone's two ends.
             for (int k = z.first_element + 1; k < z.first_element + z.n_elements - 1; ++k) {
                 const double s = d.elements[static_cast<std::size_t>(k)].s_l;
@@ -539,13 +544,8 @@ TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a
         // Fibre m inside l's arc, its ends at fractions of a step along it.
         assembly::ElasticFibres<Beam> fibres(
             {arc(big, 0.0, 1.0, 20), arc(rm, (0.2 + shift * h) * rm / big, 0.6, 12)});
-        DetectionSettings ds;
-        ds.anchor_crossings = true;
-        ContactDetector<search::BruteForce> det(ds);
-        const Detection d = run(det, fibres, fibres.reference());
-        REQUIRE(d.zones.size() == 1);
+        const Detection d = one_zone(fibres, true);
         const auto& z = d.zones[0];
-        REQUIRE(z.n_elements > 10);
         for (int k = z.first_element + 1; k < z.first_element + z.n_elements - 1; ++k) {
             // The step of the zone: half the smaller element length, measured on the
             // quadratic elements of the arcs (within 1e-5 of 0.025).
