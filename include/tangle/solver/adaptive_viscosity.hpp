@@ -106,14 +106,9 @@ class AdaptiveViscosity {
     NewtonReport
     solve(Step& step, Problem& problem, Vector& q, double lambda, const SteppingOptions& opt) {
         if (m_raised > 0 && m_at_level >= m_opt.hold) {
-            --m_raised;
-            m_at_level = 0;
-            m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
-            if (m_notify) {
-                m_notify(
-                    lambda, level(),
-                    tangle::detail::concat(m_opt.hold, " converged increments at the level above"));
-            }
+            lower(
+                lambda,
+                tangle::detail::concat(m_opt.hold, " converged increments at the level above"));
         }
         const double h = lambda - m_term->committed_lambda();
         const Vector start = q;
