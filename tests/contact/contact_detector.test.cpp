@@ -6,6 +6,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -557,4 +558,85 @@ TEST_CASE("ContactDetector: with anchored grids, the inner contact elements of a
     }
     MESSAGE("arcs: largest distance of an inner element from the lattice: ", off_arc / h, " h");
     CHECK(off_arc <= 1e-9 * h);
+}
+
+TEST_CASE("ContactDetector: a fibre that comes back crosses a straight fibre twice, the two "
+          "crossings close along it, and gets a zone on each leg") {
+    // Fibre l along x. Fibre m a hairpin: a leg along u (60 degrees in the xy plane) passing
+    // 1.8 r above l at x = 0, a half turn, a leg back along -u passing 1.8 r below l at
+    // x = 1.5 r. Both legs are within the closeness threshold of l over a common stretch, and
+    // the closest point of m from a point of l jumps from one leg to the other (at x = 0.75 r),
+    // the turn in between far from l. (The paper sample, seed 2 at 77.5 %: one zone then
+    // covered both legs, its intermediate geometry paired sections 30 radii apart, and the
+    // crossings, left without elements, let one fibre pass through the other.)
+    const double d = 1.8 * r;
+    const Vec3<double> u = dir(60);
+    const Vec3<double> p1(0, 0, d);
+    const Vec3<double> p2(1.5 * r, 0, -d);
+    const Vec3<double> delta = p2 - p1;
+    Vec3<double> e = delta - delta.dot(u) * u;
+    const double rho = 0.5 * e.norm();
+    e.normalize();
+    const double half = 0.2; // half length of the first leg
+    const double turn = std::numbers::pi * rho;
+    const double total = 4 * half + turn;
+    auto hairpin = [&](double t) -> Vec3<double> {
+        const double s = t * total;
+        if (s <= 2 * half) {
+            return p1 + (s - half) * u;
+        }
+        const Vec3<double> end1 = p1 + half * u;
+        const Vec3<double> centre = end1 + rho * e;
+        if (s <= 2 * half + turn) {
+            const double phi = (s - 2 * half) / rho;
+            return centre - rho * std::cos(phi) * e + rho * std::sin(phi) * u;
+        }
+        return end1 + 2 * rho * e - (s - 2 * half - turn) * u;
+    };
+    auto m = beam::make_fibre<Beam>(hairpin, 80, r, mat, u.cross(e));
+    auto l = straight({-0.3, 0, 0}, {0.3, 0, 0}, 24);
+    assembly::ElasticFibres<Beam> fibres({l, m});
+    DetectionSettings ds;
+    ds.anchor_crossings = true;
+    ContactDetector<search::BruteForce> det(ds);
+    const Detection res = run(det, fibres, fibres.reference());
+    // The crossings: the midpoints of the particles that touch, on the outlines of l at x = 0
+    // and of m at p1 (first leg); at x = 1.5 r and p2 (second leg).
+    const std::array<Vec3<double>, 2> at{
+        Vec3<double>(0, 0, 0.5 * d), Vec3<double>(1.5 * r, 0, -0.5 * d)};
+    std::array<double, 2> deepest_pen{0, 0};
+    std::array<Vec3<double>, 2> deepest_at{
+        Vec3<double>::Constant(1e9), Vec3<double>::Constant(1e9)};
+    int pair_zones = 0;
+    for (const auto& z : res.zones) {
+        if (z.fibre_l == z.fibre_m) {
+            continue; // the hairpin's turn is not part of the question
+        }
+        ++pair_zones;
+        // A zone lies on one leg: its interval on m holds at most one crossing and none of
+        // the turn.
+        const bool on_first = z.b_m < 2 * half;
+        const bool on_second = z.a_m > 2 * half + turn;
+        CHECK((on_first || on_second));
+        for (int k = z.first_element; k < z.first_element + z.n_elements; ++k) {
+            const auto& el = res.elements[static_cast<std::size_t>(k)];
+            // Every element pairs sections that face each other (particles on the outlines,
+            // centre lines at most the threshold apart).
+            CHECK((el.x_l - el.x_m).norm() < 2 * r);
+            const int leg = on_first ? 0 : 1;
+            if (el.penetration > deepest_pen[static_cast<std::size_t>(leg)]) {
+                deepest_pen[static_cast<std::size_t>(leg)] = el.penetration;
+                deepest_at[static_cast<std::size_t>(leg)] = 0.5 * (el.x_l + el.x_m);
+            }
+        }
+    }
+    CHECK(pair_zones >= 2);
+    for (std::size_t leg = 0; leg < 2; ++leg) {
+        CAPTURE(leg);
+        // Each crossing has an element at its closest approach (to 0.1 r: the anchor is the
+        // closest approach of the zone's paired sections), with the penetration of two straight
+        // centre lines 1.8 r apart.
+        CHECK(deepest_pen[leg] == doctest::Approx(2 * r - d).epsilon(1e-3));
+        CHECK((deepest_at[leg] - at[leg]).norm() < 0.15 * r);
+    }
 }

@@ -498,6 +498,9 @@ class ContactDetector {
                 std::max(1, static_cast<int>(std::round((rb - ra) / from.element_length(0))));
             const int n = std::max(2, n_el * m_settings.samples_per_element) + 1;
             const double step = (rb - ra) / (n - 1);
+            // Between two samples the closest point moves along `to` by about the sample
+            // spacing times the cosine of the angle between the fibres; farther is a jump.
+            const double jump = 2 * step + threshold;
             bool open = false;
             Interval2 z{};
             double s_prev = ra;
@@ -507,10 +510,20 @@ class ContactDetector {
                 const double s = i + 1 == n ? rb : ra + step * i;
                 const auto [best, best_t] = distance(s);
                 const bool close = best < threshold;
+                bool jumped = false;
+                if (close && open && std::abs(best_t - t_prev) > jump) {
+                    // The closest point jumped to another part of `to` (a fibre that comes back
+                    // near `from`): the zone ends here and another begins, each on its own part
+                    // of `to`. One zone over both paired sections that face neither, and the
+                    // contact the two parts make went without elements.
+                    zones.push_back(z);
+                    open = false;
+                    jumped = true;
+                }
                 if (close && !open) {
                     open = true;
                     z = {s, s, best_t, best_t};
-                    if (i > 0) {
+                    if (i > 0 && !jumped) {
                         const auto [se, te] = crossing(s_prev, d_prev, s, best, best_t);
                         z.a_l = se;
                         z.a_m = std::min(z.a_m, te);
