@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -155,6 +156,66 @@ TEST_SUITE("experiment") {
         MESSAGE(
             "centre lines between z = ", lowest, " and ", highest, " (box height ", height, ")");
         CHECK(lowest >= -1e-12);
+
+        // A brute-force oracle, independent of the contact detection: no two fibres come closer
+        // than the penetration target allows (centre lines sampled 8 times per element, every
+        // periodic image in x and y), nor two parts of the line farther apart along it than
+        // the detector's self-exclusion length (the fibres are pieces of one line joined
+        // through the periodic faces). A missed contact lets one fibre pass into another.
+        {
+            const std::size_t nf = fibres.fibres();
+            std::vector<long> next(nf, -1);
+            std::vector<char> has_previous(nf, 0);
+            for (const auto& link : smp.links) {
+                next[link.previous] = static_cast<long>(link.next);
+                has_previous[link.next] = 1;
+            }
+            std::vector<double> offset(nf, 0.0);
+            double along = 0;
+            for (std::size_t f = 0; f < nf; ++f) {
+                if (has_previous[f] != 0) {
+                    continue;
+                }
+                for (long g = static_cast<long>(f); g >= 0; g = next[static_cast<std::size_t>(g)]) {
+                    const contact::CentrelineView<beam::QuadraticBeam> v(
+                        fibres, static_cast<std::size_t>(g), q);
+                    offset[static_cast<std::size_t>(g)] = along;
+                    along += v.length();
+                }
+            }
+            struct Point {
+                Vec3<double> x;
+                double s; // abscissa along the line
+                std::size_t fibre;
+            };
+            std::vector<Point> points;
+            for (std::size_t f = 0; f < nf; ++f) {
+                const contact::CentrelineView<beam::QuadraticBeam> v(fibres, f, q);
+                const int n = 8 * v.elements();
+                for (int k = 0; k <= n; ++k) {
+                    const double sf = v.length() * k / n;
+                    points.push_back({v.position(sf), offset[f] + sf, f});
+                }
+            }
+            const double r0 = s.sample.radius;
+            const double exclusion = contact::DetectionSettings{}.self_exclusion_radii * r0;
+            double closest = 1e300;
+            for (int ix = -1; ix <= 1; ++ix) {
+                for (int iy = -1; iy <= 1; ++iy) {
+                    const Vec3<double> t(ix * s.sample.box.x(), iy * s.sample.box.y(), 0);
+                    for (const auto& a : points) {
+                        for (const auto& b : points) {
+                            if (std::abs(a.s - b.s) < exclusion) {
+                                continue; // neighbours along the line, also across a face
+                            }
+                            closest = std::min(closest, (a.x - b.x - t).norm());
+                        }
+                    }
+                }
+            }
+            MESSAGE("closest approach of two centre lines: ", closest / r0, " radii");
+            CHECK(closest >= (2 - 1.5 * s.penetration_target) * r0);
+        }
 
         // The same seed gives the same curve.
         const auto again = ex::run_compression(small_sample("compression-b"));
