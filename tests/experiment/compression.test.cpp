@@ -215,6 +215,13 @@ TEST_SUITE("experiment") {
             }
             MESSAGE("closest approach of two centre lines: ", closest / r0, " radii");
             CHECK(closest >= (2 - 1.5 * s.penetration_target) * r0);
+            // The driver's own audit (contact::closest_approach on a grid) finds the same.
+            CHECK(
+                r.rows.back().closest_approach
+                == doctest::Approx(std::min(1.0, closest / (2 * r0))).epsilon(1e-3));
+            for (const auto& row : r.rows) {
+                CHECK(row.closest_approach >= 1 - 0.75 * s.penetration_target);
+            }
         }
 
         // The same seed gives the same curve.
@@ -230,6 +237,7 @@ TEST_SUITE("experiment") {
         const std::string text((std::istreambuf_iterator<char>(summary)), {});
         CHECK(text.find("\"completed\": true") != std::string::npos);
         CHECK(text.find("\"fibres\": " + std::to_string(r.fibres)) != std::string::npos);
+        CHECK(text.find("\"closest_approach\": ") != std::string::npos);
     }
 
     TEST_CASE("Compression: the curve does not depend on the linear solver (SymmetricPatternLu "

@@ -9,6 +9,7 @@
 #include <tangle/assembly/viscous_regularization.hpp>
 #include <tangle/beam/enriched_beam.hpp>
 #include <tangle/beam/two_law_kirchhoff.hpp>
+#include <tangle/contact/closest_approach.hpp>
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/error.hpp>
@@ -209,7 +210,13 @@ struct IncrementRow {
     double viscosity = 0;   ///< viscous regularisation of the increment, times E (adaptive)
     double residual = 0;    ///< out-of-balance |r| the increment converged to
     int stalled_levels = 0; ///< contact loop levels accepted at the stall tolerance
-    double seconds = 0;     ///< wall time since the start of the run
+    /// Closest approach of two centre lines over the sum of their radii, found on samples
+    /// independently of the contact detection (contact::closest_approach(), 8 samples per
+    /// element, parts of the line within the detector's self-exclusion length not paired): 1
+    /// when no two fibres overlap, 1 - p / 2r for a deepest penetration p; far below
+    /// 1 - penetration target, a contact the detection missed.
+    double closest_approach = 1;
+    double seconds = 0; ///< wall time since the start of the run
 };
 
 /// A power law y = a x^b fitted by least squares on log y against log x.
@@ -294,7 +301,7 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,viscosity,residual,stalled_levels,wall_seconds\n";
+           "viscous_force,viscosity,residual,stalled_levels,closest_approach,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -302,7 +309,8 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
         << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
-        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.seconds << '\n';
+        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.closest_approach << ','
+        << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -314,13 +322,13 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
         << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
         << ' ' << r.residual << ' ' << std::dec << r.stalled_levels << ' ' << std::hexfloat
-        << r.seconds << '\n';
+        << r.seconds << ' ' << r.closest_approach << '\n';
     out.flags(flags);
 }
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
 /// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
-/// run's fixed one).
+/// run's fixed one), 4 no closest approach (1 in those rows: not measured).
 inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
@@ -344,6 +352,9 @@ inline IncrementRow read_row_exact(std::istream& in, int version, double viscosi
         in >> r.stalled_levels;
     }
     r.seconds = read_double(in);
+    if (version >= 5) {
+        r.closest_approach = read_double(in);
+    }
     return r;
 }
 
@@ -483,7 +494,9 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
     int stalled = 0;
     double viscosity_max = s.viscosity;
+    double closest = 1;
     for (const auto& row : r.rows) {
+        closest = std::min(closest, row.closest_approach);
         stalled += row.stalled_levels > 0 ? 1 : 0;
         viscosity_max = std::max(viscosity_max, row.viscosity);
     }
@@ -506,6 +519,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"final_load_bottom\": " << json_number(last.load_bottom)
         << ",\n  \"final_contact_elements\": " << last.active_elements
         << ",\n  \"final_contact_zones\": " << last.active_zones
+        << ",\n  \"closest_approach\": " << json_number(closest)
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
@@ -637,13 +651,13 @@ CompressionResult run_compression(
     contact::DetectionSettings ds;
     ds.anchor_crossings = true;
     Fibres between(fibres, cell, law, coulomb, cs, ds);
+    std::vector<std::pair<int, double>> chains;
     {
         // All fibres are parts of one line: no contact across the junctions of the line.
-        std::vector<std::pair<int, double>> chains;
         for (const auto& f : smp.fibres) {
             chains.emplace_back(0, f.line_offset);
         }
-        between.set_chains(std::move(chains));
+        between.set_chains(chains);
     }
     const contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
     const contact::RigidPlane top{{0, 0, h0}, {0, 0, -1}, {0, 0, -c * h0}};
@@ -728,8 +742,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 4,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 4");
+                && version >= 1 && version <= 5,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 5");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -881,7 +895,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 4 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 5 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -939,6 +953,14 @@ CompressionResult run_compression(
             row.active_elements = t.active_elements();
             row.active_zones = t.active_zones();
             row.max_penetration = t.penetration_ratio() * s.penetration_target;
+            {
+                Vector full;
+                model.expand(qr, rec.lambda, full);
+                row.closest_approach = contact::closest_approach(
+                                           t.fibres(), full, t.cell(rec.lambda), chains,
+                                           ds.self_exclusion_radii * s.sample.radius)
+                                           .ratio;
+            }
             // The top face moves down by h0 c dlambda: trapezoidal work of its load.
             const IncrementRow before = res.rows.empty() ? IncrementRow{} : res.rows.back();
             row.external_work =

@@ -1,0 +1,195 @@
+#pragma once
+/// @file
+/// @brief The closest approach of the fibres' centre lines, by a direct search on samples,
+/// independent of the contact detection: an audit that no fibre has passed into another.
+
+#include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/contact/centreline.hpp>
+#include <tangle/core/error.hpp>
+#include <tangle/core/types.hpp>
+#include <tangle/geometry/periodic_cell.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+namespace tangle::contact {
+
+/// Result of closest_approach(): the smallest distance between two centre lines over the sum
+/// of their radii (1 when no two touch), where it is (fibre and abscissa of each side), and
+/// the number of sample pairs that overlap.
+struct Approach {
+    double ratio = 1;
+    std::size_t fibre_a = 0, fibre_b = 0;
+    double s_a = 0, s_b = 0;
+    std::size_t overlapping_pairs = 0;
+};
+
+/// The closest approach of the centre lines of @p fibres at configuration @p q in @p cell
+/// (every periodic image), sampled @p samples_per_element times per element plus the nodes,
+/// over the sample pairs that overlap (distance below r_a + r_b). Parts of one line closer
+/// than @p exclusion along it are never paired: with @p chains (fibre f is the part of line
+/// chains[f].first from arc length chains[f].second on, as ContactDetector::set_chains()) the
+/// distance along the line counts across the periodic junctions; without, each fibre is its
+/// own line. A uniform grid of cells of the largest contact distance finds the pairs in
+/// O(samples). The sampled distance exceeds the true one by at most a quarter of the sample
+/// spacing squared over the distance (crossing lines) or by nothing (parallel ones).
+///
+/// With penalised contact the ratio is 1 - p / (r_a + r_b), p the deepest penetration: a
+/// ratio far below 1 - penetration target means a contact the detection missed.
+template<class Element>
+Approach closest_approach(
+    const assembly::ElasticFibres<Element>& fibres,
+    const Vector& q,
+    const geometry::PeriodicCell& cell,
+    const std::vector<std::pair<int, double>>& chains,
+    double exclusion,
+    int samples_per_element = 8) {
+    require(
+        samples_per_element >= 1, "closest_approach: samples per element", samples_per_element,
+        ">= 1");
+    require(
+        std::isfinite(exclusion) && exclusion >= 0, "closest_approach: exclusion length", exclusion,
+        ">= 0");
+    require(
+        chains.empty() || chains.size() == fibres.fibres(), "closest_approach: chains",
+        chains.size(), "none or one per fibre");
+    require(
+        q.size() == fibres.dofs(), "closest_approach: configuration size", q.size(), "9 x nodes");
+    struct Sample {
+        Vec3<double> x;
+        double s;    ///< abscissa on its fibre
+        double line; ///< abscissa along its line
+        double radius;
+        std::size_t fibre;
+        int line_id;
+    };
+    std::vector<Sample> samples;
+    double rmax = 0;
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        const CentrelineView<Element> v(fibres, f, q);
+        const double r = v.radius();
+        rmax = std::max(rmax, r);
+        const int line_id = chains.empty() ? static_cast<int>(f) : chains[f].first;
+        const double offset = chains.empty() ? 0.0 : chains[f].second;
+        for (int e = 0; e < v.elements(); ++e) {
+            const int first = e == 0 ? 0 : 1;
+            for (int k = first; k <= samples_per_element; ++k) {
+                const double s = v.element_start(e) + v.element_length(e) * k / samples_per_element;
+                samples.push_back({v.position(s), s, offset + s, r, f, line_id});
+            }
+        }
+    }
+    Approach out;
+    if (samples.empty()) {
+        return out;
+    }
+    for (int a = 0; a < 3; ++a) {
+        require(
+            !cell.periodic(a) || cell.lengths()[a] >= 4 * rmax, "closest_approach: periodic length",
+            cell.lengths()[a], ">= twice the largest contact distance (one image per pair)");
+    }
+    // Cells no smaller than the largest contact distance: overlapping pairs lie in the same
+    // or neighbouring cells. Along a periodic axis the cells tile the period.
+    const double size = 2 * rmax;
+    std::array<int, 3> n{1, 1, 1};
+    std::array<double, 3> width{size, size, size};
+    std::array<double, 3> low{0, 0, 0};
+    for (int a = 0; a < 3; ++a) {
+        const auto i = static_cast<std::size_t>(a);
+        if (cell.periodic(a)) {
+            n[i] = std::max(1, static_cast<int>(std::floor(cell.lengths()[a] / size)));
+            width[i] = cell.lengths()[a] / n[i];
+            low[i] = cell.origin()[a];
+        } else {
+            double lo = std::numeric_limits<double>::infinity();
+            double hi = -lo;
+            for (const auto& p : samples) {
+                lo = std::min(lo, p.x[a]);
+                hi = std::max(hi, p.x[a]);
+            }
+            low[i] = lo;
+            n[i] = std::max(1, static_cast<int>(std::floor((hi - lo) / size)) + 1);
+        }
+    }
+    auto index = [&](const Vec3<double>& x, int a) {
+        const auto i = static_cast<std::size_t>(a);
+        int k = static_cast<int>(std::floor((x[a] - low[i]) / width[i]));
+        if (cell.periodic(a)) {
+            k %= n[i];
+            k += k < 0 ? n[i] : 0;
+        } else {
+            k = std::clamp(k, 0, n[i] - 1);
+        }
+        return k;
+    };
+    auto key = [&](int i, int j, int k) {
+        return (static_cast<std::int64_t>(i) * n[1] + j) * n[2] + k;
+    };
+    std::vector<std::pair<std::int64_t, std::size_t>> binned(samples.size());
+    for (std::size_t p = 0; p < samples.size(); ++p) {
+        binned[p] = {
+            key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
+    }
+    std::sort(binned.begin(), binned.end());
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t p = 0; p < samples.size(); ++p) {
+        const Sample& a = samples[p];
+        const std::array<int, 3> c{index(a.x, 0), index(a.x, 1), index(a.x, 2)};
+        // The neighbouring cells, each once (an axis of fewer than three cells has fewer).
+        std::array<std::vector<int>, 3> around;
+        for (int ax = 0; ax < 3; ++ax) {
+            const auto i = static_cast<std::size_t>(ax);
+            for (int d = -1; d <= 1; ++d) {
+                int k = c[i] + d;
+                if (cell.periodic(ax)) {
+                    k = ((k % n[i]) + n[i]) % n[i];
+                } else if (k < 0 || k >= n[i]) {
+                    continue;
+                }
+                if (std::find(around[i].begin(), around[i].end(), k) == around[i].end()) {
+                    around[i].push_back(k);
+                }
+            }
+        }
+        for (const int i : around[0]) {
+            for (const int j : around[1]) {
+                for (const int k : around[2]) {
+                    const std::int64_t kk = key(i, j, k);
+                    auto it = std::lower_bound(
+                        binned.begin(), binned.end(), std::pair{kk, std::size_t{0}});
+                    for (; it != binned.end() && it->first == kk; ++it) {
+                        if (it->second <= p) {
+                            continue; // each pair once
+                        }
+                        const Sample& b = samples[it->second];
+                        if (a.line_id == b.line_id && std::abs(a.line - b.line) < exclusion) {
+                            continue;
+                        }
+                        const double contact = a.radius + b.radius;
+                        const double d = cell.minimum_image(a.x - b.x).norm();
+                        if (d >= contact) {
+                            continue;
+                        }
+                        ++out.overlapping_pairs;
+                        if (d / contact < best) {
+                            best = d / contact;
+                            out.fibre_a = a.fibre;
+                            out.fibre_b = b.fibre;
+                            out.s_a = a.s;
+                            out.s_b = b.s;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out.ratio = std::min(1.0, best);
+    return out;
+}
+
+} // namespace tangle::contact

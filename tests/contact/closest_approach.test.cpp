@@ -1,0 +1,135 @@
+#include <tangle/contact/closest_approach.hpp>
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+using namespace tangle;
+using namespace tangle::contact;
+using Beam = beam::QuadraticBeam;
+
+TEST_SUITE_BEGIN("contact");
+
+namespace {
+
+const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+constexpr double r = 0.02;
+
+beam::Fibre<Beam> straight(const Vec3<double>& a, const Vec3<double>& b, int n_el) {
+    return beam::make_straight_fibre<Beam>(a, b, n_el, r, mat);
+}
+
+} // namespace
+
+TEST_CASE("closest_approach: two straight fibres crossing 1.6 r apart, on a node of each") {
+    // l along x over [-0.2, 0.2], m along y over [-0.2, 0.2] at z = 1.6 r: both have a node
+    // at the crossing (even element counts), so the samples hit the closest points.
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.2, 0, 0}, {0.2, 0, 0}, 8),
+         straight({0, -0.2, 1.6 * r}, {0, 0.2, 1.6 * r}, 8)});
+    const auto open = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
+    const Approach a = closest_approach(fibres, fibres.reference(), open, {}, 10 * r);
+    CHECK(a.ratio == doctest::Approx(0.8).epsilon(1e-12));
+    CHECK(a.fibre_a == 0);
+    CHECK(a.fibre_b == 1);
+    CHECK(a.s_a == doctest::Approx(0.2));
+    CHECK(a.s_b == doctest::Approx(0.2));
+    CHECK(a.overlapping_pairs > 0);
+    // Apart by more than 2 r: no overlap, ratio 1.
+    assembly::ElasticFibres<Beam> apart(
+        {straight({-0.2, 0, 0}, {0.2, 0, 0}, 8),
+         straight({0, -0.2, 2.1 * r}, {0, 0.2, 2.1 * r}, 8)});
+    const Approach b = closest_approach(apart, apart.reference(), open, {}, 10 * r);
+    CHECK(b.ratio == 1.0);
+    CHECK(b.overlapping_pairs == 0);
+}
+
+TEST_CASE("closest_approach: through a periodic face, and the exclusion along one line") {
+    const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1), {true, true, false});
+    // Fibre 0 along y at x = 0.99, fibre 1 along y at x = 0.01 + 0.2 r, z the same: 1.2 r apart
+    // through the face x = 0 (0.98 directly).
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({0.99, 0.2, 0.5}, {0.99, 0.6, 0.5}, 8),
+         straight({0.01 + 0.2 * r, 0.2, 0.5}, {0.01 + 0.2 * r, 0.6, 0.5}, 8)});
+    const Approach a = closest_approach(fibres, fibres.reference(), cell, {}, 10 * r);
+    CHECK(a.ratio == doctest::Approx((0.02 + 0.2 * r) / (2 * r)).epsilon(1e-9));
+    // The same two fibres as consecutive parts of one line, close along it: excluded when
+    // the exclusion covers the whole overlap, seen when it does not.
+    const std::vector<std::pair<int, double>> one_line{{0, 0.0}, {0, 0.4}};
+    CHECK(closest_approach(fibres, fibres.reference(), cell, one_line, 1.0).ratio == 1.0);
+    CHECK(closest_approach(fibres, fibres.reference(), cell, one_line, 0.1).ratio < 1.0);
+    // One fibre, a helix of radius 0.05 whose turns lie 1.5 r apart: a turn is 0.31 along the
+    // fibre, beyond the exclusion of 10 r, so consecutive turns overlap (closest approach
+    // 0.7466 of 2 r, slightly off the same phase); an exclusion longer than the fibre leaves
+    // nothing.
+    const double pitch = 1.5 * r;
+    const int turns = 3;
+    auto helix = [&](double t) -> Vec3<double> {
+        const double phi = 2 * std::numbers::pi * turns * t;
+        return {0.5 + 0.05 * std::cos(phi), 0.5 + 0.05 * std::sin(phi), 0.3 + pitch * turns * t};
+    };
+    assembly::ElasticFibres<Beam> single(
+        {beam::make_fibre<Beam>(helix, 24 * turns, r, mat, Vec3<double>::UnitZ())});
+    const Approach c = closest_approach(single, single.reference(), cell, {}, 10 * r);
+    CHECK(c.ratio == doctest::Approx(0.7466).epsilon(0.005));
+    CHECK(c.fibre_a == 0);
+    CHECK(c.fibre_b == 0);
+    CHECK(std::abs(std::abs(c.s_a - c.s_b) - 0.314) < 0.01);
+    CHECK(closest_approach(single, single.reference(), cell, {}, 2.0).ratio == 1.0);
+    CHECK_THROWS_AS(closest_approach(single, single.reference(), cell, {}, -1.0), InvalidArgument);
+}
+
+TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
+    // Random straight fibres in a periodic unit cell (x, y periodic): the result equals the
+    // brute-force minimum over every pair of the same samples, exclusion included.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<beam::Fibre<Beam>> list;
+    for (int f = 0; f < 40; ++f) {
+        const Vec3<double> a(u(rng), u(rng), 0.2 + 0.6 * u(rng));
+        Vec3<double> d(u(rng) - 0.5, u(rng) - 0.5, 0.3 * (u(rng) - 0.5));
+        d = 0.3 * d.normalized();
+        list.push_back(straight(a, a + d, 6));
+    }
+    assembly::ElasticFibres<Beam> fibres(list);
+    const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1), {true, true, false});
+    const Vector q = fibres.reference();
+    const int per = 4;
+    const Approach a = closest_approach(fibres, q, cell, {}, 10 * r, per);
+    struct P {
+        Vec3<double> x;
+        double s;
+        std::size_t f;
+    };
+    std::vector<P> pts;
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        const CentrelineView<Beam> v(fibres, f, q);
+        for (int e = 0; e < v.elements(); ++e) {
+            for (int k = e == 0 ? 0 : 1; k <= per; ++k) {
+                const double s = v.element_start(e) + v.element_length(e) * k / per;
+                pts.push_back({v.position(s), s, f});
+            }
+        }
+    }
+    double best = 1;
+    std::size_t overlapping = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        for (std::size_t j = i + 1; j < pts.size(); ++j) {
+            if (pts[i].f == pts[j].f && std::abs(pts[i].s - pts[j].s) < 10 * r) {
+                continue;
+            }
+            const double d = cell.minimum_image(pts[i].x - pts[j].x).norm();
+            if (d < 2 * r) {
+                ++overlapping;
+                best = std::min(best, d / (2 * r));
+            }
+        }
+    }
+    MESSAGE("closest approach ", best, ", overlapping sample pairs ", overlapping);
+    REQUIRE(overlapping > 0); // the case tests something
+    CHECK(a.ratio == best);
+    CHECK(a.overlapping_pairs == overlapping);
+}
