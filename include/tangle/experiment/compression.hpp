@@ -328,7 +328,7 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
 /// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
-/// run's fixed one), 4 no closest approach (1 in those rows: not measured).
+/// run's fixed one), 4 no closest approach (NaN in those rows: not measured).
 inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
@@ -352,9 +352,7 @@ inline IncrementRow read_row_exact(std::istream& in, int version, double viscosi
         in >> r.stalled_levels;
     }
     r.seconds = read_double(in);
-    if (version >= 5) {
-        r.closest_approach = read_double(in);
-    }
+    r.closest_approach = version >= 5 ? read_double(in) : std::numeric_limits<double>::quiet_NaN();
     return r;
 }
 
@@ -496,7 +494,9 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     double viscosity_max = s.viscosity;
     double closest = 1;
     for (const auto& row : r.rows) {
-        closest = std::min(closest, row.closest_approach);
+        if (row.closest_approach < closest) { // NaN: not measured (rows of old checkpoints)
+            closest = row.closest_approach;
+        }
         stalled += row.stalled_levels > 0 ? 1 : 0;
         viscosity_max = std::max(viscosity_max, row.viscosity);
     }
