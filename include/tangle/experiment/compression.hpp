@@ -652,6 +652,7 @@ CompressionResult run_compression(
     ds.anchor_crossings = true;
     Fibres between(fibres, cell, law, coulomb, cs, ds);
     std::vector<std::pair<int, double>> chains;
+    bool overlap_reported = false; // a missed contact was reported and is still there
     {
         // All fibres are parts of one line: no contact across the junctions of the line.
         for (const auto& f : smp.fibres) {
@@ -956,10 +957,23 @@ CompressionResult run_compression(
             {
                 Vector full;
                 model.expand(qr, rec.lambda, full);
-                row.closest_approach = contact::closest_approach(
-                                           t.fibres(), full, t.cell(rec.lambda), chains,
-                                           ds.self_exclusion_radii * s.sample.radius)
-                                           .ratio;
+                const contact::Approach a = contact::closest_approach(
+                    t.fibres(), full, t.cell(rec.lambda), chains,
+                    ds.self_exclusion_radii * s.sample.radius);
+                row.closest_approach = a.ratio;
+                // Twice the target between two centre lines: a contact the detection missed
+                // (the penalty keeps every detected one within the target). Said once per
+                // episode; curves.csv has the value of every increment.
+                const double deep = 1 - s.penetration_target;
+                const bool missed = a.ratio < deep;
+                if (missed && !overlap_reported && progress != nullptr) {
+                    *progress << "sample " << s.sample.seed << ": warning: fibres " << a.fibre_a
+                              << " (s = " << a.s_a << ") and " << a.fibre_b << " (s = " << a.s_b
+                              << ") overlap by " << 2 * (1 - a.ratio)
+                              << " r, more than twice the penetration target: a contact the "
+                                 "detection missed\n";
+                }
+                overlap_reported = missed;
             }
             // The top face moves down by h0 c dlambda: trapezoidal work of its load.
             const IncrementRow before = res.rows.empty() ? IncrementRow{} : res.rows.back();
