@@ -84,7 +84,8 @@ TEST_CASE("closest_approach: through a periodic face, and the exclusion along on
 
 TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
     // Random straight fibres in a periodic unit cell (x, y periodic): the result equals the
-    // brute-force minimum over every pair of the same samples, exclusion included.
+    // brute-force minimum over every pair of the same samples, exclusion and flat ends
+    // included.
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(0, 1);
     std::vector<beam::Fibre<Beam>> list;
@@ -103,6 +104,8 @@ TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
         Vec3<double> x;
         double s;
         std::size_t f;
+        Vec3<double> tip_point = Vec3<double>::Zero();
+        Vec3<double> tip_out = Vec3<double>::Zero();
     };
     std::vector<P> pts;
     for (std::size_t f = 0; f < fibres.fibres(); ++f) {
@@ -110,7 +113,17 @@ TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
         for (int e = 0; e < v.elements(); ++e) {
             for (int k = e == 0 ? 0 : 1; k <= per; ++k) {
                 const double s = v.element_start(e) + v.element_length(e) * k / per;
-                pts.push_back({v.position(s), s, f});
+                P p{v.position(s), s, f};
+                // Within r of an end (every end is free here): not paired beyond its plane.
+                const Vec3<double> t = (v.position(v.length()) - v.position(0.0)).normalized();
+                if (s <= r) {
+                    p.tip_point = v.position(0.0);
+                    p.tip_out = -t;
+                } else if (s >= v.length() - r) {
+                    p.tip_point = v.position(v.length());
+                    p.tip_out = t;
+                }
+                pts.push_back(p);
             }
         }
     }
@@ -121,7 +134,14 @@ TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
             if (pts[i].f == pts[j].f && std::abs(pts[i].s - pts[j].s) < 10 * r) {
                 continue;
             }
-            const double d = cell.minimum_image(pts[i].x - pts[j].x).norm();
+            const Vec3<double> ij = cell.minimum_image(pts[i].x - pts[j].x);
+            const Vec3<double> xi = pts[j].x + ij; // the image of i nearest j
+            const Vec3<double> xj = pts[i].x - ij;
+            if (pts[j].tip_out.dot(xi - pts[j].tip_point) > 0
+                || pts[i].tip_out.dot(xj - pts[i].tip_point) > 0) {
+                continue;
+            }
+            const double d = ij.norm();
             if (d < 2 * r) {
                 ++overlapping;
                 best = std::min(best, d / (2 * r));
@@ -132,4 +152,32 @@ TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
     REQUIRE(overlapping > 0); // the case tests something
     CHECK(a.ratio == best);
     CHECK(a.overlapping_pairs == overlapping);
+}
+
+TEST_CASE("closest_approach: a free fibre end is a flat section, a continued one is not") {
+    // Fibre 0 along x ends at the origin; fibre 1 along y passes 1.2 r beyond that end's
+    // plane: the centre lines come 1.2 r close, but the flat end section and fibre 1 do not
+    // overlap (fibre 1 reaches 0.2 r beyond the plane).
+    const auto open = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.4, 0, 0}, {0, 0, 0}, 8), straight({1.2 * r, -0.2, 0}, {1.2 * r, 0.2, 0}, 8)});
+    const Approach a = closest_approach(fibres, fibres.reference(), open, {}, 10 * r);
+    CHECK(a.ratio == 1.0);
+    // Fibre 0 continued, at its end, by a fibre 2 of the same line (there, the line goes on):
+    // the end is no tip, and the centre lines count.
+    assembly::ElasticFibres<Beam> line(
+        {straight({-0.4, 0, 0}, {0, 0, 0}, 8), straight({1.2 * r, -0.2, 0}, {1.2 * r, 0.2, 0}, 8),
+         straight({0, 0, 0}, {0, 0, 0.4}, 8)});
+    const std::vector<std::pair<int, double>> chains{{0, 0.0}, {1, 0.0}, {0, 0.4}};
+    const Approach b = closest_approach(line, line.reference(), open, chains, 10 * r);
+    CHECK(b.ratio == doctest::Approx(0.6).epsilon(1e-9));
+    CHECK(b.fibre_a == 0);
+    CHECK(b.fibre_b == 1);
+    // Beside the end (fibre 1 over the last 0.5 r of fibre 0), the overlap counts.
+    assembly::ElasticFibres<Beam> side(
+        {straight({-0.4, 0, 0}, {0, 0, 0}, 8),
+         straight({-0.5 * r, -0.2, 1.5 * r}, {-0.5 * r, 0.2, 1.5 * r}, 8)});
+    const Approach c = closest_approach(side, side.reference(), open, {}, 10 * r);
+    CHECK(c.ratio < 0.77);
+    CHECK(c.ratio >= 0.75 - 1e-9);
 }

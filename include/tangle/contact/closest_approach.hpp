@@ -39,6 +39,10 @@ struct Approach {
 /// O(samples). The sampled distance exceeds the true one by at most a quarter of the sample
 /// spacing squared over the distance (crossing lines) or by nothing (parallel ones).
 ///
+/// The fibres end with flat sections: a sample within a radius of a free end (one that does
+/// not continue into the next fibre of its line) is not paired with a point beyond the plane
+/// of that end, where the distance of the centre lines says nothing of an overlap.
+///
 /// With penalised contact the ratio is 1 - p / (r_a + r_b), p the deepest penetration: a
 /// ratio far below 1 - penetration target means a contact the detection missed.
 template<class Element>
@@ -67,6 +71,30 @@ Approach closest_approach(
         double radius;
         std::size_t fibre;
         int line_id;
+        /// Within a radius of a free end: the end's centre and outward tangent (else zero).
+        Vec3<double> tip_point = Vec3<double>::Zero();
+        Vec3<double> tip_out = Vec3<double>::Zero();
+    };
+    // The lengths, and which ends are free (not continued by the next fibre of the line).
+    std::vector<double> length(fibres.fibres());
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        length[f] = CentrelineView<Element>(fibres, f, q).length();
+    }
+    auto continued = [&](std::size_t f, bool at_end) {
+        if (chains.empty()) {
+            return false;
+        }
+        const double at = chains[f].second + (at_end ? length[f] : 0.0);
+        for (std::size_t g = 0; g < fibres.fibres(); ++g) {
+            if (g == f || chains[g].first != chains[f].first) {
+                continue;
+            }
+            const double other = chains[g].second + (at_end ? 0.0 : length[g]);
+            if (std::abs(other - at) <= 1e-9 * (1 + std::abs(at))) {
+                return true;
+            }
+        }
+        return false;
     };
     std::vector<Sample> samples;
     double rmax = 0;
@@ -76,11 +104,23 @@ Approach closest_approach(
         rmax = std::max(rmax, r);
         const int line_id = chains.empty() ? static_cast<int>(f) : chains[f].first;
         const double offset = chains.empty() ? 0.0 : chains[f].second;
+        const bool free_start = !continued(f, false);
+        const bool free_end = !continued(f, true);
+        const SectionState start = v.at(0.0);
+        const SectionState end = v.at(v.length());
         for (int e = 0; e < v.elements(); ++e) {
             const int first = e == 0 ? 0 : 1;
             for (int k = first; k <= samples_per_element; ++k) {
                 const double s = v.element_start(e) + v.element_length(e) * k / samples_per_element;
-                samples.push_back({v.position(s), s, offset + s, r, f, line_id});
+                Sample p{v.position(s), s, offset + s, r, f, line_id};
+                if (free_start && s <= r) {
+                    p.tip_point = start.x0;
+                    p.tip_out = -start.dx0.normalized();
+                } else if (free_end && s >= v.length() - r) {
+                    p.tip_point = end.x0;
+                    p.tip_out = end.dx0.normalized();
+                }
+                samples.push_back(p);
             }
         }
     }
@@ -171,7 +211,14 @@ Approach closest_approach(
                             continue;
                         }
                         const double contact = a.radius + b.radius;
-                        const double d = cell.minimum_image(a.x - b.x).norm();
+                        const Vec3<double> ab = cell.minimum_image(a.x - b.x);
+                        // A fibre ends with a flat section: near a free end, a point beyond
+                        // the end's plane is not inside it.
+                        if ((b.tip_out.dot(ab + b.x - b.tip_point) > 0)
+                            || (a.tip_out.dot(a.x - ab - a.tip_point) > 0)) {
+                            continue;
+                        }
+                        const double d = ab.norm();
                         if (d >= contact) {
                             continue;
                         }
