@@ -640,3 +640,34 @@ TEST_CASE("ContactDetector: a fibre that comes back crosses a straight fibre twi
         CHECK((deepest_at[leg] - at[leg]).norm() < 0.15 * r);
     }
 }
+
+TEST_CASE("ContactDetector: the end of a fibre against the side of another (a T): the contact "
+          "elements stand on the zone's intervals") {
+    // Fibre m starts 1.8 r above the axis of fibre l and leaves it at angle theta from the
+    // normal of l: the zone shrinks on l towards the projection of m's end (the trim at m's
+    // fibre end), and the plane normal to its intermediate geometry cut l off the zone (the
+    // paper sample at 82 %: up to a step on either side of a zone of 4e-5, and loop A cycled
+    // between the two).
+    for (const double theta : {0.0, 0.2, 0.5, 1.0}) {
+        CAPTURE(theta);
+        const Vec3<double> start(0.3, 0, 1.8 * r);
+        const Vec3<double> away(std::sin(theta), 0.3 * std::sin(theta), std::cos(theta));
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({0, 0, 0}, {0.6, 0, 0}, 24), straight(start, start + 0.3 * away, 12)});
+        DetectionSettings ds;
+        ds.anchor_crossings = true;
+        ContactDetector<search::BruteForce> det(ds);
+        const Detection d = run(det, fibres, fibres.reference());
+        REQUIRE(!d.zones.empty());
+        for (const auto& z : d.zones) {
+            for (int k = z.first_element; k < z.first_element + z.n_elements; ++k) {
+                const auto& e = d.elements[static_cast<std::size_t>(k)];
+                const double tol = 1e-12;
+                CHECK(e.s_l >= std::min(z.a_l, z.b_l) - tol);
+                CHECK(e.s_l <= std::max(z.a_l, z.b_l) + tol);
+                CHECK(e.s_m >= std::min(z.a_m, z.b_m) - tol);
+                CHECK(e.s_m <= std::max(z.a_m, z.b_m) + tol);
+            }
+        }
+    }
+}

@@ -950,8 +950,16 @@ class ContactDetector {
             ContactElement ce;
             ce.zone = zone_index;
             ce.t = t;
-            ce.s_l = cut_plane(vl, xc, tan, sl0);
-            ce.s_m = cut_plane(vm, xc, tan, sm0);
+            // The sections where the plane normal to the intermediate geometry cuts the fibres,
+            // kept on the zone's intervals: in a zone shrunk to a point on one fibre (the end
+            // of the other fibre against its side, a T contact), the tangent of the
+            // intermediate geometry is ill-defined and the plane cut that fibre up to a step
+            // outside, on either side of the zone from one detection to the next (loop A
+            // cycled between the two on the paper sample at 82 %).
+            ce.s_l = std::clamp(
+                cut_plane(vl, xc, tan, sl0), std::min(pz.a_l, pz.b_l), std::max(pz.a_l, pz.b_l));
+            ce.s_m = std::clamp(
+                cut_plane(vm, xc, tan, sm0), std::min(pz.a_m, pz.b_m), std::max(pz.a_m, pz.b_m));
             const SectionState l = vl.at(ce.s_l);
             const SectionState m = vm.at(ce.s_m);
             ce.element_l = l.element;
