@@ -181,7 +181,8 @@ Approach closest_approach(
         const Sample& a = samples[p];
         const std::array<int, 3> c{index(a.x, 0), index(a.x, 1), index(a.x, 2)};
         // The neighbouring cells, each once (an axis of fewer than three cells has fewer).
-        std::array<std::vector<int>, 3> around;
+        std::array<std::array<int, 3>, 3> around{};
+        std::array<int, 3> count{0, 0, 0};
         for (int ax = 0; ax < 3; ++ax) {
             const auto i = static_cast<std::size_t>(ax);
             for (int d = -1; d <= 1; ++d) {
@@ -191,14 +192,18 @@ Approach closest_approach(
                 } else if (k < 0 || k >= n[i]) {
                     continue;
                 }
-                if (std::find(around[i].begin(), around[i].end(), k) == around[i].end()) {
-                    around[i].push_back(k);
+                const auto end = around[i].begin() + count[i];
+                if (std::find(around[i].begin(), end, k) == end) {
+                    around[i][static_cast<std::size_t>(count[i]++)] = k;
                 }
             }
         }
-        for (const int i : around[0]) {
-            for (const int j : around[1]) {
-                for (const int k : around[2]) {
+        for (int ii = 0; ii < count[0]; ++ii) {
+            for (int jj = 0; jj < count[1]; ++jj) {
+                for (int kk0 = 0; kk0 < count[2]; ++kk0) {
+                    const int i = around[0][static_cast<std::size_t>(ii)];
+                    const int j = around[1][static_cast<std::size_t>(jj)];
+                    const int k = around[2][static_cast<std::size_t>(kk0)];
                     const std::int64_t kk = key(i, j, k);
                     auto it = std::lower_bound(
                         binned.begin(), binned.end(), std::pair{kk, std::size_t{0}});
