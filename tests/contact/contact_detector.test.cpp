@@ -671,3 +671,99 @@ TEST_CASE("ContactDetector: the end of a fibre against the side of another (a T)
         }
     }
 }
+
+TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a lattice keeps "
+          "its grid from one detection to the next (hysteresis)") {
+    // Fibres crossing at 25 degrees, centre lines d apart: the zone's length falls through
+    // 8 contact steps (h = 0.025) as d grows through about 2.1 r. Fibre m crosses l at
+    // s_l = 0.5 + 0.3 h, off l's lattice, so that the two grids are told apart: a crossing grid
+    // has an element at the crossing, a lattice has its inner points at multiples of h.
+    const double h = 0.025;
+    const double crossing = 0.5 + 0.3 * h;
+    auto fibres_at = [&](double d) {
+        const Vec3<double> c(crossing - 0.5, 0, 0);
+        const Vec3<double> up(0, 0, 0.5 * d);
+        return assembly::ElasticFibres<Beam>(
+            {straight(Vec3<double>(-0.5, 0, 0) + up, Vec3<double>(0.5, 0, 0) + up, 20),
+             straight(c - 0.5 * dir(25) - up, c + 0.5 * dir(25) - up, 20)});
+    };
+    DetectionSettings ds;
+    ds.anchor_crossings = true;
+    auto zone_of = [](const Detection& det) -> const ProximityZone& {
+        REQUIRE(det.zones.size() == 1);
+        return det.zones[0];
+    };
+    auto along_fresh = [&](double d) {
+        ContactDetector<search::BruteForce> det(ds);
+        const auto fibres = fibres_at(d);
+        return zone_of(run(det, fibres, fibres.reference())).along;
+    };
+    // Inner elements on the lattice of l (zone parameter mapped to l), and the element nearest
+    // the crossing.
+    auto lattice_error = [&](const Detection& det) {
+        const auto& z = zone_of(det);
+        double off = 0;
+        for (int k = z.first_element + 1; k < z.first_element + z.n_elements - 1; ++k) {
+            const double s = z.s_l(det.elements[static_cast<std::size_t>(k)].t);
+            off = std::max(off, std::abs(s - h * std::round(s / h)));
+        }
+        return off;
+    };
+    auto crossing_error = [&](const Detection& det) {
+        double best = 1;
+        for (const auto& e : det.elements) {
+            best = std::min(best, std::abs(e.s_l - crossing));
+        }
+        return best;
+    };
+    REQUIRE(along_fresh(0.5 * r));
+    REQUIRE_FALSE(along_fresh(2.6 * r));
+    double lo = 0.5 * r;
+    double hi = 2.6 * r;
+    for (int i = 0; i < 50; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (along_fresh(mid) ? lo : hi) = mid;
+    }
+    const double d_long = lo - 1e-6 * r;  // just over 8 steps: a lattice
+    const double d_short = hi + 1e-6 * r; // just under: a crossing grid
+    MESSAGE("switch at d = ", 0.5 * (lo + hi) / r, " r");
+    const auto f_long = fibres_at(d_long);
+    const auto f_short = fibres_at(d_short);
+    {
+        // Without history each side gets its own grid.
+        ContactDetector<search::BruteForce> a(ds);
+        const Detection dl = run(a, f_long, f_long.reference());
+        CHECK(zone_of(dl).along);
+        CHECK(lattice_error(dl) <= 1e-9 * h);
+        ContactDetector<search::BruteForce> b(ds);
+        const Detection dsh = run(b, f_short, f_short.reference());
+        CHECK_FALSE(zone_of(dsh).along);
+        CHECK(crossing_error(dsh) <= 1e-6 * h);
+        CHECK(lattice_error(dsh) >= 0.2 * h);
+    }
+    {
+        // A lattice stays a lattice through the switch, and back to the crossing grid once the
+        // zone is shorter than 7 steps.
+        ContactDetector<search::BruteForce> det(ds);
+        run(det, f_long, f_long.reference());
+        const Detection d2 = run(det, f_short, f_short.reference());
+        CHECK(zone_of(d2).along);
+        CHECK(lattice_error(d2) <= 1e-9 * h);
+        const auto f_far = fibres_at(2.6 * r);
+        const Detection d3 = run(det, f_far, f_far.reference());
+        CHECK(zone_of(d3).length < 7 * h);
+        CHECK_FALSE(zone_of(d3).along);
+    }
+    {
+        // A crossing grid stays one, until the zone is longer than 9 steps.
+        ContactDetector<search::BruteForce> det(ds);
+        run(det, f_short, f_short.reference());
+        const Detection d2 = run(det, f_long, f_long.reference());
+        CHECK_FALSE(zone_of(d2).along);
+        CHECK(crossing_error(d2) <= 1e-6 * h);
+        const auto f_near = fibres_at(0.5 * r);
+        const Detection d3 = run(det, f_near, f_near.reference());
+        CHECK(zone_of(d3).length > 9 * h);
+        CHECK(zone_of(d3).along);
+    }
+}

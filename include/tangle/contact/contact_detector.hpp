@@ -74,6 +74,9 @@ struct ProximityZone {
     /// elements then stand for at least two contact steps (see ContactDetector).
     bool at_tip = false;
     double length = 0; ///< length of the intermediate geometry
+    /// The element grid is on the lattice of fibre l (a contact along a length: nearly parallel
+    /// fibres, or a zone longer than 8 steps), not anchored at a crossing's closest approach.
+    bool along = false;
     int first_element = 0;
     int n_elements = 0;
 
@@ -734,11 +737,11 @@ class ContactDetector {
         return (match != nullptr && best <= 4 * step + 1e-300) ? &match->normal : nullptr;
     }
 
-    /// Zone parameter t of the closest approach of the two centre lines in a crossing zone
-    /// (coarse samples, golden section, then the root of the distance's derivative, so that it is
-    /// reproducible to round-off); 0.5, the zone's middle, for a zone of (nearly) parallel fibres.
+    /// Zone parameter t of the closest approach of the two centre lines (coarse samples, golden
+    /// section, then the root of the distance's derivative, so that it is reproducible to
+    /// round-off), and the sine of the fibres' angle there.
     template<class Element>
-    double crossing_anchor(
+    std::pair<double, double> crossing_anchor(
         const CentrelineView<Element>& vl,
         const CentrelineView<Element>& vm,
         const ProximityZone& pz,
@@ -824,17 +827,32 @@ class ContactDetector {
                 t_star = t_fine;
             }
         }
-        {
-            // Only a crossing has a narrow contact to follow; along (nearly) parallel fibres the
-            // distance is flat and its minimum meaningless: the grid stays centred on the zone.
-            const Vec3<double> tl = vl.at(pz.s_l(t_star)).dx0.normalized();
-            const Vec3<double> tm = vm.at(pz.s_m(t_star)).dx0.normalized();
-            const double sin_angle = tl.cross(tm).norm();
-            if (!(sin_angle > std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180))) {
-                return -1.0;
+        const Vec3<double> tl = vl.at(pz.s_l(t_star)).dx0.normalized();
+        const Vec3<double> tm = vm.at(pz.s_m(t_star)).dx0.normalized();
+        return {t_star, tl.cross(tm).norm()};
+    }
+
+    /// The zone of the previous detection on the same fibres and image whose intervals overlap
+    /// those of @p z on both fibres (the largest overlap), or nullptr.
+    const ProximityZone* previous_zone(const ProximityZone& z) const {
+        if (!m_settings.keep_orientation || m_previous.zones.empty()) {
+            return nullptr;
+        }
+        const ZoneKey lo{z.fibre_l, z.fibre_m, z.shift, 0};
+        const ZoneKey hi{z.fibre_l, z.fibre_m, z.shift, std::numeric_limits<std::size_t>::max()};
+        const ProximityZone* match = nullptr;
+        double best = 0;
+        for (auto it = std::lower_bound(m_previous_index.begin(), m_previous_index.end(), lo);
+             it != m_previous_index.end() && !(hi < *it); ++it) {
+            const auto& p = m_previous.zones[std::get<3>(*it)];
+            const double ol = std::min(p.b_l, z.b_l) - std::max(p.a_l, z.a_l);
+            const double om = std::min(p.b_m, z.b_m) - std::max(p.a_m, z.a_m);
+            if (ol >= 0 && om >= 0 && (match == nullptr || ol + om > best)) {
+                match = &p;
+                best = ol + om;
             }
         }
-        return t_star;
+        return match;
     }
 
     template<class Element>
@@ -874,9 +892,32 @@ class ContactDetector {
         if (m_settings.anchor_crossings) {
             // A crossing is narrow: a few steps. A zone longer than 8 steps is a contact along
             // a length (nearly parallel fibres, or crossing at a shallow angle), where the
-            // distance is flat and its minimum jumps between detections.
-            t_star = len > 8 * h ? -1.0 : crossing_anchor(vl, vm, pz, coarse);
-            if (t_star < 0) {
+            // distance is flat and its minimum jumps between detections; so is a zone of fibres
+            // at less than crossing_angle_deg (only a crossing has a narrow contact to follow).
+            // The two grids differ everywhere, so the choice has hysteresis: a zone that
+            // continues one of the previous detection keeps its grid until its length or angle
+            // is an eighth (a fifth for the angle) past the threshold. A sharp switch made loop
+            // A cycle for ever between the two grids of a zone whose intermediate geometry
+            // measured 7.99 and 8.01 steps in turn (paper sample, seed 3, 78 %: residual
+            // 1.0e-6 / 1.9e-6 with the new elements), and between a crossing grid and a
+            // lattice at a fibre tip near the angle threshold (seed 4, 65 %).
+            const ProximityZone* before = previous_zone(pz);
+            const double sin_switch =
+                std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
+            double long_zone = 8;
+            double shallow = 1;
+            if (before != nullptr) {
+                long_zone = before->along ? 7 : 9;
+                shallow = before->along ? 1.2 : 0.8;
+            }
+            bool along = len > long_zone * h;
+            if (!along) {
+                const auto [t, sin_angle] = crossing_anchor(vl, vm, pz, coarse);
+                along = !(sin_angle > shallow * sin_switch);
+                t_star = t;
+            }
+            pz.along = along;
+            if (along) {
                 // Nearly parallel fibres: every inner point on the lattice of multiples of h in
                 // the abscissa of fibre l, fixed material points of l whatever the zone's ends
                 // do (the distance threshold along a flat distance moves them). Centred on the

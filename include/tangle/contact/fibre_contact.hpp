@@ -424,11 +424,8 @@ class FibreContact {
                        < std::tie(b.fibre_l, b.fibre_m, b.shift, b.s_l);
             });
         }
-        std::vector<char> taken(m_elements.size(), 0);
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
-        m_coefficients.clear();
-        m_coefficients.reserve(m_detection.elements.size());
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
             ContactElementState c;
@@ -449,26 +446,33 @@ class FibreContact {
             c.weight = e.weight;
             c.step = e.step;
             c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
-            const ContactElementState* kept = kept_element(c, taken);
-            if (kept != nullptr) {
-                c.element_l = kept->element_l;
-                c.element_m = kept->element_m;
-                c.zeta_l = kept->zeta_l;
-                c.zeta_m = kept->zeta_m;
-                c.s_l = kept->s_l;
-                c.s_m = kept->s_m;
-                c.xi_l = kept->xi_l;
-                c.xi_m = kept->xi_m;
-                c.normal = kept->normal;
-                c.rule = kept->rule;
+            elements.push_back(c);
+        }
+        const std::vector<std::size_t> kept = kept_elements(elements);
+        m_coefficients.clear();
+        m_coefficients.reserve(elements.size());
+        for (std::size_t i = 0; i < elements.size(); ++i) {
+            auto& c = elements[i];
+            const ContactElementState* k =
+                kept[i] < m_elements.size() ? &m_elements[kept[i]] : nullptr;
+            if (k != nullptr) {
+                c.element_l = k->element_l;
+                c.element_m = k->element_m;
+                c.zeta_l = k->zeta_l;
+                c.zeta_m = k->zeta_m;
+                c.s_l = k->s_l;
+                c.s_m = k->s_m;
+                c.xi_l = k->xi_l;
+                c.xi_m = k->xi_m;
+                c.normal = k->normal;
+                c.rule = k->rule;
             }
             const auto& [cl, cm] = m_coefficients.emplace_back(
                 coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
             c.d_n = relative_position(m_q_n, cell_n, c, cl, cm);
-            c.e_n = kept != nullptr ? kept->e_n : recovered_slip(c);
+            c.e_n = k != nullptr ? k->e_n : recovered_slip(c);
             c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
-            elements.push_back(c);
         }
         const bool same_blocks = elements.size() == m_elements.size()
                                  && std::equal(
@@ -634,42 +638,60 @@ class FibreContact {
                - cell.translation(c.shift);
     }
 
-    /// The previous element that new element c keeps (see ContactSettings::keep_reach), or
-    /// nullptr; each previous element is kept at most once.
-    const ContactElementState*
-    kept_element(const ContactElementState& c, std::vector<char>& taken) const {
+    /// For each new element, the index of the previous element whose particles it keeps (see
+    /// ContactSettings::keep_reach), or m_elements.size(). Each previous element is kept at most
+    /// once. The candidate pairs (within reach, outline points within keep_angle) are matched
+    /// in order of distance, nearest first, whatever the order of the elements: matched in
+    /// detection order, each new element taking the nearest free previous one, two elements
+    /// at the clamped end of a zone, nearly equidistant from two previous particles, took them
+    /// in turn from one refresh to the next, and loop A cycled for ever (paper sample, seed 2,
+    /// 82 %: residual 2.8e-6 / 2.4e-6 with the new elements).
+    std::vector<std::size_t> kept_elements(const std::vector<ContactElementState>& news) const {
+        const std::size_t none = m_elements.size();
+        std::vector<std::size_t> kept(news.size(), none);
         if (m_settings.keep_reach <= 0 || m_keep_index.empty()) {
-            return nullptr;
+            return kept;
         }
-        const double reach = m_settings.keep_reach * c.step;
-        const double lo_s = c.s_l - reach;
-        auto it =
-            std::lower_bound(m_keep_index.begin(), m_keep_index.end(), 0, [&](std::size_t i, int) {
-                const auto& o = m_elements[i];
-                return std::tie(o.fibre_l, o.fibre_m, o.shift, o.s_l)
-                       < std::tie(c.fibre_l, c.fibre_m, c.shift, lo_s);
-            });
-        std::size_t best = m_elements.size();
-        double best_d = std::numeric_limits<double>::infinity();
-        for (; it != m_keep_index.end(); ++it) {
-            const auto& o = m_elements[*it];
-            if (!(o.fibre_l == c.fibre_l && o.fibre_m == c.fibre_m && o.shift == c.shift)
-                || o.s_l > c.s_l + reach) {
-                break;
+        struct Candidate {
+            double dist;
+            std::size_t fresh;
+            std::size_t old;
+        };
+        std::vector<Candidate> candidates;
+        for (std::size_t i = 0; i < news.size(); ++i) {
+            const auto& c = news[i];
+            const double reach = m_settings.keep_reach * c.step;
+            const double lo_s = c.s_l - reach;
+            auto it = std::lower_bound(
+                m_keep_index.begin(), m_keep_index.end(), 0, [&](std::size_t j, int) {
+                    const auto& o = m_elements[j];
+                    return std::tie(o.fibre_l, o.fibre_m, o.shift, o.s_l)
+                           < std::tie(c.fibre_l, c.fibre_m, c.shift, lo_s);
+                });
+            for (; it != m_keep_index.end(); ++it) {
+                const auto& o = m_elements[*it];
+                if (!(o.fibre_l == c.fibre_l && o.fibre_m == c.fibre_m && o.shift == c.shift)
+                    || o.s_l > c.s_l + reach) {
+                    break;
+                }
+                const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
+                if (dist <= reach && angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
+                    && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle) {
+                    candidates.push_back({dist, i, *it});
+                }
             }
-            const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
-            if (taken[*it] == 0 && dist <= reach && dist < best_d
-                && angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
-                && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle) {
-                best_d = dist;
-                best = *it;
+        }
+        std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+            return std::tie(a.dist, a.fresh, a.old) < std::tie(b.dist, b.fresh, b.old);
+        });
+        std::vector<char> taken(m_elements.size(), 0);
+        for (const auto& k : candidates) {
+            if (kept[k.fresh] == none && taken[k.old] == 0) {
+                kept[k.fresh] = k.old;
+                taken[k.old] = 1;
             }
         }
-        if (best == m_elements.size()) {
-            return nullptr;
-        }
-        taken[best] = 1;
-        return &m_elements[best];
+        return kept;
     }
 
     static double angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
