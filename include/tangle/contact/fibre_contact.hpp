@@ -641,11 +641,14 @@ class FibreContact {
     /// For each new element, the index of the previous element whose particles it keeps (see
     /// ContactSettings::keep_reach), or m_elements.size(). Each previous element is kept at most
     /// once. The candidate pairs (within reach, outline points within keep_angle) are matched
-    /// in order of distance, nearest first, whatever the order of the elements: matched in
-    /// detection order, each new element taking the nearest free previous one, two elements
-    /// at the clamped end of a zone, nearly equidistant from two previous particles, took them
-    /// in turn from one refresh to the next, and loop A cycled for ever (paper sample, seed 2,
-    /// 82 %: residual 2.8e-6 / 2.4e-6 with the new elements).
+    /// in order of distance plus difference of weights, nearest first, whatever the order of
+    /// the elements. Matched in detection order, each new element taking the nearest free
+    /// previous one, two elements at the clamped end of a zone, nearly equidistant from two
+    /// previous particles, took them in turn from one refresh to the next, and loop A cycled
+    /// for ever (paper sample, seed 2, 82 %: residual 2.8e-6 / 2.4e-6 with the new elements).
+    /// The weights tell apart elements that coincide: the end of a zone shorter than a step
+    /// and its crossing point a round-off away, one weighing nothing and the other the whole
+    /// zone, swapped two particles on round-off (seed 5, 88 %: 1.50e-7 / 1.52e-7).
     std::vector<std::size_t> kept_elements(const std::vector<ContactElementState>& news) const {
         const std::size_t none = m_elements.size();
         std::vector<std::size_t> kept(news.size(), none);
@@ -677,7 +680,7 @@ class FibreContact {
                 const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
                 if (dist <= reach && angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
                     && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle) {
-                    candidates.push_back({dist, i, *it});
+                    candidates.push_back({dist + std::abs(o.weight - c.weight), i, *it});
                 }
             }
         }
