@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <sstream>
 #include <vector>
 
 using namespace tangle;
@@ -765,5 +766,30 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
         const Detection d3 = run(det, f_near, f_near.reference());
         CHECK(zone_of(d3).length > 9 * h);
         CHECK(zone_of(d3).along);
+    }
+    {
+        // The memory goes through a checkpoint: a detector restored from save_history() detects
+        // as the one that wrote it (grid and normals), not as a fresh one.
+        ContactDetector<search::BruteForce> det(ds);
+        run(det, f_long, f_long.reference());
+        std::stringstream saved;
+        det.save_history(saved);
+        ContactDetector<search::BruteForce> restored(ds);
+        restored.load_history(saved);
+        const Detection a = run(det, f_short, f_short.reference());
+        const Detection b = run(restored, f_short, f_short.reference());
+        CHECK(zone_of(b).along);
+        REQUIRE(a.elements.size() == b.elements.size());
+        for (std::size_t i = 0; i < a.elements.size(); ++i) {
+            CHECK(a.elements[i].s_l == b.elements[i].s_l);
+            CHECK(a.elements[i].s_m == b.elements[i].s_m);
+            CHECK((a.elements[i].normal - b.elements[i].normal).norm() == 0.0);
+        }
+        std::stringstream bad(
+            "detection_history 1 0\n0 1 0 0 0 0x0p+0 0x1p-3 0x0p+0 0x1p-3 1 0 4\n");
+        ContactDetector<search::BruteForce> other(ds);
+        CHECK_THROWS_WITH_AS(
+            other.load_history(bad), doctest::Contains("a range of the saved elements"),
+            InvalidArgument);
     }
 }

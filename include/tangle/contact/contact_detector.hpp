@@ -7,6 +7,7 @@
 #include <tangle/contact/centreline.hpp>
 #include <tangle/contact/element_pieces.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
 #include <tangle/search/concepts.hpp>
@@ -17,8 +18,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <istream>
 #include <numbers>
 #include <numeric>
+#include <ostream>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -341,7 +345,75 @@ class ContactDetector {
     }
 
     /// Forgets the normals of the previous detection (a new, unrelated configuration).
-    void reset_history() noexcept { m_previous = Detection{}; }
+    void reset_history() noexcept {
+        m_previous = Detection{};
+        m_previous_index.clear();
+    }
+
+    /// Writes what the next detection remembers of the last one (keep_orientation): its zones
+    /// (fibres, image, intervals, grid) and its elements' abscissae and normals, every number
+    /// exact, so that a run resumed from a checkpoint detects as the uninterrupted run does.
+    void save_history(std::ostream& out) const {
+        const auto flags = out.flags();
+        out << std::hexfloat << "detection_history " << m_previous.zones.size() << ' '
+            << m_previous.elements.size() << '\n';
+        for (const auto& z : m_previous.zones) {
+            out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
+                << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
+                << (z.along ? 1 : 0) << ' ' << z.first_element << ' ' << z.n_elements << '\n';
+        }
+        for (const auto& e : m_previous.elements) {
+            out << e.zone << ' ' << e.s_l << ' ' << e.s_m << ' ' << e.normal[0] << ' '
+                << e.normal[1] << ' ' << e.normal[2] << '\n';
+        }
+        out.flags(flags);
+    }
+
+    /// Restores what save_history() wrote.
+    void load_history(std::istream& in) {
+        std::string tag;
+        std::size_t nz = 0;
+        std::size_t ne = 0;
+        in >> tag >> nz >> ne;
+        require(
+            static_cast<bool>(in) && tag == "detection_history",
+            "ContactDetector::load_history: section", tag,
+            "a detection_history section written by save_history()");
+        Detection d;
+        d.zones.resize(nz);
+        for (auto& z : d.zones) {
+            int along = 0;
+            in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
+            for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m}) {
+                *v = read_double(in);
+            }
+            in >> along >> z.first_element >> z.n_elements;
+            z.along = along != 0;
+            require(
+                static_cast<bool>(in) && z.first_element >= 0 && z.n_elements >= 0
+                    && static_cast<std::size_t>(z.first_element + z.n_elements) <= ne,
+                "ContactDetector::load_history: zone elements", z.first_element,
+                "a range of the saved elements");
+        }
+        d.elements.resize(ne);
+        for (auto& e : d.elements) {
+            in >> e.zone;
+            e.s_l = read_double(in);
+            e.s_m = read_double(in);
+            for (int k = 0; k < 3; ++k) {
+                e.normal[k] = read_double(in);
+            }
+        }
+        require(
+            static_cast<bool>(in), "ContactDetector::load_history: data", "truncated", "complete");
+        m_previous = std::move(d);
+        m_previous_index.clear();
+        for (std::size_t z = 0; z < m_previous.zones.size(); ++z) {
+            const auto& pz = m_previous.zones[z];
+            m_previous_index.push_back({pz.fibre_l, pz.fibre_m, pz.shift, z});
+        }
+        std::sort(m_previous_index.begin(), m_previous_index.end());
+    }
 
     /// Number of broad-phase rebuilds so far (the Verlet skin saves the others).
     std::size_t broad_phase_rebuilds() const noexcept { return m_verlet.rebuilds(); }

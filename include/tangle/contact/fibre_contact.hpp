@@ -546,6 +546,12 @@ class FibreContact {
         return raised;
     }
 
+    /// The detector's memory of its last detection (ContactDetector::save_history), for a
+    /// checkpoint beside save_state(): a run resumed from both detects as the uninterrupted
+    /// run does (grids and normal orientations of the zones that continue).
+    void save_detection_history(std::ostream& out) const { m_detector.save_history(out); }
+    void load_detection_history(std::istream& in) { m_detector.load_history(in); }
+
     /// Fibres that are parts of longer lines (see ContactDetector::set_chains).
     void set_chains(std::vector<std::pair<int, double>> chains) {
         m_detector.set_chains(std::move(chains));

@@ -743,8 +743,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 5,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 5");
+                && version >= 1 && version <= 6,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 6");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -769,6 +769,11 @@ CompressionResult run_compression(
         }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
+        if (version >= 6) {
+            // Before version 6 the detector started afresh: grids and normal orientations of
+            // the first detection could differ from the uninterrupted run's.
+            model.template term<Fibres>().load_detection_history(checkpoint_in);
+        }
         require(
             static_cast<bool>(checkpoint_in) && q.size() == model.size()
                 && state.q_previous.size() == model.size(),
@@ -896,7 +901,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 5 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 6 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -916,6 +921,7 @@ CompressionResult run_compression(
               << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
+            model.template term<Fibres>().save_detection_history(o);
         });
     };
     if (!resume) {
