@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <utility>
 #include <vector>
 
 using namespace tangle;
@@ -45,6 +46,48 @@ TEST_CASE("closest_approach: two straight fibres crossing 1.6 r apart, on a node
     const Approach b = closest_approach(apart, apart.reference(), open, {}, 10 * r);
     CHECK(b.ratio == 1.0);
     CHECK(b.overlapping_pairs == 0);
+}
+
+TEST_CASE("closest_approach: deformed sections touch by their deformed outlines") {
+    // The crossing of the first case, 1.7 r apart, with the directors of m's sections scaled
+    // by (c1, c2): the contact distance along the normal z is r plus the extent of that ellipse
+    // along z, r sqrt((c1 g1.z)^2 + (c2 g2.z)^2) (g1, g2 the reference directors).
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.2, 0, 0}, {0.2, 0, 0}, 8),
+         straight({0, -0.2, 1.7 * r}, {0, 0.2, 1.7 * r}, 8)});
+    const auto open = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
+    auto scaled = [&](double c1, double c2) {
+        Vector q = fibres.reference();
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            for (int k = 0; k < 3; ++k) {
+                q[fibres.dof(1, n, 3 + k)] *= c1;
+                q[fibres.dof(1, n, 6 + k)] *= c2;
+            }
+        }
+        return closest_approach(fibres, q, open, {}, 10 * r);
+    };
+    const Vector q = fibres.reference();
+    const Vec3<double> g1(q[fibres.dof(1, 4, 3)], q[fibres.dof(1, 4, 4)], q[fibres.dof(1, 4, 5)]);
+    const Vec3<double> g2(q[fibres.dof(1, 4, 6)], q[fibres.dof(1, 4, 7)], q[fibres.dof(1, 4, 8)]);
+    const double z1 = g1.dot(Vec3<double>::UnitZ());
+    const double z2 = g2.dot(Vec3<double>::UnitZ());
+    CAPTURE(z1);
+    CAPTURE(z2);
+    for (const auto& [c1, c2] : std::vector<std::pair<double, double>>{
+             {1.0, 1.0}, {0.9, 0.9}, {1.1, 1.1}, {0.8, 1.0}, {1.0, 0.8}, {0.8, 0.5}}) {
+        CAPTURE(c1);
+        CAPTURE(c2);
+        const Approach a = scaled(c1, c2);
+        const double contact = 1 + std::sqrt(c1 * c1 * z1 * z1 + c2 * c2 * z2 * z2);
+        CHECK(a.ratio == doctest::Approx(1.7 / contact).epsilon(1e-12));
+        CHECK(a.nominal == doctest::Approx(0.85).epsilon(1e-12));
+        CHECK(a.overlapping_pairs > 0);
+    }
+    // Flattened to 0.6: the outlines are apart although the centre lines are 1.7 r apart.
+    const Approach apart = scaled(0.6, 0.6);
+    CHECK(apart.ratio == 1.0);
+    CHECK(apart.overlapping_pairs == 0);
+    CHECK(apart.nominal == doctest::Approx(0.85).epsilon(1e-12));
 }
 
 TEST_CASE("closest_approach: through a periodic face, and the exclusion along one line") {
@@ -150,7 +193,10 @@ TEST_CASE("closest_approach: the grid finds what all pairs of samples find") {
     }
     MESSAGE("closest approach ", best, ", overlapping sample pairs ", overlapping);
     REQUIRE(overlapping > 0); // the case tests something
-    CHECK(a.ratio == best);
+    // Undeformed sections: the extents are the radii (to round-off), the nominal ratio the
+    // same number.
+    CHECK(a.nominal == best);
+    CHECK(a.ratio == doctest::Approx(best).epsilon(1e-12));
     CHECK(a.overlapping_pairs == overlapping);
 }
 

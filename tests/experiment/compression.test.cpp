@@ -215,9 +215,10 @@ TEST_SUITE("experiment") {
             }
             MESSAGE("closest approach of two centre lines: ", closest / r0, " radii");
             CHECK(closest >= (2 - 1.5 * s.penetration_target) * r0);
-            // The driver's own audit (contact::closest_approach on a grid) finds the same.
+            // The driver's own audit (contact::closest_approach on a grid) finds the same with
+            // the nominal radii.
             CHECK(
-                r.rows.back().closest_approach
+                r.rows.back().closest_nominal
                 == doctest::Approx(std::min(1.0, closest / (2 * r0))).epsilon(1e-3));
             for (const auto& row : r.rows) {
                 CHECK(row.closest_approach >= 1 - 0.75 * s.penetration_target);

@@ -20,24 +20,36 @@
 namespace tangle::contact {
 
 /// Result of closest_approach(): the smallest distance between two centre lines over the sum
-/// of their radii (1 when no two touch), where it is (fibre and abscissa of each side), and
-/// the number of sample pairs that overlap.
+/// of their sections' extents along it (1 when no two touch), where it is (fibre and abscissa
+/// of each side), the number of sample pairs that overlap, and the smallest distance over the
+/// sum of the nominal radii (the sections as undeformed disks).
 struct Approach {
     double ratio = 1;
     std::size_t fibre_a = 0, fibre_b = 0;
     double s_a = 0, s_b = 0;
     std::size_t overlapping_pairs = 0;
+    double nominal = 1;
 };
 
 /// The closest approach of the centre lines of @p fibres at configuration @p q in @p cell
 /// (every periodic image), sampled @p samples_per_element times per element plus the nodes,
-/// over the sample pairs that overlap (distance below r_a + r_b). Parts of one line closer
+/// over the sample pairs that overlap. Parts of one line closer
 /// than @p exclusion along it are never paired: with @p chains (fibre f is the part of line
 /// chains[f].first from arc length chains[f].second on, as ContactDetector::set_chains()) the
 /// distance along the line counts across the periodic junctions; without, each fibre is its
 /// own line. A uniform grid of cells of the largest contact distance finds the pairs in
 /// O(samples). The sampled distance exceeds the true one by at most a quarter of the sample
 /// spacing squared over the distance (crossing lines) or by nothing (parallel ones).
+///
+/// Two samples overlap when their distance d is below the sum of their sections' extents
+/// along the line between them. The enriched kinematics deform the sections: the section of
+/// a sample maps the disk of radius r by its directors G = [g1 g2], and its extent along a
+/// unit direction n is r |G^T n| / |P n|, P the projection on the section's plane (the
+/// support of the ellipse along the in-plane part of n, scaled back to n): r for an
+/// undeformed section whatever n, r c for a section stretched by c. Under the contact
+/// pressures of a dense sample the sections flatten by several per cent where fibres press
+/// on one another, and the nominal ratio (d over r_a + r_b) then reads an overlap that the
+/// deformed outlines do not have.
 ///
 /// The fibres end with flat sections: a sample within a radius of a free end (one that does
 /// not continue into the next fibre of its line) is not paired with a point beyond the plane
@@ -69,6 +81,9 @@ Approach closest_approach(
         double s;    ///< abscissa on its fibre
         double line; ///< abscissa along its line
         double radius;
+        Vec3<double> g1;
+        Vec3<double> g2;
+        double reach; ///< the largest extent of the section: r times G's largest singular value
         std::size_t fibre;
         int line_id;
         /// Within a radius of a free end: the end's centre and outward tangent (else zero).
@@ -112,7 +127,15 @@ Approach closest_approach(
             const int first = e == 0 ? 0 : 1;
             for (int k = first; k <= samples_per_element; ++k) {
                 const double s = v.element_start(e) + v.element_length(e) * k / samples_per_element;
-                Sample p{v.position(s), s, offset + s, r, f, line_id};
+                const SectionState st = v.at(s);
+                const double a11 = st.g1.squaredNorm();
+                const double a12 = st.g1.dot(st.g2);
+                const double a22 = st.g2.squaredNorm();
+                const double top =
+                    0.5 * (a11 + a22 + std::sqrt((a11 - a22) * (a11 - a22) + 4 * a12 * a12));
+                const double reach = r * std::max(1.0, std::sqrt(top));
+                rmax = std::max(rmax, reach);
+                Sample p{st.x0, s, offset + s, r, st.g1, st.g2, reach, f, line_id};
                 if (free_start && s <= r) {
                     p.tip_point = start.x0;
                     p.tip_out = -start.dx0.normalized();
@@ -176,6 +199,19 @@ Approach closest_approach(
             key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
     }
     std::sort(binned.begin(), binned.end());
+    // The section's extent along unit direction n: r |G^T n| / |P n|.
+    auto extent = [](const Sample& p, const Vec3<double>& n) {
+        const double b1 = p.g1.dot(n);
+        const double b2 = p.g2.dot(n);
+        const double a11 = p.g1.squaredNorm();
+        const double a12 = p.g1.dot(p.g2);
+        const double a22 = p.g2.squaredNorm();
+        const double det = a11 * a22 - a12 * a12;
+        // |P n|^2 = b^T (G^T G)^-1 b
+        const double pn2 = (a22 * b1 * b1 - 2 * a12 * b1 * b2 + a11 * b2 * b2) / det;
+        const double gn2 = b1 * b1 + b2 * b2;
+        return pn2 > 1e-24 ? p.radius * std::sqrt(gn2 / pn2) : p.radius;
+    };
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t p = 0; p < samples.size(); ++p) {
         const Sample& a = samples[p];
@@ -215,7 +251,6 @@ Approach closest_approach(
                         if (a.line_id == b.line_id && std::abs(a.line - b.line) < exclusion) {
                             continue;
                         }
-                        const double contact = a.radius + b.radius;
                         const Vec3<double> ab = cell.minimum_image(a.x - b.x);
                         // A fibre ends with a flat section: near a free end, a point beyond
                         // the end's plane is not inside it.
@@ -224,6 +259,13 @@ Approach closest_approach(
                             continue;
                         }
                         const double d = ab.norm();
+                        const double nominal = a.radius + b.radius;
+                        if (d >= std::max(nominal, a.reach + b.reach)) {
+                            continue;
+                        }
+                        out.nominal = std::min(out.nominal, d / nominal);
+                        const double contact =
+                            d > 0 ? extent(a, ab / d) + extent(b, ab / d) : a.radius + b.radius;
                         if (d >= contact) {
                             continue;
                         }

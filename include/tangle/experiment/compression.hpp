@@ -210,12 +210,16 @@ struct IncrementRow {
     double viscosity = 0;   ///< viscous regularisation of the increment, times E (adaptive)
     double residual = 0;    ///< out-of-balance |r| the increment converged to
     int stalled_levels = 0; ///< contact loop levels accepted at the stall tolerance
-    /// Closest approach of two centre lines over the sum of their radii, found on samples
-    /// independently of the contact detection (contact::closest_approach(), 8 samples per
-    /// element, parts of the line within the detector's self-exclusion length not paired): 1
-    /// when no two fibres overlap, 1 - p / 2r for a deepest penetration p; far below
-    /// 1 - penetration target, a contact the detection missed.
+    /// Closest approach of two centre lines over the sum of their sections' extents along it
+    /// (the deformed sections), found on samples independently of the contact detection
+    /// (contact::closest_approach(), 8 samples per element, parts of the line within the
+    /// detector's self-exclusion length not paired): 1 when no two fibres overlap,
+    /// 1 - p / 2r for a deepest penetration p; far below 1 - penetration target, a contact the
+    /// detection missed.
     double closest_approach = 1;
+    /// The same over the sum of the nominal radii (the sections as undeformed disks): below
+    /// closest_approach by the flattening of the sections where fibres press on one another.
+    double closest_nominal = 1;
     double seconds = 0; ///< wall time since the start of the run
 };
 
@@ -301,7 +305,8 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,viscosity,residual,stalled_levels,closest_approach,wall_seconds\n";
+           "viscous_force,viscosity,residual,stalled_levels,closest_approach,"
+           "closest_approach_nominal,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -310,7 +315,7 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
         << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
         << ',' << r.residual << ',' << r.stalled_levels << ',' << r.closest_approach << ','
-        << r.seconds << '\n';
+        << r.closest_nominal << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -322,13 +327,14 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
         << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
         << ' ' << r.residual << ' ' << std::dec << r.stalled_levels << ' ' << std::hexfloat
-        << r.seconds << ' ' << r.closest_approach << '\n';
+        << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << '\n';
     out.flags(flags);
 }
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
 /// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
-/// run's fixed one), 4 no closest approach (NaN in those rows: not measured).
+/// run's fixed one), 4 no closest approach (NaN in those rows: not measured), 5 the closest
+/// approach of the nominal radii only (it goes to closest_nominal, closest_approach is NaN).
 inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
@@ -352,7 +358,15 @@ inline IncrementRow read_row_exact(std::istream& in, int version, double viscosi
         in >> r.stalled_levels;
     }
     r.seconds = read_double(in);
-    r.closest_approach = version >= 5 ? read_double(in) : std::numeric_limits<double>::quiet_NaN();
+    constexpr double none = std::numeric_limits<double>::quiet_NaN();
+    r.closest_approach = version >= 5 ? read_double(in) : none;
+    r.closest_nominal = none;
+    if (version >= 6) {
+        r.closest_nominal = read_double(in);
+    } else if (version == 5) {
+        r.closest_nominal = r.closest_approach;
+        r.closest_approach = none;
+    }
     return r;
 }
 
@@ -493,9 +507,13 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     int stalled = 0;
     double viscosity_max = s.viscosity;
     double closest = 1;
+    double nominal = 1;
     for (const auto& row : r.rows) {
         if (row.closest_approach < closest) { // NaN: not measured (rows of old checkpoints)
             closest = row.closest_approach;
+        }
+        if (row.closest_nominal < nominal) {
+            nominal = row.closest_nominal;
         }
         stalled += row.stalled_levels > 0 ? 1 : 0;
         viscosity_max = std::max(viscosity_max, row.viscosity);
@@ -520,6 +538,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"final_contact_elements\": " << last.active_elements
         << ",\n  \"final_contact_zones\": " << last.active_zones
         << ",\n  \"closest_approach\": " << json_number(closest)
+        << ",\n  \"closest_approach_nominal\": " << json_number(nominal)
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
@@ -967,6 +986,7 @@ CompressionResult run_compression(
                     t.fibres(), full, t.cell(rec.lambda), chains,
                     ds.self_exclusion_radii * s.sample.radius);
                 row.closest_approach = a.ratio;
+                row.closest_nominal = a.nominal;
                 // Twice the target between two centre lines: a contact the detection missed
                 // (the penalty keeps every detected one within the target). Said once per
                 // episode; curves.csv has the value of every increment.
