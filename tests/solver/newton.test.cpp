@@ -189,6 +189,53 @@ class Cubic {
 
 } // namespace
 
+namespace {
+
+// r(x) = x - 1 with the tangent 2: each Newton step halves the error, so that the last iterate
+// is always the best.
+class Halving {
+  public:
+    Index size() const { return 1; }
+    void assemble(const Vector& q, double /*lambda*/, bool matrix) {
+        m_r.resize(1);
+        m_r[0] = q[0] - 1;
+        if (matrix) {
+            m_k.resize(1, 1);
+            m_k.insert(0, 0) = 2;
+            m_k.makeCompressed();
+        }
+    }
+    const Vector& residual() const { return m_r; }
+    const solver::SparseMatrix& matrix() const { return m_k; }
+    void commit(const Vector& /*q*/, double /*lambda*/) {}
+    void revert() {}
+
+  private:
+    Vector m_r;
+    solver::SparseMatrix m_k;
+};
+
+} // namespace
+
+TEST_CASE("Newton: keep_best also reports a solve whose last iterate is its best") {
+    static_assert(solver::StaticProblem<Halving>);
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.line_search = false;
+    no.max_iterations = 10;
+    no.force_scale = 1.0;
+    no.keep_best = true;
+    Halving p;
+    Vector q = Vector::Zero(1);
+    const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
+    CHECK_FALSE(rep.converged);
+    CHECK(rep.kept_best == 1);
+    CHECK(rep.iterations == 10);
+    CHECK(q[0] == doctest::Approx(1 - std::ldexp(1.0, -10)).epsilon(1e-14));
+    CHECK(rep.residual == doctest::Approx(std::ldexp(1.0, -10)).epsilon(1e-12));
+    CHECK(rep.message.find("back at iterate") == std::string::npos);
+}
+
 TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnation ends it early") {
     static_assert(solver::StaticProblem<Cubic>);
     solver::Factorization<solver::Lu> lin;

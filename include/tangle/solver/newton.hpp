@@ -55,8 +55,9 @@ struct NewtonOptions {
     /// problem assembled there) instead of leaving it at the last one: a law that switches
     /// branch near the solution (stick and slip, contact opening) can make Newton cycle
     /// between a few iterates whose best is far better than the last. The solve still reports
-    /// converged = false, with residual the best one and kept_best set; the caller decides
-    /// (solve_contact_step accepts it within its level's tolerance).
+    /// converged = false, with residual the best one and kept_best set (also when the best is
+    /// the last); the caller decides (solve_contact_step accepts it within its level's
+    /// tolerance).
     bool keep_best = false;
     /// With keep_best: stop early, at the best iterate, once its residual is at most
     /// accept_residual and the last `stagnation` iterations have not improved on it (a cycle
@@ -244,16 +245,23 @@ NewtonReport newton_solve(
         }
     }
     const double last = rep.residual;
-    if (opt.keep_best && best_residual < rep.residual) {
-        q = best_q;
-        problem.assemble(q, lambda, true);
-        rep.residual = problem.residual().norm();
+    bool moved_back = false;
+    if (opt.keep_best) {
+        // The solve ends at its best iterate: an earlier one, or the last when it is the best
+        // (a slow but steady solve; counting only the earlier ones made the contact loop reject
+        // a last iterate of 1.1e-9 within its level's 8.4e-9: paper sample, seed 5, 88.6 %).
+        if (best_residual < rep.residual) {
+            q = best_q;
+            problem.assemble(q, lambda, true);
+            rep.residual = problem.residual().norm();
+            moved_back = true;
+        }
         rep.kept_best = 1;
     }
     rep.message = tangle::detail::concat(
         "no convergence in ", rep.iterations, " iterations (|r| = ", last,
         ", |r0| = ", rep.residual0, ")");
-    if (rep.kept_best > 0) {
+    if (moved_back) {
         rep.message += tangle::detail::concat(
             "; back at iterate ", best_iteration, " (|r| = ", rep.residual, ")");
     }
