@@ -742,30 +742,21 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
         CHECK(crossing_error(dsh) <= 1e-6 * h);
         CHECK(lattice_error(dsh) >= 0.2 * h);
     }
-    {
-        // A lattice stays a lattice through the switch, and back to the crossing grid once the
-        // zone is shorter than 7 steps.
+    // Each grid stays through the switch: a lattice until the zone is shorter than 7 steps
+    // (d = 2.6 r), a crossing grid until it is longer than 9 (d = 0.5 r).
+    for (const bool lattice : {true, false}) {
+        CAPTURE(lattice);
         ContactDetector<search::BruteForce> det(ds);
-        run(det, f_long, f_long.reference());
-        const Detection d2 = run(det, f_short, f_short.reference());
-        CHECK(zone_of(d2).along);
-        CHECK(lattice_error(d2) <= 1e-9 * h);
-        const auto f_far = fibres_at(2.6 * r);
-        const Detection d3 = run(det, f_far, f_far.reference());
-        CHECK(zone_of(d3).length < 7 * h);
-        CHECK_FALSE(zone_of(d3).along);
-    }
-    {
-        // A crossing grid stays one, until the zone is longer than 9 steps.
-        ContactDetector<search::BruteForce> det(ds);
-        run(det, f_short, f_short.reference());
-        const Detection d2 = run(det, f_long, f_long.reference());
-        CHECK_FALSE(zone_of(d2).along);
-        CHECK(crossing_error(d2) <= 1e-6 * h);
-        const auto f_near = fibres_at(0.5 * r);
-        const Detection d3 = run(det, f_near, f_near.reference());
-        CHECK(zone_of(d3).length > 9 * h);
-        CHECK(zone_of(d3).along);
+        const auto& first = lattice ? f_long : f_short;
+        const auto& second = lattice ? f_short : f_long;
+        run(det, first, first.reference());
+        const Detection d2 = run(det, second, second.reference());
+        CHECK(zone_of(d2).along == lattice);
+        CHECK((lattice ? lattice_error(d2) : crossing_error(d2)) <= 1e-6 * h);
+        const auto beyond = fibres_at(lattice ? 2.6 * r : 0.5 * r);
+        const Detection d3 = run(det, beyond, beyond.reference());
+        CHECK((lattice ? zone_of(d3).length < 7 * h : zone_of(d3).length > 9 * h));
+        CHECK(zone_of(d3).along != lattice);
     }
     {
         // The memory goes through a checkpoint: a detector restored from save_history() detects

@@ -5,8 +5,10 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <support/cantilever.hpp>
+#include <utility>
 #include <vector>
 
 using namespace tangle;
@@ -158,19 +160,20 @@ TEST_CASE("Load stepping: a failed increment is cut and retried, then grows when
 
 namespace {
 
-// r(x) = x^3 - 2 x + 2: plain Newton from x = 0 cycles for ever between 0 (|r| = 2) and 1
-// (|r| = 1), the textbook 2-cycle.
-class Cubic {
+// A problem of one unknown x: residual r(x), tangent k(x).
+class Scalar {
   public:
+    Scalar(std::function<double(double)> r, std::function<double(double)> k)
+        : m_rf(std::move(r)), m_kf(std::move(k)) {}
     Index size() const { return 1; }
     void assemble(const Vector& q, double /*lambda*/, bool matrix) {
         const double x = q[0];
         m_r.resize(1);
-        m_r[0] = x * x * x - 2 * x + 2;
+        m_r[0] = m_rf(x);
         ++assemblies;
         if (matrix) {
             m_k.resize(1, 1);
-            m_k.insert(0, 0) = 3 * x * x - 2;
+            m_k.insert(0, 0) = m_kf(x);
             m_k.makeCompressed();
         }
         assembled_at = x;
@@ -183,49 +186,35 @@ class Cubic {
     double assembled_at = 0;
 
   private:
+    std::function<double(double)> m_rf;
+    std::function<double(double)> m_kf;
     Vector m_r;
     solver::SparseMatrix m_k;
 };
-
-} // namespace
-
-namespace {
 
 // r(x) = x - 1 with the tangent 2: each Newton step halves the error, so that the last iterate
 // is always the best.
-class Halving {
-  public:
-    Index size() const { return 1; }
-    void assemble(const Vector& q, double /*lambda*/, bool matrix) {
-        m_r.resize(1);
-        m_r[0] = q[0] - 1;
-        if (matrix) {
-            m_k.resize(1, 1);
-            m_k.insert(0, 0) = 2;
-            m_k.makeCompressed();
-        }
-    }
-    const Vector& residual() const { return m_r; }
-    const solver::SparseMatrix& matrix() const { return m_k; }
-    void commit(const Vector& /*q*/, double /*lambda*/) {}
-    void revert() {}
+Scalar halving() {
+    return {[](double x) { return x - 1; }, [](double) { return 2.0; }};
+}
 
-  private:
-    Vector m_r;
-    solver::SparseMatrix m_k;
-};
+// r(x) = x^3 - 2 x + 2: plain Newton from x = 0 cycles for ever between 0 (|r| = 2) and 1
+// (|r| = 1), the textbook 2-cycle.
+Scalar cubic() {
+    return {[](double x) { return x * x * x - 2 * x + 2; }, [](double x) { return 3 * x * x - 2; }};
+}
 
 } // namespace
 
 TEST_CASE("Newton: keep_best also reports a solve whose last iterate is its best") {
-    static_assert(solver::StaticProblem<Halving>);
+    static_assert(solver::StaticProblem<Scalar>);
     solver::Factorization<solver::Lu> lin;
     solver::NewtonOptions no;
     no.line_search = false;
     no.max_iterations = 10;
     no.force_scale = 1.0;
     no.keep_best = true;
-    Halving p;
+    Scalar p = halving();
     Vector q = Vector::Zero(1);
     const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
     CHECK_FALSE(rep.converged);
@@ -237,14 +226,13 @@ TEST_CASE("Newton: keep_best also reports a solve whose last iterate is its best
 }
 
 TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnation ends it early") {
-    static_assert(solver::StaticProblem<Cubic>);
     solver::Factorization<solver::Lu> lin;
     solver::NewtonOptions no;
     no.line_search = false;
     no.max_iterations = 10;
     no.force_scale = 1.0;
     {
-        Cubic p;
+        Scalar p = cubic();
         Vector q = Vector::Zero(1);
         const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
         CHECK_FALSE(rep.converged);
@@ -255,7 +243,7 @@ TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnatio
     }
     no.keep_best = true;
     {
-        Cubic p;
+        Scalar p = cubic();
         Vector q = Vector::Zero(1);
         const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
         CHECK_FALSE(rep.converged);
@@ -271,7 +259,7 @@ TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnatio
     no.stagnation = 3;
     no.accept_residual = 1.5;
     {
-        Cubic p;
+        Scalar p = cubic();
         Vector q = Vector::Zero(1);
         const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
         CHECK(rep.kept_best == 1);
@@ -281,7 +269,7 @@ TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnatio
     }
     no.accept_residual = 0.5; // the best is not good enough: no early end
     {
-        Cubic p;
+        Scalar p = cubic();
         Vector q = Vector::Zero(1);
         const auto rep = solver::newton_solve(p, q, 1.0, lin, no);
         CHECK(rep.iterations == 10);
