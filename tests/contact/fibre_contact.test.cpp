@@ -902,4 +902,55 @@ TEST_CASE("PlaneContact with initial_penetration_free: a penetration present in 
     CHECK(force(r, true, 1.0) == doctest::Approx(touching).epsilon(1e-12));
 }
 
+TEST_CASE("FibreContact: revert brings the detector's memory back to the commit") {
+    // Fibres crossing at 25 degrees as in the detector's hysteresis case (contact step 0.025,
+    // the switch at 8 steps near d = 2.08 r): committed at d = 2.21 r (a crossing grid,
+    // 7.5 steps), an attempt at 0.5 r (a lattice, 11 steps) that fails, reverted, then a
+    // retry at 1.93 r (8.5 steps, inside the hysteresis band) must keep the committed crossing
+    // grid: with the failed attempt's memory it would take the lattice.
+    const double deg = 25 * std::numbers::pi / 180;
+    const Vec3<double> dir(std::cos(deg), std::sin(deg), 0);
+    const Vec3<double> c(0.3 * 0.025, 0, 0);
+    const double d0 = 2.21 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0.5 * d0}, {0.5, 0, 0.5 * d0}, 20),
+         straight(
+             c - 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0),
+             c + 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0), 20)});
+    DetectionSettings ds;
+    ds.anchor_crossings = true;
+    FibreContact<Beam> term(
+        fibres, box, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+        ContactSettings{.penalty = 1.0}, ds);
+    // Fibre m moved so that the centre lines are d apart.
+    auto at = [&](double d) {
+        Vector q = fibres.reference();
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 2)] -= 0.5 * (d - d0);
+        }
+        for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+            q[fibres.dof(0, n, 2)] += 0.5 * (d - d0);
+        }
+        return q;
+    };
+    auto zone = [&]() -> const ProximityZone& {
+        REQUIRE(term.detection().zones.size() == 1);
+        return term.detection().zones[0];
+    };
+    const double h = 0.025;
+    const Vector q0 = at(d0);
+    term.refresh_elements(q0, 0.0);
+    CHECK_FALSE(zone().along);
+    CHECK(zone().length > 7 * h);
+    CHECK(zone().length < 8 * h);
+    term.commit(q0, 0.0);
+    term.refresh_elements(at(0.5 * r), 0.0); // the failed attempt
+    CHECK(zone().along);
+    term.revert();
+    term.refresh_elements(at(1.93 * r), 0.0);
+    CHECK(zone().length > 8 * h);
+    CHECK(zone().length < 9 * h);
+    CHECK_FALSE(zone().along);
+}
+
 TEST_SUITE_END();

@@ -345,10 +345,7 @@ class ContactDetector {
     }
 
     /// Forgets the normals of the previous detection (a new, unrelated configuration).
-    void reset_history() noexcept {
-        m_previous = Detection{};
-        m_previous_index.clear();
-    }
+    void reset_history() { set_history(Detection{}); }
 
     /// Writes what the next detection remembers of the last one (keep_orientation): its zones
     /// (fibres, image, intervals, grid) and its elements' abscissae and normals, every number
@@ -367,6 +364,21 @@ class ContactDetector {
                 << e.normal[1] << ' ' << e.normal[2] << '\n';
         }
         out.flags(flags);
+    }
+
+    /// What the next detection remembers of the last one (keep_orientation).
+    const Detection& history() const noexcept { return m_previous; }
+
+    /// Replaces that memory (a copy of history() taken at a committed state, when an attempt
+    /// from that state failed and is retried).
+    void set_history(Detection d) {
+        m_previous = std::move(d);
+        m_previous_index.clear();
+        for (std::size_t z = 0; z < m_previous.zones.size(); ++z) {
+            const auto& pz = m_previous.zones[z];
+            m_previous_index.push_back({pz.fibre_l, pz.fibre_m, pz.shift, z});
+        }
+        std::sort(m_previous_index.begin(), m_previous_index.end());
     }
 
     /// Restores what save_history() wrote.
@@ -406,13 +418,7 @@ class ContactDetector {
         }
         require(
             static_cast<bool>(in), "ContactDetector::load_history: data", "truncated", "complete");
-        m_previous = std::move(d);
-        m_previous_index.clear();
-        for (std::size_t z = 0; z < m_previous.zones.size(); ++z) {
-            const auto& pz = m_previous.zones[z];
-            m_previous_index.push_back({pz.fibre_l, pz.fibre_m, pz.shift, z});
-        }
-        std::sort(m_previous_index.begin(), m_previous_index.end());
+        set_history(std::move(d));
     }
 
     /// Number of broad-phase rebuilds so far (the Verlet skin saves the others).

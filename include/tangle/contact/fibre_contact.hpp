@@ -275,6 +275,7 @@ class FibreContact {
         m_lambda_n = lambda;
         m_committed_zones = m_zones;
         m_committed_elements = m_elements;
+        m_committed_detection = m_detector.history();
         m_has_commit = true;
     }
 
@@ -376,6 +377,10 @@ class FibreContact {
     /// refresh_elements() (after a failed attempt none is kept: keeping the committed ones made
     /// the retries of the frictionless two-ply rope fail again, 1339 increments instead of 53).
     void revert() {
+        // The detector's memory too: a retry detects from the committed state as a run resumed
+        // from its checkpoint does, not with the grids and normals of the failed attempt (seed
+        // 5 stopped at 88.8 % where its resume from the checkpoint of that increment went on).
+        m_detector.set_history(m_committed_detection);
         m_zones = m_committed_zones;
         m_elements.clear();
         m_coefficients.clear();
@@ -550,7 +555,10 @@ class FibreContact {
     /// checkpoint beside save_state(): a run resumed from both detects as the uninterrupted
     /// run does (grids and normal orientations of the zones that continue).
     void save_detection_history(std::ostream& out) const { m_detector.save_history(out); }
-    void load_detection_history(std::istream& in) { m_detector.load_history(in); }
+    void load_detection_history(std::istream& in) {
+        m_detector.load_history(in);
+        m_committed_detection = m_detector.history();
+    }
 
     /// Fibres that are parts of longer lines (see ContactDetector::set_chains).
     void set_chains(std::vector<std::pair<int, double>> chains) {
@@ -753,6 +761,7 @@ class FibreContact {
     Detection m_detection;
     mutable std::vector<ContactElementState> m_elements;
     std::vector<std::size_t> m_keep_index;
+    Detection m_committed_detection; ///< the detector's memory at the last commit
     /// Particle coefficients of each contact element (l, m): fixed while the element lives.
     std::vector<std::pair<Coefficients, Coefficients>> m_coefficients;
     std::vector<ZoneState> m_zones;
