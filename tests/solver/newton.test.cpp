@@ -204,15 +204,21 @@ Scalar cubic() {
     return {[](double x) { return x * x * x - 2 * x + 2; }, [](double x) { return 3 * x * x - 2; }};
 }
 
+// Plain Newton steps, 10 iterations, forces of order 1.
+solver::NewtonOptions scalar_options() {
+    solver::NewtonOptions no;
+    no.line_search = false;
+    no.max_iterations = 10;
+    no.force_scale = 1.0;
+    return no;
+}
+
 } // namespace
 
 TEST_CASE("Newton: keep_best also reports a solve whose last iterate is its best") {
     static_assert(solver::StaticProblem<Scalar>);
     solver::Factorization<solver::Lu> lin;
-    solver::NewtonOptions no;
-    no.line_search = false;
-    no.max_iterations = 10;
-    no.force_scale = 1.0;
+    solver::NewtonOptions no = scalar_options();
     no.keep_best = true;
     Scalar p = halving();
     Vector q = Vector::Zero(1);
@@ -227,10 +233,7 @@ TEST_CASE("Newton: keep_best also reports a solve whose last iterate is its best
 
 TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnation ends it early") {
     solver::Factorization<solver::Lu> lin;
-    solver::NewtonOptions no;
-    no.line_search = false;
-    no.max_iterations = 10;
-    no.force_scale = 1.0;
+    solver::NewtonOptions no = scalar_options();
     {
         Scalar p = cubic();
         Vector q = Vector::Zero(1);

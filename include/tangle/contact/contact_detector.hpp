@@ -954,6 +954,7 @@ class ContactDetector {
             prev = x;
         }
         pz.length = len;
+        const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
         // The grid of contact elements: both ends of the zone, and inner points one step h of
         // intermediate geometry apart (dt = h / len in the zone parameter), anchored at t_star.
         // With anchor_crossings t_star is the closest approach of the two centre lines in a
@@ -980,8 +981,6 @@ class ContactDetector {
             // 1.0e-6 / 1.9e-6 with the new elements), and between a crossing grid and a
             // lattice at a fibre tip near the angle threshold (seed 4, 65 %).
             const ProximityZone* before = previous_zone(pz);
-            const double sin_switch =
-                std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
             double long_zone = 8;
             double shallow = 1;
             if (before != nullptr) {
@@ -1050,7 +1049,6 @@ class ContactDetector {
         // contact: it keeps its own length (padded, the two would count the contact twice).
         auto grid = [&](int i) { return ts[static_cast<std::size_t>(std::clamp(i, 0, k))]; };
         pz.first_element = static_cast<int>(out.elements.size());
-        const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
         for (int i = 0; i <= k; ++i) {
             const double t = grid(i);
             const double sl0 = pz.s_l(t);
