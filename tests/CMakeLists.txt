@@ -10,6 +10,34 @@ target_compile_definitions(tangle_tests PRIVATE
   TANGLE_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
 doctest_discover_tests(tangle_tests)
 
+# Unity build of the suite, in groups of test files that instantiate the same templates (the
+# beam elements, the model, Newton, the contact): each group compiles them once instead of once
+# per file, which halves the suite's build. Each file keeps its names in its own namespace,
+# TANGLE_TEST_UNIT, unique per file in a unity build. -DTANGLE_UNITY_TESTS=OFF builds one
+# translation unit per file (faster to rebuild after editing one test).
+option(TANGLE_UNITY_TESTS "Build the test suite as a few unity translation units" ON)
+if(TANGLE_UNITY_TESTS)
+  set_target_properties(tangle_tests PROPERTIES
+    UNITY_BUILD ON UNITY_BUILD_MODE GROUP UNITY_BUILD_UNIQUE_ID TANGLE_TEST_UNIT)
+  foreach(src IN LISTS tangle_test_sources)
+    file(RELATIVE_PATH rel "${CMAKE_CURRENT_SOURCE_DIR}" "${src}")
+    if(rel MATCHES "^(beam|bc|io)/" OR rel MATCHES "^solver/(newton|adaptive)")
+      set(group mechanics)
+    elseif(rel MATCHES "^contact/(fibre_contact|laws)" OR rel MATCHES "^assembly/")
+      set(group contact_mechanics)
+    elseif(rel MATCHES "^(contact|search)/")
+      set(group detection)
+    elseif(rel MATCHES "^(experiment|sample)/" OR rel MATCHES "^solver/")
+      set(group experiment)
+    else()
+      set(group other)
+    endif()
+    set_source_files_properties("${src}" PROPERTIES UNITY_GROUP "${group}")
+  endforeach()
+else()
+  target_compile_definitions(tangle_tests PRIVATE TANGLE_TEST_UNIT=tangle_test_unit)
+endif()
+
 # The element kernels run with Eigen's allocation guard on (EIGEN_RUNTIME_NO_MALLOC): a separate
 # executable, since the macro changes Eigen's inline functions.
 add_executable(tangle_no_malloc nomalloc/kernels_no_malloc.cpp)

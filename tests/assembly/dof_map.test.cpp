@@ -5,6 +5,10 @@
 
 #include <array>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using assembly::DofMap;
 
@@ -97,3 +101,5 @@ TEST_CASE("SparseSystem: reused pattern assembles the same matrix as dense scatt
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

@@ -17,6 +17,10 @@
 #include <numbers>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using assembly::ViscousRegularization;
 
@@ -243,3 +247,5 @@ TEST_CASE("ViscousRegularization: bad input is refused, naming the value") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

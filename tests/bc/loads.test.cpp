@@ -7,6 +7,10 @@
 #include <support/cantilever.hpp>
 #include <support/random.hpp>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 
 TEST_SUITE_BEGIN("bc");
@@ -103,3 +107,5 @@ TEST_CASE("EndMoment: the angle is followed continuously past half a turn") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

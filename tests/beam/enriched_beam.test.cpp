@@ -8,6 +8,10 @@
 #include <numbers>
 #include <support/random.hpp>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::beam;
 
@@ -156,7 +160,7 @@ TEST_CASE_TEMPLATE(
             typename Element::NodalVector fv;
             typename Element::NodalMatrix k;
             e.tangent(e.reference(), fv, k);
-            const Eigen::SelfAdjointEigenSolver<typename Element::NodalMatrix> es(k);
+            const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(k); // dynamic: compiled once
             const auto ev = es.eigenvalues();
             int zeros = 0;
             for (int i = 0; i < ev.size(); ++i) {
@@ -178,7 +182,7 @@ TEST_CASE_TEMPLATE(
         typename Element::NodalVector fv;
         typename Element::NodalMatrix k;
         f.element(0).tangent(f.element(0).reference(), fv, k);
-        const Eigen::SelfAdjointEigenSolver<typename Element::NodalMatrix> es(k);
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(k); // dynamic: compiled once
         const auto ev = es.eigenvalues();
         CHECK(std::abs(ev[5]) < 1e-14 * ev.maxCoeff());
         CHECK(ev[6] > 1e-10 * ev.maxCoeff());
@@ -240,3 +244,5 @@ TEST_CASE("EnrichedBeam: bad input is rejected with the value named") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

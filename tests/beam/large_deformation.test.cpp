@@ -12,6 +12,10 @@
 #include <support/elastica.hpp>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::beam;
 
@@ -105,3 +109,5 @@ TEST_CASE("EnrichedBeam: large-deflection cantilever against the elastica, conve
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

@@ -9,6 +9,10 @@
 #include <numbers>
 #include <support/cantilever.hpp>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::beam;
 using test::make_cantilever;
@@ -146,3 +150,5 @@ TEST_CASE("EnrichedBeam: full integration locks, selective reduced integration d
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

@@ -7,6 +7,10 @@
 #include <cmath>
 #include <numbers>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::beam;
 
@@ -96,3 +100,5 @@ TEST_CASE_TEMPLATE(
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

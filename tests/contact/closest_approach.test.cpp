@@ -8,6 +8,10 @@
 #include <utility>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::contact;
 using Beam = beam::QuadraticBeam;
@@ -227,3 +231,5 @@ TEST_CASE("closest_approach: a free fibre end is a flat section, a continued one
     CHECK(c.ratio < 0.77);
     CHECK(c.ratio >= 0.75 - 1e-9);
 }
+
+} // namespace TANGLE_TEST_UNIT

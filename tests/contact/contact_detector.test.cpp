@@ -12,6 +12,10 @@
 #include <sstream>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::contact;
 using Beam = beam::QuadraticBeam;
@@ -784,3 +788,5 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
             InvalidArgument);
     }
 }
+
+} // namespace TANGLE_TEST_UNIT

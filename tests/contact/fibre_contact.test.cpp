@@ -17,6 +17,10 @@
 #include <numbers>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::contact;
 using Beam = beam::QuadraticBeam;
@@ -954,3 +958,5 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

@@ -7,6 +7,10 @@
 #include <array>
 #include <cmath>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::contact;
 
@@ -136,3 +140,5 @@ TEST_CASE("contact_kernel: f3 and k3 are the derivatives of the element's potent
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

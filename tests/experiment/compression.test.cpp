@@ -13,6 +13,10 @@
 #include <string>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 namespace {
 
 using namespace tangle;
@@ -374,3 +378,5 @@ TEST_SUITE("experiment") {
             ex::read_settings(bad_file), doctest::Contains("accept_best"), InvalidArgument);
     }
 }
+
+} // namespace TANGLE_TEST_UNIT

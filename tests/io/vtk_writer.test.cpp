@@ -7,6 +7,10 @@
 #include <fstream>
 #include <support/cantilever.hpp>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 
 TEST_SUITE_BEGIN("io");
@@ -79,3 +83,5 @@ TEST_CASE("VtkWriter: an unwritable path is a clear error") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

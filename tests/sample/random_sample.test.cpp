@@ -13,6 +13,10 @@
 #include <limits>
 #include <numbers>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::sample;
 using Beam = beam::QuadraticBeam;
@@ -316,3 +320,5 @@ TEST_CASE("Random sample: bad input is refused before any work") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

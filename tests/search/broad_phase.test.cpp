@@ -12,6 +12,10 @@
 #include <support/fibre_soup.hpp>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using namespace tangle::search;
 
@@ -238,3 +242,5 @@ TEST_CASE("VerletList: reuses its pairs while pieces move less than half the mar
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

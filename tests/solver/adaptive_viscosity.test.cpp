@@ -17,6 +17,10 @@
 #include <string>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 using assembly::ViscousRegularization;
 
@@ -268,3 +272,5 @@ TEST_CASE("AdaptiveViscosity: bad input is named") {
     CHECK_THROWS_WITH_AS(
         zero.set_coefficient(1.0), doctest::Contains("coefficient"), InvalidArgument);
 }
+
+} // namespace TANGLE_TEST_UNIT

@@ -11,6 +11,10 @@
 #include <utility>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 
 TEST_SUITE_BEGIN("solver");
@@ -281,3 +285,5 @@ TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnatio
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

@@ -7,6 +7,10 @@
 #include <random>
 #include <vector>
 
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
 using namespace tangle;
 
 namespace {
@@ -313,3 +317,5 @@ TEST_CASE("SymmetricPatternLu: iterative refinement against A") {
 }
 
 TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT

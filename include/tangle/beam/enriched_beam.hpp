@@ -191,6 +191,8 @@ class EnrichedBeam {
     int rank() const noexcept { return m_rank; }
 
   private:
+    using Dense = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+
     struct PointMap {
         Mat<S, blocks, 3> psi; ///< psi_I = sum_i Q_iI phi_i: E_IJ = psi_I^T dGamma psi_J / 2
         S det;                 ///< det A (reference volume per d zeta d xi1 d xi2)
@@ -366,8 +368,9 @@ class EnrichedBeam {
     }
 
     /// Rows of the Voigt strain in the vech(dGamma) space.
-    static Mat<S, 6, gram> strain_rows(const Mat<S, blocks, 3>& psi) noexcept {
-        Mat<S, 6, gram> l = Mat<S, 6, gram>::Zero();
+    /// @param l 6 x gram, overwritten.
+    static void strain_rows(const Mat<S, blocks, 3>& psi, Dense& l) noexcept {
+        l.setZero();
         // (row, I, J): E_II rows carry 1/2, engineering shears 2 E_IJ carry 1.
         constexpr std::array<std::array<int, 2>, 6> ij{
             {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
@@ -384,7 +387,6 @@ class EnrichedBeam {
                 }
             }
         }
-        return l;
     }
 
     void build(const BeamIntegration& opt) {
@@ -400,7 +402,14 @@ class EnrichedBeam {
         const Mat<S, 3, blocks> v0 = reduce(m_reference);
         m_gram0 = v0.transpose() * v0;
 
-        Mat<S, gram, gram> kk = Mat<S, gram, gram>::Zero();
+        // The set-up runs once per element: dynamic sizes here, so that its products and the
+        // eigen-solver are compiled once for all element orders (fixed sizes cost tens of
+        // seconds of compilation per order, for no measurable gain at run time).
+        Dense kk = Dense::Zero(gram, gram);
+        Dense l0(6, gram);
+        Dense l(6, gram);
+        Dense dl(6, gram);
+        Dense cl(6, gram);
         m_mass.setZero();
         m_length = 0;
         using R = BeamIntegration::Reduced;
@@ -412,48 +421,51 @@ class EnrichedBeam {
         } else if (opt.reduced == R::constant_part) {
             c_reduced = c_full;
         }
+        const Mat<S, 6, 6> c_centre = c_minus_d - c_reduced;
         for (const auto& ap : axial.points()) {
-            const PointMap centre = point_map(ap.zeta, 0, 0);
-            const Mat<S, 6, gram> l0 = strain_rows(centre.psi);
+            strain_rows(point_map(ap.zeta, 0, 0).psi, l0);
             m_length += ap.weight * centreline_derivative(m_reference, ap.zeta).norm();
             const Vec<S, nodes> n = Shape::values(ap.zeta);
             for (const auto& sp : disk.points()) {
                 const PointMap pm = point_map(ap.zeta, sp.xi1, sp.xi2);
                 const S w = ap.weight * sp.weight * pm.det;
-                const Mat<S, 6, gram> l = strain_rows(pm.psi);
+                strain_rows(pm.psi, l);
                 // 1/2 E:D:E + 1/2 E0:(C - D):E0 - (the reduced part, added back below).
-                const Mat<S, 6, gram> dl = w * (d_law * l);
-                const Mat<S, 6, gram> cl = w * ((c_minus_d - c_reduced) * l0);
+                dl.noalias() = w * (d_law * l);
+                cl.noalias() = w * (c_centre * l0);
                 kk.noalias() += l.transpose() * dl;
                 kk.noalias() += l0.transpose() * cl;
                 // Mass: x = sum_k N_k (x0_k + xi1 g1_k + xi2 g2_k).
-                Vec<S, 3 * nodes> nu;
+                std::array<S, 3 * nodes> nu{};
                 for (int k = 0; k < nodes; ++k) {
                     nu[3 * k] = n[k];
                     nu[3 * k + 1] = sp.xi1 * n[k];
                     nu[3 * k + 2] = sp.xi2 * n[k];
                 }
-                m_mass.noalias() += (w * rho) * nu * nu.transpose();
+                for (int a = 0; a < 3 * nodes; ++a) {
+                    for (int c = 0; c < 3 * nodes; ++c) {
+                        m_mass(a, c) += (w * rho) * nu[a] * nu[c];
+                    }
+                }
             }
         }
         if (opt.reduced != R::none) {
             const GaussLegendre<S> reduced(order);
             for (const auto& ap : reduced.points()) {
-                const PointMap centre = point_map(ap.zeta, 0, 0);
-                const Mat<S, 6, gram> l0 = strain_rows(centre.psi);
+                strain_rows(point_map(ap.zeta, 0, 0).psi, l0);
                 S area = 0;
                 for (const auto& sp : disk.points()) {
                     area += sp.weight * point_map(ap.zeta, sp.xi1, sp.xi2).det;
                 }
-                const Mat<S, 6, gram> cl = (ap.weight * area) * (c_reduced * l0);
+                cl.noalias() = (ap.weight * area) * (c_reduced * l0);
                 kk.noalias() += l0.transpose() * cl;
             }
         }
-        kk = S(0.5) * (kk + kk.transpose()).eval();
+        const Dense kd = S(0.5) * (kk + kk.transpose());
 
         // Eigen-factors of K, stored as symmetric matrices U_r (off-diagonals halved) so that
         // t_r = <U_r, dGamma>_F, scaled by sqrt|lambda_r|.
-        const Eigen::SelfAdjointEigenSolver<Mat<S, gram, gram>> eig(kk);
+        const Eigen::SelfAdjointEigenSolver<Dense> eig(kd);
         const Vec<S, gram> lambda = eig.eigenvalues();
         const S lmax = lambda.cwiseAbs().maxCoeff();
         m_factors.setZero();
