@@ -45,6 +45,17 @@ run(Detector& det,
     return det.detect(fibres, q, cell);
 }
 
+/// @p q with the centre line of fibre @p f moved by @p t (a rigid translation: its sections
+/// unchanged). The tests that move fibres rigidly build them once: building the elements is
+/// most of a detection's cost on two fibres.
+Vector translated(
+    const assembly::ElasticFibres<Beam>& fibres, Vector q, std::size_t f, const Vec3<double>& t) {
+    for (int k = 0; k < fibres.fibre(f).nodes(); ++k) {
+        q.segment<3>(fibres.dof(f, k, 0)) += t;
+    }
+    return q;
+}
+
 const ContactElement& deepest(const Detection& d) {
     return *std::max_element(
         d.elements.begin(), d.elements.end(),
@@ -299,15 +310,14 @@ TEST_CASE("ContactDetector: zones and contact elements move continuously with th
     double worst_end = 0;
     double worst_load = 0;
     ContactDetector<search::BruteForce> det;
+    const assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0}, {0.5, 0, 0}, 20),
+         straight(Vec3<double>(-0.3 * dir(40)), Vec3<double>(0.3 * dir(40)), 12)});
     for (int i = 0; i <= 100; ++i) {
         // Along the lower fibre, and down by an eightieth of that: the penetration grows from
         // 0.1 r to 0.15 r.
         const Vec3<double> shift(i * step, 0, dz - 0.0125 * i * step);
-        assembly::ElasticFibres<Beam> fibres(
-            {straight({-0.5, 0, 0}, {0.5, 0, 0}, 20),
-             straight(
-                 Vec3<double>(-0.3 * dir(40)) + shift, Vec3<double>(0.3 * dir(40)) + shift, 12)});
-        const Detection d = run(det, fibres, fibres.reference());
+        const Detection d = run(det, fibres, translated(fibres, fibres.reference(), 1, shift));
         REQUIRE(d.zones.size() == 1);
         const auto& z = d.zones[0];
         double load = 0;
@@ -685,12 +695,14 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
     // has an element at the crossing, a lattice has its inner points at multiples of h.
     const double h = 0.025;
     const double crossing = 0.5 + 0.3 * h;
-    auto fibres_at = [&](double d) {
-        const Vec3<double> c(crossing - 0.5, 0, 0);
+    const Vec3<double> c(crossing - 0.5, 0, 0);
+    const assembly::ElasticFibres<Beam> fibres(
+        {straight(Vec3<double>(-0.5, 0, 0), Vec3<double>(0.5, 0, 0), 20),
+         straight(c - 0.5 * dir(25), c + 0.5 * dir(25), 20)});
+    // The configuration with the centre lines d apart.
+    auto at = [&](double d) {
         const Vec3<double> up(0, 0, 0.5 * d);
-        return assembly::ElasticFibres<Beam>(
-            {straight(Vec3<double>(-0.5, 0, 0) + up, Vec3<double>(0.5, 0, 0) + up, 20),
-             straight(c - 0.5 * dir(25) - up, c + 0.5 * dir(25) - up, 20)});
+        return translated(fibres, translated(fibres, fibres.reference(), 0, up), 1, -up);
     };
     DetectionSettings ds;
     ds.anchor_crossings = true;
@@ -700,8 +712,7 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
     };
     auto along_fresh = [&](double d) {
         ContactDetector<search::BruteForce> det(ds);
-        const auto fibres = fibres_at(d);
-        return zone_of(run(det, fibres, fibres.reference())).along;
+        return zone_of(run(det, fibres, at(d))).along;
     };
     // Inner elements on the lattice of l (zone parameter mapped to l), and the element nearest
     // the crossing.
@@ -725,23 +736,24 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
     REQUIRE_FALSE(along_fresh(2.6 * r));
     double lo = 0.5 * r;
     double hi = 2.6 * r;
-    for (int i = 0; i < 50; ++i) {
+    // 26 halvings bracket the switch to 2.1 r / 2^26 = 3e-8 r, within the 1e-6 r used below.
+    for (int i = 0; i < 26; ++i) {
         const double mid = 0.5 * (lo + hi);
         (along_fresh(mid) ? lo : hi) = mid;
     }
     const double d_long = lo - 1e-6 * r;  // just over 8 steps: a lattice
     const double d_short = hi + 1e-6 * r; // just under: a crossing grid
     MESSAGE("switch at d = ", 0.5 * (lo + hi) / r, " r");
-    const auto f_long = fibres_at(d_long);
-    const auto f_short = fibres_at(d_short);
+    const Vector q_long = at(d_long);
+    const Vector q_short = at(d_short);
     {
         // Without history each side gets its own grid.
         ContactDetector<search::BruteForce> a(ds);
-        const Detection dl = run(a, f_long, f_long.reference());
+        const Detection dl = run(a, fibres, q_long);
         CHECK(zone_of(dl).along);
         CHECK(lattice_error(dl) <= 1e-9 * h);
         ContactDetector<search::BruteForce> b(ds);
-        const Detection dsh = run(b, f_short, f_short.reference());
+        const Detection dsh = run(b, fibres, q_short);
         CHECK_FALSE(zone_of(dsh).along);
         CHECK(crossing_error(dsh) <= 1e-6 * h);
         CHECK(lattice_error(dsh) >= 0.2 * h);
@@ -751,14 +763,11 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
     for (const bool lattice : {true, false}) {
         CAPTURE(lattice);
         ContactDetector<search::BruteForce> det(ds);
-        const auto& first = lattice ? f_long : f_short;
-        const auto& second = lattice ? f_short : f_long;
-        run(det, first, first.reference());
-        const Detection d2 = run(det, second, second.reference());
+        run(det, fibres, lattice ? q_long : q_short);
+        const Detection d2 = run(det, fibres, lattice ? q_short : q_long);
         CHECK(zone_of(d2).along == lattice);
         CHECK((lattice ? lattice_error(d2) : crossing_error(d2)) <= 1e-6 * h);
-        const auto beyond = fibres_at(lattice ? 2.6 * r : 0.5 * r);
-        const Detection d3 = run(det, beyond, beyond.reference());
+        const Detection d3 = run(det, fibres, at(lattice ? 2.6 * r : 0.5 * r));
         CHECK((lattice ? zone_of(d3).length < 7 * h : zone_of(d3).length > 9 * h));
         CHECK(zone_of(d3).along != lattice);
     }
@@ -766,13 +775,13 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
         // The memory goes through a checkpoint: a detector restored from save_history() detects
         // as the one that wrote it (grid and normals), not as a fresh one.
         ContactDetector<search::BruteForce> det(ds);
-        run(det, f_long, f_long.reference());
+        run(det, fibres, q_long);
         std::stringstream saved;
         det.save_history(saved);
         ContactDetector<search::BruteForce> restored(ds);
         restored.load_history(saved);
-        const Detection a = run(det, f_short, f_short.reference());
-        const Detection b = run(restored, f_short, f_short.reference());
+        const Detection a = run(det, fibres, q_short);
+        const Detection b = run(restored, fibres, q_short);
         CHECK(zone_of(b).along);
         REQUIRE(a.elements.size() == b.elements.size());
         for (std::size_t i = 0; i < a.elements.size(); ++i) {
