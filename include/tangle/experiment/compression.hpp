@@ -98,8 +98,10 @@ struct CompressionSettings {
     /// viscosity raised tenfold, at most viscosity_raises times (0: never raised); after
     /// viscosity_hold converged increments at a raised level it is lowered tenfold again, down
     /// to viscosity. curves.csv reports the level of every increment. The paper sample at 83 %
-    /// needs 1e-7 to pass a snap where 1e-8 stopped.
-    int viscosity_raises = 2;
+    /// needs 1e-7 to pass a snap where 1e-8 stopped; seed 1 at 88.47 % needs 1e-5 (a third
+    /// raise) to pass a cycle of the contact elements among three nearly parallel fibres,
+    /// where 1e-6 stopped it (the imbalance rule below lowered it again 9 increments later).
+    int viscosity_raises = 3;
     int viscosity_hold = 10;
     /// A raised viscosity is lowered tenfold at once after an increment whose net viscous force
     /// on the fibres (what unbalances the faces: load - load_bottom) exceeds this fraction of
