@@ -247,6 +247,41 @@ TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments 
     CHECK(adaptive.raised() == 0);
     CHECK(adaptive.at_level() == 0);
     CHECK(adaptive.level() == doctest::Approx(1e-6));
+
+    SUBCASE("the imbalance rule is suspended where the level it left fails at once") {
+        CHECK(increment(1e-4, {false, true}));
+        CHECK(adaptive.lower_for_imbalance(0.1, "viscous force too large"));
+        CHECK(adaptive.lowered_for_imbalance());
+        // The lowered level fails at the smallest step on the next increment (after a cut
+        // the stepper still could make): raised again, and the rule suspended for `hold`.
+        CHECK_FALSE(increment(1e-2, {false}));
+        CHECK(adaptive.suspended() == 0);
+        CHECK(increment(1e-4, {false, true}));
+        CHECK(adaptive.raised() == 1);
+        CHECK(adaptive.suspended() == ao.hold);
+        CHECK_FALSE(adaptive.lowered_for_imbalance());
+        for (int k = 1; k <= ao.hold; ++k) {
+            CHECK_FALSE(adaptive.lower_for_imbalance(0.1, "suspended"));
+            CHECK(adaptive.raised() == 1);
+            // A cut counts no increment of the suspension.
+            CHECK_FALSE(increment(1e-2, {false}));
+            CHECK(increment(1e-4, {true}));
+            CHECK(adaptive.suspended() == ao.hold - k);
+        }
+        // Over: the rule lowers again. The level it left converges on the next increment, so a
+        // later raise suspends nothing.
+        CHECK(adaptive.lower_for_imbalance(0.1, "viscous force too large"));
+        CHECK(adaptive.raised() == 0);
+        CHECK(increment(5e-3, {true}));
+        CHECK_FALSE(adaptive.lowered_for_imbalance());
+        CHECK(increment(1e-4, {false, true}));
+        CHECK(adaptive.raised() == 1);
+        CHECK(adaptive.suspended() == 0);
+        // lower() (the driver's other uses) never suspends either.
+        CHECK(adaptive.lower(0.1, "at once"));
+        CHECK(increment(1e-4, {false, true}));
+        CHECK(adaptive.suspended() == 0);
+    }
 }
 
 TEST_CASE("AdaptiveViscosity: bad input is named") {
@@ -267,6 +302,11 @@ TEST_CASE("AdaptiveViscosity: bad input is named") {
     adaptive.restore(2, 4);
     CHECK(term.coefficient() == doctest::Approx(1e-1));
     CHECK(adaptive.at_level() == 4);
+    CHECK_THROWS_WITH_AS(
+        adaptive.restore(1, 0, 11), doctest::Contains("suspension"), InvalidArgument);
+    adaptive.restore(1, 2, 7, true);
+    CHECK(adaptive.suspended() == 7);
+    CHECK(adaptive.lowered_for_imbalance());
     CHECK_THROWS_WITH_AS(
         term.set_coefficient(0.0), doctest::Contains("coefficient"), InvalidArgument);
     CHECK_THROWS_WITH_AS(

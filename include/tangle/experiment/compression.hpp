@@ -107,7 +107,10 @@ struct CompressionSettings {
     /// on the fibres (what unbalances the faces: load - load_bottom) exceeds this fraction of
     /// the load (0: never for this reason). At 1e-6 the viscous force of the paper sample
     /// (seed 3) was 2 % of the load on average between 77 % and 85 % compression, up to 3.9 %;
-    /// seed 1 at 87-89 %, 0.3 % on average.
+    /// seed 1 at 87-89 %, 0.3 % on average. Where the level this rule left fails at the
+    /// smallest step on the very next increment, the rule is suspended for viscosity_hold
+    /// increments (solver::AdaptiveViscosity::lower_for_imbalance): seed 2 at 83 % alternated
+    /// between 1e-6 and 1e-7 at every increment, each one paying for a failed attempt.
     double viscosity_imbalance = 0.01;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
@@ -756,6 +759,8 @@ CompressionResult run_compression(
     // increments since the last change (a checkpoint's, for a resumed run).
     int raised = 0;
     int at_level = 0;
+    int suspended = 0;
+    int imbalance_lowered = 0;
     if (resume) {
         std::string tag;
         int version = 0;
@@ -764,8 +769,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 6,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 6");
+                && version >= 1 && version <= 7,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 7");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -787,6 +792,10 @@ CompressionResult run_compression(
         frame_times.assign(frames.begin(), frames.end());
         if (version >= 4) {
             checkpoint_in >> raised >> at_level;
+        }
+        if (version >= 7) {
+            // Before version 7 the imbalance rule was never suspended.
+            checkpoint_in >> suspended >> imbalance_lowered;
         }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
@@ -913,7 +922,7 @@ CompressionResult run_compression(
                               << c * l << " (" << why << ")" << std::endl;
                 }
             });
-        adaptive->restore(raised, at_level);
+        adaptive->restore(raised, at_level, suspended, imbalance_lowered != 0);
     }
     const double vf0 = smp.volume_fraction;
     int this_run = 0;
@@ -922,7 +931,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 6 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 7 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -939,7 +948,8 @@ CompressionResult run_compression(
                 o, Eigen::Map<const Vector>(
                        frame_times.data(), static_cast<Index>(frame_times.size())));
             o << (adaptive ? adaptive->raised() : 0) << ' ' << (adaptive ? adaptive->at_level() : 0)
-              << '\n';
+              << ' ' << (adaptive ? adaptive->suspended() : 0) << ' '
+              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
             model.template term<Fibres>().save_detection_history(o);
@@ -1016,7 +1026,7 @@ CompressionResult run_compression(
             row.viscosity = adaptive ? adaptive->level() / s.young : 0.0;
             if (adaptive && s.viscosity_imbalance > 0
                 && std::abs(row.viscous_force) > s.viscosity_imbalance * std::abs(row.load)) {
-                adaptive->lower(
+                adaptive->lower_for_imbalance(
                     rec.lambda, tangle::detail::concat(
                                     "net viscous force ", std::abs(row.viscous_force), " above ",
                                     s.viscosity_imbalance, " of the load ", row.load));

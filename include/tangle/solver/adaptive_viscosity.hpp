@@ -18,6 +18,14 @@
 /// from snaps. Counting every converged increment instead lowered the level in the middle of
 /// a run of snaps: past 87 % compression of the paper sample, increments fell back to the
 /// smallest step within a few increments of every lowering.
+///
+/// A driver may also lower the level at once when the viscous forces grow too large against its
+/// loads (lower_for_imbalance). In a run of snaps that rule and the raises can alternate at
+/// every increment: the lowered level fails at the smallest step, the raised one converges over
+/// the limit again, and every increment pays for a failed attempt. Where a level left by
+/// lower_for_imbalance fails at the smallest step on the very next increment, that rule is
+/// suspended for `hold` converged increments (the raised level's increments are over the limit
+/// either way).
 
 #include <tangle/assembly/viscous_regularization.hpp>
 #include <tangle/core/error.hpp>
@@ -70,15 +78,25 @@ class AdaptiveViscosity {
     int raised() const noexcept { return m_raised; }
     /// Converged increments in a row, without a cut, at the current raised level.
     int at_level() const noexcept { return m_at_level; }
+    /// Converged increments left during which lower_for_imbalance() does not lower.
+    int suspended() const noexcept { return m_suspended; }
+    /// The last increment's level was left by lower_for_imbalance().
+    bool lowered_for_imbalance() const noexcept { return m_imbalance_lowered; }
 
-    /// Restores a saved state (a resumed run): the level as a number of raises and the count.
-    void restore(int raised, int at_level) {
+    /// Restores a saved state (a resumed run): the level as a number of raises, the count, and
+    /// the state of the imbalance rule.
+    void restore(int raised, int at_level, int suspended = 0, bool lowered_for_imbalance = false) {
         require(
             raised >= 0 && raised <= m_opt.raises, "AdaptiveViscosity: restored raises", raised,
             "in [0, options.raises]");
         require(at_level >= 0, "AdaptiveViscosity: restored count", at_level, ">= 0");
+        require(
+            suspended >= 0 && suspended <= m_opt.hold, "AdaptiveViscosity: restored suspension",
+            suspended, "in [0, options.hold]");
         m_raised = raised;
         m_at_level = at_level;
+        m_suspended = suspended;
+        m_imbalance_lowered = lowered_for_imbalance;
         m_term->set_coefficient(m_base * std::pow(m_opt.factor, raised));
     }
 
@@ -94,6 +112,16 @@ class AdaptiveViscosity {
         if (m_notify) {
             m_notify(lambda, level(), why);
         }
+        return true;
+    }
+
+    /// lower() for a driver's imbalance rule (its viscous forces too large against its loads),
+    /// between increments, unless the rule is suspended (suspended() > 0). false: not lowered.
+    bool lower_for_imbalance(double lambda, const std::string& why) {
+        if (m_suspended > 0 || !lower(lambda, why)) {
+            return false;
+        }
+        m_imbalance_lowered = true;
         return true;
     }
 
@@ -113,6 +141,10 @@ class AdaptiveViscosity {
         const double h = lambda - m_term->committed_lambda();
         const Vector start = q;
         int failed_iterations = 0;
+        // The first increment at a level the imbalance rule left (retries after a cut of the
+        // step included, until one converges).
+        const bool after_imbalance = m_imbalance_lowered;
+        bool suspended_here = false;
         for (;;) {
             NewtonReport nr;
             try {
@@ -125,6 +157,10 @@ class AdaptiveViscosity {
                 nr.iterations += failed_iterations;
                 if (m_raised > 0) {
                     ++m_at_level;
+                }
+                m_imbalance_lowered = false;
+                if (m_suspended > 0 && !suspended_here) {
+                    --m_suspended;
                 }
                 return nr;
             }
@@ -139,10 +175,21 @@ class AdaptiveViscosity {
             ++m_raised;
             m_at_level = 0;
             m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
+            const bool suspend = after_imbalance && !suspended_here;
+            if (suspend) {
+                m_suspended = m_opt.hold;
+                suspended_here = true;
+            }
             if (m_notify) {
                 m_notify(
                     lambda, level(),
-                    tangle::detail::concat("failed at the smallest step: ", nr.message));
+                    tangle::detail::concat(
+                        "failed at the smallest step: ", nr.message,
+                        suspend ? tangle::detail::concat(
+                            "; the imbalance rule, which lowered it on the increment "
+                            "before, is suspended for ",
+                            m_opt.hold, " increments")
+                                : std::string()));
             }
             q = start;
         }
@@ -155,6 +202,8 @@ class AdaptiveViscosity {
     Notify m_notify;
     int m_raised = 0;
     int m_at_level = 0;
+    int m_suspended = 0;
+    bool m_imbalance_lowered = false;
 };
 
 } // namespace tangle::solver
