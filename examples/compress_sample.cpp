@@ -119,6 +119,15 @@ std::map<std::string, Flag> flags(Options& o) {
             s.accept_best = k == 1;
         },
         [&s] { return std::to_string(s.accept_best ? 1 : 0); }};
+    m["--normals-in-newton"] = {
+        "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
+        "0: once per converged Newton solve (Durville's loop B)",
+        [&s](const std::string& v) {
+            const int k = integer("--normals-in-newton", v);
+            require(k == 0 || k == 1, "--normals-in-newton", k, "0 or 1");
+            s.normals_in_newton = k == 1;
+        },
+        [&s] { return std::to_string(s.normals_in_newton ? 1 : 0); }};
     add("--keep-reach",
         "loop A keeps a contact element's particles while the detection moves them by less than "
         "this, in contact steps (0: always new particles)",

@@ -4,6 +4,9 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <random>
+#include <utility>
+#include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
 // its own namespace.
@@ -98,6 +101,78 @@ TEST_CASE("SparseSystem: reused pattern assembles the same matrix as dense scatt
         CHECK((sys.residual() - t.transpose() * ff).norm() == doctest::Approx(0.0));
     }
     CHECK_THROWS_AS(sys.add_block(std::array<Index, 1>{7}), InvalidArgument);
+}
+
+TEST_CASE("SparseSystem: the pattern of random blocks (tied and fixed DOFs, repeated unknowns) "
+          "is their structural union plus the diagonal, rebuilt after the blocks change, and "
+          "assembles what a dense scatter gives") {
+    const int n = 40;
+    DofMap m(n);
+    for (int i = 0; i < n; i += 7) {
+        m.fix(i, 0.0);
+    }
+    for (const auto& [follower, leader] :
+         std::array<std::pair<int, int>, 4>{{{5, 3}, {16, 13}, {27, 25}, {38, 36}}}) {
+        m.tie(follower, leader);
+    }
+    m.finalize();
+    const Index nr = m.free_size();
+    assembly::SparseSystem sys;
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> dof(0, n - 1);
+    std::uniform_int_distribution<int> size(1, 9);
+    std::uniform_real_distribution<double> value(-1, 1);
+    for (int round = 0; round < 3; ++round) {
+        // A new set of blocks each round (contact elements change between rounds).
+        sys.reset(m);
+        std::vector<std::vector<Index>> blocks;
+        for (int b = 0; b < 25 + 10 * round; ++b) {
+            std::vector<Index> d(static_cast<std::size_t>(size(rng)));
+            for (auto& i : d) {
+                i = dof(rng);
+            }
+            blocks.push_back(d);
+            sys.add_block(d);
+        }
+        const auto version = sys.pattern_version();
+        sys.finalize_pattern();
+        CHECK(sys.pattern_version() == version + 1);
+        Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(nr, nr);
+        Eigen::MatrixXi structure = Eigen::MatrixXi::Identity(nr, nr);
+        sys.set_zero(true);
+        for (std::size_t b = 0; b < blocks.size(); ++b) {
+            const auto& d = blocks[b];
+            const auto k = static_cast<Index>(d.size());
+            Eigen::MatrixXd ke(k, k);
+            Eigen::VectorXd fe(k);
+            for (Index j = 0; j < k; ++j) {
+                fe[j] = value(rng);
+                for (Index i = 0; i < k; ++i) {
+                    ke(i, j) = value(rng);
+                }
+            }
+            sys.add(static_cast<assembly::BlockId>(b), fe, ke);
+            for (Index j = 0; j < k; ++j) {
+                const Index rj = m.reduced(d[static_cast<std::size_t>(j)]);
+                for (Index i = 0; i < k; ++i) {
+                    const Index ri = m.reduced(d[static_cast<std::size_t>(i)]);
+                    if (ri >= 0 && rj >= 0) {
+                        dense(ri, rj) += ke(i, j);
+                        structure(ri, rj) = 1;
+                    }
+                }
+            }
+        }
+        CHECK(sys.matrix().isCompressed());
+        CHECK(sys.nonzeros() == structure.sum());
+        for (Index j = 0; j < nr; ++j) {
+            for (typename assembly::SparseSystem::Matrix::InnerIterator it(sys.matrix(), j); it;
+                 ++it) {
+                CHECK(structure(it.row(), j) == 1);
+            }
+        }
+        CHECK((Eigen::MatrixXd(sys.matrix()) - dense).cwiseAbs().maxCoeff() <= 1e-14);
+    }
 }
 
 TEST_SUITE_END();

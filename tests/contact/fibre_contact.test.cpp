@@ -698,6 +698,43 @@ TEST_CASE("Contact loop stall tolerance: levels that spend their budget just abo
     CHECK_THROWS_WITH_AS(capstan(bad), doctest::Contains("stall tolerance"), InvalidArgument);
 }
 
+TEST_CASE("Loop B inside Newton (normals recomputed after every step): the capstan ratio of "
+          "Durville's loop B, in fewer Newton iterations") {
+    const double exact = std::exp(0.2 * std::numbers::pi);
+    solver::ContactLoopOptions tight;
+    tight.tolerance = 1e-6;
+    const CapstanRun outer = capstan(tight);
+    solver::ContactLoopOptions inside = tight;
+    inside.normals_in_newton = true;
+    const CapstanRun run = capstan(inside);
+    INFO(run.report.message);
+    REQUIRE(outer.report.completed);
+    REQUIRE(run.report.completed);
+    CHECK(run.ratio == doctest::Approx(exact).epsilon(0.03));
+    // The two paths differ by what each level leaves within its tolerance (friction keeps it):
+    // 0.6 % at the loop's default 1e-4, 0.2 % at 1e-6.
+    CHECK(run.ratio == doctest::Approx(outer.ratio).epsilon(5e-3));
+    CHECK(run.penetration_ratio <= 1.0);
+    CHECK(run.stalled == 0);
+    int outer_updates = 0;
+    int inside_updates = 0;
+    for (const auto& rec : outer.report.increments) {
+        outer_updates += rec.normal_updates;
+    }
+    for (const auto& rec : run.report.increments) {
+        inside_updates += rec.normal_updates;
+    }
+    // The check after each solve (normals refreshed at its converged state) passes at once:
+    // one normal update per contact set, where loop B needs several solves.
+    CHECK(inside_updates < outer_updates);
+    CHECK(run.report.total_iterations < outer.report.total_iterations);
+    MESSAGE(
+        "capstan, loop B inside Newton: T_out / T_in = ", run.ratio, " (loop B outside ",
+        outer.ratio, ", exp(mu pi) = ", exact, "); Newton iterations ", run.report.total_iterations,
+        " against ", outer.report.total_iterations, ", normal updates ", inside_updates,
+        " against ", outer_updates);
+}
+
 TEST_CASE("Two-ply rope (and rebuilding contact elements with no motion changes no force): two "
           "fibres twisted by a full turn of their end sections converge, never "
           "come closer than 2r minus the allowed penetration, with opposite contact forces") {

@@ -268,6 +268,49 @@ TEST_SUITE("experiment") {
         CHECK(worst <= 1e-8 * final_load);
     }
 
+    TEST_CASE("Compression with loop B inside Newton: the faces balance, and the load curve is "
+              "that of Durville's loop B to the loop's tolerance, in fewer Newton iterations") {
+        auto s = small_sample("compression-nin");
+        const auto a = ex::run_compression(small_sample(""));
+        s.normals_in_newton = true;
+        const auto b = ex::run_compression(s);
+        INFO(a.message);
+        INFO(b.message);
+        REQUIRE(a.completed);
+        REQUIRE(b.completed);
+        // The load of b at a's compressions, linearly interpolated between b's increments.
+        double worst = 0;
+        for (const auto& row : a.rows) {
+            const auto next = std::find_if(b.rows.begin(), b.rows.end(), [&](const auto& x) {
+                return x.compression >= row.compression - 1e-12;
+            });
+            REQUIRE(next != b.rows.end());
+            double load = next->load;
+            if (next != b.rows.begin() && next->compression > row.compression) {
+                const auto& p = *(next - 1);
+                const double t =
+                    (row.compression - p.compression) / (next->compression - p.compression);
+                load = p.load + t * (next->load - p.load);
+            }
+            worst = std::max(worst, std::abs(load - row.load));
+        }
+        const double final_load = a.rows.back().load;
+        for (const auto& row : b.rows) {
+            CHECK(row.load == doctest::Approx(row.load_bottom).epsilon(0.01));
+            CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
+        }
+        MESSAGE(
+            "loop B inside Newton: ", b.rows.size(), " increments, ", b.iterations,
+            " Newton iterations (loop B outside: ", a.rows.size(), ", ", a.iterations,
+            "); largest load difference ", worst, " (final load ", final_load, ")");
+        CHECK(worst <= 2e-3 * final_load);
+        CHECK(b.iterations < a.iterations);
+        // The choice is a setting of the run, kept for --resume.
+        std::ifstream in(s.output / "settings.txt");
+        REQUIRE(in);
+        CHECK(ex::read_settings(in).normals_in_newton);
+    }
+
     TEST_CASE("Compression: a run stopped after a few increments and resumed from its checkpoint "
               "gives the curve of the uninterrupted run") {
         auto whole = small_sample("compression-whole");

@@ -63,49 +63,93 @@ class SparseSystem {
     }
 
     /// Builds the compressed pattern and the slot table of every block.
+    ///
+    /// Column by column: the blocks that hold a column (an incidence list built by counting)
+    /// give its rows, gathered with a marker array and sorted; then each block's slots in that
+    /// column are read off a row-to-slot map. Every step is linear in the entries of the blocks
+    /// (no global sort of triplets, no search), and the buffers are members, reused from one
+    /// contact set to the next: the pattern is rebuilt whenever the contact elements change
+    /// their blocks, and a first version that sorted a fresh triplet list took a quarter of the
+    /// run time of the paper sample at 85 % (a tenth of it in page faults).
     void finalize_pattern() {
-        std::vector<Eigen::Triplet<double, int>> triplets;
         const Index nb = blocks();
+        const auto n = static_cast<std::size_t>(m_n);
+        // Incidence: for each column, the blocks holding it and the column's position in each.
+        m_col_count.assign(n + 1, 0);
         for (Index b = 0; b < nb; ++b) {
-            const auto d = block(b);
-            for (const Index j : d) {
-                if (j < 0) {
-                    continue;
-                }
-                for (const Index i : d) {
-                    if (i >= 0) {
-                        triplets.emplace_back(static_cast<int>(i), static_cast<int>(j), 0.0);
-                    }
+            for (const Index j : block(b)) {
+                if (j >= 0) {
+                    ++m_col_count[static_cast<std::size_t>(j) + 1];
                 }
             }
         }
-        // Keep the diagonal in the pattern even for unknowns no block touches: a solver then
-        // reports them as singular instead of reading out of the pattern.
-        for (Index i = 0; i < m_n; ++i) {
-            triplets.emplace_back(static_cast<int>(i), static_cast<int>(i), 0.0);
+        for (std::size_t j = 0; j < n; ++j) {
+            m_col_count[j + 1] += m_col_count[j];
         }
+        m_col_blocks.resize(m_col_count[n]);
+        m_fill = m_col_count;
+        for (Index b = 0; b < nb; ++b) {
+            const auto d = block(b);
+            for (std::size_t a = 0; a < d.size(); ++a) {
+                if (d[a] >= 0) {
+                    m_col_blocks[m_fill[static_cast<std::size_t>(d[a])]++] = {
+                        static_cast<int>(b), static_cast<int>(a)};
+                }
+            }
+        }
+        // Rows of each column: the union of its blocks' DOFs and the diagonal (kept even for
+        // unknowns no block touches: a solver then reports them as singular instead of reading
+        // out of the pattern).
+        m_marker.assign(n, -1);
+        m_rows.clear();
+        m_outer.assign(n + 1, 0);
+        for (std::size_t j = 0; j < n; ++j) {
+            const auto col_start = m_rows.size();
+            m_marker[j] = static_cast<Index>(j);
+            m_rows.push_back(static_cast<int>(j));
+            for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
+                for (const Index i : block(m_col_blocks[k].block)) {
+                    if (i >= 0 && m_marker[static_cast<std::size_t>(i)] != static_cast<Index>(j)) {
+                        m_marker[static_cast<std::size_t>(i)] = static_cast<Index>(j);
+                        m_rows.push_back(static_cast<int>(i));
+                    }
+                }
+            }
+            std::sort(m_rows.begin() + static_cast<std::ptrdiff_t>(col_start), m_rows.end());
+            m_outer[j + 1] = static_cast<int>(m_rows.size());
+        }
+        const auto nnz = static_cast<Index>(m_rows.size());
         m_matrix.resize(m_n, m_n);
-        m_matrix.setFromTriplets(triplets.begin(), triplets.end());
-        m_matrix.makeCompressed();
-        m_slots.clear();
-        m_slot_start.assign(1, 0);
-        const int* outer = m_matrix.outerIndexPtr();
-        const int* inner = m_matrix.innerIndexPtr();
+        m_matrix.resizeNonZeros(nnz);
+        std::copy(m_outer.begin(), m_outer.end(), m_matrix.outerIndexPtr());
+        std::copy(m_rows.begin(), m_rows.end(), m_matrix.innerIndexPtr());
+        std::fill_n(m_matrix.valuePtr(), nnz, 0.0);
+        // Slots: entry (i, j) of block b, stored column-major within the block (as add() reads
+        // them), from a map of row to slot for column j.
+        m_slot_start.resize(static_cast<std::size_t>(nb) + 1);
+        m_slot_start[0] = 0;
         for (Index b = 0; b < nb; ++b) {
-            const auto d = block(b);
-            for (const Index j : d) {
-                for (const Index i : d) {
-                    int slot = -1;
-                    if (i >= 0 && j >= 0) {
-                        const int* first = inner + outer[j];
-                        const int* last = inner + outer[j + 1];
-                        const int* it = std::lower_bound(first, last, static_cast<int>(i));
-                        slot = static_cast<int>(it - inner);
+            const auto size = static_cast<Index>(block(b).size());
+            m_slot_start[static_cast<std::size_t>(b) + 1] =
+                m_slot_start[static_cast<std::size_t>(b)] + size * size;
+        }
+        m_slots.assign(static_cast<std::size_t>(m_slot_start.back()), -1);
+        for (std::size_t j = 0; j < n; ++j) {
+            for (int s = m_outer[j]; s < m_outer[j + 1]; ++s) {
+                m_marker[static_cast<std::size_t>(m_rows[static_cast<std::size_t>(s)])] = s;
+            }
+            for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
+                const auto [b, a] = m_col_blocks[k];
+                const auto d = block(b);
+                int* slot =
+                    m_slots.data() + m_slot_start[static_cast<std::size_t>(b)]
+                    + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(d.size());
+                for (std::size_t i = 0; i < d.size(); ++i) {
+                    if (d[i] >= 0) {
+                        slot[i] = static_cast<int>(m_marker[static_cast<std::size_t>(d[i])]);
                     }
-                    m_slots.push_back(slot);
                 }
             }
-            m_slot_start.push_back(static_cast<Index>(m_slots.size()));
         }
         m_pattern_ready = true;
         ++m_pattern_version;
@@ -234,6 +278,17 @@ class SparseSystem {
     bool m_collect_full = false;
     Vector m_full;
     std::size_t m_pattern_version = 0;
+    // Work space of finalize_pattern(), kept between calls.
+    struct ColumnBlock {
+        int block;
+        int position;
+    };
+    std::vector<std::size_t> m_col_count;
+    std::vector<std::size_t> m_fill;
+    std::vector<ColumnBlock> m_col_blocks;
+    std::vector<Index> m_marker;
+    std::vector<int> m_rows;
+    std::vector<int> m_outer;
 };
 
 } // namespace tangle::assembly

@@ -76,6 +76,10 @@ struct CompressionSettings {
     /// stick and slip) to its 30 iterations, its best iterate within the level's tolerance
     /// (4e-9) but not the inner one (4e-10).
     bool accept_best = true;
+    /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
+    /// recomputed after every Newton step instead of once per converged solve. A settings file
+    /// without the key (runs started before it existed) reads as false.
+    bool normals_in_newton = false;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
@@ -430,7 +434,8 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
         << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
-        << "\naccept_best " << (s.accept_best ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
+        << "\naccept_best " << (s.accept_best ? 1 : 0) << "\nnormals_in_newton "
+        << (s.normals_in_newton ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
         << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
@@ -438,6 +443,7 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
 /// Reads what write_settings() wrote (output and stop_after are not stored).
 inline CompressionSettings read_settings(std::istream& in) {
     CompressionSettings s;
+    s.normals_in_newton = false; // absent from the files of runs that predate it
     std::string key;
     int version = 0;
     in >> key >> version;
@@ -487,13 +493,13 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_raises;
         } else if (key == "viscosity_hold") {
             in >> s.viscosity_hold;
-        } else if (key == "accept_best") {
+        } else if (key == "accept_best" || key == "normals_in_newton") {
             int flag = -1;
             in >> flag;
             require(
-                !in || flag == 0 || flag == 1, "compression: settings file, accept_best", flag,
+                !in || flag == 0 || flag == 1, "compression: settings file, " + key, flag,
                 "0 or 1");
-            s.accept_best = flag == 1;
+            (key == "accept_best" ? s.accept_best : s.normals_in_newton) = flag == 1;
         } else {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
@@ -577,7 +583,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"viscosity_hold\": " << s.viscosity_hold
         << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
         << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
-        << ", \"accept_best\": " << (s.accept_best ? "true" : "false") << "}\n}\n";
+        << ", \"accept_best\": " << (s.accept_best ? "true" : "false")
+        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false") << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -872,6 +879,7 @@ CompressionResult run_compression(
     loop.tolerance = s.loop_tolerance;
     loop.stall_tolerance = s.stall_tolerance;
     loop.accept_best = s.accept_best;
+    loop.normals_in_newton = s.normals_in_newton;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 

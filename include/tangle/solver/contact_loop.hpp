@@ -74,6 +74,14 @@ struct ContactLoopOptions {
     /// tolerance and has not been improved on for this many iterations
     /// (NewtonOptions::stagnation; 0: it runs to its iteration limit).
     int stagnation = 6;
+    /// Loop B inside Newton: the normals are recomputed after every Newton step (for the same
+    /// particles), so that each iterate is judged with the normals of its own configuration,
+    /// and the loop-B check after the solve (the residual with refreshed normals) usually
+    /// passes at once. The change of the normals is not in the tangent (an inexact Newton), but
+    /// one pass of loop B then costs one Newton iteration instead of a whole solve: on the
+    /// paper sample at 70 % a contact set took six to eight passes of three to nineteen
+    /// iterations each. false: Durville's loop B, the normals fixed during each solve.
+    bool normals_in_newton = false;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -161,7 +169,17 @@ NewtonReport solve_contact_step(
                 opt.accept_residual =
                     (total.stalled_levels > 0 ? loop.stall_tolerance : loop.tolerance) * scale;
             }
-            const NewtonReport nr = newton_solve(problem, q, lambda, linear, opt);
+            NewtonReport nr;
+            if (loop.normals_in_newton) {
+                Vector qs;
+                nr = newton_solve(problem, q, lambda, linear, opt, [&](const Vector& x) {
+                    problem.expand(x, lambda, qs);
+                    detail::for_each_contact_term(
+                        problem, [&](auto& t) { t.refresh_normals(qs, lambda); });
+                });
+            } else {
+                nr = newton_solve(problem, q, lambda, linear, opt);
+            }
             ++total.newton_solves;
             total.iterations += nr.iterations;
             total.line_searches += nr.line_searches;

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 namespace tangle::solver {
 
@@ -91,17 +92,30 @@ struct NewtonReport {
     std::string message;
 };
 
+/// The default after-step hook of newton_solve(): nothing changes between iterations.
+struct NoAfterStep {
+    void operator()(const Vector& /*q*/) const noexcept {}
+};
+
 /// Solves r(q, lambda) = 0 for q at fixed lambda, starting from q (updated in place).
 /// Convergence needs both the residual criterion and the energy criterion of NewtonOptions (a
 /// first iteration with zero residual converges at once). Throws SingularSystem when a tangent
 /// cannot be factorised; a non-finite residual or divergence ends with converged = false.
-template<StaticProblem Problem, LinearSolver L>
+///
+/// after_step(q) is called after each step has been taken (line search included), before the
+/// problem is assembled at the new iterate: a hook that updates quantities the problem holds
+/// fixed during one assembly (the contact normals of solve_contact_step with
+/// ContactLoopOptions::normals_in_newton), so that the residual Newton judges is the one with
+/// the updated quantities. Their change is not in the tangent: the solve is then an inexact
+/// Newton whose rate is that of the hook's own fixed point near the solution.
+template<StaticProblem Problem, LinearSolver L, class AfterStep = NoAfterStep>
 NewtonReport newton_solve(
     Problem& problem,
     Vector& q,
     double lambda,
     Factorization<L>& linear,
-    const NewtonOptions& opt = {}) {
+    const NewtonOptions& opt = {},
+    AfterStep&& after_step = {}) {
     NewtonReport rep;
     rep.newton_solves = 1;
     problem.assemble(q, lambda, true);
@@ -211,8 +225,13 @@ NewtonReport newton_solve(
             ++rep.line_searches;
         }
         q += alpha * du;
-        // Without a line search the full step was already assembled with its tangent.
-        if (opt.line_search) {
+        if constexpr (std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
+            // Without a line search the full step was already assembled with its tangent.
+            if (opt.line_search) {
+                problem.assemble(q, lambda, true);
+            }
+        } else {
+            after_step(static_cast<const Vector&>(q));
             problem.assemble(q, lambda, true);
         }
         r = problem.residual();
