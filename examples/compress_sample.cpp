@@ -144,6 +144,11 @@ std::map<std::string, Flag> flags(Options& o) {
         "(0: fixed viscosity)",
         s.viscosity_raises);
     add_int(
+        "--stagnant-sets",
+        "loop A gives up on an increment (which is then cut) after this many contact sets that do "
+        "not halve the residual with new elements (0: it spends its ten updates)",
+        s.stagnant_sets);
+    add_int(
         "--viscosity-hold",
         "converged increments in a row without a cut at a raised viscosity before it is lowered "
         "tenfold",

@@ -270,9 +270,11 @@ TEST_SUITE("experiment") {
 
     TEST_CASE("Compression with loop B inside Newton: the faces balance, and the load curve is "
               "that of Durville's loop B to the loop's tolerance, in fewer Newton iterations") {
+        auto classic = small_sample("");
+        classic.normals_in_newton = false;
+        const auto a = ex::run_compression(classic);
         auto s = small_sample("compression-nin");
-        const auto a = ex::run_compression(small_sample(""));
-        s.normals_in_newton = true;
+        CHECK(s.normals_in_newton); // the driver's default
         const auto b = ex::run_compression(s);
         INFO(a.message);
         INFO(b.message);

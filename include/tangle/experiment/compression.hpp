@@ -77,9 +77,16 @@ struct CompressionSettings {
     /// (4e-9) but not the inner one (4e-10).
     bool accept_best = true;
     /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
-    /// recomputed after every Newton step instead of once per converged solve. A settings file
-    /// without the key (runs started before it existed) reads as false.
-    bool normals_in_newton = false;
+    /// recomputed after every Newton step instead of once per converged solve (Durville's loop
+    /// B, false). On the paper sample (seed 5) it reached 80 % in the time the classic loop took
+    /// to 70 %, the load curves within 3 % of each other. A settings file without the key (runs
+    /// started before it existed) reads as false.
+    bool normals_in_newton = true;
+    /// Loop A gives up after this many contact sets without progress
+    /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). Off by
+    /// default: on seed 1 from 87.5 % to 88.9 % it made no measurable difference (see
+    /// docs/compression.md). A settings file without the key reads as 0.
+    int stagnant_sets = 0;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
@@ -180,6 +187,9 @@ struct CompressionSettings {
         require(
             viscosity_hold >= 1, "compression: increments at a raised viscosity", viscosity_hold,
             ">= 1");
+        require(
+            stagnant_sets >= 0, "compression: contact sets without progress before loop A gives up",
+            stagnant_sets, ">= 0 (0: never)");
         require(
             std::isfinite(viscosity_imbalance) && viscosity_imbalance >= 0
                 && viscosity_imbalance <= 1,
@@ -434,16 +444,18 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
         << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
-        << "\naccept_best " << (s.accept_best ? 1 : 0) << "\nnormals_in_newton "
-        << (s.normals_in_newton ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
-        << s.viscosity_imbalance << std::dec << '\n';
+        << "\nstagnant_sets " << s.stagnant_sets << "\naccept_best " << (s.accept_best ? 1 : 0)
+        << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << std::hexfloat
+        << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
 
 /// Reads what write_settings() wrote (output and stop_after are not stored).
 inline CompressionSettings read_settings(std::istream& in) {
     CompressionSettings s;
-    s.normals_in_newton = false; // absent from the files of runs that predate it
+    // Absent from the files of runs that predate them.
+    s.normals_in_newton = false;
+    s.stagnant_sets = 0;
     std::string key;
     int version = 0;
     in >> key >> version;
@@ -493,6 +505,8 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_raises;
         } else if (key == "viscosity_hold") {
             in >> s.viscosity_hold;
+        } else if (key == "stagnant_sets") {
+            in >> s.stagnant_sets;
         } else if (key == "accept_best" || key == "normals_in_newton") {
             int flag = -1;
             in >> flag;
@@ -581,6 +595,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"viscosity\": " << json_number(s.viscosity)
         << ", \"viscosity_raises\": " << s.viscosity_raises
         << ", \"viscosity_hold\": " << s.viscosity_hold
+        << ", \"stagnant_sets\": " << s.stagnant_sets
         << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
         << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
         << ", \"accept_best\": " << (s.accept_best ? "true" : "false")
@@ -880,6 +895,7 @@ CompressionResult run_compression(
     loop.stall_tolerance = s.stall_tolerance;
     loop.accept_best = s.accept_best;
     loop.normals_in_newton = s.normals_in_newton;
+    loop.stagnant_sets = s.stagnant_sets;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 

@@ -13,6 +13,7 @@
 #include <concepts>
 #include <iostream>
 #include <limits>
+#include <vector>
 
 namespace tangle::solver {
 
@@ -82,6 +83,13 @@ struct ContactLoopOptions {
     /// paper sample at 70 % a contact set took six to eight passes of three to nineteen
     /// iterations each. false: Durville's loop B, the normals fixed during each solve.
     bool normals_in_newton = false;
+    /// Loop A gives up early when its last `stagnant_sets` sets have not brought the residual
+    /// with new elements below half the smallest of the sets before them: the contact sets
+    /// cycle (on the paper sample at 88 %, two sets alternating with residuals 1.3e-4 and 1.6e-4
+    /// for all ten updates, a third of the load; the same increment with a quarter of the step
+    /// settled at once), and spending the rest of the budget only delays the cut. 0: loop A
+    /// always spends max_element_updates.
+    int stagnant_sets = 0;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -159,6 +167,7 @@ NewtonReport solve_contact_step(
     }
     double ref = newton.force_scale;
     bool first = true;
+    std::vector<double> with_new_elements; // loop A: the residual after each set
     for (int a = 0;; ++a) {
         double newton_tol = 0;
         for (int b = 0;; ++b) {
@@ -281,6 +290,20 @@ NewtonReport solve_contact_step(
             total.converged = true;
             total.residual = ra;
             return total;
+        }
+        with_new_elements.push_back(raised == 0 ? ra : std::numeric_limits<double>::infinity());
+        if (loop.stagnant_sets > 0 && a + 1 > loop.stagnant_sets
+            && a + 1 < loop.max_element_updates) {
+            const auto split = with_new_elements.end() - loop.stagnant_sets;
+            const double before = *std::min_element(with_new_elements.begin(), split);
+            const double last = *std::min_element(split, with_new_elements.end());
+            if (!(last < 0.5 * before)) {
+                total.message = tangle::detail::concat(
+                    "contact elements cycle: the last ", loop.stagnant_sets,
+                    " sets left the residual with new elements at ", last, ", not below half of ",
+                    before, " before them (", a + 1, " sets)");
+                return total;
+            }
         }
         if (a + 1 >= loop.max_element_updates) {
             if (raised == 0 && loop.stall_tolerance > 0
