@@ -83,10 +83,10 @@ struct CompressionSettings {
     /// started before it existed) reads as false.
     bool normals_in_newton = true;
     /// Loop A gives up after this many contact sets without progress
-    /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). Off by
-    /// default: on seed 1 from 87.5 % to 88.9 % it made no measurable difference (see
-    /// docs/compression.md). A settings file without the key reads as 0.
-    int stagnant_sets = 0;
+    /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
+    /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
+    /// against 88.95 %; docs/compression.md). A settings file without the key reads as 0.
+    int stagnant_sets = 4;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
