@@ -656,6 +656,73 @@ TEST_CASE("ContactDetector: a fibre that comes back crosses a straight fibre twi
     }
 }
 
+TEST_CASE("ContactDetector: a zone's end stays on its own part of a fibre that comes back, "
+          "where the other part is close only between two samples") {
+    // Fibre l along x, sampled every 1.25 r. Fibre m a hairpin: a leg along u (60 degrees in the
+    // xy plane) 1.8 r above l at x = 0, close to l for |x| < 2.8 r; the leg back 2.97 r below l
+    // at x = x2, just beyond, close to l over about 1 r only (the threshold is 3 r), which can
+    // fall between two samples of l. The end of the first leg's zone is found by bisection
+    // between its last close sample and the next one: the closest point of m from a bisection
+    // point must stay on the first leg. (The paper sample, seed 5 at 88.4 %: the bisection
+    // took the other leg's closest point, the zone's interval on m grew to both legs, 1.4 long
+    // against 0.11 on l, its elements paired sections that do not face each other, and a
+    // crossing went without elements: an overlap of 0.7 r.)
+    const double d1 = 1.8 * r;
+    const double d2 = 2.97 * r;
+    const Vec3<double> u = dir(60);
+    auto l = straight({-0.3, 0, 0}, {0.3, 0, 0}, 12);
+    int pair_zones = 0;
+    for (int k = 0; k <= 14; ++k) {
+        const double x2 = (2.8 + 0.1 * k) * r;
+        CAPTURE(x2 / r);
+        const Vec3<double> p1(0, 0, d1);
+        const Vec3<double> p2(x2, 0, -d2);
+        const Vec3<double> delta = p2 - p1;
+        Vec3<double> e = delta - delta.dot(u) * u;
+        const double rho = 0.5 * e.norm();
+        e.normalize();
+        const double half = 0.2;
+        const double turn = std::numbers::pi * rho;
+        const double total = 4 * half + turn;
+        auto hairpin = [&](double t) -> Vec3<double> {
+            const double s = t * total;
+            if (s <= 2 * half) {
+                return p1 + (s - half) * u;
+            }
+            const Vec3<double> end1 = p1 + half * u;
+            const Vec3<double> centre = end1 + rho * e;
+            if (s <= 2 * half + turn) {
+                const double phi = (s - 2 * half) / rho;
+                return centre - rho * std::cos(phi) * e + rho * std::sin(phi) * u;
+            }
+            return end1 + 2 * rho * e - (s - 2 * half - turn) * u;
+        };
+        auto m = beam::make_fibre<Beam>(hairpin, 80, r, mat, u.cross(e));
+        assembly::ElasticFibres<Beam> fibres({l, m});
+        DetectionSettings ds;
+        ds.anchor_crossings = true;
+        ContactDetector<search::BruteForce> det(ds);
+        const Detection res = run(det, fibres, fibres.reference());
+        for (const auto& z : res.zones) {
+            if (z.fibre_l == z.fibre_m) {
+                continue; // the hairpin's turn
+            }
+            ++pair_zones;
+            // On m, the zone's interval holds one leg and none of the turn.
+            const double a_m = z.fibre_m == 1 ? std::min(z.a_m, z.b_m) : z.a_l;
+            const double b_m = z.fibre_m == 1 ? std::max(z.a_m, z.b_m) : z.b_l;
+            CHECK((b_m < 2 * half || a_m > 2 * half + turn));
+            for (int i = z.first_element; i < z.first_element + z.n_elements; ++i) {
+                const auto& el = res.elements[static_cast<std::size_t>(i)];
+                // Particles that face each other (the hairpin's first leg is 1.8 r from l,
+                // its second 2.97 r; a zone over both legs paired sections 5 to 12 r apart).
+                CHECK((el.x_l - el.x_m).norm() < 2 * r);
+            }
+        }
+    }
+    CHECK(pair_zones >= 15);
+}
+
 TEST_CASE("ContactDetector: the end of a fibre against the side of another (a T): the contact "
           "elements stand on the zone's intervals") {
     // Fibre m starts 1.8 r above the axis of fibre l and leaves it at angle theta from the

@@ -507,8 +507,10 @@ class ContactDetector {
         double threshold,
         double self_exclusion,
         std::vector<Interval2>& zones) const {
-        // Distance from the point of `from` at s to `to`, and the abscissa of its closest point.
-        auto distance = [&](double s) {
+        // Distance from the point of `from` at s to `to`, and the abscissa of its closest point;
+        // with a window, on the part of `to` within it of t_near only.
+        auto distance = [&](double s, double t_near = 0,
+                            double window = std::numeric_limits<double>::infinity()) {
             const Vec3<double> p = from.position(s);
             double best = std::numeric_limits<double>::infinity();
             double best_t = 0;
@@ -521,7 +523,9 @@ class ContactDetector {
                         std::pair{ra_to, std::min(rb_to, s - self_exclusion)},
                         std::pair{std::max(ra_to, s + self_exclusion), rb_to}};
                 }
-                for (const auto& [ta, tb] : parts) {
+                for (auto [ta, tb] : parts) {
+                    ta = std::max(ta, t_near - window);
+                    tb = std::min(tb, t_near + window);
                     if (!(ta <= tb)) {
                         continue;
                     }
@@ -535,8 +539,15 @@ class ContactDetector {
             }
             return std::pair{best, best_t};
         };
-        // Threshold crossing between s_out (distance >= threshold) and s_in (below).
-        auto crossing = [&](double s_out, double f_out, double s_in, double f_in, double t_in) {
+        // Threshold crossing between s_out (distance >= threshold) and s_in (below), on the part
+        // of `to` that the zone faces: the bisection points are projected on `to` within
+        // `window` of t_in, the closest point of s_in. Projected on the whole of `to`, a point
+        // between the two samples could find its closest point on another part of a fibre that
+        // comes back (close to `from` only between the two samples), and the zone's interval on
+        // `to` then grew over both parts (the paper sample, seed 5 at 88.4 %: 1.4 long on `to`
+        // against 0.11 on `from`, its elements pairing sections that do not face each other).
+        auto crossing = [&](double s_out, double f_out, double s_in, double f_in, double t_in,
+                            double window) {
             double a = s_out;
             double b = s_in;
             double t_b = t_in; // closest abscissa on `to` of the point at b
@@ -549,7 +560,7 @@ class ContactDetector {
                 if (!(std::min(a, b) < s && s < std::max(a, b))) {
                     s = 0.5 * (a + b);
                 }
-                const auto [d_s, t_s] = distance(s);
+                const auto [d_s, t_s] = distance(s, t_in, window);
                 const double fs = d_s - threshold;
                 if (fs == 0) {
                     break;
@@ -605,7 +616,7 @@ class ContactDetector {
                     open = true;
                     z = {s, s, best_t, best_t};
                     if (i > 0 && !jumped) {
-                        const auto [se, te] = crossing(s_prev, d_prev, s, best, best_t);
+                        const auto [se, te] = crossing(s_prev, d_prev, s, best, best_t, jump);
                         z.a_l = se;
                         z.a_m = std::min(z.a_m, te);
                         z.b_m = std::max(z.b_m, te);
@@ -617,7 +628,7 @@ class ContactDetector {
                     z.b_m = std::max(z.b_m, best_t);
                 }
                 if (!close && open) {
-                    const auto [se, te] = crossing(s, best, s_prev, d_prev, t_prev);
+                    const auto [se, te] = crossing(s, best, s_prev, d_prev, t_prev, jump);
                     z.b_l = se;
                     z.a_m = std::min(z.a_m, te);
                     z.b_m = std::max(z.b_m, te);

@@ -1034,6 +1034,47 @@ CompressionResult run_compression(
                               << ") overlap by " << 2 * (1 - a.ratio)
                               << " r, more than twice the penetration target: a contact the "
                                  "detection missed\n";
+                    // What the detection holds for that pair, for the diagnosis: each zone's
+                    // intervals, penetration and elements (the s range on both fibres).
+                    const auto& zones = t.zones();
+                    int listed = 0;
+                    for (std::size_t z = 0; z < zones.size(); ++z) {
+                        const auto& zs = zones[z];
+                        const bool pair = (zs.fibre_l == a.fibre_a && zs.fibre_m == a.fibre_b)
+                                          || (zs.fibre_l == a.fibre_b && zs.fibre_m == a.fibre_a);
+                        if (!pair) {
+                            continue;
+                        }
+                        int count = 0;
+                        int loaded = 0;
+                        double lo_l = 1e300, hi_l = -1e300, lo_m = 1e300, hi_m = -1e300;
+                        for (const auto& e : t.elements()) {
+                            if (e.zone != static_cast<int>(z)) {
+                                continue;
+                            }
+                            ++count;
+                            loaded += e.normal_force > 0 ? 1 : 0;
+                            lo_l = std::min(lo_l, e.s_l);
+                            hi_l = std::max(hi_l, e.s_l);
+                            lo_m = std::min(lo_m, e.s_m);
+                            hi_m = std::max(hi_m, e.s_m);
+                        }
+                        *progress << "  zone " << z << ": fibre " << zs.fibre_l << " on [" << zs.a_l
+                                  << ", " << zs.b_l << "], fibre " << zs.fibre_m << " on ["
+                                  << zs.a_m << ", " << zs.b_m << "], image (" << zs.shift[0] << ", "
+                                  << zs.shift[1] << ", " << zs.shift[2] << "), largest penetration "
+                                  << zs.max_penetration / s.sample.radius << " r, " << count
+                                  << " elements (" << loaded << " loaded)";
+                        if (count > 0) {
+                            *progress << " at s_l in [" << lo_l << ", " << hi_l << "], s_m in ["
+                                      << lo_m << ", " << hi_m << "]";
+                        }
+                        *progress << '\n';
+                        ++listed;
+                    }
+                    if (listed == 0) {
+                        *progress << "  no proximity zone holds that pair\n";
+                    }
                 }
                 overlap_reported = missed;
             }
