@@ -77,6 +77,16 @@ std::map<std::string, Flag> flags(Options& o) {
             help, [&x, name](const std::string& v) { x = number(name, v); },
             [&x] { return str(x); }};
     };
+    auto add_flag = [&m](const char* name, const char* help, bool& x) {
+        m[name] = {
+            help,
+            [&x, name](const std::string& v) {
+                const int k = integer(name, v);
+                require(k == 0 || k == 1, name, k, "0 or 1");
+                x = k == 1;
+            },
+            [&x] { return std::to_string(x ? 1 : 0); }};
+    };
     auto add_int = [&m](const char* name, const char* help, int& x) {
         m[name] = {
             help, [&x, name](const std::string& v) { x = integer(name, v); },
@@ -110,24 +120,16 @@ std::map<std::string, Flag> flags(Options& o) {
         "a level of the contact loop that spends its budget with its residual below this (same "
         "units) is accepted and flagged in curves.csv (0: it fails the increment)",
         s.stall_tolerance);
-    m["--accept-best"] = {
+    add_flag(
+        "--accept-best",
         "1: a Newton solve of the contact loop that runs out of iterations is accepted at its "
         "best iterate when that is within the level's tolerance; 0: it fails the increment",
-        [&s](const std::string& v) {
-            const int k = integer("--accept-best", v);
-            require(k == 0 || k == 1, "--accept-best", k, "0 or 1");
-            s.accept_best = k == 1;
-        },
-        [&s] { return std::to_string(s.accept_best ? 1 : 0); }};
-    m["--normals-in-newton"] = {
+        s.accept_best);
+    add_flag(
+        "--normals-in-newton",
         "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
         "0: once per converged Newton solve (Durville's loop B)",
-        [&s](const std::string& v) {
-            const int k = integer("--normals-in-newton", v);
-            require(k == 0 || k == 1, "--normals-in-newton", k, "0 or 1");
-            s.normals_in_newton = k == 1;
-        },
-        [&s] { return std::to_string(s.normals_in_newton ? 1 : 0); }};
+        s.normals_in_newton);
     add("--keep-reach",
         "loop A keeps a contact element's particles while the detection moves them by less than "
         "this, in contact steps (0: always new particles)",

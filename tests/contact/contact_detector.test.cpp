@@ -56,6 +56,37 @@ Vector translated(
     return q;
 }
 
+/// A hairpin of 80 elements: a straight leg of length 2 half along u centred on p1, a half turn,
+/// and a leg back along -u through p2 (p2 - p1 across u sets the turn's diameter).
+struct Hairpin {
+    beam::Fibre<Beam> fibre;
+    double turn = 0; ///< length of the half turn; the legs are [0, 2 half], [2 half + turn, ...]
+};
+
+Hairpin
+hairpin(const Vec3<double>& p1, const Vec3<double>& p2, const Vec3<double>& u, double half) {
+    const Vec3<double> delta = p2 - p1;
+    Vec3<double> e = delta - delta.dot(u) * u;
+    const double rho = 0.5 * e.norm();
+    e.normalize();
+    const double turn = std::numbers::pi * rho;
+    const double total = 4 * half + turn;
+    auto line = [&](double t) -> Vec3<double> {
+        const double s = t * total;
+        if (s <= 2 * half) {
+            return p1 + (s - half) * u;
+        }
+        const Vec3<double> end1 = p1 + half * u;
+        const Vec3<double> centre = end1 + rho * e;
+        if (s <= 2 * half + turn) {
+            const double phi = (s - 2 * half) / rho;
+            return centre - rho * std::cos(phi) * e + rho * std::sin(phi) * u;
+        }
+        return end1 + 2 * rho * e - (s - 2 * half - turn) * u;
+    };
+    return {beam::make_fibre<Beam>(line, 80, r, mat, u.cross(e)), turn};
+}
+
 const ContactElement& deepest(const Detection& d) {
     return *std::max_element(
         d.elements.begin(), d.elements.end(),
@@ -588,27 +619,10 @@ TEST_CASE("ContactDetector: a fibre that comes back crosses a straight fibre twi
     const Vec3<double> u = dir(60);
     const Vec3<double> p1(0, 0, d);
     const Vec3<double> p2(1.5 * r, 0, -d);
-    const Vec3<double> delta = p2 - p1;
-    Vec3<double> e = delta - delta.dot(u) * u;
-    const double rho = 0.5 * e.norm();
-    e.normalize();
     const double half = 0.2; // half length of the first leg
-    const double turn = std::numbers::pi * rho;
-    const double total = 4 * half + turn;
-    auto hairpin = [&](double t) -> Vec3<double> {
-        const double s = t * total;
-        if (s <= 2 * half) {
-            return p1 + (s - half) * u;
-        }
-        const Vec3<double> end1 = p1 + half * u;
-        const Vec3<double> centre = end1 + rho * e;
-        if (s <= 2 * half + turn) {
-            const double phi = (s - 2 * half) / rho;
-            return centre - rho * std::cos(phi) * e + rho * std::sin(phi) * u;
-        }
-        return end1 + 2 * rho * e - (s - 2 * half - turn) * u;
-    };
-    auto m = beam::make_fibre<Beam>(hairpin, 80, r, mat, u.cross(e));
+    const Hairpin pin = hairpin(p1, p2, u, half);
+    const double turn = pin.turn;
+    const auto& m = pin.fibre;
     auto l = straight({-0.3, 0, 0}, {0.3, 0, 0}, 24);
     assembly::ElasticFibres<Beam> fibres({l, m});
     DetectionSettings ds;
@@ -677,28 +691,10 @@ TEST_CASE("ContactDetector: a zone's end stays on its own part of a fibre that c
         CAPTURE(x2 / r);
         const Vec3<double> p1(0, 0, d1);
         const Vec3<double> p2(x2, 0, -d2);
-        const Vec3<double> delta = p2 - p1;
-        Vec3<double> e = delta - delta.dot(u) * u;
-        const double rho = 0.5 * e.norm();
-        e.normalize();
         const double half = 0.2;
-        const double turn = std::numbers::pi * rho;
-        const double total = 4 * half + turn;
-        auto hairpin = [&](double t) -> Vec3<double> {
-            const double s = t * total;
-            if (s <= 2 * half) {
-                return p1 + (s - half) * u;
-            }
-            const Vec3<double> end1 = p1 + half * u;
-            const Vec3<double> centre = end1 + rho * e;
-            if (s <= 2 * half + turn) {
-                const double phi = (s - 2 * half) / rho;
-                return centre - rho * std::cos(phi) * e + rho * std::sin(phi) * u;
-            }
-            return end1 + 2 * rho * e - (s - 2 * half - turn) * u;
-        };
-        auto m = beam::make_fibre<Beam>(hairpin, 80, r, mat, u.cross(e));
-        assembly::ElasticFibres<Beam> fibres({l, m});
+        const Hairpin pin = hairpin(p1, p2, u, half);
+        const double turn = pin.turn;
+        assembly::ElasticFibres<Beam> fibres({l, pin.fibre});
         DetectionSettings ds;
         ds.anchor_crossings = true;
         ContactDetector<search::BruteForce> det(ds);
