@@ -150,6 +150,12 @@ std::map<std::string, Flag> flags(Options& o) {
         "loop A gives up on an increment (which is then cut) after this many contact sets that do "
         "not halve the residual with new elements (0: it spends its ten updates)",
         s.stagnant_sets);
+    add_flag(
+        "--blend-cycles",
+        "1: where loop A cycles or spends its budget, the union of its last two contact sets at "
+        "half weights is solved and accepted (flagged in curves.csv, blended_sets); 0: the "
+        "increment is cut",
+        s.blend_cycles);
     add_int(
         "--viscosity-hold",
         "converged increments in a row without a cut at a raised viscosity before it is lowered "

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <iostream>
 #include <numbers>
+#include <sstream>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -992,6 +993,119 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
     CHECK(zone().length > 8 * h);
     CHECK(zone().length < 9 * h);
     CHECK_FALSE(zone().along);
+}
+
+TEST_CASE("FibreContact: the blend of two contact sets is their average (forces, tangent, "
+          "energy, weights), on the zones of the current detection, and survives a checkpoint") {
+    // The crossing at 25 degrees of the revert case: at 2 r a crossing grid, at 0.5 r a
+    // lattice of nearly parallel contact (other elements, other particles). Three terms with
+    // the same history: `both` detects the two sets and blends them, `first` stops at the first
+    // set, `second` detects both (its second set is `both`'s, kept particles included).
+    const double deg = 25 * std::numbers::pi / 180;
+    const Vec3<double> dir(std::cos(deg), std::sin(deg), 0);
+    const Vec3<double> c(0.3 * 0.025, 0, 0);
+    const double d0 = 2.21 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0.5 * d0}, {0.5, 0, 0.5 * d0}, 20),
+         straight(
+             c - 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0),
+             c + 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0), 20)});
+    DetectionSettings ds;
+    ds.anchor_crossings = true;
+    auto make = [&] {
+        return FibreContact<Beam>(
+            fibres, box, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+            ContactSettings{.penalty = 1.0}, ds);
+    };
+    auto at = [&](double d) {
+        Vector q = fibres.reference();
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 2)] -= 0.5 * (d - d0);
+            q[fibres.dof(1, n, 0)] += 1e-3 * r * n; // some tangential motion: friction
+        }
+        for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+            q[fibres.dof(0, n, 2)] += 0.5 * (d - d0);
+        }
+        return q;
+    };
+    const Vector q0 = at(d0);
+    const Vector qa = at(2.0 * r);
+    const Vector qb = at(0.5 * r);
+    auto first = make();
+    auto second = make();
+    auto both = make();
+    for (auto* t : {&first, &second, &both}) {
+        t->refresh_elements(q0, 0.0);
+        t->commit(q0, 0.0);
+        // A failed attempt, reverted: no set before the next one.
+        t->refresh_elements(qb, 0.0);
+        t->revert();
+        t->refresh_elements(qa, 0.0);
+    }
+    CHECK(both.blend_previous_elements() == 0);
+    second.refresh_elements(qb, 0.0);
+    both.refresh_elements(qb, 0.0);
+    REQUIRE(first.detection().zones.size() == 1);
+    REQUIRE(second.detection().zones.size() == 1);
+    CHECK_FALSE(first.detection().zones[0].along);
+    CHECK(second.detection().zones[0].along);
+    const std::size_t na = first.elements().size();
+    const std::size_t nb = second.elements().size();
+    CHECK(na != nb);
+    CHECK(both.blend_previous_elements() == na + nb);
+    CHECK(both.blended());
+    CHECK(both.blend_previous_elements() == 0); // once
+    REQUIRE(both.elements().size() == na + nb);
+    // One zone: the first set's overlaps the second's.
+    CHECK(both.zones().size() == 1);
+    auto weight = [](const FibreContact<Beam>& t) {
+        double w = 0;
+        for (const auto& e : t.elements()) {
+            w += e.weight;
+        }
+        return w;
+    };
+    CHECK(weight(both) == doctest::Approx(0.5 * (weight(first) + weight(second))).epsilon(1e-14));
+    // At a configuration between the two, where both sets carry loads.
+    const Vector q = at(1.0 * r);
+    TermOnly<FibreContact<Beam>> sa(q.size(), first);
+    TermOnly<FibreContact<Beam>> sb(q.size(), second);
+    TermOnly<FibreContact<Beam>> su(q.size(), both);
+    const Vector ra = sa.residual(first, q, 0.0);
+    const Vector rb = sb.residual(second, q, 0.0);
+    const Vector ru = su.residual(both, q, 0.0);
+    REQUIRE(first.active_elements() >= 1);
+    REQUIRE(second.active_elements() >= 1);
+    // The union counts as the mean of the two sets.
+    CHECK(both.active_elements() == (first.active_elements() + second.active_elements() + 1) / 2);
+    CHECK(both.active_zones() == 1);
+    CHECK((ru - 0.5 * (ra + rb)).norm() <= 1e-13 * ru.norm());
+    const Eigen::MatrixXd ka = sa.tangent(first, q, 0.0);
+    const Eigen::MatrixXd kb = sb.tangent(second, q, 0.0);
+    const Eigen::MatrixXd ku = su.tangent(both, q, 0.0);
+    CHECK((ku - 0.5 * (ka + kb)).norm() <= 1e-13 * ku.norm());
+    CHECK(
+        both.energy(q, 0.0)
+        == doctest::Approx(0.5 * (first.energy(q, 0.0) + second.energy(q, 0.0))).epsilon(1e-13));
+    CHECK(tangent_error(both, q, 0.0, 1e-8 * r) < 1e-6);
+    // Committed and written to a checkpoint: a term restored from it holds the union, whose
+    // elements the next refresh keeps.
+    both.commit(q, 0.0);
+    CHECK(both.blend_previous_elements() == 0); // a commit closes the increment
+    std::stringstream file;
+    both.save_state(file);
+    auto restored = make();
+    restored.load_state(file);
+    REQUIRE(restored.elements().size() == na + nb);
+    CHECK(weight(restored) == weight(both));
+    both.refresh_elements(q, 0.0);
+    restored.refresh_elements(q, 0.0);
+    CHECK_FALSE(both.blended());
+    REQUIRE(restored.elements().size() == both.elements().size());
+    for (std::size_t i = 0; i < both.elements().size(); ++i) {
+        CHECK(restored.elements()[i].s_l == both.elements()[i].s_l);
+        CHECK(restored.elements()[i].weight == both.elements()[i].weight);
+    }
 }
 
 TEST_SUITE_END();

@@ -421,6 +421,19 @@ TEST_SUITE("experiment") {
         std::istringstream bad_file(bad_text);
         CHECK_THROWS_WITH_AS(
             ex::read_settings(bad_file), doctest::Contains("accept_best"), InvalidArgument);
+        // blend_cycles too (the driver's default is on); a settings file of a run that
+        // predates the key reads as off, the behaviour of then.
+        t = s;
+        CHECK(t.blend_cycles);
+        std::stringstream blend_text;
+        ex::write_settings(blend_text, t);
+        std::string old_text = blend_text.str();
+        const auto key = old_text.find("blend_cycles 1\n");
+        REQUIRE(key != std::string::npos);
+        old_text.erase(key, 15);
+        std::istringstream old_file(old_text);
+        CHECK_FALSE(ex::read_settings(old_file).blend_cycles);
+        CHECK(ex::read_settings(blend_text).blend_cycles);
     }
 }
 

@@ -12,6 +12,8 @@
 #include <cstddef>
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
 // its own namespace.
@@ -54,13 +56,71 @@ class ScriptedSet {
 };
 
 static_assert(solver::ContactLevels<ScriptedSet>);
+static_assert(!solver::BlendableLevels<ScriptedSet>);
+
+// The same with blending: energy sum_i w_i / 2 (x - rest_i)^2 over the set's "elements";
+// blend_previous_elements() makes the set the union of the last two at half weights.
+class BlendableScriptedSet {
+  public:
+    explicit BlendableScriptedSet(std::function<double(int)> script)
+        : m_script(std::move(script)) {}
+    void declare(assembly::SparseSystem& sys) {
+        const std::array<Index, 1> d{0};
+        m_block = sys.add_block(d);
+    }
+    void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
+        Eigen::Matrix<double, 1, 1> f;
+        Eigen::Matrix<double, 1, 1> k;
+        f << 0.0;
+        k << 0.0;
+        for (const auto& [w, rest] : m_set) {
+            f[0] += w * (q[0] - rest);
+            k(0, 0) += w;
+        }
+        sys.add(m_block, f, k);
+    }
+    double energy(const Vector& q, double /*lambda*/) const {
+        double e = 0;
+        for (const auto& [w, rest] : m_set) {
+            e += 0.5 * w * (q[0] - rest) * (q[0] - rest);
+        }
+        return e;
+    }
+    void refresh_elements(const Vector& /*q*/, double /*lambda*/) {
+        m_before = m_set;
+        m_set = {{1.0, m_script(++m_sets)}};
+    }
+    double refresh_normals(const Vector& /*q*/, double /*lambda*/) { return 0.0; }
+    int adapt_penalty(const Vector& /*q*/, double /*lambda*/) { return 0; }
+    double force_scale() const { return 1.0; }
+    std::size_t blend_previous_elements() {
+        if (m_before.empty() || m_set.size() != 1) {
+            return 0;
+        }
+        m_set = {{0.5, m_set[0].second}, {0.5, m_before[0].second}};
+        m_before.clear();
+        ++m_blends;
+        return m_set.size();
+    }
+    int sets() const { return m_sets; }
+    int blends() const { return m_blends; }
+
+  private:
+    std::function<double(int)> m_script;
+    std::vector<std::pair<double, double>> m_set, m_before;
+    int m_sets = 0;
+    int m_blends = 0;
+    assembly::BlockId m_block{};
+};
+
+static_assert(solver::BlendableLevels<BlendableScriptedSet>);
 
 struct LoopRun {
     solver::NewtonReport report;
     int sets = 0; // refreshes of the contact elements, the first detection included
 };
 
-LoopRun run_loop(std::function<double(int)> script, int stagnant_sets) {
+LoopRun run_loop(std::function<double(int)> script, int stagnant_sets, bool blend = false) {
     assembly::Model<ScriptedSet> model(
         assembly::DofMap(1), Vector::Zero(1), ScriptedSet(std::move(script)));
     Vector q = Vector::Zero(1);
@@ -70,6 +130,7 @@ LoopRun run_loop(std::function<double(int)> script, int stagnant_sets) {
     solver::ContactLoopOptions loop;
     loop.tolerance = 1e-6;
     loop.stagnant_sets = stagnant_sets;
+    loop.blend_cycles = blend;
     LoopRun run;
     run.report = solver::solve_contact_step(model, q, 1.0, lin, no, loop);
     run.sets = model.term<ScriptedSet>().sets();
@@ -83,9 +144,80 @@ double alternating(int k) { return k % 2 == 0 ? 1.0 : 0.0; }
 // Progress, but slow: a residual 0.85^k, halved only every 4.3 sets.
 double slow(int k) { return 1.0 + std::pow(0.85, k); }
 
+struct BlendRun {
+    solver::NewtonReport report;
+    double x = 0;
+    int sets = 0;
+    int blends = 0;
+};
+
+BlendRun run_blending(std::function<double(int)> script, int stagnant_sets, bool blend) {
+    assembly::Model<BlendableScriptedSet> model(
+        assembly::DofMap(1), Vector::Zero(1), BlendableScriptedSet(std::move(script)));
+    Vector q = Vector::Zero(1);
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.force_scale = 1.0;
+    solver::ContactLoopOptions loop;
+    loop.tolerance = 1e-6;
+    loop.stagnant_sets = stagnant_sets;
+    loop.blend_cycles = blend;
+    BlendRun run;
+    run.report = solver::solve_contact_step(model, q, 1.0, lin, no, loop);
+    run.x = q[0];
+    run.sets = model.term<BlendableScriptedSet>().sets();
+    run.blends = model.term<BlendableScriptedSet>().blends();
+    return run;
+}
+
 } // namespace
 
 TEST_SUITE_BEGIN("solver");
+
+TEST_CASE("Contact loop A with blend_cycles: a period-2 cycle ends on the union of its two sets "
+          "at half weights, solved and accepted; sets that settle are never blended") {
+    SUBCASE("a cycle given up by the stagnation rule: the mean of the two rest positions") {
+        for (const int w : {2, 4}) {
+            const BlendRun run = run_blending(alternating, w, true);
+            INFO("stagnant_sets = ", w, ": ", run.report.message);
+            REQUIRE(run.report.converged);
+            CHECK(run.report.blended_sets == 1);
+            CHECK(run.blends == 1);
+            // The first detection and w + 1 sets before the rule, then one solve of the union
+            // and no new detection after it.
+            CHECK(run.sets == w + 2);
+            CHECK(run.report.contact_sets == w + 2);
+            CHECK(run.x == doctest::Approx(0.5).epsilon(1e-9));
+            CHECK(run.report.residual <= 1e-7);
+        }
+    }
+    SUBCASE("without the stagnation rule, at the end of the budget") {
+        const BlendRun run = run_blending(alternating, 0, true);
+        REQUIRE(run.report.converged);
+        CHECK(run.report.blended_sets == 1);
+        CHECK(run.sets == 11);
+        CHECK(run.report.contact_sets == 11);
+        CHECK(run.x == doctest::Approx(0.5).epsilon(1e-9));
+    }
+    SUBCASE("off, the cycle fails as before; settling sets are not blended") {
+        const BlendRun off = run_blending(alternating, 4, false);
+        CHECK_FALSE(off.report.converged);
+        CHECK(off.blends == 0);
+        CHECK(off.report.message.find("cycle") != std::string::npos);
+        const BlendRun settle = run_blending(converging, 4, true);
+        REQUIRE(settle.report.converged);
+        CHECK(settle.blends == 0);
+        CHECK(settle.report.blended_sets == 0);
+        CHECK(settle.report.contact_sets == 6);
+        CHECK(settle.x == doctest::Approx(converging(6)).epsilon(1e-9));
+    }
+    SUBCASE("a term that cannot blend (no earlier set) fails the increment as before") {
+        // The plain scripted set has no blend_previous_elements(): the rule gives up.
+        const LoopRun plain = run_loop(alternating, 3, true);
+        CHECK_FALSE(plain.report.converged);
+        CHECK(plain.report.blended_sets == 0);
+    }
+}
 
 TEST_CASE("Contact loop A: a cycle of two contact sets is given up after stagnant_sets sets "
           "without progress; sets that settle, even slowly, are not") {

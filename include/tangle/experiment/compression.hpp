@@ -87,6 +87,12 @@ struct CompressionSettings {
     /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
     /// against 88.95 %; docs/compression.md). A settings file without the key reads as 0.
     int stagnant_sets = 4;
+    /// Where loop A cycles (stagnant_sets) or spends its budget, solve the union of its last two
+    /// contact sets at half weights and accept it (solver::ContactLoopOptions::blend_cycles; the
+    /// increment is flagged in curves.csv, blended_sets). The ninth session's runs stopped on
+    /// such cycles (seeds 1 and 4, at 89.3 % and 73.3 %). A settings file without the key reads
+    /// as false.
+    bool blend_cycles = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
@@ -229,6 +235,7 @@ struct IncrementRow {
     double viscosity = 0;   ///< viscous regularisation of the increment, times E (adaptive)
     double residual = 0;    ///< out-of-balance |r| the increment converged to
     int stalled_levels = 0; ///< contact loop levels accepted at the stall tolerance
+    int blended_sets = 0;   ///< 1: the increment ended on the union of two contact sets
     /// Closest approach of two centre lines over the sum of their sections' extents along it
     /// (the deformed sections), found on samples independently of the contact detection
     /// (contact::closest_approach(), 8 samples per element, parts of the line within the
@@ -324,7 +331,7 @@ namespace detail {
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,viscosity,residual,stalled_levels,closest_approach,"
+           "viscous_force,viscosity,residual,stalled_levels,blended_sets,closest_approach,"
            "closest_approach_nominal,wall_seconds\n";
 }
 
@@ -333,8 +340,8 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
         << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
         << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
-        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.closest_approach << ','
-        << r.closest_nominal << ',' << r.seconds << '\n';
+        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.blended_sets << ','
+        << r.closest_approach << ',' << r.closest_nominal << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -346,14 +353,16 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
         << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
         << ' ' << r.residual << ' ' << std::dec << r.stalled_levels << ' ' << std::hexfloat
-        << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << '\n';
+        << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << ' ' << std::dec
+        << r.blended_sets << '\n';
     out.flags(flags);
 }
 
 /// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
 /// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
 /// run's fixed one), 4 no closest approach (NaN in those rows: not measured), 5 the closest
-/// approach of the nominal radii only (it goes to closest_nominal, closest_approach is NaN).
+/// approach of the nominal radii only (it goes to closest_nominal, closest_approach is NaN),
+/// 7 no blended sets (0 in those rows: loop A did not blend then).
 inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
     IncrementRow r;
     in >> r.increment;
@@ -385,6 +394,9 @@ inline IncrementRow read_row_exact(std::istream& in, int version, double viscosi
     } else if (version == 5) {
         r.closest_nominal = r.closest_approach;
         r.closest_approach = none;
+    }
+    if (version >= 8) {
+        in >> r.blended_sets;
     }
     return r;
 }
@@ -445,8 +457,9 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
         << "\nstagnant_sets " << s.stagnant_sets << "\naccept_best " << (s.accept_best ? 1 : 0)
-        << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << std::hexfloat
-        << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
+        << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << "\nblend_cycles "
+        << (s.blend_cycles ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
+        << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
 
@@ -456,6 +469,7 @@ inline CompressionSettings read_settings(std::istream& in) {
     // Absent from the files of runs that predate them.
     s.normals_in_newton = false;
     s.stagnant_sets = 0;
+    s.blend_cycles = false;
     std::string key;
     int version = 0;
     in >> key >> version;
@@ -507,13 +521,15 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_hold;
         } else if (key == "stagnant_sets") {
             in >> s.stagnant_sets;
-        } else if (key == "accept_best" || key == "normals_in_newton") {
+        } else if (key == "accept_best" || key == "normals_in_newton" || key == "blend_cycles") {
             int flag = -1;
             in >> flag;
             require(
                 !in || flag == 0 || flag == 1, "compression: settings file, " + key, flag,
                 "0 or 1");
-            (key == "accept_best" ? s.accept_best : s.normals_in_newton) = flag == 1;
+            (key == "accept_best"         ? s.accept_best
+             : key == "normals_in_newton" ? s.normals_in_newton
+                                          : s.blend_cycles) = flag == 1;
         } else {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
@@ -530,6 +546,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     using detail::json_number;
     const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
     int stalled = 0;
+    int blended = 0;
     double viscosity_max = s.viscosity;
     double closest = 1;
     double nominal = 1;
@@ -541,6 +558,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
             nominal = row.closest_nominal;
         }
         stalled += row.stalled_levels > 0 ? 1 : 0;
+        blended += row.blended_sets > 0 ? 1 : 0;
         viscosity_max = std::max(viscosity_max, row.viscosity);
     }
     std::string msg;
@@ -568,7 +586,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
         << ",\n  \"largest_viscosity\": " << json_number(viscosity_max)
-        << ",\n  \"stalled_increments\": " << stalled
+        << ",\n  \"stalled_increments\": " << stalled << ",\n  \"blended_increments\": " << blended
         << ",\n  \"newton_iterations\": " << r.iterations
         << ",\n  \"wall_seconds\": " << json_number(r.seconds)
         << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
@@ -599,7 +617,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
         << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
         << ", \"accept_best\": " << (s.accept_best ? "true" : "false")
-        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false") << "}\n}\n";
+        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false")
+        << ", \"blend_cycles\": " << (s.blend_cycles ? "true" : "false") << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -791,8 +810,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 7,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 7");
+                && version >= 1 && version <= 8,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 8");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -896,6 +915,7 @@ CompressionResult run_compression(
     loop.accept_best = s.accept_best;
     loop.normals_in_newton = s.normals_in_newton;
     loop.stagnant_sets = s.stagnant_sets;
+    loop.blend_cycles = s.blend_cycles;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
@@ -955,7 +975,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 7 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 8 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -1098,6 +1118,7 @@ CompressionResult run_compression(
             }
             row.residual = rec.residual;
             row.stalled_levels = rec.stalled_levels;
+            row.blended_sets = rec.blended_sets;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;
@@ -1115,6 +1136,9 @@ CompressionResult run_compression(
                           << " (bottom " << row.load_bottom << "), contact elements "
                           << row.active_elements << " (zones " << row.active_zones << "), Newton "
                           << row.iterations << ", " << row.seconds << " s";
+                if (row.blended_sets > 0) {
+                    *progress << ", two contact sets blended";
+                }
                 if (s.viscosity > 0) {
                     *progress << ", viscous work " << row.viscous_work << " (external "
                               << row.external_work << ")";

@@ -33,6 +33,15 @@ concept ContactLevels = requires(T& t, const T& ct, const Vector& q, double lamb
     { ct.force_scale() } -> std::convertible_to<double>;
 };
 
+/// A contact term whose last two contact sets can be blended (model: contact::FibreContact):
+/// blend_previous_elements() replaces the current contact elements by the union of them and the
+/// elements before the last refresh_elements(), every weight halved, and returns the number of
+/// elements of the union (0, nothing changed, when there is no earlier set to blend with).
+template<class T>
+concept BlendableLevels = ContactLevels<T> && requires(T& t) {
+    { t.blend_previous_elements() } -> std::convertible_to<std::size_t>;
+};
+
 /// Settings of solve_contact_step().
 struct ContactLoopOptions {
     /// Loop A: contact-element rebuilds per increment before giving up.
@@ -90,6 +99,17 @@ struct ContactLoopOptions {
     /// settled at once), and spending the rest of the budget only delays the cut. 0: loop A
     /// always spends max_element_updates.
     int stagnant_sets = 0;
+    /// When loop A gives up on a cycle (stagnant_sets) or spends its budget, the contact terms
+    /// that can (BlendableLevels) replace their elements by the union of the last two sets at
+    /// half weights, and the loop solves that set (loops B and the penalty raises as usual, no
+    /// new detection) and accepts it (NewtonReport::blended_sets). In a period-2 cycle each of
+    /// the two sets is a discretisation of the same contacts that the other's equilibrium
+    /// rejects (an element at a zone's end present in one and not in the other, particles
+    /// placed a fraction of a step apart); their union at half weights is their average, whose
+    /// contact forces differ from either's by at most half the difference of the two, the
+    /// cycle's amplitude, which the verbose log prints (the residual with new elements of the
+    /// last sets). Once per increment. false: the increment fails there (and is cut).
+    bool blend_cycles = false;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -103,6 +123,19 @@ void for_each_contact_term(P& problem, F&& f) {
             f(t);
         }
     });
+}
+
+/// Blends the last two contact sets of every term that can (BlendableLevels); returns how
+/// many did.
+template<class P>
+int blend_contact_sets(P& problem) {
+    int blended = 0;
+    for_each_contact_term(problem, [&](auto& t) {
+        if constexpr (BlendableLevels<std::decay_t<decltype(t)>>) {
+            blended += t.blend_previous_elements() > 0 ? 1 : 0;
+        }
+    });
+    return blended;
 }
 
 /// The largest of @p floor and the contact terms' force scales at the last assembly.
@@ -168,6 +201,22 @@ NewtonReport solve_contact_step(
     double ref = newton.force_scale;
     bool first = true;
     std::vector<double> with_new_elements; // loop A: the residual after each set
+    // Loop A passes on the blend of the last two sets (blend_cycles), 0 before the blend.
+    int blended_passes = 0;
+    // The loop gives up on the set; with blend_cycles the last two sets are blended instead
+    // (once), and the loop goes on with their union. Returns whether it did.
+    auto try_blend = [&](double ra) {
+        if (!loop.blend_cycles || blended_passes > 0 || detail::blend_contact_sets(problem) == 0) {
+            return false;
+        }
+        blended_passes = 1;
+        ++total.blended_sets;
+        if (loop.verbose) {
+            std::clog << "  contact sets cycle (|r| with new elements = " << ra
+                      << "): the last two sets blended at half weights\n";
+        }
+        return true;
+    };
     for (int a = 0;; ++a) {
         double newton_tol = 0;
         for (int b = 0;; ++b) {
@@ -265,6 +314,25 @@ NewtonReport solve_contact_step(
         detail::for_each_contact_term(
             problem, [&](auto& t) { raised += static_cast<int>(t.adapt_penalty(qf, lambda)); });
         total.penalty_updates += raised;
+        if (blended_passes > 0) {
+            // The union of two sets: accepted once its penalties hold (a new detection would
+            // return one of the two sets of the cycle).
+            ++total.contact_sets;
+            problem.assemble(q, lambda, false);
+            const double rb = problem.residual().norm();
+            if (raised == 0) {
+                total.converged = true;
+                total.residual = rb;
+                return total;
+            }
+            if (blended_passes++ >= loop.max_element_updates) {
+                total.message = tangle::detail::concat(
+                    "the blend of two contact sets: penalties still raised after ",
+                    loop.max_element_updates, " solves (", raised, " zones)");
+                return total;
+            }
+            continue;
+        }
         if (loop.verbose) {
             int index = 0;
             detail::for_each_contact_term(problem, [&](auto& t) {
@@ -298,6 +366,9 @@ NewtonReport solve_contact_step(
             const double before = *std::min_element(with_new_elements.begin(), split);
             const double last = *std::min_element(split, with_new_elements.end());
             if (!(last < 0.5 * before)) {
+                if (try_blend(ra)) {
+                    continue;
+                }
                 total.message = tangle::detail::concat(
                     "contact elements cycle: the last ", loop.stagnant_sets,
                     " sets left the residual with new elements at ", last, ", not below half of ",
@@ -312,6 +383,9 @@ NewtonReport solve_contact_step(
                 total.converged = true;
                 total.residual = ra;
                 return total;
+            }
+            if (try_blend(ra)) {
+                continue;
             }
             total.message = tangle::detail::concat(
                 "contact elements did not settle in ", loop.max_element_updates,

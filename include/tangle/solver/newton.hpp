@@ -89,6 +89,9 @@ struct NewtonReport {
     /// Newton solves that ran out of iterations and ended at their best iterate
     /// (NewtonOptions::keep_best); in a contact loop, those it accepted within its tolerance.
     int kept_best = 0;
+    /// Loop A sets solved as the union of the last two contact sets at half weights, after
+    /// they cycled (ContactLoopOptions::blend_cycles): 0 or 1 per increment.
+    int blended_sets = 0;
     std::string message;
 };
 
