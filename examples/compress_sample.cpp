@@ -152,9 +152,9 @@ std::map<std::string, Flag> flags(Options& o) {
         s.stagnant_sets);
     add_flag(
         "--blend-cycles",
-        "1: where loop A cycles or spends its budget, the union of its last two contact sets at "
-        "half weights is solved and accepted (flagged in curves.csv, blended_sets); 0: the "
-        "increment is cut",
+        "1: an increment that fails at the smallest step with the viscosity raises spent is "
+        "solved again, loop A ending a cycle on the union of its last two contact sets at half "
+        "weights (flagged in curves.csv, blended_sets); 0: the run ends there",
         s.blend_cycles);
     add_int(
         "--viscosity-hold",

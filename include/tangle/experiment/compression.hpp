@@ -87,11 +87,14 @@ struct CompressionSettings {
     /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
     /// against 88.95 %; docs/compression.md). A settings file without the key reads as 0.
     int stagnant_sets = 4;
-    /// Where loop A cycles (stagnant_sets) or spends its budget, solve the union of its last two
-    /// contact sets at half weights and accept it (solver::ContactLoopOptions::blend_cycles; the
-    /// increment is flagged in curves.csv, blended_sets). The ninth session's runs stopped on
-    /// such cycles (seeds 1 and 4, at 89.3 % and 73.3 %). A settings file without the key reads
-    /// as false.
+    /// The last resort of an increment that fails at the smallest step with the viscosity raises
+    /// spent, where the run would end: it is solved again with the blend of loop A's last two
+    /// contact sets where loop A cycles (solver::ContactLoopOptions::blend_cycles: their union
+    /// at half weights, solved and accepted), flagged in curves.csv (blended_sets). The ninth
+    /// session's runs stopped on such cycles (seeds 1 and 4, at 89.3 % and 73.3 %). Blending at
+    /// the first cycle instead (tried) accepted the cycles that a cut of the step or a raise of
+    /// the viscosity resolve: seed 1 then blended every increment from 85.3 % on, at steps of
+    /// 1e-5 and 100 Newton iterations each. A settings file without the key reads as false.
     bool blend_cycles = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
@@ -915,7 +918,6 @@ CompressionResult run_compression(
     loop.accept_best = s.accept_best;
     loop.normals_in_newton = s.normals_in_newton;
     loop.stagnant_sets = s.stagnant_sets;
-    loop.blend_cycles = s.blend_cycles;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
@@ -1009,12 +1011,38 @@ CompressionResult run_compression(
     auto contact_step = [&](auto& p, Vector& x, double l) {
         return solver::solve_contact_step(p, x, l, lin, no, loop);
     };
+    // The last resort (blend_cycles): loop A blends the last two sets of a cycle.
+    solver::ContactLoopOptions blend_loop = loop;
+    blend_loop.blend_cycles = true;
+    auto blend_step = [&](auto& p, Vector& x, double l) {
+        return solver::solve_contact_step(p, x, l, lin, no, blend_loop);
+    };
+    double committed = lambda0;
     auto step = [&](auto& p, Vector& x, double l) {
-        return adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
+        const Vector start = x;
+        solver::NewtonReport nr =
+            adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
+        // Where the run would end (the next cut below the smallest step, the viscosity raises
+        // spent), the increment is solved again with the blend of loop A's last two sets.
+        if (!nr.converged && s.blend_cycles && (l - committed) * run_opt.cut < run_opt.min_step) {
+            if (progress != nullptr) {
+                *progress << "sample " << s.sample.seed << ": the increment to compression "
+                          << c * l << " failed at the smallest step (" << nr.message
+                          << "); solved again, a cycle of contact sets ending on their blend"
+                          << std::endl;
+            }
+            p.revert();
+            x = start;
+            const int before = nr.iterations;
+            nr = adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
+            nr.iterations += before;
+        }
+        return nr;
     };
     const auto rep = solver::solve_incremental_with(
         model, q, lambda0, run_opt, step,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            committed = rec.lambda;
             IncrementRow row;
             row.increment = rec.index;
             row.compression = c * rec.lambda;
