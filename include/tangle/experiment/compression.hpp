@@ -94,7 +94,11 @@ struct CompressionSettings {
     /// session's runs stopped on such cycles (seeds 1 and 4, at 89.3 % and 73.3 %). Blending at
     /// the first cycle instead (tried) accepted the cycles that a cut of the step or a raise of
     /// the viscosity resolve: seed 1 then blended every increment from 85.3 % on, at steps of
-    /// 1e-5 and 100 Newton iterations each. A settings file without the key reads as false.
+    /// 1e-5 and 100 Newton iterations each. After a blended increment the next viscosity_hold
+    /// increments blend at loop A's first cycle (a blended one starts the count again): a cycle
+    /// that comes back at every increment otherwise fails each one at the smallest step first
+    /// (seed 4 from 78.8 % on, 1e-5 of compression per increment). A settings file without the
+    /// key reads as false.
     bool blend_cycles = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
@@ -805,6 +809,8 @@ CompressionResult run_compression(
     int at_level = 0;
     int suspended = 0;
     int imbalance_lowered = 0;
+    // Converged increments left that blend at loop A's first cycle, after a last resort.
+    int blend_hold = 0;
     if (resume) {
         std::string tag;
         int version = 0;
@@ -813,8 +819,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 8,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 8");
+                && version >= 1 && version <= 9,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 9");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -840,6 +846,9 @@ CompressionResult run_compression(
         if (version >= 7) {
             // Before version 7 the imbalance rule was never suspended.
             checkpoint_in >> suspended >> imbalance_lowered;
+        }
+        if (version >= 9) {
+            checkpoint_in >> blend_hold;
         }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
@@ -977,7 +986,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 8 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 9 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -995,7 +1004,8 @@ CompressionResult run_compression(
                        frame_times.data(), static_cast<Index>(frame_times.size())));
             o << (adaptive ? adaptive->raised() : 0) << ' ' << (adaptive ? adaptive->at_level() : 0)
               << ' ' << (adaptive ? adaptive->suspended() : 0) << ' '
-              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << '\n';
+              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << ' ' << blend_hold
+              << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
             model.template term<Fibres>().save_detection_history(o);
@@ -1020,6 +1030,9 @@ CompressionResult run_compression(
     double committed = lambda0;
     auto step = [&](auto& p, Vector& x, double l) {
         const Vector start = x;
+        if (blend_hold > 0) {
+            return adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
+        }
         solver::NewtonReport nr =
             adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
         // Where the run would end (the next cut below the smallest step, the viscosity raises
@@ -1043,6 +1056,15 @@ CompressionResult run_compression(
         model, q, lambda0, run_opt, step,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             committed = rec.lambda;
+            // A blended increment (the last resort, or one of the hold) holds the blend at
+            // loop A's first cycle for viscosity_hold increments: a cycle that comes back at
+            // every increment (seed 4 at 79 %) otherwise fails each one at the smallest step
+            // first, and the step never grows.
+            if (rec.blended_sets > 0) {
+                blend_hold = s.viscosity_hold;
+            } else if (blend_hold > 0) {
+                --blend_hold;
+            }
             IncrementRow row;
             row.increment = rec.index;
             row.compression = c * rec.lambda;
