@@ -83,6 +83,19 @@ double tangent_error(Term& t, const Vector& q, double lambda, double h) {
     return err;
 }
 
+/// Two fibres of 20 elements (contact step 0.025) crossing at 25 degrees, centre lines d0 apart
+/// at the closest approach, which sits 0.3 step off an element grid point.
+assembly::ElasticFibres<Beam> crossing_at_25_degrees(double d0) {
+    const double deg = 25 * std::numbers::pi / 180;
+    const Vec3<double> dir(std::cos(deg), std::sin(deg), 0);
+    const Vec3<double> c(0.3 * 0.025, 0, 0);
+    return assembly::ElasticFibres<Beam>(
+        {straight({-0.5, 0, 0.5 * d0}, {0.5, 0, 0.5 * d0}, 20),
+         straight(
+             c - 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0),
+             c + 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0), 20)});
+}
+
 } // namespace
 
 TEST_CASE("FibreContact: tangent equals finite differences of the residual (normal, stick, "
@@ -950,15 +963,8 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
     // 7.5 steps), an attempt at 0.5 r (a lattice, 11 steps) that fails, reverted, then a
     // retry at 1.93 r (8.5 steps, inside the hysteresis band) must keep the committed crossing
     // grid: with the failed attempt's memory it would take the lattice.
-    const double deg = 25 * std::numbers::pi / 180;
-    const Vec3<double> dir(std::cos(deg), std::sin(deg), 0);
-    const Vec3<double> c(0.3 * 0.025, 0, 0);
     const double d0 = 2.21 * r;
-    assembly::ElasticFibres<Beam> fibres(
-        {straight({-0.5, 0, 0.5 * d0}, {0.5, 0, 0.5 * d0}, 20),
-         straight(
-             c - 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0),
-             c + 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0), 20)});
+    const assembly::ElasticFibres<Beam> fibres = crossing_at_25_degrees(d0);
     DetectionSettings ds;
     ds.anchor_crossings = true;
     FibreContact<Beam> term(
@@ -1001,15 +1007,8 @@ TEST_CASE("FibreContact: the blend of two contact sets is their average (forces,
     // lattice of nearly parallel contact (other elements, other particles). Three terms with
     // the same history: `both` detects the two sets and blends them, `first` stops at the first
     // set, `second` detects both (its second set is `both`'s, kept particles included).
-    const double deg = 25 * std::numbers::pi / 180;
-    const Vec3<double> dir(std::cos(deg), std::sin(deg), 0);
-    const Vec3<double> c(0.3 * 0.025, 0, 0);
     const double d0 = 2.21 * r;
-    assembly::ElasticFibres<Beam> fibres(
-        {straight({-0.5, 0, 0.5 * d0}, {0.5, 0, 0.5 * d0}, 20),
-         straight(
-             c - 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0),
-             c + 0.5 * dir - Vec3<double>(0, 0, 0.5 * d0), 20)});
+    const assembly::ElasticFibres<Beam> fibres = crossing_at_25_degrees(d0);
     DetectionSettings ds;
     ds.anchor_crossings = true;
     auto make = [&] {

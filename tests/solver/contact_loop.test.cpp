@@ -117,12 +117,15 @@ static_assert(solver::BlendableLevels<BlendableScriptedSet>);
 
 struct LoopRun {
     solver::NewtonReport report;
-    int sets = 0; // refreshes of the contact elements, the first detection included
+    double x = 0;   // the converged unknown
+    int sets = 0;   // refreshes of the contact elements, the first detection included
+    int blends = 0; // blend_previous_elements() calls that blended (blendable sets only)
 };
 
-LoopRun run_loop(std::function<double(int)> script, int stagnant_sets, bool blend = false) {
-    assembly::Model<ScriptedSet> model(
-        assembly::DofMap(1), Vector::Zero(1), ScriptedSet(std::move(script)));
+// One increment of the contact loop on a scripted set (ScriptedSet or BlendableScriptedSet).
+template<class Set>
+LoopRun run_set(std::function<double(int)> script, int stagnant_sets, bool blend) {
+    assembly::Model<Set> model(assembly::DofMap(1), Vector::Zero(1), Set(std::move(script)));
     Vector q = Vector::Zero(1);
     solver::Factorization<solver::Lu> lin;
     solver::NewtonOptions no;
@@ -133,8 +136,16 @@ LoopRun run_loop(std::function<double(int)> script, int stagnant_sets, bool blen
     loop.blend_cycles = blend;
     LoopRun run;
     run.report = solver::solve_contact_step(model, q, 1.0, lin, no, loop);
-    run.sets = model.term<ScriptedSet>().sets();
+    run.x = q[0];
+    run.sets = model.template term<Set>().sets();
+    if constexpr (requires { model.template term<Set>().blends(); }) {
+        run.blends = model.template term<Set>().blends();
+    }
     return run;
+}
+
+LoopRun run_loop(std::function<double(int)> script, int stagnant_sets, bool blend = false) {
+    return run_set<ScriptedSet>(std::move(script), stagnant_sets, blend);
 }
 
 // Rest positions 1 + 0.1^k: the residual with new elements after set a is 0.9 x 0.1^a.
@@ -144,30 +155,8 @@ double alternating(int k) { return k % 2 == 0 ? 1.0 : 0.0; }
 // Progress, but slow: a residual 0.85^k, halved only every 4.3 sets.
 double slow(int k) { return 1.0 + std::pow(0.85, k); }
 
-struct BlendRun {
-    solver::NewtonReport report;
-    double x = 0;
-    int sets = 0;
-    int blends = 0;
-};
-
-BlendRun run_blending(std::function<double(int)> script, int stagnant_sets, bool blend) {
-    assembly::Model<BlendableScriptedSet> model(
-        assembly::DofMap(1), Vector::Zero(1), BlendableScriptedSet(std::move(script)));
-    Vector q = Vector::Zero(1);
-    solver::Factorization<solver::Lu> lin;
-    solver::NewtonOptions no;
-    no.force_scale = 1.0;
-    solver::ContactLoopOptions loop;
-    loop.tolerance = 1e-6;
-    loop.stagnant_sets = stagnant_sets;
-    loop.blend_cycles = blend;
-    BlendRun run;
-    run.report = solver::solve_contact_step(model, q, 1.0, lin, no, loop);
-    run.x = q[0];
-    run.sets = model.term<BlendableScriptedSet>().sets();
-    run.blends = model.term<BlendableScriptedSet>().blends();
-    return run;
+LoopRun run_blending(std::function<double(int)> script, int stagnant_sets, bool blend) {
+    return run_set<BlendableScriptedSet>(std::move(script), stagnant_sets, blend);
 }
 
 } // namespace
@@ -178,7 +167,7 @@ TEST_CASE("Contact loop A with blend_cycles: a period-2 cycle ends on the union 
           "at half weights, solved and accepted; sets that settle are never blended") {
     SUBCASE("a cycle given up by the stagnation rule: the mean of the two rest positions") {
         for (const int w : {2, 4}) {
-            const BlendRun run = run_blending(alternating, w, true);
+            const LoopRun run = run_blending(alternating, w, true);
             INFO("stagnant_sets = ", w, ": ", run.report.message);
             REQUIRE(run.report.converged);
             CHECK(run.report.blended_sets == 1);
@@ -192,7 +181,7 @@ TEST_CASE("Contact loop A with blend_cycles: a period-2 cycle ends on the union 
         }
     }
     SUBCASE("without the stagnation rule, at the end of the budget") {
-        const BlendRun run = run_blending(alternating, 0, true);
+        const LoopRun run = run_blending(alternating, 0, true);
         REQUIRE(run.report.converged);
         CHECK(run.report.blended_sets == 1);
         CHECK(run.sets == 11);
@@ -200,11 +189,11 @@ TEST_CASE("Contact loop A with blend_cycles: a period-2 cycle ends on the union 
         CHECK(run.x == doctest::Approx(0.5).epsilon(1e-9));
     }
     SUBCASE("off, the cycle fails as before; settling sets are not blended") {
-        const BlendRun off = run_blending(alternating, 4, false);
+        const LoopRun off = run_blending(alternating, 4, false);
         CHECK_FALSE(off.report.converged);
         CHECK(off.blends == 0);
         CHECK(off.report.message.find("cycle") != std::string::npos);
-        const BlendRun settle = run_blending(converging, 4, true);
+        const LoopRun settle = run_blending(converging, 4, true);
         REQUIRE(settle.report.converged);
         CHECK(settle.blends == 0);
         CHECK(settle.report.blended_sets == 0);
