@@ -165,6 +165,11 @@ std::map<std::string, Flag> flags(Options& o) {
         "a raised viscosity is lowered at once after an increment whose net viscous force "
         "exceeds this fraction of the load (0: no limit)",
         s.viscosity_imbalance);
+    add_int(
+        "--viscosity-backoff",
+        "doublings of the imbalance rule's suspension where the level it left fails again after "
+        "one, in a row (0: always viscosity-hold increments)",
+        s.viscosity_backoff);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

@@ -329,6 +329,7 @@ TEST_SUITE("experiment") {
         CHECK(back.viscosity == sliced.viscosity);
         CHECK(back.viscosity_raises == sliced.viscosity_raises);
         CHECK(back.viscosity_hold == sliced.viscosity_hold);
+        CHECK(back.viscosity_backoff == sliced.viscosity_backoff);
         CHECK(back.viscosity_imbalance == sliced.viscosity_imbalance);
         back.output = sliced.output;
         const auto c = ex::run_compression(back, nullptr, true);
@@ -396,6 +397,9 @@ TEST_SUITE("experiment") {
         t = s;
         t.viscosity_imbalance = 1.5;
         expect(t, "viscous force allowed against the load");
+        t = s;
+        t.viscosity_backoff = 11;
+        expect(t, "doublings of the imbalance rule's suspension");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());
@@ -434,6 +438,16 @@ TEST_SUITE("experiment") {
         std::istringstream old_file(old_text);
         CHECK_FALSE(ex::read_settings(old_file).blend_cycles);
         CHECK(ex::read_settings(blend_text).blend_cycles);
+        // viscosity_backoff likewise: absent, the fixed suspension of then.
+        CHECK(t.viscosity_backoff == 4);
+        std::string no_backoff = blend_text.str();
+        const auto bk = no_backoff.find("viscosity_backoff 4\n");
+        REQUIRE(bk != std::string::npos);
+        no_backoff.erase(bk, 20);
+        std::istringstream no_backoff_file(no_backoff);
+        CHECK(ex::read_settings(no_backoff_file).viscosity_backoff == 0);
+        std::istringstream backoff_file(blend_text.str());
+        CHECK(ex::read_settings(backoff_file).viscosity_backoff == 4);
     }
 }
 

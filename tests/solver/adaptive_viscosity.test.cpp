@@ -282,6 +282,54 @@ TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments 
         CHECK(increment(1e-4, {false, true}));
         CHECK(adaptive.suspended() == 0);
     }
+
+    SUBCASE("with a backoff the suspension doubles at each failure in a row, up to backoff "
+            "times, and a lowering that holds resets it") {
+        ao.backoff = 2;
+        solver::AdaptiveViscosity backing(model.term<ViscousRegularization>(), ao);
+        auto inc = [&](double step, std::vector<bool> attempts) {
+            script = std::move(attempts);
+            next = 0;
+            const solver::NewtonReport nr = backing.solve(scripted, model, q, step, so);
+            CHECK(next == script.size());
+            return nr.converged;
+        };
+        CHECK(inc(1e-4, {false, true}));
+        CHECK(backing.raised() == 1);
+        // Lowered for imbalance, failed at once, suspended: hold, 2 hold, 4 hold, 4 hold.
+        for (const int expected : {ao.hold, 2 * ao.hold, 4 * ao.hold, 4 * ao.hold}) {
+            CHECK(backing.lower_for_imbalance(0.1, "viscous force too large"));
+            CHECK(inc(1e-4, {false, true}));
+            CHECK(backing.suspended() == expected);
+            for (int k = 0; k < expected; ++k) {
+                CHECK_FALSE(backing.lower_for_imbalance(0.1, "suspended"));
+                CHECK(inc(1e-4, {true}));
+            }
+            CHECK(backing.suspended() == 0);
+            // The level is still raised: `hold` converged increments lowered it no further
+            // than the base after the first, so raise it again where it dropped.
+            if (backing.raised() == 0) {
+                CHECK(inc(1e-4, {false, true}));
+            }
+        }
+        CHECK(backing.failed_lowerings() == 4);
+        // A lowered level that converges resets the count: the next failure suspends for hold.
+        CHECK(backing.lower_for_imbalance(0.1, "viscous force too large"));
+        CHECK(inc(5e-3, {true}));
+        CHECK(backing.failed_lowerings() == 0);
+        CHECK(inc(1e-4, {false, true}));
+        CHECK(backing.lower_for_imbalance(0.1, "viscous force too large"));
+        CHECK(inc(1e-4, {false, true}));
+        CHECK(backing.suspended() == ao.hold);
+        CHECK(backing.failed_lowerings() == 1);
+        // Restored with its count (a resumed run), the next suspension is 2 hold.
+        solver::AdaptiveViscosity resumed(model.term<ViscousRegularization>(), ao);
+        resumed.restore(1, 0, 0, false, backing.failed_lowerings());
+        CHECK(resumed.next_suspension() == 2 * ao.hold);
+        CHECK_THROWS_WITH_AS(
+            resumed.restore(1, 0, 4 * ao.hold + 1), doctest::Contains("suspension"),
+            InvalidArgument);
+    }
 }
 
 TEST_CASE("AdaptiveViscosity: bad input is named") {

@@ -136,6 +136,12 @@ struct CompressionSettings {
     /// increments (solver::AdaptiveViscosity::lower_for_imbalance): seed 2 at 83 % alternated
     /// between 1e-6 and 1e-7 at every increment, each one paying for a failed attempt.
     double viscosity_imbalance = 0.01;
+    /// Doublings of that suspension where the lowered level fails again after it, in a row
+    /// (solver::AdaptiveViscosityOptions::backoff): 10, 20, 40, 80, 160 increments with 4; a
+    /// lowering whose level converges starts again at viscosity_hold. Seed 2 past 84 %, with a
+    /// fixed suspension: 71 lowerings to 1e-7 in 600 increments, each failing at the smallest
+    /// step on the next increment. Settings key absent in older runs' files: 0.
+    int viscosity_backoff = 4;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -200,6 +206,10 @@ struct CompressionSettings {
         require(
             viscosity_hold >= 1, "compression: increments at a raised viscosity", viscosity_hold,
             ">= 1");
+        require(
+            viscosity_backoff >= 0 && viscosity_backoff <= 10,
+            "compression: doublings of the imbalance rule's suspension", viscosity_backoff,
+            "in [0, 10]");
         require(
             stagnant_sets >= 0, "compression: contact sets without progress before loop A gives up",
             stagnant_sets, ">= 0 (0: never)");
@@ -465,8 +475,8 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
         << "\nstagnant_sets " << s.stagnant_sets << "\naccept_best " << (s.accept_best ? 1 : 0)
         << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << "\nblend_cycles "
-        << (s.blend_cycles ? 1 : 0) << std::hexfloat << "\nviscosity_imbalance "
-        << s.viscosity_imbalance << std::dec << '\n';
+        << (s.blend_cycles ? 1 : 0) << "\nviscosity_backoff " << s.viscosity_backoff
+        << std::hexfloat << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
 
@@ -477,6 +487,7 @@ inline CompressionSettings read_settings(std::istream& in) {
     s.normals_in_newton = false;
     s.stagnant_sets = 0;
     s.blend_cycles = false;
+    s.viscosity_backoff = 0;
     std::string key;
     int version = 0;
     in >> key >> version;
@@ -526,6 +537,8 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_raises;
         } else if (key == "viscosity_hold") {
             in >> s.viscosity_hold;
+        } else if (key == "viscosity_backoff") {
+            in >> s.viscosity_backoff;
         } else if (key == "stagnant_sets") {
             in >> s.stagnant_sets;
         } else if (key == "accept_best" || key == "normals_in_newton" || key == "blend_cycles") {
@@ -620,6 +633,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"viscosity\": " << json_number(s.viscosity)
         << ", \"viscosity_raises\": " << s.viscosity_raises
         << ", \"viscosity_hold\": " << s.viscosity_hold
+        << ", \"viscosity_backoff\": " << s.viscosity_backoff
         << ", \"stagnant_sets\": " << s.stagnant_sets
         << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
         << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
@@ -809,6 +823,7 @@ CompressionResult run_compression(
     int at_level = 0;
     int suspended = 0;
     int imbalance_lowered = 0;
+    int failed_lowerings = 0;
     // Converged increments left that blend at loop A's first cycle, after a last resort.
     int blend_hold = 0;
     if (resume) {
@@ -819,8 +834,8 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 9,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 9");
+                && version >= 1 && version <= 10,
+            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 10");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -849,6 +864,9 @@ CompressionResult run_compression(
         }
         if (version >= 9) {
             checkpoint_in >> blend_hold;
+        }
+        if (version >= 10) {
+            checkpoint_in >> failed_lowerings;
         }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
@@ -968,6 +986,7 @@ CompressionResult run_compression(
         solver::AdaptiveViscosityOptions ao;
         ao.raises = s.viscosity_raises;
         ao.hold = s.viscosity_hold;
+        ao.backoff = s.viscosity_backoff;
         adaptive.emplace(
             model.template term<Viscous>(), ao,
             [&](double l, double coefficient, const std::string& why) {
@@ -977,7 +996,7 @@ CompressionResult run_compression(
                               << c * l << " (" << why << ")" << std::endl;
                 }
             });
-        adaptive->restore(raised, at_level, suspended, imbalance_lowered != 0);
+        adaptive->restore(raised, at_level, suspended, imbalance_lowered != 0, failed_lowerings);
     }
     const double vf0 = smp.volume_fraction;
     int this_run = 0;
@@ -986,7 +1005,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 9 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 10 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -1004,8 +1023,8 @@ CompressionResult run_compression(
                        frame_times.data(), static_cast<Index>(frame_times.size())));
             o << (adaptive ? adaptive->raised() : 0) << ' ' << (adaptive ? adaptive->at_level() : 0)
               << ' ' << (adaptive ? adaptive->suspended() : 0) << ' '
-              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << ' ' << blend_hold
-              << '\n';
+              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << ' ' << blend_hold << ' '
+              << (adaptive ? adaptive->failed_lowerings() : 0) << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
             model.template term<Fibres>().save_detection_history(o);

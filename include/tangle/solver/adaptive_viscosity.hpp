@@ -25,13 +25,17 @@
 /// the limit again, and every increment pays for a failed attempt. Where a level left by
 /// lower_for_imbalance fails at the smallest step on the very next increment, that rule is
 /// suspended for `hold` converged increments (the raised level's increments are over the limit
-/// either way).
+/// either way). Where that comes back after every suspension (seed 2 of the paper sample past
+/// 84 %: 71 lowerings to 1e-7 in 600 increments, each failing at the smallest step on the next
+/// increment, about a fifth of the wall time), the suspension doubles at each failure in a row,
+/// `backoff` times at most; a lowering whose level converges resets the count.
 
 #include <tangle/assembly/viscous_regularization.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/solver/load_stepping.hpp>
 #include <tangle/solver/newton.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <string>
@@ -45,6 +49,9 @@ struct AdaptiveViscosityOptions {
     /// step) between them, before the level is lowered.
     int hold = 10;
     double factor = 10; ///< each raise multiplies c by it, each lowering divides
+    /// The k-th failure in a row of a level left by lower_for_imbalance() suspends the rule for
+    /// hold 2^min(k - 1, backoff) converged increments (0: always hold).
+    int backoff = 0;
 };
 
 /// Drives the coefficient of a ViscousRegularization term that lives in the solved problem.
@@ -69,6 +76,9 @@ class AdaptiveViscosity {
         require(
             std::isfinite(opt.factor) && opt.factor > 1, "AdaptiveViscosity: factor", opt.factor,
             "> 1");
+        require(
+            opt.backoff >= 0 && opt.backoff <= 20, "AdaptiveViscosity: backoff (doublings)",
+            opt.backoff, "in [0, 20]");
     }
 
     double base() const noexcept { return m_base; }
@@ -82,17 +92,34 @@ class AdaptiveViscosity {
     int suspended() const noexcept { return m_suspended; }
     /// The last increment's level was left by lower_for_imbalance().
     bool lowered_for_imbalance() const noexcept { return m_imbalance_lowered; }
+    /// Levels left by lower_for_imbalance() that failed at once, in a row (the doublings of the
+    /// next suspension, up to options.backoff).
+    int failed_lowerings() const noexcept { return m_failed_lowerings; }
+    /// The suspension the next failure of a lowered level would start.
+    int next_suspension() const noexcept {
+        return m_opt.hold << std::min(m_failed_lowerings, m_opt.backoff);
+    }
 
     /// Restores a saved state (a resumed run): the level as a number of raises, the count, and
     /// the state of the imbalance rule.
-    void restore(int raised, int at_level, int suspended = 0, bool lowered_for_imbalance = false) {
+    void restore(
+        int raised,
+        int at_level,
+        int suspended = 0,
+        bool lowered_for_imbalance = false,
+        int failed_lowerings = 0) {
         require(
             raised >= 0 && raised <= m_opt.raises, "AdaptiveViscosity: restored raises", raised,
             "in [0, options.raises]");
         require(at_level >= 0, "AdaptiveViscosity: restored count", at_level, ">= 0");
         require(
-            suspended >= 0 && suspended <= m_opt.hold, "AdaptiveViscosity: restored suspension",
-            suspended, "in [0, options.hold]");
+            suspended >= 0 && suspended <= (m_opt.hold << m_opt.backoff),
+            "AdaptiveViscosity: restored suspension", suspended,
+            "in [0, options.hold 2^options.backoff]");
+        require(
+            failed_lowerings >= 0, "AdaptiveViscosity: restored failed lowerings", failed_lowerings,
+            ">= 0");
+        m_failed_lowerings = failed_lowerings;
         m_raised = raised;
         m_at_level = at_level;
         m_suspended = suspended;
@@ -159,6 +186,9 @@ class AdaptiveViscosity {
                     ++m_at_level;
                 }
                 m_imbalance_lowered = false;
+                if (after_imbalance && !suspended_here) {
+                    m_failed_lowerings = 0;
+                }
                 if (m_suspended > 0 && !suspended_here) {
                     --m_suspended;
                 }
@@ -177,7 +207,8 @@ class AdaptiveViscosity {
             m_term->set_coefficient(m_base * std::pow(m_opt.factor, m_raised));
             const bool suspend = after_imbalance && !suspended_here;
             if (suspend) {
-                m_suspended = m_opt.hold;
+                m_suspended = next_suspension();
+                ++m_failed_lowerings;
                 suspended_here = true;
             }
             if (m_notify) {
@@ -188,7 +219,7 @@ class AdaptiveViscosity {
                         suspend ? tangle::detail::concat(
                             "; the imbalance rule, which lowered it on the increment "
                             "before, is suspended for ",
-                            m_opt.hold, " increments")
+                            m_suspended, " increments")
                                 : std::string()));
             }
             q = start;
@@ -203,6 +234,7 @@ class AdaptiveViscosity {
     int m_raised = 0;
     int m_at_level = 0;
     int m_suspended = 0;
+    int m_failed_lowerings = 0;
     bool m_imbalance_lowered = false;
 };
 
