@@ -314,6 +314,32 @@ TEST_CASE("SymmetricPatternLu: iterative refinement against A") {
     CHECK(plain.perturbed_pivots() == 0);
     CHECK(r_plain > 1e-12);
     CHECK(r_refined <= 1e-14);
+    CHECK(refined.refinements() >= 1);
+    CHECK(plain.refinements() == 0);
+}
+
+TEST_CASE("SymmetricPatternLu: refinement stops where a correction no longer halves the "
+          "residual") {
+    // A well-conditioned network: the plain solve is at round-off, below any tolerance a
+    // correction could reach (1e-30 here). Corrections stop at the first that does not halve
+    // the residual, instead of running the budget of 10, and the best solution is kept.
+    const SparseMatrix a = network(4, 30, 0.05, 0, 13);
+    const Vector b = random_vector(a.rows(), 14);
+    solver::SymmetricPatternLu plain(1e-14, 0);
+    plain.compute(a);
+    const double r_plain = (a * plain.solve(b) - b).norm() / b.norm();
+    solver::SymmetricPatternLu lu(1e-14, 10, 1e-30);
+    lu.compute(a);
+    const Vector x = lu.solve(b);
+    const double r = (a * x - b).norm() / b.norm();
+    MESSAGE("plain ", r_plain, ", refined ", r, " after ", lu.refinements(), " corrections");
+    CHECK(r_plain < 1e-13);
+    CHECK(r <= r_plain);
+    CHECK(lu.refinements() >= 1);
+    CHECK(lu.refinements() <= 3);
+    // The tolerance is out of reach, but the residual is below its square root (1e-15):
+    // the solve is not reported as failed.
+    CHECK(lu.info() == Eigen::Success);
 }
 
 TEST_SUITE_END();

@@ -41,9 +41,9 @@ namespace tangle::solver {
 /// (static pivoting, as in SuperLU_DIST and PARDISO: X. S. Li and J. W. Demmel, SC 1998;
 /// O. Schenk and K. Gaertner, FGCS 20, 2004), perturbed_pivots() counts them, and every solve is
 /// refined against A: at most refinement_steps corrections while the relative residual is
-/// above refinement_tolerance. A solve whose residual stays above sqrt(refinement_tolerance)
-/// after them sets info() to NumericalIssue (the matrix is singular, or too ill-conditioned for
-/// this factorisation), as does an empty row and column.
+/// above refinement_tolerance and each correction halves it. A solve whose residual stays
+/// above sqrt(refinement_tolerance) after them sets info() to NumericalIssue (the matrix is
+/// singular, or too ill-conditioned for this factorisation), as does an empty row and column.
 class SymmetricPatternLu {
   public:
     explicit SymmetricPatternLu(
@@ -124,27 +124,45 @@ class SymmetricPatternLu {
     /// solve that refinement could not bring to sqrt(refinement_tolerance).
     Eigen::ComputationInfo info() const noexcept { return m_info; }
 
-    /// x = A^-1 b, refined against A.
+    /// x = A^-1 b, refined against A: corrections while the relative residual is above
+    /// refinement_tolerance, at most refinement_steps, and only while each one at least halves
+    /// the residual (the best x is returned). Where the factors are as accurate as the
+    /// residual can tell, a correction gains nothing: on the paper sample's tangent at 86 %
+    /// (17328 unknowns) the residual of a plain solve is 1.3e-12 and three corrections left it
+    /// there, quadrupling the solve's time (5 to 21 ms).
     Vector solve(const Vector& b) const {
         Vector x = solve_once(b);
+        m_refinements = 0;
         const double bn = b.norm();
         if (!(bn > 0) || m_info != Eigen::Success) {
             return x;
         }
-        double rn = 0;
-        for (int step = 0;; ++step) {
-            const Vector r = b - m_a * x;
-            rn = r.norm();
-            if (!(rn > m_refinement_tolerance * bn) || step == m_refinement_steps) {
+        Vector r = b - m_a * x;
+        double rn = r.norm();
+        while (rn > m_refinement_tolerance * bn && m_refinements < m_refinement_steps) {
+            const Vector y = x + solve_once(r);
+            Vector ry = b - m_a * y;
+            const double ryn = ry.norm();
+            ++m_refinements;
+            if (!(ryn < rn)) {
+                break; // no gain: keep x
+            }
+            const bool halved = ryn <= 0.5 * rn;
+            x = y;
+            r = std::move(ry);
+            rn = ryn;
+            if (!halved) {
                 break;
             }
-            x += solve_once(r);
         }
         if (!(rn <= std::sqrt(m_refinement_tolerance) * bn)) {
             m_info = Eigen::NumericalIssue;
         }
         return x;
     }
+
+    /// Corrections made by the last solve().
+    int refinements() const noexcept { return m_refinements; }
 
     /// Entries of L and U (without their unit diagonals) and of D: those of the Cholesky
     /// factor of the symmetric pattern, twice, plus n.
@@ -617,6 +635,7 @@ class SymmetricPatternLu {
     Index m_n = 0;
     bool m_analyzed = false;
     int m_perturbed = 0;
+    mutable int m_refinements = 0;
     mutable Eigen::ComputationInfo m_info = Eigen::InvalidInput;
     SparseMatrix m_a;
     std::vector<int> m_new_of_old;
