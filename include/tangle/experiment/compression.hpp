@@ -19,6 +19,7 @@
 #include <tangle/sample/random_sample.hpp>
 #include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/contact_loop.hpp>
+#include <tangle/solver/last_resort.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <algorithm>
@@ -1046,44 +1047,36 @@ CompressionResult run_compression(
     auto blend_step = [&](auto& p, Vector& x, double l) {
         return solver::solve_contact_step(p, x, l, lin, no, blend_loop);
     };
-    double committed = lambda0;
-    auto step = [&](auto& p, Vector& x, double l) {
-        const Vector start = x;
-        if (blend_hold > 0) {
-            return adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
-        }
-        solver::NewtonReport nr =
-            adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
-        // Where the run would end (the next cut below the smallest step, the viscosity raises
-        // spent), the increment is solved again with the blend of loop A's last two sets.
-        if (!nr.converged && s.blend_cycles && (l - committed) * run_opt.cut < run_opt.min_step) {
+    auto primary = [&](auto& p, Vector& x, double l) {
+        return adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
+    };
+    auto fallback = [&](auto& p, Vector& x, double l) {
+        return adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
+    };
+    // Where the run would end (the next cut below the smallest step, the viscosity raises
+    // spent), the increment is solved again with the blend of loop A's last two sets; a
+    // blended increment holds the blend at loop A's first cycle for viscosity_hold increments:
+    // a cycle that comes back at every increment (seed 4 at 79 %) otherwise fails each one at
+    // the smallest step first, and the step never grows.
+    solver::LastResort last_resort(
+        primary, fallback, lambda0, solver::LastResortOptions{s.viscosity_hold},
+        [](const solver::NewtonReport& nr) { return nr.blended_sets > 0; },
+        [&](double l, const std::string& why) {
             if (progress != nullptr) {
                 *progress << "sample " << s.sample.seed << ": the increment to compression "
-                          << c * l << " failed at the smallest step (" << nr.message
+                          << c * l << " failed at the smallest step (" << why
                           << "); solved again, a cycle of contact sets ending on their blend"
                           << std::endl;
             }
-            p.revert();
-            x = start;
-            const int before = nr.iterations;
-            nr = adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
-            nr.iterations += before;
-        }
-        return nr;
+        });
+    last_resort.restore(blend_hold);
+    auto step = [&](auto& p, Vector& x, double l) {
+        return s.blend_cycles ? last_resort.solve(p, x, l, run_opt) : primary(p, x, l);
     };
     const auto rep = solver::solve_incremental_with(
         model, q, lambda0, run_opt, step,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
-            committed = rec.lambda;
-            // A blended increment (the last resort, or one of the hold) holds the blend at
-            // loop A's first cycle for viscosity_hold increments: a cycle that comes back at
-            // every increment (seed 4 at 79 %) otherwise fails each one at the smallest step
-            // first, and the step never grows.
-            if (rec.blended_sets > 0) {
-                blend_hold = s.viscosity_hold;
-            } else if (blend_hold > 0) {
-                --blend_hold;
-            }
+            blend_hold = last_resort.hold_left(); // for the checkpoint
             IncrementRow row;
             row.increment = rec.index;
             row.compression = c * rec.lambda;
