@@ -212,12 +212,17 @@ TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments 
         return nr;
     };
     Vector q = model.initial_guess();
-    auto increment = [&](double step, std::vector<bool> attempts) {
+    // One increment solved by @p av on the scripted attempts.
+    auto increment_with = [&](solver::AdaptiveViscosity& av, double step,
+                              std::vector<bool> attempts) {
         script = std::move(attempts);
         next = 0;
-        const solver::NewtonReport nr = adaptive.solve(scripted, model, q, step, so);
+        const solver::NewtonReport nr = av.solve(scripted, model, q, step, so);
         CHECK(next == script.size());
         return nr.converged;
+    };
+    auto increment = [&](double step, std::vector<bool> attempts) {
+        return increment_with(adaptive, step, std::move(attempts));
     };
     // A failure at the smallest step: raised once, the retry converges.
     CHECK(increment(1e-4, {false, true}));
@@ -288,11 +293,7 @@ TEST_CASE("AdaptiveViscosity: a raised level is lowered after `hold` increments 
         ao.backoff = 2;
         solver::AdaptiveViscosity backing(model.term<ViscousRegularization>(), ao);
         auto inc = [&](double step, std::vector<bool> attempts) {
-            script = std::move(attempts);
-            next = 0;
-            const solver::NewtonReport nr = backing.solve(scripted, model, q, step, so);
-            CHECK(next == script.size());
-            return nr.converged;
+            return increment_with(backing, step, std::move(attempts));
         };
         CHECK(inc(1e-4, {false, true}));
         CHECK(backing.raised() == 1);

@@ -194,7 +194,7 @@ class AdaptiveViscosity {
                 }
                 return nr;
             }
-            if (h * opt.cut >= opt.min_step || m_raised >= m_opt.raises) {
+            if (!opt.final_failure(h) || m_raised >= m_opt.raises) {
                 // The stepper cuts: the path is not smooth yet at this level, which is held
                 // for `hold` converged increments from here.
                 m_at_level = 0;

@@ -89,7 +89,7 @@ class LastResort {
         } else {
             const Vector start = q;
             nr = attempt(m_primary, problem, q, lambda);
-            if (!nr.converged && (lambda - m_committed) * opt.cut < opt.min_step) {
+            if (!nr.converged && opt.final_failure(lambda - m_committed)) {
                 if (m_notify) {
                     m_notify(lambda, nr.message);
                 }

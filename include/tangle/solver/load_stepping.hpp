@@ -30,6 +30,11 @@ struct SteppingOptions {
     int max_increments = 100000;
     /// Start each increment from the secant extrapolation of the last two converged states.
     bool extrapolate = true;
+
+    /// A failure of an increment of size h is final: the cut step would be below min_step
+    /// (solve_incremental_with ends the run there; remedies such as AdaptiveViscosity and
+    /// LastResort act only then).
+    bool final_failure(double h) const noexcept { return h * cut < min_step; }
 };
 
 /// One converged increment.
@@ -143,7 +148,7 @@ SteppingReport solve_incremental_with(
             problem.revert();
             ++cuts;
             step = h * opt.cut;
-            if (step < opt.min_step) {
+            if (opt.final_failure(h)) {
                 rep.message = tangle::detail::concat(
                     "increment to lambda = ", target, " failed (", why, ") with step ", h,
                     " and the next step would be below the minimum ", opt.min_step);
