@@ -90,6 +90,9 @@ TEST_CASE_TEMPLATE(
         const double h = 1e-6;
         const auto fd = ((Shape::values(z + h) - Shape::values(z - h)) / (2 * h)).eval();
         CHECK((fd - Shape::derivatives(z)).norm() < 1e-8);
+        const auto fd2 = ((Shape::derivatives(z + h) - Shape::derivatives(z - h)) / (2 * h)).eval();
+        CHECK((fd2 - Shape::second_derivatives(z)).norm() < 1e-7);
+        CHECK(Shape::second_derivatives(z).sum() == doctest::Approx(0.0).scale(1.0));
         // Reproduces polynomials of its order: sum N_k z_k^P = z^P.
         double p = 0;
         for (int k = 0; k < Shape::nodes; ++k) {

@@ -38,4 +38,12 @@ concept DynamicPatternTerm = requires(const T& t) {
     { t.pattern_changed() } -> std::convertible_to<bool>;
 };
 
+/// A term with state that depends on the configuration and is placed before each assembly
+/// (e.g. contact points that follow the fibres): prepare(q, lambda) at the full configuration,
+/// then add_to() at the same q. The model calls prepare() before it checks the pattern, so a
+/// term may change its pattern there.
+template<class T>
+concept ConfigurationTerm =
+    requires(T& t, const Vector& q, double lambda) { t.prepare(q, lambda); };
+
 } // namespace tangle::assembly

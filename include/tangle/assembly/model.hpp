@@ -64,8 +64,9 @@ class Model {
 
     /// Residual (and tangent when @p matrix) at (q_red, lambda).
     void assemble(const Vector& q_red, double lambda, bool matrix) {
-        ensure_pattern();
         m_dofs.expand(q_red, lambda, m_full);
+        prepare_terms(lambda);
+        ensure_pattern();
         m_system.set_zero(matrix);
         std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
     }
@@ -74,9 +75,10 @@ class Model {
     /// included: at a converged state, r_i at a prescribed DOF is the reaction the support
     /// exerts, with the opposite sign (the force the structure needs there).
     const Vector& full_residual(const Vector& q_red, double lambda) {
+        m_dofs.expand(q_red, lambda, m_full);
+        prepare_terms(lambda);
         ensure_pattern();
         m_system.collect_full_residual(true);
-        m_dofs.expand(q_red, lambda, m_full);
         m_system.set_zero(false);
         std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
         m_system.collect_full_residual(false);
@@ -86,9 +88,10 @@ class Model {
     /// Full residual of one term alone (its forces on every full DOF), e.g. the contact forces.
     template<class T>
     const Vector& term_residual(const Vector& q_red, double lambda) {
+        m_dofs.expand(q_red, lambda, m_full);
+        prepare_terms(lambda);
         ensure_pattern();
         m_system.collect_full_residual(true);
-        m_dofs.expand(q_red, lambda, m_full);
         m_system.set_zero(false);
         std::get<T>(m_terms).add_to(m_full, lambda, m_system);
         m_system.collect_full_residual(false);
@@ -148,6 +151,21 @@ class Model {
     void invalidate_pattern() noexcept { m_pattern_stale = true; }
 
   private:
+    /// Lets every ConfigurationTerm place its configuration-dependent state at m_full.
+    void prepare_terms(double lambda) {
+        std::apply(
+            [&](auto&... t) {
+                (
+                    [&](auto& term) {
+                        if constexpr (ConfigurationTerm<std::decay_t<decltype(term)>>) {
+                            term.prepare(m_full, lambda);
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+    }
+
     void ensure_pattern() {
         bool changed = m_pattern_stale;
         std::apply(

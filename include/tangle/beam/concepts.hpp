@@ -33,6 +33,7 @@ concept ShapeFunctions = requires(typename F::Scalar z) {
     requires F::order >= 1 && F::nodes == F::order + 1;
     { F::values(z) } -> std::same_as<Vec<typename F::Scalar, F::nodes>>;
     { F::derivatives(z) } -> std::same_as<Vec<typename F::Scalar, F::nodes>>;
+    { F::second_derivatives(z) } -> std::same_as<Vec<typename F::Scalar, F::nodes>>;
     { F::node_coordinate(0) } -> std::same_as<typename F::Scalar>;
 };
 

@@ -55,6 +55,34 @@ struct LagrangeShape {
         }
         return d;
     }
+
+    /// d2N_k/dz2: the sum over ordered pairs (m, n) of distinct indices other than k of the
+    /// product of the remaining factors.
+    static Vec<S, nodes> second_derivatives(S z) noexcept {
+        Vec<S, nodes> d;
+        for (int k = 0; k < nodes; ++k) {
+            S sum = 0;
+            for (int m = 0; m < nodes; ++m) {
+                for (int n = 0; n < nodes; ++n) {
+                    if (m == k || n == k || m == n) {
+                        continue;
+                    }
+                    S v = S(1)
+                          / ((node_coordinate(k) - node_coordinate(m))
+                             * (node_coordinate(k) - node_coordinate(n)));
+                    for (int j = 0; j < nodes; ++j) {
+                        if (j != k && j != m && j != n) {
+                            v *= (z - node_coordinate(j))
+                                 / (node_coordinate(k) - node_coordinate(j));
+                        }
+                    }
+                    sum += v;
+                }
+            }
+            d[k] = sum;
+        }
+        return d;
+    }
 };
 
 static_assert(ShapeFunctions<LagrangeShape<1>>);

@@ -202,6 +202,9 @@ struct ContactElement {
     double penetration = 0;
     double weight = 0; ///< length of intermediate geometry this element stands for
     double step = 0;   ///< the zone's contact step h (the spacing of its inner elements)
+    /// The element of a crossing zone at the closest approach of the centre lines
+    /// (anchor_crossings, a zone that is not `along`); false everywhere else.
+    bool anchor = false;
 };
 
 /// Result of one detection: zones and their contact elements (zone.first_element ..).
@@ -1059,6 +1062,16 @@ class ContactDetector {
         // the zone of the continuation through the opposite face, which carries the rest of the
         // contact: it keeps its own length (padded, the two would count the contact twice).
         auto grid = [&](int i) { return ts[static_cast<std::size_t>(std::clamp(i, 0, k))]; };
+        // The anchor of a crossing zone: the grid point nearest the closest approach.
+        int anchor = -1;
+        if (m_settings.anchor_crossings && !pz.along) {
+            anchor = 0;
+            for (int i = 1; i <= k; ++i) {
+                if (std::abs(grid(i) - t_star) < std::abs(grid(anchor) - t_star)) {
+                    anchor = i;
+                }
+            }
+        }
         pz.first_element = static_cast<int>(out.elements.size());
         for (int i = 0; i <= k; ++i) {
             const double t = grid(i);
@@ -1098,6 +1111,7 @@ class ContactDetector {
             ce.weight =
                 (pz.at_tip ? std::max(len, 2 * h) : len) * 0.5 * (grid(i + 1) - grid(i - 1));
             ce.step = h;
+            ce.anchor = i == anchor;
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
             std::tie(ce.normal, ce.rule) =

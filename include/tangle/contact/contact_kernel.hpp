@@ -26,6 +26,9 @@ namespace tangle::contact {
 struct KernelResult {
     Vec3<double> f3 = Vec3<double>::Zero();
     Mat3<double> k3 = Mat3<double>::Zero();
+    /// The part of k3 through the trial slip, w (dt/de) P_N: d f3 / d d_n = -k3_slip (the
+    /// reference position d_n of particles that move with the configuration depends on it too).
+    Mat3<double> k3_slip = Mat3<double>::Zero();
     double penetration = 0;
     double normal_force = 0;                      ///< R_N (per unit length)
     Vec3<double> traction = Vec3<double>::Zero(); ///< t (per unit length)
@@ -62,7 +65,8 @@ KernelResult contact_kernel(
         r.sliding = fr.sliding;
         r.f3 += w * fr.traction;
         if (want_matrix) {
-            r.k3 += w * (fr.d_slip * pn - kn * fr.d_normal * normal.transpose());
+            r.k3_slip = w * fr.d_slip * pn;
+            r.k3 += r.k3_slip - (w * kn) * fr.d_normal * normal.transpose();
         }
     }
     return r;

@@ -9,6 +9,7 @@
 #include <tangle/beam/concepts.hpp>
 #include <tangle/contact/contact_detector.hpp>
 #include <tangle/contact/contact_kernel.hpp>
+#include <tangle/contact/contact_point.hpp>
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/contact/laws/coulomb.hpp>
 #include <tangle/contact/laws/penalty.hpp>
@@ -65,6 +66,17 @@ struct ContactSettings {
     /// r keep_angle^2 / 2). 0: always take the new detection's particles.
     double keep_reach = 0.25;
     double keep_angle = 0.1;
+    /// Contact points that follow the configuration inside Newton (needs
+    /// DetectionSettings::anchor_crossings). A crossing zone is one contact element at the
+    /// closest approach of the two centre lines, recomputed at every iterate; a zone along a
+    /// length (`along`) keeps its lattice of material points on fibre l, each paired with its
+    /// projection on fibre m's centre line, recomputed at every iterate. The particles are the
+    /// support points of the deformed sections along the normal, and the tangent holds the
+    /// derivatives of all of them (contact/contact_point.hpp). A crossing that slides along the
+    /// fibres is then followed by Newton itself, where fixed particles measure a gap beside it;
+    /// loop A changes the contact set only when zones appear, vanish, merge or split. false:
+    /// Durville's fixed material particles.
+    bool moving_points = false;
 };
 
 /// One contact element during an increment: fixed particles (sections (element, zeta) with
@@ -81,6 +93,10 @@ struct ContactElementState {
     Eigen::Vector2d xi_l = Eigen::Vector2d::Zero(), xi_m = Eigen::Vector2d::Zero();
     Vec3<double> normal = Vec3<double>::UnitZ();
     NormalRule rule = NormalRule::centres;
+    /// How the particles move during a Newton solve (ContactSettings::moving_points).
+    PointMotion motion = PointMotion::fixed;
+    /// A moving abscissa held at an element boundary or a fibre end by the last placement.
+    bool pinned_l = false, pinned_m = false;
     double weight = 0;
     double step = 0; ///< the zone's contact step (history_reach and keep_reach count in it)
     double kc = 0;
@@ -161,6 +177,20 @@ class FibreContact {
         require(
             settings.history_reach > 0, "FibreContact: history reach (contact steps)",
             settings.history_reach, "> 0");
+        require(
+            !settings.moving_points || detection.anchor_crossings,
+            "FibreContact: moving contact points with DetectionSettings::anchor_crossings",
+            detection.anchor_crossings ? "on" : "off",
+            "on (a crossing zone is then one element at its closest approach)");
+        m_starts.resize(m_fibres.fibres());
+        for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
+            const auto& fib = m_fibres.fibre(f);
+            m_starts[f].assign(static_cast<std::size_t>(fib.elements()) + 1, 0.0);
+            for (int e = 0; e < fib.elements(); ++e) {
+                m_starts[f][static_cast<std::size_t>(e) + 1] =
+                    m_starts[f][static_cast<std::size_t>(e)] + fib.element(e).length();
+            }
+        }
         m_rmin = std::numeric_limits<double>::infinity();
         for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
             m_rmin = std::min(m_rmin, m_fibres.fibre(f).radius());
@@ -205,10 +235,15 @@ class FibreContact {
 
     void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
         const geometry::PeriodicCell cell = m_cell(lambda);
+        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
         const bool matrix = sys.wants_matrix();
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
             auto& c = m_elements[i];
             const auto& [cl, cm] = m_coefficients[i];
+            if (c.motion != PointMotion::fixed) {
+                add_moving(q, cell, cell_n, i, sys);
+                continue;
+            }
             c.d = relative_position(q, cell, c, cl, cm);
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
@@ -260,6 +295,9 @@ class FibreContact {
             auto& c = m_elements[i];
             const auto& [cl, cm] = m_coefficients[i];
             const Vec3<double> d = relative_position(q, cell, c, cl, cm);
+            if (c.motion != PointMotion::fixed && m_has_commit) {
+                c.d_n = relative_position(m_q_n, m_cell(m_lambda_n), c, cl, cm);
+            }
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
             c.d_n = d;
@@ -304,7 +342,7 @@ class FibreContact {
         for (const auto& c : m_committed_elements) {
             out << c.fibre_l << ' ' << c.fibre_m << ' ' << c.shift[0] << ' ' << c.shift[1] << ' '
                 << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
-                << static_cast<int>(c.rule);
+                << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion);
             for (const double v :
                  {c.zeta_l,  c.zeta_m,    c.s_l,       c.s_m,       c.xi_l[0], c.xi_l[1], c.xi_m[0],
                   c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,  c.step,    c.kc,
@@ -353,9 +391,11 @@ class FibreContact {
         m_committed_elements.assign(ne, ContactElementState{});
         for (auto& c : m_committed_elements) {
             int rule = 0;
+            int motion = 0;
             in >> c.fibre_l >> c.fibre_m >> c.shift[0] >> c.shift[1] >> c.shift[2] >> c.zone
-                >> c.element_l >> c.element_m >> rule;
+                >> c.element_l >> c.element_m >> rule >> motion;
             c.rule = static_cast<NormalRule>(rule);
+            c.motion = static_cast<PointMotion>(motion);
             for (double* v : {&c.zeta_l,    &c.zeta_m,  &c.s_l,     &c.s_m,       &c.xi_l[0],
                               &c.xi_l[1],   &c.xi_m[0], &c.xi_m[1], &c.normal[0], &c.normal[1],
                               &c.normal[2], &c.weight,  &c.step,    &c.kc,        &c.d_n[0],
@@ -438,7 +478,15 @@ class FibreContact {
         elements.reserve(m_detection.elements.size());
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
+            PointMotion motion = PointMotion::fixed;
+            if (m_settings.moving_points) {
+                if (!z.along && !e.anchor) {
+                    continue; // a crossing zone is its element at the closest approach
+                }
+                motion = z.along ? PointMotion::projection : PointMotion::crossing;
+            }
             ContactElementState c;
+            c.motion = motion;
             c.fibre_l = z.fibre_l;
             c.fibre_m = z.fibre_m;
             c.shift = z.shift;
@@ -453,7 +501,10 @@ class FibreContact {
             c.xi_m = e.xi_m;
             c.normal = e.normal;
             c.rule = e.rule;
-            c.weight = e.weight;
+            // A crossing's element is a point contact: it stands for one contact step of
+            // intermediate geometry, whatever the zone's length (which the distance threshold
+            // sets, and which changes with the configuration).
+            c.weight = motion == PointMotion::crossing ? e.step : e.weight;
             c.step = e.step;
             c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
             elements.push_back(c);
@@ -477,6 +528,14 @@ class FibreContact {
                 c.xi_m = k->xi_m;
                 c.normal = k->normal;
                 c.rule = k->rule;
+            }
+            if (c.motion != PointMotion::fixed) {
+                move_point(c, q, cell.translation(c.shift));
+                if (k == nullptr) {
+                    // A new element: its normal where its point has moved to.
+                    set_normal(c, q, cell);
+                    move_point(c, q, cell.translation(c.shift));
+                }
             }
             const auto& [cl, cm] = m_coefficients.emplace_back(
                 coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
@@ -509,18 +568,33 @@ class FibreContact {
             std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180);
         double change = 0;
         for (auto& c : m_elements) {
-            const auto ql = m_fibres.element_vector(q, c.fibre_l, c.element_l);
-            const auto qm = m_fibres.element_vector(q, c.fibre_m, c.element_m);
-            const auto& el = m_fibres.fibre(c.fibre_l).element(c.element_l);
-            const auto& em = m_fibres.fibre(c.fibre_m).element(c.element_m);
             const Vec3<double> old = c.normal;
-            const Vec3<double> xm = em.centreline(qm, c.zeta_m) + cell.translation(c.shift);
-            std::tie(c.normal, c.rule) = normal_direction(
-                el.centreline(ql, c.zeta_l), director(el, ql, c.zeta_l), xm,
-                director(em, qm, c.zeta_m), sin_switch, &old);
+            set_normal(c, q, cell, sin_switch);
             change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
         }
+        prepare(q, lambda); // the support points of moving elements face the new normals
         return change;
+    }
+
+    // ---- ConfigurationTerm ----
+
+    /// Places the particles of the moving contact elements (ContactSettings::moving_points) at
+    /// configuration q: the closest approach of a crossing, the projection of a lattice point of
+    /// a contact along a length, the support points along the normals. The model calls it
+    /// before every assembly; a point that moves into another element changes the pattern.
+    void prepare(const Vector& q, double lambda) {
+        if (!m_settings.moving_points) {
+            return;
+        }
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            if (c.motion == PointMotion::fixed) {
+                continue;
+            }
+            move_point(c, q, cell.translation(c.shift));
+            m_coefficients[i] = {coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m)};
+        }
     }
 
     /// Replaces the contact elements by the union of them and those before the last
@@ -688,6 +762,128 @@ class FibreContact {
   private:
     using Coefficients = typename Particle<Element>::Coefficients;
 
+    /// The normal of an element at q for its sections (the detection's rule on the section
+    /// directors), oriented like its present normal.
+    void set_normal(ContactElementState& c, const Vector& q, const geometry::PeriodicCell& cell) {
+        set_normal(
+            c, q, cell,
+            std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180));
+    }
+    void set_normal(
+        ContactElementState& c,
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        double sin_switch) {
+        const auto ql = m_fibres.element_vector(q, c.fibre_l, c.element_l);
+        const auto qm = m_fibres.element_vector(q, c.fibre_m, c.element_m);
+        const auto& el = m_fibres.fibre(c.fibre_l).element(c.element_l);
+        const auto& em = m_fibres.fibre(c.fibre_m).element(c.element_m);
+        const Vec3<double> old = c.normal;
+        const Vec3<double> xm = em.centreline(qm, c.zeta_m) + cell.translation(c.shift);
+        std::tie(c.normal, c.rule) = normal_direction(
+            el.centreline(ql, c.zeta_l), director(el, ql, c.zeta_l), xm, director(em, qm, c.zeta_m),
+            sin_switch, &old);
+    }
+
+    double abscissa(std::size_t f, int e, double zeta) const {
+        const auto& st = m_starts[f];
+        const auto k = static_cast<std::size_t>(e);
+        return st[k] + 0.5 * (zeta + 1) * (st[k + 1] - st[k]);
+    }
+
+    /// The contact point of a moving element at q (solve_contact_point from its last place),
+    /// its abscissae and the support points along its normal. A crossing whose centre lines
+    /// have turned parallel is placed as a projection for this configuration.
+    void move_point(ContactElementState& c, const Vector& q, const Vec3<double>& translation) {
+        auto jet_l = [&](int e, double z) {
+            return SectionJet<Element>(m_fibres.element_vector(q, c.fibre_l, e), z);
+        };
+        auto jet_m = [&](int e, double z) {
+            return SectionJet<Element>(m_fibres.element_vector(q, c.fibre_m, e), z);
+        };
+        const int nl = m_fibres.fibre(c.fibre_l).elements();
+        const int nm = m_fibres.fibre(c.fibre_m).elements();
+        PointState l{c.element_l, c.zeta_l, false};
+        PointState m{c.element_m, c.zeta_m, false};
+        bool crossing = c.motion == PointMotion::crossing;
+        if (!solve_contact_point<Element>(l, m, crossing, true, nl, nm, jet_l, jet_m, translation)
+            && crossing) {
+            l = {c.element_l, c.zeta_l, false};
+            m = {c.element_m, c.zeta_m, false};
+            crossing = false;
+            solve_contact_point<Element>(l, m, false, true, nl, nm, jet_l, jet_m, translation);
+        }
+        if (l.element != c.element_l || m.element != c.element_m) {
+            m_pattern_dirty = true;
+        }
+        c.element_l = l.element;
+        c.zeta_l = l.zeta;
+        c.element_m = m.element;
+        c.zeta_m = m.zeta;
+        c.pinned_l = !crossing || l.pinned;
+        c.pinned_m = m.pinned;
+        c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
+        c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
+        c.xi_l = support_point(
+            jet_l(l.element, l.zeta), m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0);
+        c.xi_m = support_point(
+            jet_m(m.element, m.zeta), m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0);
+    }
+
+    /// Residual and tangent of a moving element: the force C(p)^T f3 on the particles now in
+    /// contact, f3 from the kernel with d_n the relative position of the same material points at
+    /// the last commit, and the tangent C^T k3 C + C^T (k3 D - k3_slip D_n) P + H P, with P the
+    /// derivatives of the contact point and support points in the DOFs (point_sensitivity), D,
+    /// D_n those of d and d_n in the parameters, H those of the coefficients.
+    void add_moving(
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        const geometry::PeriodicCell& cell_n,
+        std::size_t i,
+        assembly::SparseSystem& sys) const {
+        auto& c = m_elements[i];
+        const bool matrix = sys.wants_matrix();
+        const SectionJet<Element> a(m_fibres.element_vector(q, c.fibre_l, c.element_l), c.zeta_l);
+        const SectionJet<Element> b(m_fibres.element_vector(q, c.fibre_m, c.element_m), c.zeta_m);
+        const SectionJet<Element> an(
+            m_fibres.element_vector(m_q_n, c.fibre_l, c.element_l), c.zeta_l);
+        const SectionJet<Element> bn(
+            m_fibres.element_vector(m_q_n, c.fibre_m, c.element_m), c.zeta_m);
+        const Vec3<double> translation = cell.translation(c.shift);
+        c.d = a.particle(c.xi_l) - b.particle(c.xi_m) - translation;
+        c.d_n = an.particle(c.xi_l) - bn.particle(c.xi_m) - cell_n.translation(c.shift);
+        const KernelResult r = contact_kernel(
+            m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
+        c.penetration = r.penetration;
+        c.normal_force = r.normal_force;
+        c.traction = r.traction;
+        c.slip = r.slip;
+        c.sliding = r.sliding;
+        if (!contributes(r, matrix)) {
+            return;
+        }
+        const auto& [cl, cm] = m_coefficients[i];
+        Eigen::Matrix<double, 2 * n3, 1> coef;
+        coef << cl, -cm;
+        scatter(coef, r, matrix, m_fe, m_ke);
+        if (!matrix) {
+            sys.add_vector(m_blocks[i], m_fe);
+            return;
+        }
+        const auto p = point_sensitivity<Element>(
+            a, b, translation, !c.pinned_l, !c.pinned_m, c.normal,
+            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius());
+        const Eigen::Matrix<double, 3, 6> g3 =
+            r.k3 * particle_derivative(a, b, c.xi_l, c.xi_m)
+            - r.k3_slip * particle_derivative(an, bn, c.xi_l, c.xi_m);
+        const Eigen::Matrix<double, 3, dofs> gp = g3 * p;
+        for (int j = 0; j < 2 * n3; ++j) {
+            m_ke.template middleRows<3>(3 * j) += coef[j] * gp;
+        }
+        m_ke.noalias() += coefficient_derivative(a, b, c.xi_l, c.xi_m, r.f3) * p;
+        sys.add(m_blocks[i], m_fe, m_ke);
+    }
+
     void forget_before() {
         m_before_elements.clear();
         m_before_coefficients.clear();
@@ -831,6 +1027,7 @@ class FibreContact {
     ContactSettings m_settings;
     ContactDetector<Broad> m_detector;
     double m_rmin = 0;
+    std::vector<std::vector<double>> m_starts; ///< per fibre, the abscissae of element starts
 
     Detection m_detection;
     mutable std::vector<ContactElementState> m_elements;

@@ -1,0 +1,304 @@
+#pragma once
+/// @file
+/// @brief Contact points that follow the configuration inside a Newton solve: the closest
+/// approach of two centre lines (a crossing) or the projection of a point of one centre line on
+/// the other (a contact along a length), the support points of the deformed sections along the
+/// contact normal, and the derivatives of all of them in the DOFs of the two elements (implicit
+/// function theorem), for the consistent tangent of a contact element whose particles move.
+///
+/// References: P. Wriggers, G. Zavarise, Commun. Numer. Meth. Engng 13 (1997) 429 (point-wise
+/// beam contact and its linearisation); A. Meier, A. Popp, W. A. Wall, CMAME 315 (2017) 972
+/// (all-angle beam contact: point-to-point at large angles, Gauss point to centre line at small
+/// ones).
+
+#include <tangle/beam/concepts.hpp>
+#include <tangle/core/types.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+
+namespace tangle::contact {
+
+/// How the particles of a contact element are placed while Newton iterates.
+enum class PointMotion : unsigned char {
+    /// Durville's contact element: material particles fixed between two refreshes of loop A.
+    fixed,
+    /// The abscissa on fibre l is a fixed material point; the one on fibre m is the closest
+    /// point of m's centre line to l's centre there (a contact along a length).
+    projection,
+    /// Both abscissae at the closest approach of the two centre lines (a crossing).
+    crossing,
+};
+
+/// Shape-function jet of one section of an element at parent coordinate zeta: the centre, the
+/// section vectors and their derivatives in zeta (node a's DOFs 9a + 3k + (0, 1, 2) hold x0, g1,
+/// g2 for k = 0, 1, 2).
+template<beam::BeamElement Element>
+struct SectionJet {
+    static constexpr int nodes = Element::order + 1;
+    Vec<double, nodes> n, dn, d2n;
+    Vec3<double> x0 = Vec3<double>::Zero(), x0z = Vec3<double>::Zero(), x0zz = Vec3<double>::Zero();
+    Vec3<double> g1 = Vec3<double>::Zero(), g2 = Vec3<double>::Zero();
+    Vec3<double> g1z = Vec3<double>::Zero(), g2z = Vec3<double>::Zero();
+
+    template<class V>
+    SectionJet(const V& q, double zeta) {
+        using Shape = typename Element::ShapeType;
+        n = Shape::values(zeta);
+        dn = Shape::derivatives(zeta);
+        d2n = Shape::second_derivatives(zeta);
+        for (int a = 0; a < nodes; ++a) {
+            const auto x = q.template segment<3>(9 * a);
+            const auto s1 = q.template segment<3>(9 * a + 3);
+            const auto s2 = q.template segment<3>(9 * a + 6);
+            x0 += n[a] * x;
+            x0z += dn[a] * x;
+            x0zz += d2n[a] * x;
+            g1 += n[a] * s1;
+            g2 += n[a] * s2;
+            g1z += dn[a] * s1;
+            g2z += dn[a] * s2;
+        }
+    }
+
+    /// Particle x0 + xi1 g1 + xi2 g2 and its derivative in zeta.
+    Vec3<double> particle(const Eigen::Vector2d& xi) const { return x0 + xi[0] * g1 + xi[1] * g2; }
+    Vec3<double> particle_z(const Eigen::Vector2d& xi) const {
+        return x0z + xi[0] * g1z + xi[1] * g2z;
+    }
+};
+
+/// Section coordinates of the support point of a deformed section in direction -side * N: the
+/// point of the outline {x0 + G xi, |xi| = r} furthest along -side * N, xi = -side r u / |u| with
+/// u = G^T N. Fibre l (side +1) meets the plane of normal N (from m to l) by its point furthest
+/// along -N, fibre m (side -1) by its point furthest along +N. At that point the gap's derivative
+/// along the outline vanishes.
+template<beam::BeamElement Element>
+Eigen::Vector2d
+support_point(const SectionJet<Element>& s, double r, const Vec3<double>& normal, double side) {
+    const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
+    const double un = u.norm();
+    if (!(un > 0)) {
+        return Eigen::Vector2d(r, 0);
+    }
+    return (-side * r / un) * u;
+}
+
+/// Where a moving coordinate ended: free, or held at an element boundary it pushes against
+/// (a node where the closest approach jumps from one side to the other, or a fibre end).
+struct PointState {
+    int element = 0;
+    double zeta = 0;
+    bool pinned = false;
+};
+
+/// Newton for the contact point: F(zeta_l, zeta_m) = (g . x0_l', -g . x0_m') = 0 with g the
+/// centre difference x0_l - x0_m - T, on the coordinates that move (both for a crossing, zeta_m
+/// for a projection), element by element: a coordinate that leaves its element moves on to the
+/// neighbour, and is pinned at the boundary where the step from either side points back across
+/// it, or at a fibre end. @p jet_l(e, zeta) and @p jet_m(e, zeta) evaluate the sections;
+/// elements_l, elements_m are the fibres' element counts. Returns whether it converged.
+template<beam::BeamElement Element, class JetL, class JetM>
+bool solve_contact_point(
+    PointState& l,
+    PointState& m,
+    bool move_l,
+    bool move_m,
+    int elements_l,
+    int elements_m,
+    const JetL& jet_l,
+    const JetM& jet_m,
+    const Vec3<double>& translation) {
+    l.pinned = false;
+    m.pinned = false;
+    // Last hop of each coordinate (+1 forward, -1 backward, 0 none): a hop straight back is a
+    // node the solution cannot leave.
+    int hop[2] = {0, 0};
+    for (int it = 0; it < 60; ++it) {
+        const SectionJet<Element> a = jet_l(l.element, l.zeta);
+        const SectionJet<Element> b = jet_m(m.element, m.zeta);
+        const Vec3<double> g = a.x0 - b.x0 - translation;
+        const bool fl = move_l && !l.pinned;
+        const bool fm = move_m && !m.pinned;
+        if (!fl && !fm) {
+            return true;
+        }
+        const double f[2] = {g.dot(a.x0z), -g.dot(b.x0z)};
+        double all = a.x0z.squaredNorm() + g.dot(a.x0zz);
+        double amm = b.x0z.squaredNorm() - g.dot(b.x0zz);
+        const double alm = -a.x0z.dot(b.x0z);
+        // Far from the solution the curvature terms can make the Hessian indefinite: then the
+        // Gauss-Newton part alone (a descent direction of |g|^2 / 2).
+        if (!(all > 0) || !(amm > 0) || (fl && fm && !(all * amm - alm * alm > 0))) {
+            all = a.x0z.squaredNorm();
+            amm = b.x0z.squaredNorm();
+        }
+        double dz[2] = {0, 0};
+        if (fl && fm) {
+            const double det = all * amm - alm * alm;
+            if (!(det > 1e-14 * all * amm)) {
+                return false; // parallel centre lines: no isolated closest approach
+            }
+            dz[0] = -(amm * f[0] - alm * f[1]) / det;
+            dz[1] = -(-alm * f[0] + all * f[1]) / det;
+        } else if (fl) {
+            dz[0] = -f[0] / all;
+        } else {
+            dz[1] = -f[1] / amm;
+        }
+        // At most one element length (two in zeta) per step.
+        const double big = std::max(std::abs(dz[0]), std::abs(dz[1]));
+        if (big > 1) {
+            dz[0] /= big;
+            dz[1] /= big;
+        }
+        bool done = true;
+        PointState* p[2] = {&l, &m};
+        const bool free[2] = {fl, fm};
+        const int count[2] = {elements_l, elements_m};
+        for (int k = 0; k < 2; ++k) {
+            if (!free[k]) {
+                continue;
+            }
+            PointState& s = *p[k];
+            const double next = s.zeta + dz[k];
+            if (next > 1 || next < -1) {
+                const int dir = next > 1 ? 1 : -1;
+                const double bound = static_cast<double>(dir);
+                if (s.zeta != bound) {
+                    s.zeta = bound; // to the boundary first
+                    done = false;
+                    continue;
+                }
+                const int e = s.element + dir;
+                if (e < 0 || e >= count[k] || hop[k] == -dir) {
+                    s.pinned = true; // a fibre end, or a node pushed against from both sides
+                    continue;
+                }
+                s.element = e;
+                s.zeta = -bound;
+                hop[k] = dir;
+                done = false;
+                continue;
+            }
+            if (std::abs(dz[k]) > 1e-14) {
+                done = false;
+            }
+            s.zeta = next;
+        }
+        if (done) {
+            return true;
+        }
+    }
+    return false;
+}
+
+/// Derivatives of the parameters p = (zeta_l, zeta_m, xi_l1, xi_l2, xi_m1, xi_m2) of a moving
+/// contact element in the DOFs Q = (q_l, q_m) of its two elements, at a converged contact point:
+/// d zeta from A d zeta = -dF/dQ dQ on the free coordinates (A the Jacobian of F in zeta), and
+/// d xi from the support points xi = -side r u / |u|, u = G^T N, with the normal N fixed.
+template<beam::BeamElement Element>
+Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
+    const SectionJet<Element>& a,
+    const SectionJet<Element>& b,
+    const Vec3<double>& translation,
+    bool free_l,
+    bool free_m,
+    const Vec3<double>& normal,
+    double r_l,
+    double r_m) {
+    constexpr int n = Element::dofs;
+    constexpr int nodes = Element::order + 1;
+    Eigen::Matrix<double, 6, 2 * n> p = Eigen::Matrix<double, 6, 2 * n>::Zero();
+    if (free_l || free_m) {
+        const Vec3<double> g = a.x0 - b.x0 - translation;
+        Eigen::Matrix<double, 2, 2 * n> df = Eigen::Matrix<double, 2, 2 * n>::Zero();
+        for (int i = 0; i < nodes; ++i) {
+            df.template block<1, 3>(0, 9 * i) = (a.n[i] * a.x0z + a.dn[i] * g).transpose();
+            df.template block<1, 3>(1, 9 * i) = (-a.n[i] * b.x0z).transpose();
+            df.template block<1, 3>(0, n + 9 * i) = (-b.n[i] * a.x0z).transpose();
+            df.template block<1, 3>(1, n + 9 * i) = (b.n[i] * b.x0z - b.dn[i] * g).transpose();
+        }
+        Eigen::Matrix2d jac;
+        jac << a.x0z.squaredNorm() + g.dot(a.x0zz), -a.x0z.dot(b.x0z), -a.x0z.dot(b.x0z),
+            b.x0z.squaredNorm() - g.dot(b.x0zz);
+        if (free_l && free_m) {
+            p.template topRows<2>() = -jac.inverse() * df;
+        } else if (free_l) {
+            p.row(0) = -df.row(0) / jac(0, 0);
+        } else {
+            p.row(1) = -df.row(1) / jac(1, 1);
+        }
+    }
+    // Support points: d xi = -side r / |u| (I - uh uh^T) du.
+    auto support = [&](const SectionJet<Element>& s, int offset, int zrow, double r, double side,
+                       int xirow) {
+        const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
+        const double un = u.norm();
+        if (!(un > 0)) {
+            return;
+        }
+        Eigen::Matrix<double, 2, 2 * n> du = Eigen::Matrix<double, 2, 2 * n>::Zero();
+        for (int i = 0; i < nodes; ++i) {
+            du.template block<1, 3>(0, offset + 9 * i + 3) = s.n[i] * normal.transpose();
+            du.template block<1, 3>(1, offset + 9 * i + 6) = s.n[i] * normal.transpose();
+        }
+        du.row(0) += normal.dot(s.g1z) * p.row(zrow);
+        du.row(1) += normal.dot(s.g2z) * p.row(zrow);
+        const Eigen::Vector2d uh = u / un;
+        const Eigen::Matrix2d proj = Eigen::Matrix2d::Identity() - uh * uh.transpose();
+        p.template middleRows<2>(xirow) = (-side * r / un) * proj * du;
+    };
+    support(a, 0, 0, r_l, 1.0, 2);
+    support(b, n, 1, r_m, -1.0, 4);
+    return p;
+}
+
+/// Derivative of the relative position d = x_l - x_m of the particles in the parameters p at
+/// fixed DOFs (3 x 6): (x_l', -x_m', g1_l, g2_l, -g1_m, -g2_m).
+template<beam::BeamElement Element>
+Eigen::Matrix<double, 3, 6> particle_derivative(
+    const SectionJet<Element>& a,
+    const SectionJet<Element>& b,
+    const Eigen::Vector2d& xi_l,
+    const Eigen::Vector2d& xi_m) {
+    Eigen::Matrix<double, 3, 6> d;
+    d.col(0) = a.particle_z(xi_l);
+    d.col(1) = -b.particle_z(xi_m);
+    d.col(2) = a.g1;
+    d.col(3) = a.g2;
+    d.col(4) = -b.g1;
+    d.col(5) = -b.g2;
+    return d;
+}
+
+/// Derivative of the generalised force C(p)^T f3 in the parameters p at fixed f3 (2n x 6), C
+/// the particle coefficients (c_l, -c_m) of the element's DOFs in 3-blocks.
+template<beam::BeamElement Element>
+Eigen::Matrix<double, 2 * Element::dofs, 6> coefficient_derivative(
+    const SectionJet<Element>& a,
+    const SectionJet<Element>& b,
+    const Eigen::Vector2d& xi_l,
+    const Eigen::Vector2d& xi_m,
+    const Vec3<double>& f3) {
+    constexpr int n = Element::dofs;
+    constexpr int nodes = Element::order + 1;
+    Eigen::Matrix<double, 2 * n, 6> h = Eigen::Matrix<double, 2 * n, 6>::Zero();
+    for (int i = 0; i < nodes; ++i) {
+        h.template block<3, 1>(9 * i, 0) = a.dn[i] * f3;
+        h.template block<3, 1>(9 * i + 3, 0) = a.dn[i] * xi_l[0] * f3;
+        h.template block<3, 1>(9 * i + 6, 0) = a.dn[i] * xi_l[1] * f3;
+        h.template block<3, 1>(9 * i + 3, 2) = a.n[i] * f3;
+        h.template block<3, 1>(9 * i + 6, 3) = a.n[i] * f3;
+        h.template block<3, 1>(n + 9 * i, 1) = -b.dn[i] * f3;
+        h.template block<3, 1>(n + 9 * i + 3, 1) = -b.dn[i] * xi_m[0] * f3;
+        h.template block<3, 1>(n + 9 * i + 6, 1) = -b.dn[i] * xi_m[1] * f3;
+        h.template block<3, 1>(n + 9 * i + 3, 4) = -b.n[i] * f3;
+        h.template block<3, 1>(n + 9 * i + 6, 5) = -b.n[i] * f3;
+    }
+    return h;
+}
+
+} // namespace tangle::contact

@@ -1,0 +1,337 @@
+// Contact points that follow the configuration inside Newton (ContactSettings::moving_points):
+// the consistent tangent while a crossing slides, and a crossing dragged along a fibre.
+#include "support/random.hpp"
+
+#include <tangle/assembly/model.hpp>
+#include <tangle/bc/loads.hpp>
+#include <tangle/bc/supports.hpp>
+#include <tangle/beam/fibre.hpp>
+#include <tangle/contact/fibre_contact.hpp>
+#include <tangle/solver/contact_loop.hpp>
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <numbers>
+#include <string>
+#include <vector>
+
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
+using namespace tangle;
+using namespace tangle::contact;
+using Beam = beam::QuadraticBeam;
+
+TEST_SUITE_BEGIN("contact");
+
+namespace {
+
+const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
+
+beam::Fibre<Beam> straight(const Vec3<double>& a, const Vec3<double>& b, int n_el, double r) {
+    return beam::make_straight_fibre<Beam>(a, b, n_el, r, mat);
+}
+
+DetectionSettings anchored() {
+    DetectionSettings d;
+    d.anchor_crossings = true;
+    return d;
+}
+
+/// Residual and tangent of one term alone, its contact points placed at each configuration.
+template<class Term>
+struct TermOnly {
+    assembly::DofMap dofs;
+    assembly::SparseSystem sys;
+    TermOnly(Index n, Term& t) : dofs(n) {
+        sys.reset(dofs);
+        t.declare(sys);
+        sys.finalize_pattern();
+    }
+    Vector residual(Term& t, const Vector& q) {
+        t.prepare(q, 0.0);
+        sys.set_zero(false);
+        t.add_to(q, 0.0, sys);
+        return sys.residual();
+    }
+    Eigen::MatrixXd tangent(Term& t, const Vector& q) {
+        t.prepare(q, 0.0);
+        sys.set_zero(true);
+        t.add_to(q, 0.0, sys);
+        return Eigen::MatrixXd(sys.matrix());
+    }
+};
+
+/// Largest relative column error of the tangent against central differences of the residual.
+template<class Term>
+double tangent_error(Term& t, const Vector& q, double h) {
+    t.prepare(q, 0.0);
+    TermOnly<Term> sys(q.size(), t);
+    const Eigen::MatrixXd k = sys.tangent(t, q);
+    const double scale = k.cwiseAbs().maxCoeff();
+    double err = 0;
+    for (Index j = 0; j < q.size(); ++j) {
+        if (k.col(j).norm() == 0 && k.row(j).norm() == 0) {
+            continue;
+        }
+        Vector qp = q;
+        Vector qm = q;
+        qp[j] += h;
+        qm[j] -= h;
+        const Vector fd = (sys.residual(t, qp) - sys.residual(t, qm)) / (2 * h);
+        err = std::max(err, (fd - k.col(j)).norm() / scale);
+    }
+    t.prepare(q, 0.0);
+    return err;
+}
+
+} // namespace
+
+TEST_CASE("Moving contact points: the tangent equals central differences of the residual while "
+          "a crossing slides (90, 30 and 5 degrees, stick and slip, periodic image)") {
+    struct Case {
+        const char* name;
+        double degrees;
+        double drag; // motion of fibre m along l's axis since the commit
+        bool periodic;
+        PointMotion motion;
+    };
+    constexpr double r = 0.02;
+    for (const Case& cs : {
+             Case{"90, stick", 90, 2e-5, false, PointMotion::crossing},
+             Case{"90, slip", 90, 3e-3, false, PointMotion::crossing},
+             Case{"30, slip", 30, 3e-3, false, PointMotion::crossing},
+             Case{"30, stick", 30, 2e-5, false, PointMotion::crossing},
+             Case{"5, slip (a contact along a length)", 5, 3e-3, false, PointMotion::projection},
+             Case{"5, stick", 5, 2e-5, false, PointMotion::projection},
+             Case{"90, slip through a periodic face", 90, 3e-3, true, PointMotion::crossing},
+         }) {
+        CAPTURE(cs.name);
+        // Fibre l along x; fibre m at the angle, 0.3 r into l, its closest approach off the
+        // element grid of both fibres; seen through the image (0, 0, -1) when periodic.
+        const double lz = 1.0;
+        const double zm = cs.periodic ? lz + 1.7 * r : 1.7 * r;
+        const double a = cs.degrees * std::numbers::pi / 180;
+        const Vec3<double> t(std::cos(a), std::sin(a), 0);
+        const Vec3<double> c(0.037, 0, zm);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({-0.6, 0, 0}, {0.6, 0, 0}, 8, r),
+             straight(c - 0.6 * t + Vec3<double>(0.011, 0, 0), c + 0.6 * t, 8, r)});
+        const geometry::PeriodicCell cell(
+            Vec3<double>(3, 3, lz), {false, false, cs.periodic}, Vec3<double>(-1.5, -1.5, -0.5));
+        FibreContact<Beam> term(
+            fibres, cell, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+            ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0); // commits the reference
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 0)] += cs.drag;
+        }
+        term.refresh_elements(q, 0.0);
+        REQUIRE(!term.elements().empty());
+        for (const auto& e : term.elements()) {
+            CHECK(e.motion == cs.motion);
+        }
+        TermOnly<FibreContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q);
+        REQUIRE(term.active_elements() >= 1);
+        const bool any_sliding =
+            std::any_of(term.elements().begin(), term.elements().end(), [](const auto& e) {
+                return e.sliding;
+            });
+        CHECK(any_sliding == (cs.drag > 1e-3));
+        if (cs.motion == PointMotion::crossing) {
+            // One element at the closest approach of the centre lines.
+            REQUIRE(term.elements().size() == 1);
+            const auto& e = term.elements().front();
+            CHECK(!e.pinned_l);
+            CHECK(!e.pinned_m);
+        }
+        const double err = tangent_error(term, q, 1e-6 * r);
+        CHECK(err < 1e-6);
+        MESSAGE(std::string(cs.name), ": tangent error ", err);
+    }
+}
+
+TEST_CASE("Moving contact points: the support points and the closest approach are exact") {
+    // Two straight fibres crossing at 60 degrees, centre lines d0 apart at the closest
+    // approach: the gap is d0 - 2r whatever the element grid, and the element sits at the
+    // closest approach on both fibres.
+    constexpr double r = 0.02;
+    const double d0 = 1.9 * r;
+    const double a = std::numbers::pi / 3;
+    const Vec3<double> t(std::cos(a), std::sin(a), 0);
+    const Vec3<double> c(0.0123, 0, d0);
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0}, {0.5, 0, 0}, 7, r), straight(c - 0.4 * t, c + 0.5 * t, 9, r)});
+    FibreContact<Beam, RegularizedPenalty, Frictionless> term(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.05 * r), Frictionless{},
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    const Vector q = fibres.reference();
+    term.refresh_elements(q, 0.0);
+    REQUIRE(term.elements().size() == 1);
+    const auto& e = term.elements().front();
+    CHECK(e.s_l == doctest::Approx(0.5 + 0.0123).epsilon(1e-12));
+    CHECK(e.s_m == doctest::Approx(0.4).epsilon(1e-12));
+    CHECK(e.penetration == doctest::Approx(2 * r - d0).epsilon(1e-10));
+    const auto [xl, xm] = term.particles(e, q, 0.0);
+    CHECK((xl - Vec3<double>(0.0123, 0, r)).norm() < 1e-14);
+    CHECK((xm - Vec3<double>(0.0123, 0, d0 - r)).norm() < 1e-14);
+}
+
+namespace {
+
+struct SlideRun {
+    bool completed = false;
+    std::string message;
+    std::vector<double> u, normal, drag, penetration;
+    std::vector<int> iterations, contact_sets;
+    std::vector<double> s_m;
+    double analytic = 0; ///< 192 E I (delta - p) / L^3 at the last increment
+};
+
+/// Fibre l (length L along y, 16 elements, both ends clamped, one free axially) pressed by
+/// delta onto a rigid fibre m along x over lambda in [0, 1], then dragged along m by `travel`
+/// over lambda in [1, 2] in `steps` increments (every node of l moves with the drag, so that the
+/// sum of their reactions along x is the friction force).
+SlideRun slide_crossing(double mu, double travel, int steps) {
+    constexpr double r = 0.01;
+    constexpr double len = 0.8;
+    const double delta = 0.2 * r;
+    const double x0 = 0.013;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({x0, -0.5 * len, 2 * r}, {x0, 0.5 * len, 2 * r}, 16, r),
+         straight({-0.5, 0, 0}, {0.5, 0, 0}, 20, r)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 1, n);
+    }
+    auto press = [delta](double l) { return -delta * std::min(l, 1.0); };
+    auto drag = [travel](double l) { return l <= 1 ? 0.0 : travel * (l - 1); };
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (int n = 0; n <= last; ++n) {
+        const Index ix = fibres.dof(0, n, bc::x);
+        const double xr = ref[ix];
+        dofs.fix_motion(ix, [xr, drag](double l) { return xr + drag(l); });
+    }
+    for (const int n : {0, last}) {
+        bc::fix_components(dofs, fibres, ref, 0, n, {3, 4, 5, 6, 7, 8});
+        if (n == 0) {
+            bc::fix_components(dofs, fibres, ref, 0, n, {bc::y});
+        }
+        const Index iz = fibres.dof(0, n, bc::z);
+        const double zr = ref[iz];
+        dofs.fix_motion(iz, [zr, press](double l) { return zr + press(l); });
+    }
+    using Term = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    Term contact(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, 1e-3 * r),
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    assembly::Model<assembly::ElasticFibres<Beam>, Term> model(
+        std::move(dofs), ref, fibres, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 1.0 / steps;
+    so.max_step = 1.0 / steps;
+    so.lambda_end = 2.0;
+    so.extrapolate = std::getenv("TANGLE_NOEXTRAP") == nullptr;
+    SlideRun out;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so,
+        solver::NewtonOptions{.verbose = std::getenv("TANGLE_VERBOSE") != nullptr},
+        solver::ContactLoopOptions{
+            .tolerance = 1e-8, .verbose = std::getenv("TANGLE_VERBOSE") != nullptr},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            const Vector& rf = model.full_residual(qr, rec.lambda);
+            const auto& t = model.template term<Term>();
+            double rn = 0;
+            double p = 0;
+            for (const auto& c : t.elements()) {
+                rn += c.weight * c.normal_force;
+                p = std::max(p, c.penetration);
+            }
+            if (std::getenv("TANGLE_VERBOSE") != nullptr) {
+                std::cerr << "increment lambda " << rec.lambda << " its " << rec.iterations
+                          << " sets " << rec.contact_sets << " normals " << rec.normal_updates
+                          << " cuts " << rec.cuts << "\n";
+            }
+            out.u.push_back(drag(rec.lambda));
+            out.normal.push_back(rn);
+            double fx = 0;
+            for (int n = 0; n <= last; ++n) {
+                fx += rf[fibres.dof(0, n, bc::x)];
+            }
+            out.drag.push_back(fx);
+            out.penetration.push_back(p);
+            out.iterations.push_back(rec.iterations);
+            out.contact_sets.push_back(rec.contact_sets);
+            out.s_m.push_back(t.elements().empty() ? -1 : t.elements().front().s_m);
+            const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+            out.analytic = 192 * ei * (delta * std::min(rec.lambda, 1.0) - p) / std::pow(len, 3);
+        });
+    out.completed = rep.completed;
+    out.message = rep.message;
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over five element "
+          "lengths keeps its normal force, Newton converges in a few iterations and loop A "
+          "never changes the contact set; with friction the drag force is mu N") {
+    const double travel = 0.25; // five elements of the rigid fibre
+    for (const double mu : {0.0, 0.2}) {
+        CAPTURE(mu);
+        const SlideRun run = slide_crossing(mu, travel, 20);
+        INFO(run.message);
+        REQUIRE(run.completed);
+        REQUIRE(run.u.size() == 40);
+        const double n0 = run.normal[19]; // pressed, before the drag
+        CHECK(n0 > 0);
+        // Beam theory for the clamped-clamped fibre l (shear and the penetration aside).
+        CHECK(n0 == doctest::Approx(run.analytic).epsilon(0.02));
+        double worst_normal = 0;
+        double worst_drag = 0;
+        int worst_its = 0;
+        int worst_sets = 0;
+        for (std::size_t i = 20; i < run.u.size(); ++i) {
+            worst_normal = std::max(worst_normal, std::abs(run.normal[i] / n0 - 1));
+            worst_its = std::max(worst_its, run.iterations[i]);
+            worst_sets = std::max(worst_sets, run.contact_sets[i]);
+            if (i >= 22) {
+                worst_drag = std::max(
+                    worst_drag,
+                    std::abs(std::abs(run.drag[i]) / (mu * run.normal[i] + 1e-300) - 1));
+            }
+        }
+        // The contact point crossed five elements of m.
+        CHECK(run.s_m.back() - run.s_m[19] == doctest::Approx(travel).epsilon(1e-9));
+        CHECK(worst_normal < 0.01);
+        CHECK(worst_its <= 6);
+        CHECK(worst_sets == 1);
+        if (mu > 0) {
+            CHECK(worst_drag < 0.01);
+        }
+        MESSAGE(
+            "sliding crossing, mu = ", mu, ": N / N(start) - 1 up to ", worst_normal,
+            ", N / beam theory = ", n0 / run.analytic,
+            ", Newton iterations per increment <= ", worst_its,
+            ", contact sets per increment <= ", worst_sets, ", |T / (mu N) - 1| <= ", worst_drag);
+    }
+}
+
+TEST_SUITE_END();
+
+} // namespace TANGLE_TEST_UNIT
