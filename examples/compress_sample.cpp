@@ -130,6 +130,12 @@ std::map<std::string, Flag> flags(Options& o) {
         "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
         "0: once per converged Newton solve (Durville's loop B)",
         s.normals_in_newton);
+    add_flag(
+        "--moving-points",
+        "1: contact points follow the configuration inside Newton (crossings at the closest "
+        "approach of the centre lines, contacts along a length by projection); 0: Durville's "
+        "fixed particles",
+        s.moving_points);
     add("--keep-reach",
         "loop A keeps a contact element's particles while the detection moves them by less than "
         "this, in contact steps (0: always new particles)",

@@ -424,6 +424,12 @@ class ContactDetector {
         set_history(std::move(d));
     }
 
+    /// Whether the start (end = false) or the end of fibre f was a periodic junction at the last
+    /// detection: the line goes on through the opposite face (see find_junctions).
+    bool periodic_junction(std::size_t f, bool end) const noexcept {
+        return f < m_junction.size() && m_junction[f][end ? 1 : 0];
+    }
+
     /// Number of broad-phase rebuilds so far (the Verlet skin saves the others).
     std::size_t broad_phase_rebuilds() const noexcept { return m_verlet.rebuilds(); }
 

@@ -97,6 +97,10 @@ struct ContactElementState {
     PointMotion motion = PointMotion::fixed;
     /// A moving abscissa held at an element boundary or a fibre end by the last placement.
     bool pinned_l = false, pinned_m = false;
+    /// A moving point held at a fibre end that is a periodic junction: its contact lies on the
+    /// continuation of the fibre through the opposite face, whose own zone carries it; this
+    /// element carries nothing.
+    bool beyond = false;
     double weight = 0;
     double step = 0; ///< the zone's contact step (history_reach and keep_reach count in it)
     double kc = 0;
@@ -273,6 +277,9 @@ class FibreContact {
         double e = 0;
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
             const auto& c = m_elements[i];
+            if (c.beyond) {
+                continue;
+            }
             const auto& [cl, cm] = m_coefficients[i];
             e += c.weight * c.kc
                  * m_normal.energy(-c.normal.dot(relative_position(q, cell, c, cl, cm)));
@@ -301,8 +308,9 @@ class FibreContact {
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
             c.d_n = d;
-            c.e_n = r.normal_force > 0 ? r.slip : Vec3<double>::Zero();
-            if (r.normal_force > 0) {
+            const bool loaded = r.normal_force > 0 && !c.beyond;
+            c.e_n = loaded ? r.slip : Vec3<double>::Zero();
+            if (loaded) {
                 m_history.push_back({c.fibre_l, c.fibre_m, c.shift, c.s_l, c.s_m, c.e_n});
             }
         }
@@ -668,6 +676,9 @@ class FibreContact {
             const auto& [cl, cm] = m_coefficients[i];
             c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
+            if (c.beyond) {
+                continue;
+            }
             auto& z = m_zones[static_cast<std::size_t>(c.zone)];
             z.max_penetration = std::max(z.max_penetration, c.penetration);
         }
@@ -743,7 +754,9 @@ class FibreContact {
     double penetration_ratio() const {
         double r = 0;
         for (const auto& c : m_elements) {
-            r = std::max(r, c.penetration / m_zones[static_cast<std::size_t>(c.zone)].target);
+            if (!c.beyond) {
+                r = std::max(r, c.penetration / m_zones[static_cast<std::size_t>(c.zone)].target);
+            }
         }
         return r;
     }
@@ -822,6 +835,13 @@ class FibreContact {
         c.zeta_m = m.zeta;
         c.pinned_l = !crossing || l.pinned;
         c.pinned_m = m.pinned;
+        auto at_junction = [&](const PointState& p, std::size_t f, int elements) {
+            return p.pinned
+                   && ((p.element == 0 && p.zeta <= -1 && m_detector.periodic_junction(f, false))
+                       || (p.element == elements - 1 && p.zeta >= 1
+                           && m_detector.periodic_junction(f, true)));
+        };
+        c.beyond = (crossing && at_junction(l, c.fibre_l, nl)) || at_junction(m, c.fibre_m, nm);
         c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
         c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
         c.xi_l = support_point(
@@ -852,6 +872,14 @@ class FibreContact {
         const Vec3<double> translation = cell.translation(c.shift);
         c.d = a.particle(c.xi_l) - b.particle(c.xi_m) - translation;
         c.d_n = an.particle(c.xi_l) - bn.particle(c.xi_m) - cell_n.translation(c.shift);
+        if (c.beyond) {
+            c.penetration = -c.normal.dot(c.d);
+            c.normal_force = 0;
+            c.traction.setZero();
+            c.slip.setZero();
+            c.sliding = false;
+            return;
+        }
         const KernelResult r = contact_kernel(
             m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
         c.penetration = r.penetration;
@@ -962,8 +990,14 @@ class FibreContact {
                     break;
                 }
                 const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
-                if (dist <= reach && angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
-                    && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle) {
+                // The outline points of moving elements follow their normals: only their
+                // abscissae tell whether they are the same contact.
+                const bool moving =
+                    o.motion != PointMotion::fixed && c.motion != PointMotion::fixed;
+                if (dist <= reach
+                    && (moving
+                        || (angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
+                            && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle))) {
                     candidates.push_back({dist + std::abs(o.weight - c.weight), i, *it});
                 }
             }

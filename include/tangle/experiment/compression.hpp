@@ -83,6 +83,15 @@ struct CompressionSettings {
     /// to 70 %, the load curves within 3 % of each other. A settings file without the key (runs
     /// started before it existed) reads as false.
     bool normals_in_newton = true;
+    /// Contact points that follow the configuration inside Newton
+    /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
+    /// closest approach of the centre lines, a contact along a length pairs its lattice points
+    /// on one fibre with their projections on the other. false: Durville's fixed particles.
+    /// Off by default: on the paper sample (seed 1) loop A still cycles with it from 26 %
+    /// compression on, where a crossing's point is held at the end of a fibre at a periodic
+    /// junction (docs/compression.md, Open problems). A settings file without the key reads
+    /// as false.
+    bool moving_points = false;
     /// Loop A gives up after this many contact sets without progress
     /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
     /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
@@ -476,8 +485,9 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
         << "\nstagnant_sets " << s.stagnant_sets << "\naccept_best " << (s.accept_best ? 1 : 0)
         << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << "\nblend_cycles "
-        << (s.blend_cycles ? 1 : 0) << "\nviscosity_backoff " << s.viscosity_backoff
-        << std::hexfloat << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
+        << (s.blend_cycles ? 1 : 0) << "\nmoving_points " << (s.moving_points ? 1 : 0)
+        << "\nviscosity_backoff " << s.viscosity_backoff << std::hexfloat
+        << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
     out.flags(flags);
 }
 
@@ -489,6 +499,7 @@ inline CompressionSettings read_settings(std::istream& in) {
     s.stagnant_sets = 0;
     s.blend_cycles = false;
     s.viscosity_backoff = 0;
+    s.moving_points = false;
     std::string key;
     int version = 0;
     in >> key >> version;
@@ -542,7 +553,9 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.viscosity_backoff;
         } else if (key == "stagnant_sets") {
             in >> s.stagnant_sets;
-        } else if (key == "accept_best" || key == "normals_in_newton" || key == "blend_cycles") {
+        } else if (
+            key == "accept_best" || key == "normals_in_newton" || key == "blend_cycles"
+            || key == "moving_points") {
             int flag = -1;
             in >> flag;
             require(
@@ -550,6 +563,7 @@ inline CompressionSettings read_settings(std::istream& in) {
                 "0 or 1");
             (key == "accept_best"         ? s.accept_best
              : key == "normals_in_newton" ? s.normals_in_newton
+             : key == "moving_points"     ? s.moving_points
                                           : s.blend_cycles) = flag == 1;
         } else {
             throw InvalidArgument(
@@ -631,6 +645,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"loop_tolerance\": " << json_number(s.loop_tolerance)
         << ", \"keep_reach\": " << json_number(s.keep_reach)
         << ", \"keep_angle\": " << json_number(s.keep_angle)
+        << ", \"moving_points\": " << (s.moving_points ? "true" : "false")
         << ", \"viscosity\": " << json_number(s.viscosity)
         << ", \"viscosity_raises\": " << s.viscosity_raises
         << ", \"viscosity_hold\": " << s.viscosity_hold
@@ -729,6 +744,7 @@ CompressionResult run_compression(
     cs.penetration_target = s.penetration_target;
     cs.keep_reach = s.keep_reach;
     cs.keep_angle = s.keep_angle;
+    cs.moving_points = s.moving_points;
     const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
     const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
     using Fibres =
@@ -835,8 +851,9 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version >= 1 && version <= 10,
-            "compression: checkpoint header", tag, "tangle_compression_checkpoint 1 to 10");
+                && version == 11,
+            "compression: checkpoint header", tag,
+            "tangle_compression_checkpoint 11 (the contact elements' format of this release)");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -1006,7 +1023,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 10 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 11 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
