@@ -188,6 +188,46 @@ TEST_CASE("Moving contact points: the support points and the closest approach ar
     CHECK((xm - Vec3<double>(0.0123, 0, d0 - r)).norm() < 1e-14);
 }
 
+TEST_CASE("Moving contact points: a crossing that passes a periodic junction of a line is "
+          "carried by one element, with the same force on both sides") {
+    // One straight line through the periodic face x = 1: fibre 0 on [0.3, 1], fibre 1 on [0, 0.3]
+    // (its continuation through the face). A straight fibre 2 across it, 0.2 r into it, at
+    // positions x that pass the junction. The zone of fibre 0 sees the crossing beyond its end
+    // once it has passed, and its point is held at the end; that of fibre 1 likewise before.
+    constexpr double r = 0.02;
+    const geometry::PeriodicCell cell(Vec3<double>(1, 4, 4), {true, false, false}, {0, -2, -2});
+    double reference = -1;
+    double worst = 0;
+    for (const double x : {0.95, 0.99, 0.999, 0.9999, 1.0001, 1.001, 1.01, 1.05}) {
+        CAPTURE(x);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight({0.3, 0, 0}, {1, 0, 0}, 7, r), straight({0, 0, 0}, {0.3, 0, 0}, 3, r),
+             straight({x, -0.3, 1.8 * r}, {x, 0.3, 1.8 * r}, 6, r)});
+        FibreContact<Beam, RegularizedPenalty, Frictionless> term(
+            fibres, cell, RegularizedPenalty(0.05 * r), Frictionless{},
+            ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+        term.set_chains({{0, 0.0}, {0, 0.7}, {1, 0.0}});
+        const Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0);
+        TermOnly<decltype(term)> sys(q.size(), term);
+        sys.residual(term, q);
+        double total = 0;
+        int loaded = 0;
+        for (const auto& e : term.elements()) {
+            total += e.weight * e.normal_force;
+            loaded += e.normal_force > 0 ? 1 : 0;
+        }
+        CHECK(loaded == 1);
+        if (reference < 0) {
+            reference = total;
+        }
+        worst = std::max(worst, std::abs(total / reference - 1));
+    }
+    CHECK(reference > 0);
+    CHECK(worst < 1e-9);
+    MESSAGE("crossing through a periodic junction: total normal force constant to ", worst);
+}
+
 namespace {
 
 struct SlideRun {
