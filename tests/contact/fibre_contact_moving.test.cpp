@@ -350,7 +350,7 @@ TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over fi
             worst_normal = std::max(worst_normal, std::abs(run.normal[i] / n0 - 1));
             worst_its = std::max(worst_its, run.iterations[i]);
             worst_sets = std::max(worst_sets, run.contact_sets[i]);
-            if (i >= 22) {
+            if (i >= 22 && mu > 0) {
                 worst_drag = std::max(
                     worst_drag,
                     std::abs(std::abs(run.drag[i]) / (mu * run.normal[i] + 1e-300) - 1));

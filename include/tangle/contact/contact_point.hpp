@@ -63,6 +63,12 @@ struct SectionJet {
         }
     }
 
+    /// Section director t = g1 x g2 and its derivative in zeta: continuous along the fibre (the
+    /// nodal section vectors are shared), where the centre-line tangent of C0 elements jumps at
+    /// the nodes.
+    Vec3<double> director() const { return g1.cross(g2); }
+    Vec3<double> director_z() const { return g1z.cross(g2) + g1.cross(g2z); }
+
     /// Particle x0 + xi1 g1 + xi2 g2 and its derivative in zeta.
     Vec3<double> particle(const Eigen::Vector2d& xi) const { return x0 + xi[0] * g1 + xi[1] * g2; }
     Vec3<double> particle_z(const Eigen::Vector2d& xi) const {
@@ -94,9 +100,12 @@ struct PointState {
     bool pinned = false;
 };
 
-/// Newton for the contact point: F(zeta_l, zeta_m) = (g . x0_l', -g . x0_m') = 0 with g the
-/// centre difference x0_l - x0_m - T, on the coordinates that move (both for a crossing, zeta_m
-/// for a projection), element by element: a coordinate that leaves its element moves on to the
+/// Newton for the contact point: F(zeta_l, zeta_m) = (g . t_l, -g . t_m) = 0 with g the centre
+/// difference x0_l - x0_m - T and t the section directors g1 x g2 (the centre difference normal
+/// to both fibre directions, Durville's crossing normal; the directors are continuous across
+/// the nodes, so F is, where the centre-line tangents of C0 elements jump and a root could sit
+/// between two elements), on the coordinates that move (both for a crossing, zeta_m for a
+/// projection), element by element: a coordinate that leaves its element moves on to the
 /// neighbour, and is pinned at the boundary where the step from either side points back across
 /// it, or at a fibre end. @p jet_l(e, zeta) and @p jet_m(e, zeta) evaluate the sections;
 /// elements_l, elements_m are the fibres' element counts. Returns whether it converged.
@@ -125,24 +134,27 @@ bool solve_contact_point(
         if (!fl && !fm) {
             return true;
         }
-        const double f[2] = {g.dot(a.x0z), -g.dot(b.x0z)};
-        double all = a.x0z.squaredNorm() + g.dot(a.x0zz);
-        double amm = b.x0z.squaredNorm() - g.dot(b.x0zz);
-        const double alm = -a.x0z.dot(b.x0z);
-        // Far from the solution the curvature terms can make the Hessian indefinite: then the
-        // Gauss-Newton part alone (a descent direction of |g|^2 / 2).
-        if (!(all > 0) || !(amm > 0) || (fl && fm && !(all * amm - alm * alm > 0))) {
-            all = a.x0z.squaredNorm();
-            amm = b.x0z.squaredNorm();
+        const Vec3<double> tl = a.director();
+        const Vec3<double> tm = b.director();
+        const double f[2] = {g.dot(tl), -g.dot(tm)};
+        double all = a.x0z.dot(tl) + g.dot(a.director_z());
+        double amm = b.x0z.dot(tm) - g.dot(b.director_z());
+        const double alm = -b.x0z.dot(tl);
+        const double aml = -a.x0z.dot(tm);
+        // Far from the solution the curvature terms can spoil the Jacobian: then its part
+        // without them.
+        if (!(all > 0) || !(amm > 0) || (fl && fm && !(all * amm - alm * aml > 0))) {
+            all = a.x0z.dot(tl);
+            amm = b.x0z.dot(tm);
         }
         double dz[2] = {0, 0};
         if (fl && fm) {
-            const double det = all * amm - alm * alm;
-            if (!(det > 1e-14 * all * amm)) {
-                return false; // parallel centre lines: no isolated closest approach
+            const double det = all * amm - alm * aml;
+            if (!(det > 1e-14 * std::abs(all * amm))) {
+                return false; // parallel fibres: no isolated closest approach
             }
             dz[0] = -(amm * f[0] - alm * f[1]) / det;
-            dz[1] = -(-alm * f[0] + all * f[1]) / det;
+            dz[1] = -(-aml * f[0] + all * f[1]) / det;
         } else if (fl) {
             dz[0] = -f[0] / all;
         } else {
@@ -213,17 +225,24 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
     constexpr int nodes = Element::order + 1;
     Eigen::Matrix<double, 6, 2 * n> p = Eigen::Matrix<double, 6, 2 * n>::Zero();
     if (free_l || free_m) {
+        // F = (g . t_l, -g . t_m), t = g1 x g2: g . (g1 x g2) = g1 . (g2 x g) = g2 . (g x g1).
         const Vec3<double> g = a.x0 - b.x0 - translation;
+        const Vec3<double> tl = a.director();
+        const Vec3<double> tm = b.director();
         Eigen::Matrix<double, 2, 2 * n> df = Eigen::Matrix<double, 2, 2 * n>::Zero();
         for (int i = 0; i < nodes; ++i) {
-            df.template block<1, 3>(0, 9 * i) = (a.n[i] * a.x0z + a.dn[i] * g).transpose();
-            df.template block<1, 3>(1, 9 * i) = (-a.n[i] * b.x0z).transpose();
-            df.template block<1, 3>(0, n + 9 * i) = (-b.n[i] * a.x0z).transpose();
-            df.template block<1, 3>(1, n + 9 * i) = (b.n[i] * b.x0z - b.dn[i] * g).transpose();
+            df.template block<1, 3>(0, 9 * i) = (a.n[i] * tl).transpose();
+            df.template block<1, 3>(0, 9 * i + 3) = (a.n[i] * a.g2.cross(g)).transpose();
+            df.template block<1, 3>(0, 9 * i + 6) = (a.n[i] * g.cross(a.g1)).transpose();
+            df.template block<1, 3>(0, n + 9 * i) = (-b.n[i] * tl).transpose();
+            df.template block<1, 3>(1, 9 * i) = (-a.n[i] * tm).transpose();
+            df.template block<1, 3>(1, n + 9 * i) = (b.n[i] * tm).transpose();
+            df.template block<1, 3>(1, n + 9 * i + 3) = (-b.n[i] * b.g2.cross(g)).transpose();
+            df.template block<1, 3>(1, n + 9 * i + 6) = (-b.n[i] * g.cross(b.g1)).transpose();
         }
         Eigen::Matrix2d jac;
-        jac << a.x0z.squaredNorm() + g.dot(a.x0zz), -a.x0z.dot(b.x0z), -a.x0z.dot(b.x0z),
-            b.x0z.squaredNorm() - g.dot(b.x0zz);
+        jac << a.x0z.dot(tl) + g.dot(a.director_z()), -b.x0z.dot(tl), -a.x0z.dot(tm),
+            b.x0z.dot(tm) - g.dot(b.director_z());
         if (free_l && free_m) {
             p.template topRows<2>() = -jac.inverse() * df;
         } else if (free_l) {

@@ -77,6 +77,13 @@ struct ContactSettings {
     /// loop A changes the contact set only when zones appear, vanish, merge or split. false:
     /// Durville's fixed material particles.
     bool moving_points = false;
+    /// With moving_points: a crossing zone whose fibres cross at more than this angle (degrees)
+    /// is a point contact at the closest approach; below it, and in zones along a length, each
+    /// element pairs its point on l with its projection on m (a line contact: the closest
+    /// approach of shallow crossings is ill-conditioned, and the contact spreads over several
+    /// steps). The all-angle schemes switch between 10 and 30 degrees (Meier, Popp and Wall
+    /// 2017).
+    double point_angle_deg = 20;
 };
 
 /// One contact element during an increment: fixed particles (sections (element, zeta) with
@@ -178,6 +185,9 @@ class FibreContact {
         require(
             settings.max_penalty_factor >= 1, "FibreContact: largest penalty factor",
             settings.max_penalty_factor, ">= 1");
+        require(
+            settings.point_angle_deg >= 0 && settings.point_angle_deg < 90,
+            "FibreContact: point-contact angle (degrees)", settings.point_angle_deg, "in [0, 90)");
         require(
             settings.history_reach > 0, "FibreContact: history reach (contact steps)",
             settings.history_reach, "> 0");
@@ -484,14 +494,16 @@ class FibreContact {
         }
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
+        const std::vector<char> point = point_zones(q);
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
             PointMotion motion = PointMotion::fixed;
             if (m_settings.moving_points) {
-                if (!z.along && !e.anchor) {
+                const bool crossing = point[static_cast<std::size_t>(e.zone)] != 0;
+                if (crossing && !e.anchor) {
                     continue; // a crossing zone is its element at the closest approach
                 }
-                motion = z.along ? PointMotion::projection : PointMotion::crossing;
+                motion = crossing ? PointMotion::crossing : PointMotion::projection;
             }
             ContactElementState c;
             c.motion = motion;
@@ -796,6 +808,33 @@ class FibreContact {
         std::tie(c.normal, c.rule) = normal_direction(
             el.centreline(ql, c.zeta_l), director(el, ql, c.zeta_l), xm, director(em, qm, c.zeta_m),
             sin_switch, &old);
+    }
+
+    /// Per zone of the last detection, whether it is a point contact (moving_points): a zone
+    /// that is not `along` whose fibres cross at its anchor at more than point_angle_deg (the
+    /// section directors' angle). The others pair their elements' points on l with projections
+    /// on m.
+    std::vector<char> point_zones(const Vector& q) const {
+        std::vector<char> point(m_detection.zones.size(), 0);
+        if (!m_settings.moving_points) {
+            return point;
+        }
+        const double sin_point = std::sin(m_settings.point_angle_deg * std::numbers::pi / 180);
+        for (const auto& e : m_detection.elements) {
+            const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
+            if (z.along || !e.anchor) {
+                continue;
+            }
+            const auto ql = m_fibres.element_vector(q, z.fibre_l, e.element_l);
+            const auto qm = m_fibres.element_vector(q, z.fibre_m, e.element_m);
+            const Vec3<double> tl =
+                director(m_fibres.fibre(z.fibre_l).element(e.element_l), ql, e.zeta_l);
+            const Vec3<double> tm =
+                director(m_fibres.fibre(z.fibre_m).element(e.element_m), qm, e.zeta_m);
+            point[static_cast<std::size_t>(e.zone)] =
+                tl.normalized().cross(tm.normalized()).norm() > sin_point ? 1 : 0;
+        }
+        return point;
     }
 
     double abscissa(std::size_t f, int e, double zeta) const {
