@@ -29,6 +29,10 @@ struct KernelResult {
     /// The part of k3 through the trial slip, w (dt/de) P_N: d f3 / d d_n = -k3_slip (the
     /// reference position d_n of particles that move with the configuration depends on it too).
     Mat3<double> k3_slip = Mat3<double>::Zero();
+    /// d f3 / d N at fixed d, d_n (for normals that follow the configuration):
+    /// w (-R_N I + kc phi' N d^T - (dt/de) ((N . a) I + N a^T) - kc phi' (dt/dR_N) d^T),
+    /// a = e_n + d - d_n.
+    Mat3<double> k3_normal = Mat3<double>::Zero();
     double penetration = 0;
     double normal_force = 0;                      ///< R_N (per unit length)
     Vec3<double> traction = Vec3<double>::Zero(); ///< t (per unit length)
@@ -55,6 +59,7 @@ KernelResult contact_kernel(
     r.f3 = -w * r.normal_force * normal;
     if (want_matrix) {
         r.k3 = (w * kn) * normal * normal.transpose();
+        r.k3_normal = w * (kn * normal * d.transpose() - r.normal_force * Mat3<double>::Identity());
     }
     if (r.normal_force > 0) {
         const Mat3<double> pn = Mat3<double>::Identity() - normal * normal.transpose();
@@ -67,6 +72,11 @@ KernelResult contact_kernel(
         if (want_matrix) {
             r.k3_slip = w * fr.d_slip * pn;
             r.k3 += r.k3_slip - (w * kn) * fr.d_normal * normal.transpose();
+            const Vec3<double> a = e_n + d - d_n;
+            r.k3_normal -=
+                w
+                * (fr.d_slip * (normal.dot(a) * Mat3<double>::Identity() + normal * a.transpose())
+                   + kn * fr.d_normal * d.transpose());
         }
     }
     return r;

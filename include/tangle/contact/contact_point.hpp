@@ -220,7 +220,8 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
     bool free_m,
     const Vec3<double>& normal,
     double r_l,
-    double r_m) {
+    double r_m,
+    Eigen::Matrix<double, 3, 2 * Element::dofs>* d_normal = nullptr) {
     constexpr int n = Element::dofs;
     constexpr int nodes = Element::order + 1;
     Eigen::Matrix<double, 6, 2 * n> p = Eigen::Matrix<double, 6, 2 * n>::Zero();
@@ -251,7 +252,23 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             p.row(1) = -df.row(1) / jac(1, 1);
         }
     }
-    // Support points: d xi = -side r / |u| (I - uh uh^T) du.
+    // The normal along the centre difference, N = +/- g / |g|: dN = (I - N N^T) dg / |g|, with
+    // dg = (dg at fixed zeta) + x0_l' d zeta_l - x0_m' d zeta_m.
+    if (d_normal != nullptr) {
+        const Vec3<double> g = a.x0 - b.x0 - translation;
+        const double gn = g.norm();
+        d_normal->setZero();
+        if (gn > 0) {
+            Eigen::Matrix<double, 3, 2 * n> dg = Eigen::Matrix<double, 3, 2 * n>::Zero();
+            for (int i = 0; i < nodes; ++i) {
+                dg.template block<3, 3>(0, 9 * i) = a.n[i] * Mat3<double>::Identity();
+                dg.template block<3, 3>(0, n + 9 * i) = -b.n[i] * Mat3<double>::Identity();
+            }
+            dg += a.x0z * p.row(0) - b.x0z * p.row(1);
+            *d_normal = ((Mat3<double>::Identity() - normal * normal.transpose()) / gn) * dg;
+        }
+    }
+    // Support points: d xi = -side r / |u| (I - uh uh^T) du, du = dG^T N + G^T dN.
     auto support = [&](const SectionJet<Element>& s, int offset, int zrow, double r, double side,
                        int xirow) {
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
@@ -266,6 +283,10 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
         }
         du.row(0) += normal.dot(s.g1z) * p.row(zrow);
         du.row(1) += normal.dot(s.g2z) * p.row(zrow);
+        if (d_normal != nullptr) {
+            du.row(0) += s.g1.transpose() * *d_normal;
+            du.row(1) += s.g2.transpose() * *d_normal;
+        }
         const Eigen::Vector2d uh = u / un;
         const Eigen::Matrix2d proj = Eigen::Matrix2d::Identity() - uh * uh.transpose();
         p.template middleRows<2>(xirow) = (-side * r / un) * proj * du;

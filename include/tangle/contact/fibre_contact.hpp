@@ -588,6 +588,9 @@ class FibreContact {
             std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180);
         double change = 0;
         for (auto& c : m_elements) {
+            if (c.motion != PointMotion::fixed) {
+                continue; // the normal follows the contact point (prepare())
+            }
             const Vec3<double> old = c.normal;
             set_normal(c, q, cell, sin_switch);
             change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
@@ -883,6 +886,13 @@ class FibreContact {
         c.beyond = (crossing && at_junction(l, c.fibre_l, nl)) || at_junction(m, c.fibre_m, nm);
         c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
         c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
+        // The normal along the centre difference at the contact point (normal to both section
+        // directors at a crossing, to m's at a projection), oriented like the present one.
+        const Vec3<double> g =
+            jet_l(l.element, l.zeta).x0 - jet_m(m.element, m.zeta).x0 - translation;
+        if (g.norm() > 1e-6 * m_fibres.fibre(c.fibre_l).radius()) {
+            c.normal = (g.dot(c.normal) < 0 ? -1.0 : 1.0) * g.normalized();
+        }
         c.xi_l = support_point(
             jet_l(l.element, l.zeta), m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0);
         c.xi_m = support_point(
@@ -937,13 +947,14 @@ class FibreContact {
             sys.add_vector(m_blocks[i], m_fe);
             return;
         }
+        Eigen::Matrix<double, 3, dofs> dn;
         const auto p = point_sensitivity<Element>(
             a, b, translation, !c.pinned_l, !c.pinned_m, c.normal,
-            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius());
+            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius(), &dn);
         const Eigen::Matrix<double, 3, 6> g3 =
             r.k3 * particle_derivative(a, b, c.xi_l, c.xi_m)
             - r.k3_slip * particle_derivative(an, bn, c.xi_l, c.xi_m);
-        const Eigen::Matrix<double, 3, dofs> gp = g3 * p;
+        const Eigen::Matrix<double, 3, dofs> gp = g3 * p + r.k3_normal * dn;
         for (int j = 0; j < 2 * n3; ++j) {
             m_ke.template middleRows<3>(3 * j) += coef[j] * gp;
         }
