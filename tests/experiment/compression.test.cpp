@@ -270,11 +270,14 @@ TEST_SUITE("experiment") {
 
     TEST_CASE("Compression with loop B inside Newton: the faces balance, and the load curve is "
               "that of Durville's loop B to the loop's tolerance, in fewer Newton iterations") {
+        // Loop B concerns fixed particles (the normals of moving ones follow their points).
         auto classic = small_sample("");
         classic.normals_in_newton = false;
+        classic.moving_points = false;
         const auto a = ex::run_compression(classic);
         auto s = small_sample("compression-nin");
         CHECK(s.normals_in_newton); // the driver's default
+        s.moving_points = false;
         const auto b = ex::run_compression(s);
         INFO(a.message);
         INFO(b.message);

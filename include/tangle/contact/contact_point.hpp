@@ -162,6 +162,12 @@ bool solve_contact_point(
         }
         // At most one element length (two in zeta) per step.
         const double big = std::max(std::abs(dz[0]), std::abs(dz[1]));
+        if (!(big > 1e-14)) {
+            // Converged: the round-off step is not taken, so that placing the point again at
+            // the same configuration changes nothing (a run resumed from a checkpoint places
+            // its points fewer times than the uninterrupted run, and must end the same).
+            return true;
+        }
         if (big > 1) {
             dz[0] /= big;
             dz[1] /= big;

@@ -86,12 +86,11 @@ struct CompressionSettings {
     /// Contact points that follow the configuration inside Newton
     /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
     /// closest approach of the centre lines, a contact along a length pairs its lattice points
-    /// on one fibre with their projections on the other. false: Durville's fixed particles.
-    /// Off by default: on the paper sample (seed 1) loop A still cycles with it from 26 %
-    /// compression on, where a crossing's point is held at the end of a fibre at a periodic
-    /// junction (docs/compression.md, Open problems). A settings file without the key reads
-    /// as false.
-    bool moving_points = false;
+    /// on one fibre with their projections on the other, the normals following the points.
+    /// false: Durville's fixed particles. On the paper sample (seed 1) it reaches 85 % in 186
+    /// increments and 273 s where the fixed particles take 300 increments and 800 s
+    /// (docs/compression.md). A settings file without the key reads as false.
+    bool moving_points = true;
     /// Loop A gives up after this many contact sets without progress
     /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
     /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
