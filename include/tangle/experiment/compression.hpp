@@ -87,9 +87,10 @@ struct CompressionSettings {
     /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
     /// closest approach of the centre lines, a contact along a length pairs its lattice points
     /// on one fibre with their projections on the other, the normals following the points.
-    /// false: Durville's fixed particles. On the paper sample (seed 1) it reaches 85 % in 186
-    /// increments and 273 s where the fixed particles take 300 increments and 800 s
-    /// (docs/compression.md). A settings file without the key reads as false.
+    /// false: Durville's fixed particles. On the paper sample (seed 1) it reaches 90 % in 591
+    /// increments and 12988 Newton iterations, viscous work 0.35 % of the external work, where
+    /// the fixed particles take 730, 20922 and 26 % (docs/compression.md). A settings file
+    /// without the key reads as false.
     bool moving_points = true;
     /// Loop A gives up after this many contact sets without progress
     /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
