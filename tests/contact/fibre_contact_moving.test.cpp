@@ -13,8 +13,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <iostream>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -286,13 +284,10 @@ SlideRun slide_crossing(double mu, double travel, int steps) {
     so.initial_step = 1.0 / steps;
     so.max_step = 1.0 / steps;
     so.lambda_end = 2.0;
-    so.extrapolate = std::getenv("TANGLE_NOEXTRAP") == nullptr;
     SlideRun out;
     const auto rep = solver::solve_contact_incremental(
-        model, q, 0.0, lin, so,
-        solver::NewtonOptions{.verbose = std::getenv("TANGLE_VERBOSE") != nullptr},
-        solver::ContactLoopOptions{
-            .tolerance = 1e-8, .verbose = std::getenv("TANGLE_VERBOSE") != nullptr},
+        model, q, 0.0, lin, so, solver::NewtonOptions{},
+        solver::ContactLoopOptions{.tolerance = 1e-8},
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             const Vector& rf = model.full_residual(qr, rec.lambda);
             const auto& t = model.template term<Term>();
@@ -301,11 +296,6 @@ SlideRun slide_crossing(double mu, double travel, int steps) {
             for (const auto& c : t.elements()) {
                 rn += c.weight * c.normal_force;
                 p = std::max(p, c.penetration);
-            }
-            if (std::getenv("TANGLE_VERBOSE") != nullptr) {
-                std::cerr << "increment lambda " << rec.lambda << " its " << rec.iterations
-                          << " sets " << rec.contact_sets << " normals " << rec.normal_updates
-                          << " cuts " << rec.cuts << "\n";
             }
             out.u.push_back(drag(rec.lambda));
             out.normal.push_back(rn);

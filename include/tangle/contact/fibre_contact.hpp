@@ -121,6 +121,15 @@ struct ContactElementState {
     Vec3<double> slip = Vec3<double>::Zero();
     bool sliding = false;
 
+    /// Keeps the response of an assembly.
+    void take(const KernelResult& r) {
+        penetration = r.penetration;
+        normal_force = r.normal_force;
+        traction = r.traction;
+        slip = r.slip;
+        sliding = r.sliding;
+    }
+
     /// Force this element exerts on fibre l (the opposite acts on m).
     Vec3<double> force_on_l() const { return weight * (normal_force * normal - traction); }
 };
@@ -261,11 +270,7 @@ class FibreContact {
             c.d = relative_position(q, cell, c, cl, cm);
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
-            c.penetration = r.penetration;
-            c.normal_force = r.normal_force;
-            c.traction = r.traction;
-            c.slip = r.slip;
-            c.sliding = r.sliding;
+            c.take(r);
             if (!contributes(r, matrix)) {
                 continue;
             }
@@ -888,15 +893,14 @@ class FibreContact {
         c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
         // The normal along the centre difference at the contact point (normal to both section
         // directors at a crossing, to m's at a projection), oriented like the present one.
-        const Vec3<double> g =
-            jet_l(l.element, l.zeta).x0 - jet_m(m.element, m.zeta).x0 - translation;
+        const SectionJet<Element> a = jet_l(l.element, l.zeta);
+        const SectionJet<Element> b = jet_m(m.element, m.zeta);
+        const Vec3<double> g = a.x0 - b.x0 - translation;
         if (g.norm() > 1e-6 * m_fibres.fibre(c.fibre_l).radius()) {
             c.normal = (g.dot(c.normal) < 0 ? -1.0 : 1.0) * g.normalized();
         }
-        c.xi_l = support_point(
-            jet_l(l.element, l.zeta), m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0);
-        c.xi_m = support_point(
-            jet_m(m.element, m.zeta), m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0);
+        c.xi_l = support_point(a, m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0);
+        c.xi_m = support_point(b, m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0);
     }
 
     /// Residual and tangent of a moving element: the force C(p)^T f3 on the particles now in
@@ -922,20 +926,14 @@ class FibreContact {
         c.d = a.particle(c.xi_l) - b.particle(c.xi_m) - translation;
         c.d_n = an.particle(c.xi_l) - bn.particle(c.xi_m) - cell_n.translation(c.shift);
         if (c.beyond) {
-            c.penetration = -c.normal.dot(c.d);
-            c.normal_force = 0;
-            c.traction.setZero();
-            c.slip.setZero();
-            c.sliding = false;
+            KernelResult none;
+            none.penetration = -c.normal.dot(c.d);
+            c.take(none);
             return;
         }
         const KernelResult r = contact_kernel(
             m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
-        c.penetration = r.penetration;
-        c.normal_force = r.normal_force;
-        c.traction = r.traction;
-        c.slip = r.slip;
-        c.sliding = r.sliding;
+        c.take(r);
         if (!contributes(r, matrix)) {
             return;
         }
