@@ -1,5 +1,6 @@
 #include "support/random.hpp"
 #include "support/rope.hpp"
+#include "support/term_only.hpp"
 
 #include <tangle/assembly/model.hpp>
 #include <tangle/bc/loads.hpp>
@@ -39,49 +40,8 @@ straight(const Vec3<double>& a, const Vec3<double>& b, int n_el, double radius =
     return beam::make_straight_fibre<Beam>(a, b, n_el, radius, mat);
 }
 
-/// One term assembled alone over all DOFs (none prescribed), for finite-difference checks.
-template<class Term>
-struct TermOnly {
-    assembly::DofMap dofs;
-    assembly::SparseSystem sys;
-    TermOnly(Index n, Term& t) : dofs(n) {
-        sys.reset(dofs);
-        t.declare(sys);
-        sys.finalize_pattern();
-    }
-    Vector residual(const Term& t, const Vector& q, double lambda) {
-        sys.set_zero(false);
-        t.add_to(q, lambda, sys);
-        return sys.residual();
-    }
-    Eigen::MatrixXd tangent(const Term& t, const Vector& q, double lambda) {
-        sys.set_zero(true);
-        t.add_to(q, lambda, sys);
-        return Eigen::MatrixXd(sys.matrix());
-    }
-};
-
-/// Largest relative column error of the assembled tangent against central differences of
-/// the residual, over the DOFs the term touches.
-template<class Term>
-double tangent_error(Term& t, const Vector& q, double lambda, double h) {
-    TermOnly<Term> sys(q.size(), t);
-    const Eigen::MatrixXd k = sys.tangent(t, q, lambda);
-    double err = 0;
-    const double scale = k.cwiseAbs().maxCoeff();
-    for (Index j = 0; j < q.size(); ++j) {
-        if (k.col(j).norm() == 0 && k.row(j).norm() == 0) {
-            continue;
-        }
-        Vector qp = q;
-        Vector qm = q;
-        qp[j] += h;
-        qm[j] -= h;
-        const Vector fd = (sys.residual(t, qp, lambda) - sys.residual(t, qm, lambda)) / (2 * h);
-        err = std::max(err, (fd - k.col(j)).norm() / scale);
-    }
-    return err;
-}
+using test::tangent_error;
+using test::TermOnly;
 
 /// Two fibres of 20 elements (contact step 0.025) crossing at 25 degrees, centre lines d0 apart
 /// at the closest approach, which sits 0.3 step off an element grid point.
@@ -145,38 +105,63 @@ TEST_CASE("FibreContact: tangent equals finite differences of the residual (norm
     }
 }
 
-TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stick, slide); "
-          "with particles that follow their section, up to the particle's own derivative") {
+TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stick, slide), "
+          "particles fixed on their section or following the point facing the plane, initial "
+          "penetration resisted or left free") {
     for (const bool follow : {false, true}) {
-        for (double drag : {1e-5, 5e-3}) {
-            CAPTURE(drag);
-            CAPTURE(follow);
-            assembly::ElasticFibres<Beam> fibres(
-                {straight({-0.3, 0.1, 0.9 * r}, {0.3, -0.1, 0.95 * r}, 4)});
-            PlaneContactSettings where;
-            where.follow_section = follow;
-            PlaneContact<Beam> term(
-                fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}},
-                RegularizedPenalty(0.02 * r), RegularizedCoulomb(0.4, 1e-3),
-                ContactSettings{.penalty = 2.0}, where);
-            Vector q = fibres.reference();
-            term.refresh_elements(q, 0.0);
-            for (Index i = 0; i < q.size(); ++i) {
-                q[i] += test::uniform(-1e-4, 1e-4) * r;
+        for (const bool free_start : {false, true}) {
+            for (double drag : {1e-5, 5e-3}) {
+                CAPTURE(drag);
+                CAPTURE(follow);
+                CAPTURE(free_start);
+                // A fibre lying on the plane, its sections twisted and tilted so that the facing
+                // point is off the section axes; with free_start it starts 0.1 r into the plane.
+                const double z0 = free_start ? 0.9 * r : 1.05 * r;
+                beam::Fibre<Beam> f = straight({-0.3, 0.1, z0}, {0.3, -0.1, z0 + 0.05 * r}, 4);
+                assembly::ElasticFibres<Beam> fibres({f});
+                Vector q = fibres.reference();
+                const Eigen::Matrix3d twist =
+                    Eigen::AngleAxisd(0.4, Vec3<double>(0.3, 1, 0.2).normalized()).matrix();
+                for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+                    for (const int g : {3, 6}) {
+                        const Index i = fibres.dof(0, n, g);
+                        q.segment<3>(i) = twist * q.segment<3>(i);
+                    }
+                }
+                PlaneContactSettings where;
+                where.follow_section = follow;
+                where.initial_penetration_free = free_start;
+                PlaneContact<Beam> term(
+                    fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}},
+                    RegularizedPenalty(0.02 * r), RegularizedCoulomb(0.4, 1e-3),
+                    ContactSettings{.penalty = 2.0}, where);
+                term.refresh_elements(q, 0.0);
+                for (Index i = 0; i < q.size(); ++i) {
+                    q[i] += test::uniform(-1e-4, 1e-4) * r;
+                }
+                for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
+                    q[fibres.dof(0, n, 1)] += drag;
+                }
+                // The plane moves up by 0.5 * 0.01 = 0.25 r: every point presses.
+                term.refresh_elements(q, 0.5);
+                REQUIRE(term.elements().size() >= 8);
+                TermOnly<PlaneContact<Beam>> sys(q.size(), term);
+                sys.residual(term, q, 0.5);
+                REQUIRE(term.active_elements() >= 8);
+                const bool any_sliding =
+                    std::any_of(term.elements().begin(), term.elements().end(), [](const auto& c) {
+                        return c.sliding;
+                    });
+                CHECK(any_sliding == (drag > 1e-3));
+                if (free_start) {
+                    CHECK(std::any_of(
+                        term.elements().begin(), term.elements().end(),
+                        [](const auto& c) { return c.offset > 0; }));
+                }
+                const double error = tangent_error(term, q, 0.5, 1e-8 * r);
+                MESSAGE("relative tangent error ", error);
+                CHECK(error < 1e-6);
             }
-            for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
-                q[fibres.dof(0, n, 1)] += drag;
-            }
-            term.refresh_elements(q, 0.5);
-            REQUIRE(term.elements().size() >= 8);
-            TermOnly<PlaneContact<Beam>> sys(q.size(), term);
-            sys.residual(term, q, 0.5);
-            REQUIRE(term.active_elements() >= 8);
-            // The tangent leaves out the derivative of the facing particle: a term of the order of
-            // the contact force's moment about the centre, 1e-4 of the penalty's here.
-            const double error = tangent_error(term, q, 0.5, 1e-8 * r);
-            MESSAGE("relative tangent error ", error);
-            CHECK(error < (follow ? 1e-3 : 1e-6));
         }
     }
 }

@@ -1,6 +1,7 @@
 // Contact points that follow the configuration inside Newton (ContactSettings::moving_points):
 // the consistent tangent while a crossing slides, and a crossing dragged along a fibre.
 #include "support/random.hpp"
+#include "support/term_only.hpp"
 
 #include <tangle/assembly/model.hpp>
 #include <tangle/bc/loads.hpp>
@@ -41,52 +42,8 @@ DetectionSettings anchored() {
     return d;
 }
 
-/// Residual and tangent of one term alone, its contact points placed at each configuration.
-template<class Term>
-struct TermOnly {
-    assembly::DofMap dofs;
-    assembly::SparseSystem sys;
-    TermOnly(Index n, Term& t) : dofs(n) {
-        sys.reset(dofs);
-        t.declare(sys);
-        sys.finalize_pattern();
-    }
-    Vector residual(Term& t, const Vector& q) {
-        t.prepare(q, 0.0);
-        sys.set_zero(false);
-        t.add_to(q, 0.0, sys);
-        return sys.residual();
-    }
-    Eigen::MatrixXd tangent(Term& t, const Vector& q) {
-        t.prepare(q, 0.0);
-        sys.set_zero(true);
-        t.add_to(q, 0.0, sys);
-        return Eigen::MatrixXd(sys.matrix());
-    }
-};
-
-/// Largest relative column error of the tangent against central differences of the residual.
-template<class Term>
-double tangent_error(Term& t, const Vector& q, double h) {
-    t.prepare(q, 0.0);
-    TermOnly<Term> sys(q.size(), t);
-    const Eigen::MatrixXd k = sys.tangent(t, q);
-    const double scale = k.cwiseAbs().maxCoeff();
-    double err = 0;
-    for (Index j = 0; j < q.size(); ++j) {
-        if (k.col(j).norm() == 0 && k.row(j).norm() == 0) {
-            continue;
-        }
-        Vector qp = q;
-        Vector qm = q;
-        qp[j] += h;
-        qm[j] -= h;
-        const Vector fd = (sys.residual(t, qp) - sys.residual(t, qm)) / (2 * h);
-        err = std::max(err, (fd - k.col(j)).norm() / scale);
-    }
-    t.prepare(q, 0.0);
-    return err;
-}
+using test::tangent_error;
+using test::TermOnly;
 
 } // namespace
 
@@ -139,7 +96,7 @@ TEST_CASE("Moving contact points: the tangent equals central differences of the 
             CHECK(e.motion == cs.motion);
         }
         TermOnly<FibreContact<Beam>> sys(q.size(), term);
-        sys.residual(term, q);
+        sys.residual(term, q, 0.0);
         REQUIRE(term.active_elements() >= 1);
         const bool any_sliding =
             std::any_of(term.elements().begin(), term.elements().end(), [](const auto& e) {
@@ -153,7 +110,7 @@ TEST_CASE("Moving contact points: the tangent equals central differences of the 
             CHECK(!e.pinned_l);
             CHECK(!e.pinned_m);
         }
-        const double err = tangent_error(term, q, 1e-6 * r);
+        const double err = tangent_error(term, q, 0.0, 1e-6 * r);
         CHECK(err < 1e-6);
         MESSAGE(std::string(cs.name), ": tangent error ", err);
     }
@@ -208,7 +165,7 @@ TEST_CASE("Moving contact points: a crossing that passes a periodic junction of 
         const Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
         TermOnly<decltype(term)> sys(q.size(), term);
-        sys.residual(term, q);
+        sys.residual(term, q, 0.0);
         double total = 0;
         int loaded = 0;
         for (const auto& e : term.elements()) {

@@ -8,6 +8,7 @@
 #include <tangle/beam/concepts.hpp>
 #include <tangle/contact/contact_detector.hpp>
 #include <tangle/contact/contact_kernel.hpp>
+#include <tangle/contact/contact_point.hpp>
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/contact/particle.hpp>
@@ -53,13 +54,13 @@ struct PlaneContactSettings {
     /// penetration is resisted.
     bool initial_penetration_free = false;
     /// The particle of each contact element is the point of the deformed outline facing the
-    /// plane (the one that minimises the gap) at every assembly, not only when loop A
+    /// plane (the one that minimises the gap) at every configuration, not only when loop A
     /// refreshes the elements: a section that rolls or twists on a face keeps its contact at
     /// its lowest point, so a refresh moves no particle and loop A settles at once. The
     /// friction slip is then the motion, since the last commit, of the material point now
-    /// facing the plane (zero for rolling without sliding). The tangent leaves out the
-    /// derivative of the particle (a term proportional to the penetration). Off: particles
-    /// move with their section between refreshes, as between fibres (Durville 2004).
+    /// facing the plane (zero for rolling without sliding). The tangent holds the particle's
+    /// derivative (xi = -r G^T n / |G^T n| differentiated in the section vectors G). Off:
+    /// particles move with their section between refreshes, as between fibres (Durville 2004).
     bool follow_section = true;
 };
 
@@ -84,6 +85,9 @@ struct PlaneElementState {
     Vec3<double> traction = Vec3<double>::Zero();
     Vec3<double> slip = Vec3<double>::Zero();
     bool sliding = false;
+    /// The particle is the section's point facing the plane at the current configuration
+    /// (follow_section, a section not parallel to the plane): xi depends on the DOFs.
+    bool facing = false;
 };
 
 /// Fibres against rigid planes, an assembly term with the contact levels of
@@ -164,13 +168,21 @@ class PlaneContact {
         m_pattern_dirty = false;
     }
 
+    /// With follow_section, moves every particle to the point of its section facing the plane
+    /// at q (assembly::ConfigurationTerm: called before every assembly).
+    void prepare(const Vector& q, double /*lambda*/) {
+        if (!m_where.follow_section) {
+            return;
+        }
+        for (auto& c : m_elements) {
+            place_particle(q, c);
+        }
+    }
+
     void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
         const bool matrix = sys.wants_matrix();
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
             auto& c = m_elements[i];
-            if (m_where.follow_section) {
-                place_particle(q, c);
-            }
             const auto co = P::coefficients(c.zeta, c.xi);
             const Vec3<double> d = relative_position(q, lambda, c, co);
             const auto& n = m_planes[c.plane].normal;
@@ -186,6 +198,9 @@ class PlaneContact {
                 continue;
             }
             scatter(co, r, matrix, m_fe, m_ke);
+            if (matrix && c.facing) {
+                add_particle_derivative(q, c, co, r);
+            }
             if (matrix) {
                 sys.add(m_blocks[i], m_fe, m_ke);
             } else {
@@ -320,9 +335,11 @@ class PlaneContact {
                         c.element = e;
                         c.zeta = zeta;
                         c.s = s0 + el.length() * (zeta + 1) / 2;
-                        if (!facing_point(st.g1, st.g2, r, pl.normal, c.xi)) {
+                        c.facing = facing_point(st.g1, st.g2, r, pl.normal, c.xi);
+                        if (!c.facing) {
                             c.xi = outline_point(st, r, -pl.normal, -pl.normal);
                         }
+                        c.facing = c.facing && m_where.follow_section;
                         c.weight = el.length() / np;
                         c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
                         const auto co = P::coefficients(c.zeta, c.xi);
@@ -480,11 +497,62 @@ class PlaneContact {
     void place_particle(const Vector& q, PlaneElementState& c) const {
         const auto& el = m_fibres.fibre(c.fibre).element(c.element);
         const auto qe = m_fibres.element_vector(q, c.fibre, c.element);
-        if (facing_point(
-                el.section_vector(qe, c.zeta, 1), el.section_vector(qe, c.zeta, 2),
-                m_fibres.fibre(c.fibre).radius(), m_planes[c.plane].normal, c.xi)) {
+        c.facing = facing_point(
+            el.section_vector(qe, c.zeta, 1), el.section_vector(qe, c.zeta, 2),
+            m_fibres.fibre(c.fibre).radius(), m_planes[c.plane].normal, c.xi);
+        if (c.facing) {
             set_offset_and_start(c, P::coefficients(c.zeta, c.xi));
         } // else: a fibre normal to the plane keeps its particle
+    }
+
+    /// Adds to m_ke the part of the tangent through the facing particle's motion. With
+    /// u = G^T n, xi = -r u / |u| moves as d xi = -r / |u| (I - uh uh^T) dG^T n; that changes
+    /// the relative position by G d xi (+ n d offset: the initial penetration left free is
+    /// measured at the particle, offset = -n . (x_ref - plane), d offset = -n . G_ref d xi), the
+    /// reference position d_n by G_n d xi (+ n d offset), and the particle's coefficients,
+    /// whose derivative carries f3 to the section vectors. n . G d xi = 0 (the gap is
+    /// stationary along the outline at the facing point): only the friction and the moment
+    /// arm see the particle move.
+    void add_particle_derivative(
+        const Vector& q,
+        const PlaneElementState& c,
+        const typename P::Coefficients& co,
+        const KernelResult& r) const {
+        constexpr int n = Element::dofs;
+        constexpr int nodes = Element::order + 1;
+        const auto& normal = m_planes[c.plane].normal;
+        const SectionJet<Element> s(m_fibres.element_vector(q, c.fibre, c.element), c.zeta);
+        const SectionJet<Element> sn(m_fibres.element_vector(m_q_n, c.fibre, c.element), c.zeta);
+        const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
+        const double un = u.norm();
+        Eigen::Matrix<double, 2, n> du = Eigen::Matrix<double, 2, n>::Zero();
+        for (int a = 0; a < nodes; ++a) {
+            du.template block<1, 3>(0, 9 * a + 3) = s.n[a] * normal.transpose();
+            du.template block<1, 3>(1, 9 * a + 6) = s.n[a] * normal.transpose();
+        }
+        const Eigen::Vector2d uh = u / un;
+        const Eigen::Matrix<double, 2, n> dxi =
+            (-m_fibres.fibre(c.fibre).radius() / un)
+            * (Eigen::Matrix2d::Identity() - uh * uh.transpose()) * du;
+        Eigen::Matrix<double, 3, 2> dd;
+        dd << s.g1, s.g2;
+        Eigen::Matrix<double, 3, 2> dd_n;
+        dd_n << sn.g1, sn.g2;
+        if (c.offset > 0) {
+            const SectionJet<Element> sr(
+                m_fibres.element_vector(m_reference, c.fibre, c.element), c.zeta);
+            const Eigen::RowVector2d doff(-normal.dot(sr.g1), -normal.dot(sr.g2));
+            dd += normal * doff;
+            dd_n += normal * doff;
+        }
+        const Eigen::Matrix<double, 3, n> gp = (r.k3 * dd - r.k3_slip * dd_n) * dxi;
+        for (int j = 0; j < n / 3; ++j) {
+            m_ke.template middleRows<3>(3 * j) += co[j] * gp;
+        }
+        for (int a = 0; a < nodes; ++a) {
+            m_ke.template middleRows<3>(9 * a + 3) += (s.n[a] * r.f3) * dxi.row(0);
+            m_ke.template middleRows<3>(9 * a + 6) += (s.n[a] * r.f3) * dxi.row(1);
+        }
     }
 
     Vec3<double> recovered_slip(const PlaneElementState& c) const {
