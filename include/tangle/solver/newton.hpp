@@ -48,12 +48,7 @@ struct NewtonOptions {
     /// most 4) when it grows; switched off below 1e-10), so the converged state
     /// is the undamped equilibrium. It keeps a nearly singular tangent (slender fibres held by
     /// few supports, whose softest modes are a million times softer than their stretching) from
-    /// throwing the iterate along those modes. A step that raises ||r|| is not taken (a
-    /// Levenberg-Marquardt trust rule): the iterate stays, mu grows tenfold (at least to this
-    /// value) and the step is solved again; each rejected step counts as an iteration. Near a
-    /// mechanism (a loose fibre whose bending stiffness is 1e-6 of the penalty's) the undamped
-    /// step is many radii long for a residual of 1e-8 and lands among contacts its fixed
-    /// contact elements do not see. 0: plain Newton, every step taken.
+    /// throwing the iterate along those modes. 0: plain Newton.
     double damping = 0;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
@@ -83,7 +78,6 @@ struct NewtonReport {
     double residual0 = 0;    ///< initial ||r||
     double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
     int line_searches = 0;   ///< iterations that shortened the step
-    int rejected_steps = 0;  ///< damped steps not taken (they raised the residual)
     double tolerance = 0;    ///< the residual threshold the solve converged to
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
     int contact_sets = 0;    ///< loop A: contact elements rebuilt
@@ -143,7 +137,6 @@ NewtonReport newton_solve(
     Vector du;
     Vector trial;
     Vector best_q;
-    Vector back;
     double best_residual = std::numeric_limits<double>::infinity();
     int best_iteration = 0;
     for (int it = 0;; ++it) {
@@ -234,9 +227,6 @@ NewtonReport newton_solve(
             alpha = best_a;
             ++rep.line_searches;
         }
-        if (opt.damping > 0) {
-            back = q;
-        }
         q += alpha * du;
         if constexpr (std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
             // Without a line search the full step was already assembled with its tangent.
@@ -250,24 +240,6 @@ NewtonReport newton_solve(
         r = problem.residual();
         const double previous = rep.residual;
         rep.residual = r.norm();
-        if (opt.damping > 0 && !(rep.residual <= previous)) {
-            // Rejected: back to the iterate (its quantities placed again), a stiffer damping.
-            ++rep.rejected_steps;
-            if (opt.verbose) {
-                std::clog << "  newton " << it + 1 << ": |r| = " << rep.residual
-                          << " above |r| = " << previous << ", step rejected, damping "
-                          << std::max(10 * mu, opt.damping) << '\n';
-            }
-            q = back;
-            if constexpr (!std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
-                after_step(static_cast<const Vector&>(q));
-            }
-            problem.assemble(q, lambda, true);
-            r = problem.residual();
-            rep.residual = r.norm();
-            mu = std::min(std::max(10 * mu, opt.damping), 1e6);
-            continue;
-        }
         if (mu > 0 && previous > 0) {
             // Square of the residual ratio: once the iterate is in Newton's basin the damping
             // vanishes quadratically, so the slowest modes are resolved by plain Newton steps;
