@@ -576,11 +576,14 @@ struct CapstanRun {
     double ratio = 0; ///< T_out / T_in at the end
     double penetration_ratio = 0;
     int stalled = 0; ///< increments with a level accepted at the stall tolerance
+    int most_iterations = 0; ///< Newton iterations of the hardest increment
+    int crossings = 0;       ///< contact elements placed as crossings, summed over increments
 };
 
 /// A flexible fibre wrapped over a rigid cylinder by theta = pi, one end loaded by T_in, the
 /// other pulled until the whole strand slides.
-CapstanRun capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-6) {
+CapstanRun
+capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-6, bool moving = false) {
     // The cylinder is a thick fibre (radius 0.1, every DOF fixed) along z; the strand (radius
     // 0.005) lies on it over half a turn, x >= 0, both ends pointing towards -x. End A (start)
     // carries a dead load T_in along -x; end B is clamped, then pulled along -x.
@@ -619,8 +622,12 @@ CapstanRun capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-
     ContactSettings cs;
     cs.penalty = 1.0;
     cs.penetration_target = 0.05;
+    cs.moving_points = moving;
+    DetectionSettings ds;
+    ds.anchor_crossings = moving;
     CoulombContact contact(
-        fibres, box, RegularizedPenalty(0.005 * small), RegularizedCoulomb(mu, 0.02 * small), cs);
+        fibres, box, RegularizedPenalty(0.005 * small), RegularizedCoulomb(mu, 0.02 * small), cs,
+        ds);
     assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, CoulombContact> model(
         std::move(dofs), ref, fibres, load, contact);
     Vector q = model.initial_guess();
@@ -638,6 +645,11 @@ CapstanRun capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             t_out = -model.full_residual(qr, rec.lambda)[bx];
             out.stalled += rec.stalled_levels > 0 ? 1 : 0;
+            out.most_iterations = std::max(out.most_iterations, rec.iterations);
+            out.crossings += static_cast<int>(std::count_if(
+                model.term<CoulombContact>().elements().begin(),
+                model.term<CoulombContact>().elements().end(),
+                [](const auto& c) { return c.motion == PointMotion::crossing; }));
         });
     out.report = rep;
     out.ratio = t_out / t_in;
@@ -662,6 +674,27 @@ TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi
     MESSAGE(
         "capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ", ratio / exact - 1,
         "; ", rep.increments.size(), " increments, ", rep.total_iterations, " Newton iterations");
+}
+
+TEST_CASE("Capstan with contact points that follow the configuration: the wrap is a contact "
+          "along a length (its closest approach is not isolated), T_out / T_in = exp(mu theta), "
+          "and every increment converges in a few Newton iterations") {
+    const double exact = std::exp(0.2 * std::numbers::pi);
+    const CapstanRun fixed = capstan({});
+    const CapstanRun run = capstan({}, 1e-6, true);
+    INFO(run.report.message);
+    REQUIRE(run.report.completed);
+    CHECK(run.crossings == 0); // the strand crosses the cylinder at 90 degrees, yet wraps it
+    CHECK(run.ratio == doctest::Approx(exact).epsilon(0.03));
+    CHECK(run.penetration_ratio <= 1.0);
+    CHECK(run.stalled == 0);
+    CHECK(run.most_iterations <= 8);
+    MESSAGE(
+        "capstan, moving points: T_out / T_in = ", run.ratio, " (exp(mu pi) = ", exact, "), ",
+        run.report.increments.size(), " increments, ", run.report.total_iterations,
+        " Newton iterations, at most ", run.most_iterations, " per increment; fixed particles: ",
+        fixed.report.increments.size(), " increments, ", fixed.report.total_iterations,
+        " iterations, at most ", fixed.most_iterations);
 }
 
 TEST_CASE("Contact loop stall tolerance: levels that spend their budget just above the "

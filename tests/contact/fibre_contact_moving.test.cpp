@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -113,6 +114,57 @@ TEST_CASE("Moving contact points: the tangent equals central differences of the 
         const double err = tangent_error(term, q, 0.0, 1e-6 * r);
         CHECK(err < 1e-6);
         MESSAGE(std::string(cs.name), ": tangent error ", err);
+    }
+}
+
+TEST_CASE("Moving contact points: a fibre wrapped around another is a contact along a length "
+          "projected onto the fibre it wraps (not onto the arc, where no point is closest), "
+          "tangent equal to central differences (stick, slip)") {
+    // Fibre l: a thick straight fibre along x (radius 0.1). Fibre m (radius r) wraps half way
+    // around it in the plane x = 0.013, 0.3 r into it; then dragged along x.
+    constexpr double r = 0.02;
+    const double big = 0.1;
+    const double rc = big + r - 0.3 * r;
+    for (const double drag : {2e-5, 3e-3}) {
+        CAPTURE(drag);
+        std::vector<Vec3<double>> nodes;
+        const int n_el = 12;
+        for (int k = 0; k <= 2 * n_el; ++k) {
+            const double phi = std::numbers::pi * (0.1 + 0.8 * k / (2.0 * n_el));
+            nodes.emplace_back(0.013, rc * std::cos(phi), rc * std::sin(phi));
+        }
+        auto arc = beam::make_fibre_from_nodes<Beam>(
+            std::span<const Vec3<double>>(nodes), r, mat, Vec3<double>::UnitX());
+        assembly::ElasticFibres<Beam> fibres({straight({-0.6, 0, 0}, {0.6, 0, 0}, 8, big), arc});
+        const geometry::PeriodicCell cell = geometry::PeriodicCell::open(Vec3<double>::Constant(3));
+        FibreContact<Beam> term(
+            fibres, cell, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+            ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0);
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 0)] += drag;
+        }
+        term.refresh_elements(q, 0.0);
+        REQUIRE(term.elements().size() >= 8);
+        for (const auto& e : term.elements()) {
+            CHECK(e.fibre_l == 0);
+            CHECK(e.motion == PointMotion::projection_on_l);
+        }
+        TermOnly<FibreContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 0.0);
+        REQUIRE(term.active_elements() >= 8);
+        const bool any_sliding =
+            std::any_of(term.elements().begin(), term.elements().end(), [](const auto& e) {
+                return e.sliding;
+            });
+        CHECK(any_sliding == (drag > 1e-3));
+        const double err = tangent_error(term, q, 0.0, 1e-6 * r);
+        CHECK(err < 1e-6);
+        MESSAGE("wrap, drag ", drag, ": ", term.elements().size(), " elements, tangent error ", err);
     }
 }
 

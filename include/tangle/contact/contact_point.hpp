@@ -30,7 +30,19 @@ enum class PointMotion : unsigned char {
     projection,
     /// Both abscissae at the closest approach of the two centre lines (a crossing).
     crossing,
+    /// The abscissa on fibre m is a fixed material point; the one on fibre l is the closest
+    /// point of l's centre line to m's centre there (a contact along a length where l is the
+    /// fibre the other wraps around: the projection onto the wrapped arc is not isolated).
+    projection_on_l,
 };
+
+/// Whether a motion moves the abscissa on fibre l, on fibre m.
+constexpr bool moves_l(PointMotion m) noexcept {
+    return m == PointMotion::crossing || m == PointMotion::projection_on_l;
+}
+constexpr bool moves_m(PointMotion m) noexcept {
+    return m == PointMotion::crossing || m == PointMotion::projection;
+}
 
 /// Shape-function jet of one section of an element at parent coordinate zeta: the centre, the
 /// section vectors and their derivatives in zeta (node a's DOFs 9a + 3k + (0, 1, 2) hold x0, g1,
@@ -90,6 +102,41 @@ support_point(const SectionJet<Element>& s, double r, const Vec3<double>& normal
         return Eigen::Vector2d(r, 0);
     }
     return (-side * r / un) * u;
+}
+
+/// How well the closest approach of two centre lines is isolated at the sections a (on l) and b
+/// (on m): the determinant of the Jacobian of F(zeta_l, zeta_m) = (g . t_l, -g . t_m) (the
+/// curvature terms included) over |x0_l'| |t_l| |x0_m'| |t_m|. For straight fibres crossing at
+/// theta it is sin^2 theta; it falls to 0 where a fibre wraps around the other (a strand over a
+/// cylinder: the distance does not change along the wrap, g . t_l' cancels x0_l' . t_l) and is
+/// negative where the distance has a saddle. A point contact needs it well above 0.
+template<beam::BeamElement Element>
+double crossing_conditioning(
+    const SectionJet<Element>& a,
+    const SectionJet<Element>& b,
+    const Vec3<double>& translation) {
+    const Vec3<double> g = a.x0 - b.x0 - translation;
+    const Vec3<double> tl = a.director();
+    const Vec3<double> tm = b.director();
+    const double all = a.x0z.dot(tl) + g.dot(a.director_z());
+    const double amm = b.x0z.dot(tm) - g.dot(b.director_z());
+    const double alm = -b.x0z.dot(tl);
+    const double aml = -a.x0z.dot(tm);
+    const double scale = a.x0z.norm() * tl.norm() * b.x0z.norm() * tm.norm();
+    return scale > 0 ? (all * amm - alm * aml) / scale : 0.0;
+}
+
+/// How well the projection of the other centre onto the centre line of section a is
+/// isolated: d(g . t) / d zeta over |x0'| |t| at a (the curvature term included), with g the
+/// centre difference from the other centre to a's (any sign convention: g . t' enters with
+/// the sign that makes it 1 for a straight fibre). 1 on a straight fibre, 1 - |g| kappa on a
+/// fibre of curvature kappa bent away from the other centre: 0 where the other fibre's centre
+/// is the wrap's centre of curvature (every point of the arc is as close), negative beyond.
+template<beam::BeamElement Element>
+double projection_conditioning(const SectionJet<Element>& a, const Vec3<double>& to_a) {
+    const Vec3<double> t = a.director();
+    const double scale = a.x0z.norm() * t.norm();
+    return scale > 0 ? (a.x0z.dot(t) + to_a.dot(a.director_z())) / scale : 0.0;
 }
 
 /// Where a moving coordinate ended: free, or held at an element boundary it pushes against

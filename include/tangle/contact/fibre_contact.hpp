@@ -499,16 +499,12 @@ class FibreContact {
         }
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
-        const std::vector<char> point = point_zones(q);
+        const std::vector<PointMotion> motions = zone_motions(q, cell);
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
-            PointMotion motion = PointMotion::fixed;
-            if (m_settings.moving_points) {
-                const bool crossing = point[static_cast<std::size_t>(e.zone)] != 0;
-                if (crossing && !e.anchor) {
-                    continue; // a crossing zone is its element at the closest approach
-                }
-                motion = crossing ? PointMotion::crossing : PointMotion::projection;
+            const PointMotion motion = motions[static_cast<std::size_t>(e.zone)];
+            if (motion == PointMotion::crossing && !e.anchor) {
+                continue; // a crossing zone is its element at the closest approach
             }
             ContactElementState c;
             c.motion = motion;
@@ -818,31 +814,48 @@ class FibreContact {
             sin_switch, &old);
     }
 
-    /// Per zone of the last detection, whether it is a point contact (moving_points): a zone
-    /// that is not `along` whose fibres cross at its anchor at more than point_angle_deg (the
-    /// section directors' angle). The others pair their elements' points on l with projections
-    /// on m.
-    std::vector<char> point_zones(const Vector& q) const {
-        std::vector<char> point(m_detection.zones.size(), 0);
+    /// How the points of each zone of the last detection move (moving_points; fixed
+    /// otherwise). A zone that is not `along` whose closest approach at its anchor is isolated
+    /// like that of straight fibres crossing at more than point_angle_deg
+    /// (crossing_conditioning() above sin^2 of it: the crossing angle of the section directors,
+    /// and the curvature that makes a fibre wrapped around another a contact along a length) is
+    /// a crossing. The others pair fixed material points on one fibre with their projections on
+    /// the other: onto m, unless the projection onto m is less than half as well isolated as
+    /// onto l (projection_conditioning(): m is the arc wrapped around l).
+    std::vector<PointMotion> zone_motions(const Vector& q, const geometry::PeriodicCell& cell) const {
+        std::vector<PointMotion> motion(
+            m_detection.zones.size(),
+            m_settings.moving_points ? PointMotion::projection : PointMotion::fixed);
         if (!m_settings.moving_points) {
-            return point;
+            return motion;
         }
         const double sin_point = std::sin(m_settings.point_angle_deg * std::numbers::pi / 180);
-        for (const auto& e : m_detection.elements) {
-            const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
-            if (z.along || !e.anchor) {
+        for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
+            const auto& z = m_detection.zones[zi];
+            if (z.n_elements <= 0) {
                 continue;
             }
-            const auto ql = m_fibres.element_vector(q, z.fibre_l, e.element_l);
-            const auto qm = m_fibres.element_vector(q, z.fibre_m, e.element_m);
-            const Vec3<double> tl =
-                director(m_fibres.fibre(z.fibre_l).element(e.element_l), ql, e.zeta_l);
-            const Vec3<double> tm =
-                director(m_fibres.fibre(z.fibre_m).element(e.element_m), qm, e.zeta_m);
-            point[static_cast<std::size_t>(e.zone)] =
-                tl.normalized().cross(tm.normalized()).norm() > sin_point ? 1 : 0;
+            // The zone's anchor (a crossing's closest approach), or its middle element.
+            const auto first = m_detection.elements.begin() + z.first_element;
+            const auto last = first + z.n_elements;
+            auto it = std::find_if(first, last, [](const auto& x) { return x.anchor; });
+            const auto& e = it != last ? *it : *(first + z.n_elements / 2);
+            const SectionJet<Element> a(
+                m_fibres.element_vector(q, z.fibre_l, e.element_l), e.zeta_l);
+            const SectionJet<Element> b(
+                m_fibres.element_vector(q, z.fibre_m, e.element_m), e.zeta_m);
+            const Vec3<double> translation = cell.translation(z.shift);
+            auto& mz = motion[zi];
+            if (!z.along && crossing_conditioning(a, b, translation) > sin_point * sin_point) {
+                mz = PointMotion::crossing;
+                continue;
+            }
+            const Vec3<double> g = a.x0 - b.x0 - translation;
+            mz = projection_conditioning(b, Vec3<double>(-g)) < 0.5 * projection_conditioning(a, g)
+                     ? PointMotion::projection_on_l
+                     : PointMotion::projection;
         }
-        return point;
+        return motion;
     }
 
     double abscissa(std::size_t f, int e, double zeta) const {
@@ -865,12 +878,14 @@ class FibreContact {
         const int nm = m_fibres.fibre(c.fibre_m).elements();
         PointState l{c.element_l, c.zeta_l, false};
         PointState m{c.element_m, c.zeta_m, false};
-        bool crossing = c.motion == PointMotion::crossing;
-        if (!solve_contact_point<Element>(l, m, crossing, true, nl, nm, jet_l, jet_m, translation)
-            && crossing) {
+        bool move_l = moves_l(c.motion);
+        bool move_m = moves_m(c.motion);
+        if (!solve_contact_point<Element>(
+                l, m, move_l, move_m, nl, nm, jet_l, jet_m, translation)
+            && move_l && move_m) {
             l = {c.element_l, c.zeta_l, false};
             m = {c.element_m, c.zeta_m, false};
-            crossing = false;
+            move_l = false;
             solve_contact_point<Element>(l, m, false, true, nl, nm, jet_l, jet_m, translation);
         }
         if (l.element != c.element_l || m.element != c.element_m) {
@@ -880,15 +895,16 @@ class FibreContact {
         c.zeta_l = l.zeta;
         c.element_m = m.element;
         c.zeta_m = m.zeta;
-        c.pinned_l = !crossing || l.pinned;
-        c.pinned_m = m.pinned;
+        c.pinned_l = !move_l || l.pinned;
+        c.pinned_m = !move_m || m.pinned;
         auto at_junction = [&](const PointState& p, std::size_t f, int elements) {
             return p.pinned
                    && ((p.element == 0 && p.zeta <= -1 && m_detector.periodic_junction(f, false))
                        || (p.element == elements - 1 && p.zeta >= 1
                            && m_detector.periodic_junction(f, true)));
         };
-        c.beyond = (crossing && at_junction(l, c.fibre_l, nl)) || at_junction(m, c.fibre_m, nm);
+        c.beyond =
+            (move_l && at_junction(l, c.fibre_l, nl)) || (move_m && at_junction(m, c.fibre_m, nm));
         c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
         c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
         // The normal along the centre difference at the contact point (normal to both section
