@@ -166,6 +166,42 @@ TEST_CASE("PlaneContact: tangent equals finite differences of the residual (stic
     }
 }
 
+TEST_CASE("PlaneContact: a fibre nearly normal to the plane (its facing point softened towards "
+          "the centre): tangent equal to finite differences, gap within 0.14 soft r of the "
+          "outline's") {
+    // 4 and 5.7 degrees from the normal: |G^T n| about 0.07 and 0.1 against the softening 0.1.
+    for (const double tilt : {0.07, 0.0995}) {
+        CAPTURE(tilt);
+        const Vec3<double> axis(tilt, 0, std::sqrt(1 - tilt * tilt));
+        const Vec3<double> start(0, 0, 0.2 * r);
+        assembly::ElasticFibres<Beam> fibres({straight(start, start + 0.2 * axis, 8)});
+        PlaneContactSettings where;
+        PlaneContact<Beam> term(
+            fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}}, RegularizedPenalty(0.02 * r),
+            RegularizedCoulomb(0.4, 1e-3), ContactSettings{.penalty = 2.0}, where);
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0);
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        term.refresh_elements(q, 1.0); // the plane at 0.5 r
+        REQUIRE(!term.elements().empty());
+        TermOnly<PlaneContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 1.0);
+        REQUIRE(term.active_elements() >= 1);
+        for (const auto& c : term.elements()) {
+            // The outline's lowest point is r |u| below the centre (|u| = the tilt here), the
+            // particle xi is |u| |xi| below it: higher by |u| (r - |xi|), within 0.14 soft r.
+            const double excess = tilt * (r - c.xi.norm());
+            CHECK(excess > 0); // softened
+            CHECK(excess <= 0.14 * where.facing_softening * r);
+        }
+        const double error = tangent_error(term, q, 1.0, 1e-8 * r);
+        MESSAGE("tilt ", tilt, ": relative tangent error ", error);
+        CHECK(error < 1e-6);
+    }
+}
+
 TEST_CASE("PlaneContact: a section that rolls keeps its particle facing the plane, so a "
           "refresh of the contact elements moves no force") {
     for (const bool follow : {true, false}) {

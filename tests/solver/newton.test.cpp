@@ -97,6 +97,46 @@ TEST_CASE("Newton: the Levenberg-Marquardt damping converges to the undamped equ
     }
 }
 
+namespace {
+
+/// r(x) = x - 1 with a tangent of the wrong sign (-0.5 instead of 1): every Newton direction
+/// points away from the root, and the residual grows along the whole step.
+struct WrongTangent {
+    Vector r = Vector::Zero(1);
+    solver::SparseMatrix k{1, 1};
+    Index size() const { return 1; }
+    void assemble(const Vector& x, double /*lambda*/, bool /*matrix*/) {
+        r[0] = x[0] - 1;
+        k.coeffRef(0, 0) = -0.5;
+    }
+    const Vector& residual() const { return r; }
+    const solver::SparseMatrix& matrix() const { return k; }
+    void commit(const Vector& /*x*/, double /*lambda*/) {}
+    void revert() {}
+};
+
+} // namespace
+
+TEST_CASE("Newton: a damped step along which no length lowers |du . r| is not taken; the "
+          "damping grows until the step descends") {
+    WrongTangent p;
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.max_iterations = 200;
+    Vector plain = Vector::Constant(1, 3.0);
+    const auto a = solver::newton_solve(p, plain, 0.0, lin, no);
+    CHECK_FALSE(a.converged);
+    CHECK(a.rejected_steps == 0);
+    CHECK(std::abs(plain[0] - 1) > 2.0); // taken steps went away from the root
+    no.damping = 2e-3; // 2e-3, 2e-2, 0.2, 2: the damped tangent -0.5 + 0.5 mu turns positive
+    Vector damped = Vector::Constant(1, 3.0);
+    const auto b = solver::newton_solve(p, damped, 0.0, lin, no);
+    MESSAGE(b.iterations, " iterations, ", b.rejected_steps, " steps rejected");
+    REQUIRE(b.converged);
+    CHECK(b.rejected_steps >= 3);
+    CHECK(damped[0] == doctest::Approx(1.0).epsilon(1e-8));
+}
+
 TEST_CASE("Load stepping: a run stopped after some increments and continued from its "
           "SteppingState follows the uninterrupted increments exactly") {
     const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);

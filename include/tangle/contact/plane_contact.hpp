@@ -62,6 +62,15 @@ struct PlaneContactSettings {
     /// derivative (xi = -r G^T n / |G^T n| differentiated in the section vectors G). Off:
     /// particles move with their section between refreshes, as between fibres (Durville 2004).
     bool follow_section = true;
+    /// With follow_section, the facing point of a section nearly parallel to the plane (a fibre
+    /// nearly normal to it, whose facing point on the outline turns by a right angle for a
+    /// tilt of 1e-6) is softened: xi = -r u / s(|u|), u = G^T n, s = |u| where |u| is at least
+    /// this value (the exact facing point; |u| is the sine of the angle between the fibre and
+    /// the plane's normal for unit section vectors), s = (|u|^2 + soft^2) / (2 soft) below it,
+    /// so that the particle moves smoothly to the section's centre as the section turns
+    /// parallel, the gap there at most 0.14 soft r larger than the outline's. 0: the exact
+    /// facing point everywhere (a section parallel to the plane keeps its particle).
+    double facing_softening = 0.1;
 };
 
 /// One fibre-plane contact element: the particle of the section (element, zeta) of a fibre
@@ -467,18 +476,26 @@ class PlaneContact {
     /// Section coordinates of the point of the deformed outline {x0 + G xi, |xi| = r} that
     /// minimises n . x: xi = -r G^T n / |G^T n|. False (xi untouched) for a section parallel
     /// to the plane (the fibre normal to it), which has no such point.
-    static bool facing_point(
+    bool facing_point(
         const Vec3<double>& g1,
         const Vec3<double>& g2,
         double r,
         const Vec3<double>& n,
-        Eigen::Vector2d& xi) {
+        Eigen::Vector2d& xi) const {
         const Eigen::Vector2d w(-g1.dot(n), -g2.dot(n));
-        if (!(w.norm() > 1e-6 * std::sqrt(g1.squaredNorm() + g2.squaredNorm()))) {
+        const double soft = m_where.facing_softening;
+        if (soft == 0
+            && !(w.norm() > 1e-6 * std::sqrt(g1.squaredNorm() + g2.squaredNorm()))) {
             return false;
         }
-        xi = r * w / w.norm();
+        xi = r * w / facing_scale(w.norm(), soft);
         return true;
+    }
+
+    /// |u| where it is at least the softening, (|u|^2 + soft^2) / (2 soft) below (the same
+    /// value and slope at |u| = soft, soft / 2 at |u| = 0).
+    static double facing_scale(double un, double soft) noexcept {
+        return un >= soft ? un : (un * un + soft * soft) / (2 * soft);
     }
 
     /// The initial penetration left free and the particle's position at the last commit, for
@@ -524,16 +541,19 @@ class PlaneContact {
         const SectionJet<Element> s(m_fibres.element_vector(q, c.fibre, c.element), c.zeta);
         const SectionJet<Element> sn(m_fibres.element_vector(m_q_n, c.fibre, c.element), c.zeta);
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-        const double un = u.norm();
+        const double soft = m_where.facing_softening;
+        const double un = facing_scale(u.norm(), soft);
         Eigen::Matrix<double, 2, n> du = Eigen::Matrix<double, 2, n>::Zero();
         for (int a = 0; a < nodes; ++a) {
             du.template block<1, 3>(0, 9 * a + 3) = s.n[a] * normal.transpose();
             du.template block<1, 3>(1, 9 * a + 6) = s.n[a] * normal.transpose();
         }
-        const Eigen::Vector2d uh = u / un;
+        // xi = -r u / s(|u|): d xi = -(r / s) (I - u (ds/du)^T / s) du, with ds/du = u / |u|
+        // where |u| >= soft (s = |u|) and u / soft below.
+        const Eigen::Vector2d ds = u.norm() >= soft ? Eigen::Vector2d(u / un) : Eigen::Vector2d(u / soft);
         const Eigen::Matrix<double, 2, n> dxi =
             (-m_fibres.fibre(c.fibre).radius() / un)
-            * (Eigen::Matrix2d::Identity() - uh * uh.transpose()) * du;
+            * (Eigen::Matrix2d::Identity() - u * ds.transpose() / un) * du;
         Eigen::Matrix<double, 3, 2> dd;
         dd << s.g1, s.g2;
         Eigen::Matrix<double, 3, 2> dd_n;

@@ -241,6 +241,7 @@ NewtonReport solve_contact_step(
             ++total.newton_solves;
             total.iterations += nr.iterations;
             total.line_searches += nr.line_searches;
+            total.rejected_steps += nr.rejected_steps;
             total.residual = nr.residual;
             total.energy_ratio = nr.energy_ratio;
             if (first) {

@@ -48,7 +48,12 @@ struct NewtonOptions {
     /// most 4) when it grows; switched off below 1e-10), so the converged state
     /// is the undamped equilibrium. It keeps a nearly singular tangent (slender fibres held by
     /// few supports, whose softest modes are a million times softer than their stretching) from
-    /// throwing the iterate along those modes. 0: plain Newton.
+    /// throwing the iterate along those modes. A step along which the line search finds no
+    /// length that lowers |du . r| below its value at the iterate is not taken: the iterate
+    /// stays, mu grows tenfold (at least to this value) and the step is solved again (each
+    /// rejection counts as an iteration). With an exact tangent a nearly free mode (a fibre
+    /// rolling on a face) gives a step of radii for a residual of 1e-8, along which the
+    /// contacts change before the residual falls. 0: plain Newton, every step taken.
     double damping = 0;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
@@ -78,6 +83,7 @@ struct NewtonReport {
     double residual0 = 0;    ///< initial ||r||
     double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
     int line_searches = 0;   ///< iterations that shortened the step
+    int rejected_steps = 0;  ///< damped steps not taken (NewtonOptions::damping)
     double tolerance = 0;    ///< the residual threshold the solve converged to
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
     int contact_sets = 0;    ///< loop A: contact elements rebuilt
@@ -226,6 +232,26 @@ NewtonReport newton_solve(
             }
             alpha = best_a;
             ++rep.line_searches;
+            if (opt.damping > 0 && !(best_g < std::abs(g0))) {
+                // No step length along du brings du . r below its value at q: the linear model
+                // does not hold along this direction. Rejected: the iterate stays (its
+                // quantities placed again), a stiffer damping gives a shorter, better-turned
+                // step.
+                ++rep.rejected_steps;
+                mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+                if (opt.verbose) {
+                    std::clog << "  newton " << it + 1 << ": |du . r| = " << best_g
+                              << " at best along the step, above " << std::abs(g0)
+                              << " at the iterate: step rejected, damping " << mu << '\n';
+                }
+                if constexpr (!std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
+                    after_step(static_cast<const Vector&>(q));
+                }
+                problem.assemble(q, lambda, true);
+                r = problem.residual();
+                rep.residual = r.norm();
+                continue;
+            }
         }
         q += alpha * du;
         if constexpr (std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
