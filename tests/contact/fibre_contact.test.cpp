@@ -175,10 +175,10 @@ TEST_CASE("PlaneContact: a fibre nearly normal to the plane (its facing point so
         const Vec3<double> axis(tilt, 0, std::sqrt(1 - tilt * tilt));
         const Vec3<double> start(0, 0, 0.2 * r);
         assembly::ElasticFibres<Beam> fibres({straight(start, start + 0.2 * axis, 8)});
-        PlaneContactSettings where;
+        const ContactSettings cs{.penalty = 2.0};
         PlaneContact<Beam> term(
             fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.01}}}, RegularizedPenalty(0.02 * r),
-            RegularizedCoulomb(0.4, 1e-3), ContactSettings{.penalty = 2.0}, where);
+            RegularizedCoulomb(0.4, 1e-3), cs);
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
         for (Index i = 0; i < q.size(); ++i) {
@@ -194,7 +194,7 @@ TEST_CASE("PlaneContact: a fibre nearly normal to the plane (its facing point so
             // particle xi is |u| |xi| below it: higher by |u| (r - |xi|), within 0.14 soft r.
             const double excess = tilt * (r - c.xi.norm());
             CHECK(excess > 0); // softened
-            CHECK(excess <= 0.14 * where.facing_softening * r);
+            CHECK(excess <= 0.14 * cs.support_softening * r);
         }
         const double error = tangent_error(term, q, 1.0, 1e-8 * r);
         MESSAGE("tilt ", tilt, ": relative tangent error ", error);
@@ -611,7 +611,7 @@ struct CapstanRun {
     solver::SteppingReport report;
     double ratio = 0; ///< T_out / T_in at the end
     double penetration_ratio = 0;
-    int stalled = 0; ///< increments with a level accepted at the stall tolerance
+    int stalled = 0;         ///< increments with a level accepted at the stall tolerance
     int most_iterations = 0; ///< Newton iterations of the hardest increment
     int crossings = 0;       ///< contact elements placed as crossings, summed over increments
 };
@@ -728,9 +728,9 @@ TEST_CASE("Capstan with contact points that follow the configuration: the wrap i
     MESSAGE(
         "capstan, moving points: T_out / T_in = ", run.ratio, " (exp(mu pi) = ", exact, "), ",
         run.report.increments.size(), " increments, ", run.report.total_iterations,
-        " Newton iterations, at most ", run.most_iterations, " per increment; fixed particles: ",
-        fixed.report.increments.size(), " increments, ", fixed.report.total_iterations,
-        " iterations, at most ", fixed.most_iterations);
+        " Newton iterations, at most ", run.most_iterations,
+        " per increment; fixed particles: ", fixed.report.increments.size(), " increments, ",
+        fixed.report.total_iterations, " iterations, at most ", fixed.most_iterations);
 }
 
 TEST_CASE("Contact loop stall tolerance: levels that spend their budget just above the "

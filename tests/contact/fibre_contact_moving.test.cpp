@@ -164,7 +164,53 @@ TEST_CASE("Moving contact points: a fibre wrapped around another is a contact al
         CHECK(any_sliding == (drag > 1e-3));
         const double err = tangent_error(term, q, 0.0, 1e-6 * r);
         CHECK(err < 1e-6);
-        MESSAGE("wrap, drag ", drag, ": ", term.elements().size(), " elements, tangent error ", err);
+        MESSAGE(
+            "wrap, drag ", drag, ": ", term.elements().size(), " elements, tangent error ", err);
+    }
+}
+
+TEST_CASE("Moving contact points: the end of a fibre nearly along the normal pressed on another's "
+          "side (a T contact, its support point softened towards the centre): tangent equal to "
+          "central differences (stick, slip)") {
+    constexpr double r = 0.02;
+    for (const double drag : {2e-5, 3e-3}) {
+        CAPTURE(drag);
+        // Fibre l leaves m's side 3 degrees off the normal, its end centre 0.9 r from m's
+        // centre line; fibre m along x.
+        const double tilt = 3 * std::numbers::pi / 180;
+        const Vec3<double> axis(std::sin(tilt), 0, std::cos(tilt));
+        const Vec3<double> end(0.011, 0, 0.9 * r);
+        assembly::ElasticFibres<Beam> fibres(
+            {straight(end, end + 0.4 * axis, 8, r), straight({-0.6, 0, 0}, {0.6, 0, 0}, 8, r)});
+        const geometry::PeriodicCell cell = geometry::PeriodicCell::open(Vec3<double>::Constant(3));
+        const ContactSettings cs{.penalty = 1.0, .moving_points = true};
+        FibreContact<Beam> term(
+            fibres, cell, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3), cs,
+            anchored());
+        Vector q = fibres.reference();
+        term.refresh_elements(q, 0.0);
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += test::uniform(-1e-4, 1e-4) * r;
+        }
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            q[fibres.dof(1, n, 0)] += drag;
+        }
+        term.refresh_elements(q, 0.0);
+        TermOnly<FibreContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 0.0);
+        REQUIRE(term.active_elements() >= 1);
+        bool softened = false;
+        for (const auto& e : term.elements()) {
+            if (e.normal_force > 0) {
+                // |G^T N| about sin 3 deg on the tilted fibre: its particle inside the outline.
+                const auto& xi = e.fibre_l == 0 ? e.xi_l : e.xi_m;
+                softened = softened || xi.norm() < 0.99 * r;
+            }
+        }
+        CHECK(softened);
+        const double err = tangent_error(term, q, 0.0, 1e-6 * r);
+        CHECK(err < 1e-6);
+        MESSAGE("T contact, drag ", drag, ": tangent error ", err);
     }
 }
 

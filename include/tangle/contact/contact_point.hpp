@@ -88,20 +88,45 @@ struct SectionJet {
     }
 };
 
+/// The length that divides u = G^T N in a support point, xi = -side r u / support_scale(|u|):
+/// |u| where |u| >= soft (the exact support point of the outline), (|u|^2 + soft^2) / (2 soft)
+/// below (the same value and slope at |u| = soft). A section nearly normal to N (its fibre
+/// along N: a fibre end against a face or another fibre's side) has a support point that turns
+/// by a right angle for a tilt of 1e-6; softened, it moves smoothly to the centre as the
+/// section turns normal to N, the gap at most 0.14 soft r larger than the outline's. soft = 0:
+/// the exact support point.
+inline double support_scale(double un, double soft) noexcept {
+    return un >= soft ? un : (un * un + soft * soft) / (2 * soft);
+}
+
+/// d support_scale / du (2-vector) at u.
+inline Eigen::Vector2d support_scale_gradient(const Eigen::Vector2d& u, double soft) {
+    const double un = u.norm();
+    if (un >= soft) {
+        return un > 0 ? Eigen::Vector2d(u / un) : Eigen::Vector2d::Zero();
+    }
+    return u / soft;
+}
+
 /// Section coordinates of the support point of a deformed section in direction -side * N: the
 /// point of the outline {x0 + G xi, |xi| = r} furthest along -side * N, xi = -side r u / |u| with
-/// u = G^T N. Fibre l (side +1) meets the plane of normal N (from m to l) by its point furthest
-/// along -N, fibre m (side -1) by its point furthest along +N. At that point the gap's derivative
-/// along the outline vanishes.
+/// u = G^T N (softened by support_scale() within `soft` of a section normal to N). Fibre l (side
+/// +1) meets the plane of normal N (from m to l) by its point furthest along -N, fibre m (side
+/// -1) by its point furthest along +N. At that point the gap's derivative along the outline
+/// vanishes.
 template<beam::BeamElement Element>
-Eigen::Vector2d
-support_point(const SectionJet<Element>& s, double r, const Vec3<double>& normal, double side) {
+Eigen::Vector2d support_point(
+    const SectionJet<Element>& s,
+    double r,
+    const Vec3<double>& normal,
+    double side,
+    double soft = 0) {
     const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-    const double un = u.norm();
-    if (!(un > 0)) {
+    const double scale = support_scale(u.norm(), soft);
+    if (!(scale > 0)) {
         return Eigen::Vector2d(r, 0);
     }
-    return (-side * r / un) * u;
+    return (-side * r / scale) * u;
 }
 
 /// How well the closest approach of two centre lines is isolated at the sections a (on l) and b
@@ -112,9 +137,7 @@ support_point(const SectionJet<Element>& s, double r, const Vec3<double>& normal
 /// negative where the distance has a saddle. A point contact needs it well above 0.
 template<beam::BeamElement Element>
 double crossing_conditioning(
-    const SectionJet<Element>& a,
-    const SectionJet<Element>& b,
-    const Vec3<double>& translation) {
+    const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
     const Vec3<double> g = a.x0 - b.x0 - translation;
     const Vec3<double> tl = a.director();
     const Vec3<double> tm = b.director();
@@ -274,7 +297,8 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
     const Vec3<double>& normal,
     double r_l,
     double r_m,
-    Eigen::Matrix<double, 3, 2 * Element::dofs>* d_normal = nullptr) {
+    Eigen::Matrix<double, 3, 2 * Element::dofs>* d_normal = nullptr,
+    double soft = 0) {
     constexpr int n = Element::dofs;
     constexpr int nodes = Element::order + 1;
     Eigen::Matrix<double, 6, 2 * n> p = Eigen::Matrix<double, 6, 2 * n>::Zero();
@@ -321,11 +345,12 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             *d_normal = ((Mat3<double>::Identity() - normal * normal.transpose()) / gn) * dg;
         }
     }
-    // Support points: d xi = -side r / |u| (I - uh uh^T) du, du = dG^T N + G^T dN.
+    // Support points, xi = -side r u / S(u): d xi = -side (r / S) (I - u (dS/du)^T / S) du,
+    // du = dG^T N + G^T dN (S = |u| unsoftened: the projector I - uh uh^T).
     auto support = [&](const SectionJet<Element>& s, int offset, int zrow, double r, double side,
                        int xirow) {
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-        const double un = u.norm();
+        const double un = support_scale(u.norm(), soft);
         if (!(un > 0)) {
             return;
         }
@@ -340,8 +365,8 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             du.row(0) += s.g1.transpose() * *d_normal;
             du.row(1) += s.g2.transpose() * *d_normal;
         }
-        const Eigen::Vector2d uh = u / un;
-        const Eigen::Matrix2d proj = Eigen::Matrix2d::Identity() - uh * uh.transpose();
+        const Eigen::Matrix2d proj =
+            Eigen::Matrix2d::Identity() - u * support_scale_gradient(u, soft).transpose() / un;
         p.template middleRows<2>(xirow) = (-side * r / un) * proj * du;
     };
     support(a, 0, 0, r_l, 1.0, 2);

@@ -84,6 +84,12 @@ struct ContactSettings {
     /// steps). The all-angle schemes switch between 10 and 30 degrees (Meier, Popp and Wall
     /// 2017).
     double point_angle_deg = 20;
+    /// Softening of the support points (particles on the deformed outlines along the normal)
+    /// of sections nearly normal to the contact normal (contact::support_scale(): exact where
+    /// |G^T N| >= this, the sine of the angle between the fibre and N for unit section
+    /// vectors): the moving points' particles here, the faces' in PlaneContact (with
+    /// follow_section). 0: exact support points.
+    double support_softening = 0.1;
 };
 
 /// One contact element during an increment: fixed particles (sections (element, zeta) with
@@ -822,7 +828,8 @@ class FibreContact {
     /// a crossing. The others pair fixed material points on one fibre with their projections on
     /// the other: onto m, unless the projection onto m is less than half as well isolated as
     /// onto l (projection_conditioning(): m is the arc wrapped around l).
-    std::vector<PointMotion> zone_motions(const Vector& q, const geometry::PeriodicCell& cell) const {
+    std::vector<PointMotion>
+    zone_motions(const Vector& q, const geometry::PeriodicCell& cell) const {
         std::vector<PointMotion> motion(
             m_detection.zones.size(),
             m_settings.moving_points ? PointMotion::projection : PointMotion::fixed);
@@ -880,8 +887,7 @@ class FibreContact {
         PointState m{c.element_m, c.zeta_m, false};
         bool move_l = moves_l(c.motion);
         bool move_m = moves_m(c.motion);
-        if (!solve_contact_point<Element>(
-                l, m, move_l, move_m, nl, nm, jet_l, jet_m, translation)
+        if (!solve_contact_point<Element>(l, m, move_l, move_m, nl, nm, jet_l, jet_m, translation)
             && move_l && move_m) {
             l = {c.element_l, c.zeta_l, false};
             m = {c.element_m, c.zeta_m, false};
@@ -915,8 +921,9 @@ class FibreContact {
         if (g.norm() > 1e-6 * m_fibres.fibre(c.fibre_l).radius()) {
             c.normal = (g.dot(c.normal) < 0 ? -1.0 : 1.0) * g.normalized();
         }
-        c.xi_l = support_point(a, m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0);
-        c.xi_m = support_point(b, m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0);
+        const double soft = m_settings.support_softening;
+        c.xi_l = support_point(a, m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0, soft);
+        c.xi_m = support_point(b, m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0, soft);
     }
 
     /// Residual and tangent of a moving element: the force C(p)^T f3 on the particles now in
@@ -964,7 +971,8 @@ class FibreContact {
         Eigen::Matrix<double, 3, dofs> dn;
         const auto p = point_sensitivity<Element>(
             a, b, translation, !c.pinned_l, !c.pinned_m, c.normal,
-            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius(), &dn);
+            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius(), &dn,
+            m_settings.support_softening);
         const Eigen::Matrix<double, 3, 6> g3 =
             r.k3 * particle_derivative(a, b, c.xi_l, c.xi_m)
             - r.k3_slip * particle_derivative(an, bn, c.xi_l, c.xi_m);

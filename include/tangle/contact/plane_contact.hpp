@@ -62,15 +62,6 @@ struct PlaneContactSettings {
     /// derivative (xi = -r G^T n / |G^T n| differentiated in the section vectors G). Off:
     /// particles move with their section between refreshes, as between fibres (Durville 2004).
     bool follow_section = true;
-    /// With follow_section, the facing point of a section nearly parallel to the plane (a fibre
-    /// nearly normal to it, whose facing point on the outline turns by a right angle for a
-    /// tilt of 1e-6) is softened: xi = -r u / s(|u|), u = G^T n, s = |u| where |u| is at least
-    /// this value (the exact facing point; |u| is the sine of the angle between the fibre and
-    /// the plane's normal for unit section vectors), s = (|u|^2 + soft^2) / (2 soft) below it,
-    /// so that the particle moves smoothly to the section's centre as the section turns
-    /// parallel, the gap there at most 0.14 soft r larger than the outline's. 0: the exact
-    /// facing point everywhere (a section parallel to the plane keeps its particle).
-    double facing_softening = 0.1;
 };
 
 /// One fibre-plane contact element: the particle of the section (element, zeta) of a fibre
@@ -474,8 +465,10 @@ class PlaneContact {
     }
 
     /// Section coordinates of the point of the deformed outline {x0 + G xi, |xi| = r} that
-    /// minimises n . x: xi = -r G^T n / |G^T n|. False (xi untouched) for a section parallel
-    /// to the plane (the fibre normal to it), which has no such point.
+    /// minimises n . x: xi = -r G^T n / |G^T n|, softened towards the centre within
+    /// ContactSettings::support_softening of a section parallel to the plane (support_scale()).
+    /// Unsoftened, false (xi untouched) for a section parallel to the plane (the fibre normal to
+    /// it), which has no such point.
     bool facing_point(
         const Vec3<double>& g1,
         const Vec3<double>& g2,
@@ -483,19 +476,12 @@ class PlaneContact {
         const Vec3<double>& n,
         Eigen::Vector2d& xi) const {
         const Eigen::Vector2d w(-g1.dot(n), -g2.dot(n));
-        const double soft = m_where.facing_softening;
-        if (soft == 0
-            && !(w.norm() > 1e-6 * std::sqrt(g1.squaredNorm() + g2.squaredNorm()))) {
+        const double soft = m_settings.support_softening;
+        if (soft == 0 && !(w.norm() > 1e-6 * std::sqrt(g1.squaredNorm() + g2.squaredNorm()))) {
             return false;
         }
-        xi = r * w / facing_scale(w.norm(), soft);
+        xi = r * w / support_scale(w.norm(), soft);
         return true;
-    }
-
-    /// |u| where it is at least the softening, (|u|^2 + soft^2) / (2 soft) below (the same
-    /// value and slope at |u| = soft, soft / 2 at |u| = 0).
-    static double facing_scale(double un, double soft) noexcept {
-        return un >= soft ? un : (un * un + soft * soft) / (2 * soft);
     }
 
     /// The initial penetration left free and the particle's position at the last commit, for
@@ -523,13 +509,13 @@ class PlaneContact {
     }
 
     /// Adds to m_ke the part of the tangent through the facing particle's motion. With
-    /// u = G^T n, xi = -r u / |u| moves as d xi = -r / |u| (I - uh uh^T) dG^T n; that changes
+    /// u = G^T n, xi = -r u / |u| moves as d xi = -r / |u| (I - uh uh^T) dG^T n (softened:
+    /// support_scale() in place of |u|); that changes
     /// the relative position by G d xi (+ n d offset: the initial penetration left free is
     /// measured at the particle, offset = -n . (x_ref - plane), d offset = -n . G_ref d xi), the
     /// reference position d_n by G_n d xi (+ n d offset), and the particle's coefficients,
-    /// whose derivative carries f3 to the section vectors. n . G d xi = 0 (the gap is
-    /// stationary along the outline at the facing point): only the friction and the moment
-    /// arm see the particle move.
+    /// whose derivative carries f3 to the section vectors. Unsoftened, n . G d xi = 0 (the gap
+    /// is stationary along the outline at the facing point).
     void add_particle_derivative(
         const Vector& q,
         const PlaneElementState& c,
@@ -541,19 +527,18 @@ class PlaneContact {
         const SectionJet<Element> s(m_fibres.element_vector(q, c.fibre, c.element), c.zeta);
         const SectionJet<Element> sn(m_fibres.element_vector(m_q_n, c.fibre, c.element), c.zeta);
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-        const double soft = m_where.facing_softening;
-        const double un = facing_scale(u.norm(), soft);
+        const double soft = m_settings.support_softening;
+        const double un = support_scale(u.norm(), soft);
         Eigen::Matrix<double, 2, n> du = Eigen::Matrix<double, 2, n>::Zero();
         for (int a = 0; a < nodes; ++a) {
             du.template block<1, 3>(0, 9 * a + 3) = s.n[a] * normal.transpose();
             du.template block<1, 3>(1, 9 * a + 6) = s.n[a] * normal.transpose();
         }
-        // xi = -r u / s(|u|): d xi = -(r / s) (I - u (ds/du)^T / s) du, with ds/du = u / |u|
-        // where |u| >= soft (s = |u|) and u / soft below.
-        const Eigen::Vector2d ds = u.norm() >= soft ? Eigen::Vector2d(u / un) : Eigen::Vector2d(u / soft);
+        // xi = -r u / S(u) (support_scale): d xi = -(r / S) (I - u (dS/du)^T / S) du.
         const Eigen::Matrix<double, 2, n> dxi =
             (-m_fibres.fibre(c.fibre).radius() / un)
-            * (Eigen::Matrix2d::Identity() - u * ds.transpose() / un) * du;
+            * (Eigen::Matrix2d::Identity() - u * support_scale_gradient(u, soft).transpose() / un)
+            * du;
         Eigen::Matrix<double, 3, 2> dd;
         dd << s.g1, s.g2;
         Eigen::Matrix<double, 3, 2> dd_n;
