@@ -46,6 +46,18 @@ DetectionSettings anchored() {
 using test::tangent_error;
 using test::TermOnly;
 
+/// Every DOF perturbed by up to 1e-4 r, then fibre 1 moved by `drag` along x (its slip since
+/// the commit).
+void perturb_and_drag(
+    const assembly::ElasticFibres<Beam>& fibres, Vector& q, double r, double drag) {
+    for (Index i = 0; i < q.size(); ++i) {
+        q[i] += test::uniform(-1e-4, 1e-4) * r;
+    }
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        q[fibres.dof(1, n, 0)] += drag;
+    }
+}
+
 } // namespace
 
 TEST_CASE("Moving contact points: the tangent equals central differences of the residual while "
@@ -85,12 +97,7 @@ TEST_CASE("Moving contact points: the tangent equals central differences of the 
             ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0); // commits the reference
-        for (Index i = 0; i < q.size(); ++i) {
-            q[i] += test::uniform(-1e-4, 1e-4) * r;
-        }
-        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
-            q[fibres.dof(1, n, 0)] += cs.drag;
-        }
+        perturb_and_drag(fibres, q, r, cs.drag);
         term.refresh_elements(q, 0.0);
         REQUIRE(!term.elements().empty());
         for (const auto& e : term.elements()) {
@@ -142,12 +149,7 @@ TEST_CASE("Moving contact points: a fibre wrapped around another is a contact al
             ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
-        for (Index i = 0; i < q.size(); ++i) {
-            q[i] += test::uniform(-1e-4, 1e-4) * r;
-        }
-        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
-            q[fibres.dof(1, n, 0)] += drag;
-        }
+        perturb_and_drag(fibres, q, r, drag);
         term.refresh_elements(q, 0.0);
         REQUIRE(term.elements().size() >= 8);
         for (const auto& e : term.elements()) {
@@ -189,12 +191,7 @@ TEST_CASE("Moving contact points: the end of a fibre nearly along the normal pre
             anchored());
         Vector q = fibres.reference();
         term.refresh_elements(q, 0.0);
-        for (Index i = 0; i < q.size(); ++i) {
-            q[i] += test::uniform(-1e-4, 1e-4) * r;
-        }
-        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
-            q[fibres.dof(1, n, 0)] += drag;
-        }
+        perturb_and_drag(fibres, q, r, drag);
         term.refresh_elements(q, 0.0);
         TermOnly<FibreContact<Beam>> sys(q.size(), term);
         sys.residual(term, q, 0.0);

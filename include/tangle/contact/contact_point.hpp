@@ -108,6 +108,19 @@ inline Eigen::Vector2d support_scale_gradient(const Eigen::Vector2d& u, double s
     return u / soft;
 }
 
+/// Derivative of the support point xi = -side r u / support_scale(|u|) in u = G^T N:
+/// d xi = -side (r / S) (I - u (dS/du)^T / S) du (unsoftened: the projector I - uh uh^T).
+inline Eigen::Matrix2d
+support_point_derivative(const Eigen::Vector2d& u, double r, double side, double soft) {
+    const double scale = support_scale(u.norm(), soft);
+    if (!(scale > 0)) {
+        return Eigen::Matrix2d::Zero();
+    }
+    return (-side * r / scale)
+           * (Eigen::Matrix2d::Identity()
+              - u * support_scale_gradient(u, soft).transpose() / scale);
+}
+
 /// Section coordinates of the support point of a deformed section in direction -side * N: the
 /// point of the outline {x0 + G xi, |xi| = r} furthest along -side * N, xi = -side r u / |u| with
 /// u = G^T N (softened by support_scale() within `soft` of a section normal to N). Fibre l (side
@@ -129,37 +142,45 @@ Eigen::Vector2d support_point(
     return (-side * r / scale) * u;
 }
 
-/// How well the closest approach of two centre lines is isolated at the sections a (on l) and b
-/// (on m): the determinant of the Jacobian of F(zeta_l, zeta_m) = (g . t_l, -g . t_m) (the
-/// curvature terms included) over |x0_l'| |t_l| |x0_m'| |t_m|. For straight fibres crossing at
-/// theta it is sin^2 theta; it falls to 0 where a fibre wraps around the other (a strand over a
-/// cylinder: the distance does not change along the wrap, g . t_l' cancels x0_l' . t_l) and is
-/// negative where the distance has a saddle. A point contact needs it well above 0.
+/// Jacobian of F(zeta_l, zeta_m) = (g . t_l, -g . t_m) at the sections a (on l) and b (on m),
+/// g = x0_l - x0_m - T, t the section directors, the curvature terms included.
 template<beam::BeamElement Element>
-double crossing_conditioning(
+Eigen::Matrix2d closest_approach_jacobian(
     const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
     const Vec3<double> g = a.x0 - b.x0 - translation;
     const Vec3<double> tl = a.director();
     const Vec3<double> tm = b.director();
-    const double all = a.x0z.dot(tl) + g.dot(a.director_z());
-    const double amm = b.x0z.dot(tm) - g.dot(b.director_z());
-    const double alm = -b.x0z.dot(tl);
-    const double aml = -a.x0z.dot(tm);
-    const double scale = a.x0z.norm() * tl.norm() * b.x0z.norm() * tm.norm();
-    return scale > 0 ? (all * amm - alm * aml) / scale : 0.0;
+    Eigen::Matrix2d jac;
+    jac << a.x0z.dot(tl) + g.dot(a.director_z()), -b.x0z.dot(tl), -a.x0z.dot(tm),
+        b.x0z.dot(tm) - g.dot(b.director_z());
+    return jac;
 }
 
-/// How well the projection of the other centre onto the centre line of section a is
-/// isolated: d(g . t) / d zeta over |x0'| |t| at a (the curvature term included), with g the
-/// centre difference from the other centre to a's (any sign convention: g . t' enters with
-/// the sign that makes it 1 for a straight fibre). 1 on a straight fibre, 1 - |g| kappa on a
-/// fibre of curvature kappa bent away from the other centre: 0 where the other fibre's centre
-/// is the wrap's centre of curvature (every point of the arc is as close), negative beyond.
+/// How well the closest approach of two centre lines is isolated at the sections a (on l) and b
+/// (on m): det closest_approach_jacobian() over |x0_l'| |t_l| |x0_m'| |t_m|. For straight fibres
+/// crossing at theta it is sin^2 theta; it falls to 0 where a fibre wraps around the other (a
+/// strand over a cylinder: the distance does not change along the wrap, g . t_l' cancels
+/// x0_l' . t_l) and is negative where the distance has a saddle. A point contact needs it well
+/// above 0.
 template<beam::BeamElement Element>
-double projection_conditioning(const SectionJet<Element>& a, const Vec3<double>& to_a) {
-    const Vec3<double> t = a.director();
-    const double scale = a.x0z.norm() * t.norm();
-    return scale > 0 ? (a.x0z.dot(t) + to_a.dot(a.director_z())) / scale : 0.0;
+double crossing_conditioning(
+    const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
+    const double scale = a.x0z.norm() * a.director().norm() * b.x0z.norm() * b.director().norm();
+    return scale > 0 ? closest_approach_jacobian(a, b, translation).determinant() / scale : 0.0;
+}
+
+/// How well the projection of the other centre onto each centre line is isolated: the diagonal
+/// of closest_approach_jacobian() over |x0'| |t| (onto l, onto m). 1 on a straight fibre,
+/// 1 - |g| kappa on a fibre of curvature kappa bent away from the other centre: 0 where the
+/// other fibre's centre is the wrap's centre of curvature (every point of the arc is as
+/// close), negative beyond.
+template<beam::BeamElement Element>
+Eigen::Vector2d projection_conditioning(
+    const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
+    const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
+    const double sl = a.x0z.norm() * a.director().norm();
+    const double sm = b.x0z.norm() * b.director().norm();
+    return {sl > 0 ? jac(0, 0) / sl : 0.0, sm > 0 ? jac(1, 1) / sm : 0.0};
 }
 
 /// Where a moving coordinate ended: free, or held at an element boundary it pushes against
@@ -207,10 +228,11 @@ bool solve_contact_point(
         const Vec3<double> tl = a.director();
         const Vec3<double> tm = b.director();
         const double f[2] = {g.dot(tl), -g.dot(tm)};
-        double all = a.x0z.dot(tl) + g.dot(a.director_z());
-        double amm = b.x0z.dot(tm) - g.dot(b.director_z());
-        const double alm = -b.x0z.dot(tl);
-        const double aml = -a.x0z.dot(tm);
+        const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
+        double all = jac(0, 0);
+        double amm = jac(1, 1);
+        const double alm = jac(0, 1);
+        const double aml = jac(1, 0);
         // Far from the solution the curvature terms can spoil the Jacobian: then its part
         // without them.
         if (!(all > 0) || !(amm > 0) || (fl && fm && !(all * amm - alm * aml > 0))) {
@@ -318,9 +340,7 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             df.template block<1, 3>(1, n + 9 * i + 3) = (-b.n[i] * b.g2.cross(g)).transpose();
             df.template block<1, 3>(1, n + 9 * i + 6) = (-b.n[i] * g.cross(b.g1)).transpose();
         }
-        Eigen::Matrix2d jac;
-        jac << a.x0z.dot(tl) + g.dot(a.director_z()), -b.x0z.dot(tl), -a.x0z.dot(tm),
-            b.x0z.dot(tm) - g.dot(b.director_z());
+        const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
         if (free_l && free_m) {
             p.template topRows<2>() = -jac.inverse() * df;
         } else if (free_l) {
@@ -345,15 +365,10 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             *d_normal = ((Mat3<double>::Identity() - normal * normal.transpose()) / gn) * dg;
         }
     }
-    // Support points, xi = -side r u / S(u): d xi = -side (r / S) (I - u (dS/du)^T / S) du,
-    // du = dG^T N + G^T dN (S = |u| unsoftened: the projector I - uh uh^T).
+    // Support points: d xi = support_point_derivative() du, du = dG^T N + G^T dN.
     auto support = [&](const SectionJet<Element>& s, int offset, int zrow, double r, double side,
                        int xirow) {
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-        const double un = support_scale(u.norm(), soft);
-        if (!(un > 0)) {
-            return;
-        }
         Eigen::Matrix<double, 2, 2 * n> du = Eigen::Matrix<double, 2, 2 * n>::Zero();
         for (int i = 0; i < nodes; ++i) {
             du.template block<1, 3>(0, offset + 9 * i + 3) = s.n[i] * normal.transpose();
@@ -365,9 +380,7 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
             du.row(0) += s.g1.transpose() * *d_normal;
             du.row(1) += s.g2.transpose() * *d_normal;
         }
-        const Eigen::Matrix2d proj =
-            Eigen::Matrix2d::Identity() - u * support_scale_gradient(u, soft).transpose() / un;
-        p.template middleRows<2>(xirow) = (-side * r / un) * proj * du;
+        p.template middleRows<2>(xirow) = support_point_derivative(u, r, side, soft) * du;
     };
     support(a, 0, 0, r_l, 1.0, 2);
     support(b, n, 1, r_m, -1.0, 4);

@@ -857,10 +857,8 @@ class FibreContact {
                 mz = PointMotion::crossing;
                 continue;
             }
-            const Vec3<double> g = a.x0 - b.x0 - translation;
-            mz = projection_conditioning(b, Vec3<double>(-g)) < 0.5 * projection_conditioning(a, g)
-                     ? PointMotion::projection_on_l
-                     : PointMotion::projection;
+            const Eigen::Vector2d iso = projection_conditioning(a, b, translation);
+            mz = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
         }
         return motion;
     }

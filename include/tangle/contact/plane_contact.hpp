@@ -527,17 +527,14 @@ class PlaneContact {
         const SectionJet<Element> s(m_fibres.element_vector(q, c.fibre, c.element), c.zeta);
         const SectionJet<Element> sn(m_fibres.element_vector(m_q_n, c.fibre, c.element), c.zeta);
         const Eigen::Vector2d u(normal.dot(s.g1), normal.dot(s.g2));
-        const double soft = m_settings.support_softening;
-        const double un = support_scale(u.norm(), soft);
         Eigen::Matrix<double, 2, n> du = Eigen::Matrix<double, 2, n>::Zero();
         for (int a = 0; a < nodes; ++a) {
             du.template block<1, 3>(0, 9 * a + 3) = s.n[a] * normal.transpose();
             du.template block<1, 3>(1, 9 * a + 6) = s.n[a] * normal.transpose();
         }
-        // xi = -r u / S(u) (support_scale): d xi = -(r / S) (I - u (dS/du)^T / S) du.
         const Eigen::Matrix<double, 2, n> dxi =
-            (-m_fibres.fibre(c.fibre).radius() / un)
-            * (Eigen::Matrix2d::Identity() - u * support_scale_gradient(u, soft).transpose() / un)
+            support_point_derivative(
+                u, m_fibres.fibre(c.fibre).radius(), 1.0, m_settings.support_softening)
             * du;
         Eigen::Matrix<double, 3, 2> dd;
         dd << s.g1, s.g2;

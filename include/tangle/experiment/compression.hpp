@@ -87,23 +87,22 @@ struct CompressionSettings {
     /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
     /// closest approach of the centre lines, a contact along a length pairs its lattice points
     /// on one fibre with their projections on the other, the normals following the points.
-    /// false: Durville's fixed particles. On the paper sample (seed 1) it reaches 90 % in 591
-    /// increments and 12988 Newton iterations, viscous work 0.35 % of the external work, where
-    /// the fixed particles take 730, 20922 and 26 % (docs/compression.md). A settings file
-    /// without the key reads as false.
+    /// false: Durville's fixed particles. With them, four of the paper's five samples reach
+    /// 90 % in 138-154 increments (docs/compression.md). A settings file without the key reads
+    /// as false.
     bool moving_points = true;
     /// Loop A gives up after this many contact sets without progress
     /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
-    /// from 87.5 %, in 800 s beside a run without it, it went 7 % further (to 89.05 %
-    /// against 88.95 %; docs/compression.md). A settings file without the key reads as 0.
+    /// from 87.5 % with fixed particles, in 800 s beside a run without it, it went 7 % further
+    /// (to 89.05 % against 88.95 %). A settings file without the key reads as 0.
     int stagnant_sets = 4;
     /// The last resort of an increment that fails at the smallest step with the viscosity raises
     /// spent, where the run would end: it is solved again with the blend of loop A's last two
     /// contact sets where loop A cycles (solver::ContactLoopOptions::blend_cycles: their union
-    /// at half weights, solved and accepted), flagged in curves.csv (blended_sets). The ninth
-    /// session's runs stopped on such cycles (seeds 1 and 4, at 89.3 % and 73.3 %). Blending at
-    /// the first cycle instead (tried) accepted the cycles that a cut of the step or a raise of
-    /// the viscosity resolve: seed 1 then blended every increment from 85.3 % on, at steps of
+    /// at half weights, solved and accepted), flagged in curves.csv (blended_sets). Without it,
+    /// runs with fixed particles stop on such cycles (seeds 1 and 4, at 89.3 % and 73.3 %).
+    /// Blending at the first cycle instead accepts the cycles that a cut of the step or a raise
+    /// of the viscosity resolve: seed 1 then blends every increment from 85.3 % on, at steps of
     /// 1e-5 and 100 Newton iterations each. After a blended increment the next viscosity_hold
     /// increments blend at loop A's first cycle (a blended one starts the count again): a cycle
     /// that comes back at every increment otherwise fails each one at the smallest step first
