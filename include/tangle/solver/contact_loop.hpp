@@ -110,6 +110,9 @@ struct ContactLoopOptions {
     /// cycle's amplitude, which the verbose log prints (the residual with new elements of the
     /// last sets). Once per increment. false: the increment fails there (and is cut).
     bool blend_cycles = false;
+    /// Newton solves that stop at NewtonOptions::max_travel (the contact set rebuilt where
+    /// they stopped, Newton going on from there) allowed per increment before it fails.
+    int max_travel_updates = 50;
     /// One line per level to std::clog.
     bool verbose = false;
 };
@@ -219,6 +222,7 @@ NewtonReport solve_contact_step(
     };
     for (int a = 0;; ++a) {
         double newton_tol = 0;
+        bool travelled = false;
         for (int b = 0;; ++b) {
             if (loop.accept_best) {
                 // The level's threshold, from the force scales known before the solve.
@@ -249,6 +253,26 @@ NewtonReport solve_contact_step(
                 first = false;
             }
             newton_tol = nr.tolerance;
+            if (nr.travelled) {
+                // The iterate left the reach of the contact set's detection: a new set from
+                // here, and Newton goes on (not a pass of loop A: nothing has converged).
+                if (++total.travel_updates > loop.max_travel_updates) {
+                    total.message = tangle::detail::concat(
+                        "Newton travelled beyond the detection's reach ", loop.max_travel_updates,
+                        " times in one increment (|r| = ", nr.residual, ")");
+                    return total;
+                }
+                problem.expand(q, lambda, qf);
+                detail::for_each_contact_term(
+                    problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+                if (loop.verbose) {
+                    problem.assemble(q, lambda, false);
+                    std::clog << "  contact set " << a + 1 << ": Newton travelled (" << nr.message
+                              << "), new elements, |r| = " << problem.residual().norm() << '\n';
+                }
+                travelled = true;
+                break;
+            }
             bool accepted = nr.converged;
             if (!accepted && loop.accept_best && nr.kept_best > 0) {
                 const double scale =
@@ -310,6 +334,10 @@ NewtonReport solve_contact_step(
                     " updates (|r| = ", rb, " > ", loop.tolerance * ref, ")");
                 return total;
             }
+        }
+        if (travelled) {
+            --a; // the set was rebuilt mid-solve, not after a converged one
+            continue;
         }
         int raised = 0;
         detail::for_each_contact_term(

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <string>
@@ -55,6 +56,17 @@ struct NewtonOptions {
     /// rolling on a face) gives a step of radii for a residual of 1e-8, along which the
     /// contacts change before the residual falls. 0: plain Newton, every step taken.
     double damping = 0;
+    /// Largest travel of the iterate from the start of the solve, measured by `travel`: each
+    /// step is shortened to at most max_travel, and the solve stops (NewtonReport::travelled,
+    /// not converged) once the iterate has travelled further, at that iterate. A term whose
+    /// quantities hold only near the configuration they were built at (contact elements built
+    /// from a detection whose reach is a fraction of a radius) is then rebuilt by the caller
+    /// (solve_contact_step) before Newton goes on: a fibre that slides or rolls a long way in
+    /// one increment (a snap) does not pass through fibres the contact set does not hold.
+    /// 0: no limit.
+    double max_travel = 0;
+    /// Measure of a change of q for max_travel (empty: the largest |dq_i|).
+    std::function<double(const Vector&)> travel;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
     /// When the iterations run out, put q back at the iterate with the smallest residual (the
@@ -84,6 +96,11 @@ struct NewtonReport {
     double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
     int line_searches = 0;   ///< iterations that shortened the step
     int rejected_steps = 0;  ///< damped steps not taken (NewtonOptions::damping)
+    int descent_steps = 0;   ///< damped steps taken in full along a descent (NewtonOptions::damping)
+    /// The solve stopped at NewtonOptions::max_travel from its start (not converged).
+    bool travelled = false;
+    /// Contact sets rebuilt after a Newton solve travelled (solve_contact_step).
+    int travel_updates = 0;
     double tolerance = 0;    ///< the residual threshold the solve converged to
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
     int contact_sets = 0;    ///< loop A: contact elements rebuilt
@@ -136,6 +153,13 @@ NewtonReport newton_solve(
         return rep;
     }
     const double ref = std::max(rep.residual0, opt.force_scale);
+    auto measure = [&opt](const Vector& dq) {
+        if (opt.travel) {
+            return opt.travel(dq);
+        }
+        return dq.size() ? dq.cwiseAbs().maxCoeff() : 0.0;
+    };
+    const Vector q_start = opt.max_travel > 0 ? q : Vector();
     const double q_scale = std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
     double energy0 = -1;
     double mu = opt.damping;
@@ -186,15 +210,42 @@ NewtonReport newton_solve(
             linear.factorize(k, problem_pattern_version(problem));
         }
         linear.solve(-r, du);
+        if (opt.max_travel > 0) {
+            const double m = measure(du);
+            if (m > opt.max_travel) {
+                du *= opt.max_travel / m;
+            }
+        }
         const double g0 = du.dot(r);
         if (energy0 < 0) {
             energy0 = std::abs(g0);
+        }
+        if (opt.damping > 0 && g0 > 0 && mu < 1e6) {
+            // The damped tangent is not positive along its own step (a negative mode left
+            // undamped): the step climbs the energy. Not taken; a tenfold damping turns it.
+            ++rep.rejected_steps;
+            mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+            if (opt.verbose) {
+                std::clog << "  newton " << it + 1 << ": du . r = " << g0
+                          << " > 0, step rejected, damping " << mu << '\n';
+            }
+            continue;
         }
         double alpha = 1.0;
         trial = q + du;
         problem.assemble(trial, lambda, !opt.line_search);
         double g1 = du.dot(problem.residual());
-        if (opt.line_search && std::abs(g1) > opt.line_search_ratio * std::abs(g0)
+        // With damping, a step along which du . r keeps the sign of g0 < 0 and does not shrink
+        // lowers the energy all along it (its derivative along du stays negative): the tangent
+        // is soft or negative along du (a fibre slid or rolled by a force that nothing in reach
+        // resists). The full step is taken and the damping lowered tenfold, so that the next
+        // steps go further, up to the configuration where the force is resisted.
+        const bool descends = opt.damping > 0 && std::isfinite(g1) && g0 < 0
+                              && g1 <= opt.line_search_ratio * g0;
+        if (descends) {
+            ++rep.descent_steps;
+        }
+        if (!descends && opt.line_search && std::abs(g1) > opt.line_search_ratio * std::abs(g0)
             && std::isfinite(g1)) {
             // Regula falsi on g(alpha) = du . r(q + alpha du), g(0) = g0 < 0 for a descent step.
             double a_lo = 0.0;
@@ -266,7 +317,9 @@ NewtonReport newton_solve(
         r = problem.residual();
         const double previous = rep.residual;
         rep.residual = r.norm();
-        if (mu > 0 && previous > 0) {
+        if (descends) {
+            mu *= 0.1;
+        } else if (mu > 0 && previous > 0) {
             // Square of the residual ratio: once the iterate is in Newton's basin the damping
             // vanishes quadratically, so the slowest modes are resolved by plain Newton steps;
             // at least a factor 0.3 per step that reduces the residual, or a strong damping
@@ -281,7 +334,7 @@ NewtonReport newton_solve(
             std::clog << "  newton " << it + 1 << ": |r| = " << rep.residual
                       << ", energy ratio = " << rep.energy_ratio << ", step = " << alpha
                       << ", |du| = " << du.norm() << ", max |du_i| = " << du.cwiseAbs().maxCoeff()
-                      << ", damping = " << mu << '\n';
+                      << ", damping = " << mu << (descends ? " (descent)" : "") << '\n';
         }
         if (!std::isfinite(rep.residual)) {
             rep.message = "non-finite residual";
@@ -289,6 +342,13 @@ NewtonReport newton_solve(
         }
         if (rep.residual > opt.divergence_factor * std::max(ref, 1e-300)) {
             rep.message = "residual diverged";
+            return rep;
+        }
+        if (opt.max_travel > 0 && measure(q - q_start) > opt.max_travel) {
+            rep.travelled = true;
+            rep.message = tangle::detail::concat(
+                "travelled beyond ", opt.max_travel, " in ", it + 1, " iterations (|r| = ",
+                rep.residual, ")");
             return rep;
         }
     }
