@@ -414,6 +414,107 @@ TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over fi
     }
 }
 
+namespace {
+
+struct PressRun {
+    bool completed = false;
+    std::string message;
+    double z_mid = 0;        ///< height of fibre l's middle node over fibre m's centre line
+    double normal_force = 0; ///< sum of weight x normal force of the contact elements
+    int travel_updates = 0;
+    double bending = 0; ///< 192 E I delta / L^3 for the end drop delta below the contact
+};
+
+/// Fibre l (along y, ends clamped, one free axially) 5 r above a clamped fibre m (along x), out of
+/// the detection's reach (the centre lines 3 r apart at most count as close), its ends moved down
+/// by 7 r in one increment: without contact its middle would end 2 r below m's centre line.
+PressRun press_from_afar(double max_travel) {
+    constexpr double r = 0.01;
+    constexpr double len = 0.8;
+    const double x0 = 0.013;
+    const double drop = 7 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({x0, -0.5 * len, 5 * r}, {x0, 0.5 * len, 5 * r}, 16, r),
+         straight({-0.5, 0, 0}, {0.5, 0, 0}, 20, r)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 1, n);
+    }
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (const int n : {0, last}) {
+        // Clamped, one end free along the fibre (no membrane force).
+        bc::fix_components(dofs, fibres, ref, 0, n, {3, 4, 5, 6, 7, 8});
+        bc::fix_components(dofs, fibres, ref, 0, n, {bc::x});
+        if (n == 0) {
+            bc::fix_components(dofs, fibres, ref, 0, n, {bc::y});
+        }
+        const Index iz = fibres.dof(0, n, bc::z);
+        dofs.fix(iz, ref[iz], -drop);
+    }
+    using Term = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    Term contact(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    assembly::Model<assembly::ElasticFibres<Beam>, Term> model(
+        std::move(dofs), ref, fibres, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 1.0;
+    so.max_step = 1.0;
+    so.lambda_end = 1.0;
+    solver::NewtonOptions no;
+    no.damping = 1e-3;
+    no.max_travel = max_travel;
+    no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
+    PressRun out;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, no, solver::ContactLoopOptions{.tolerance = 1e-8},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            Vector qf;
+            model.expand(qr, rec.lambda, qf);
+            out.z_mid = qf[fibres.dof(0, last / 2, bc::z)];
+            out.normal_force = 0;
+            double p = 0;
+            for (const auto& c : model.template term<Term>().elements()) {
+                out.normal_force += c.weight * c.normal_force;
+                p = std::max(p, c.penetration);
+            }
+            out.travel_updates = rec.travel_updates;
+            const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+            // The ends end at 5 r - 7 r = -2 r, the contact at 2 r - p: a drop of 4 r - p.
+            out.bending = 192 * ei * (4 * r - p) / std::pow(len, 3);
+        });
+    out.completed = rep.completed;
+    out.message = rep.message;
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Contact loop with max_travel: a fibre pressed from out of the detection's reach onto "
+          "another in one increment stays on its side and bears on it; Newton's unbounded step "
+          "passes it through") {
+    constexpr double r = 0.01;
+    const PressRun bounded = press_from_afar(0.5 * r);
+    INFO(bounded.message);
+    REQUIRE(bounded.completed);
+    CHECK(bounded.travel_updates >= 2);
+    CHECK(bounded.z_mid > 1.5 * r);
+    CHECK(bounded.z_mid < 2 * r);
+    // Beam theory of the clamped-clamped fibre under its middle load (deflection 4 r = L / 20).
+    CHECK(bounded.normal_force == doctest::Approx(bounded.bending).epsilon(0.03));
+    const PressRun unbounded = press_from_afar(0.0);
+    MESSAGE(
+        "pressed from 5 r: with max_travel 0.5 r the middle ends at ", bounded.z_mid / r,
+        " r after ", bounded.travel_updates, " new contact sets, force / beam theory ",
+        bounded.normal_force / bounded.bending, "; without, at ", unbounded.z_mid / r, " r (",
+        unbounded.completed ? "completed" : unbounded.message, ")");
+    CHECK((!unbounded.completed || unbounded.z_mid < 0));
+}
+
 TEST_SUITE_END();
 
 } // namespace TANGLE_TEST_UNIT

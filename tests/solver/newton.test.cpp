@@ -4,6 +4,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <numbers>
@@ -322,6 +323,86 @@ TEST_CASE("Newton: keep_best ends a cycling solve at its best iterate, stagnatio
         CHECK(rep.iterations == 10);
         CHECK(rep.kept_best == 1);
     }
+}
+
+namespace {
+
+// r(x) = -f - eps x + kappa max(0, x - L)^2 (f = 1, eps = 1e-3, kappa = 1e-5, L = 5000): a
+// force f driving x along a mode of negative stiffness -eps up to a wall at L. The root
+// x = -f / eps = -1000 is an unstable equilibrium (a maximum of the energy); the stable one is on
+// the wall, x = L + y with kappa y^2 - eps y - (f + eps L) = 0.
+Scalar snap() {
+    return {
+        [](double x) {
+            const double w = std::max(0.0, x - 5000);
+            return -1 - 1e-3 * x + 1e-5 * w * w;
+        },
+        [](double x) { return -1e-3 + 2e-5 * std::max(0.0, x - 5000); }};
+}
+
+double snap_stable_root() {
+    const double eps = 1e-3;
+    const double kappa = 1e-5;
+    const double y = (eps + std::sqrt(eps * eps + 4 * kappa * (1 + eps * 5000))) / (2 * kappa);
+    return 5000 + y;
+}
+
+} // namespace
+
+TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
+          "instead of jumping to the unstable one") {
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.max_iterations = 60;
+    no.force_scale = 1.0;
+    {
+        Scalar p = snap();
+        Vector q = Vector::Zero(1);
+        const auto rep = solver::newton_solve(p, q, 0.0, lin, no);
+        REQUIRE(rep.converged);
+        CHECK(q[0] == doctest::Approx(-1000.0)); // plain Newton: the energy's maximum
+    }
+    no.damping = 2e-3;
+    Scalar p = snap();
+    Vector q = Vector::Zero(1);
+    const auto rep = solver::newton_solve(p, q, 0.0, lin, no);
+    MESSAGE(
+        "snap: ", rep.iterations, " iterations, ", rep.descent_steps, " descent steps, ",
+        rep.rejected_steps, " rejected, x = ", q[0]);
+    REQUIRE(rep.converged);
+    CHECK(q[0] == doctest::Approx(snap_stable_root()).epsilon(1e-9));
+    CHECK(rep.descent_steps >= 2);  // 0 -> 1000 -> 3000 along the mode
+    CHECK(rep.rejected_steps >= 3); // the first steps climb until mu > 1 makes K + mu |K| > 0
+}
+
+TEST_CASE("Newton: max_travel shortens every step and stops the solve once the iterate has "
+          "travelled that far; solves continued from where they stopped reach the equilibrium") {
+    solver::Factorization<solver::Lu> lin;
+    solver::NewtonOptions no;
+    no.max_iterations = 60;
+    no.force_scale = 1.0;
+    no.damping = 2e-3;
+    no.max_travel = 500;
+    Scalar p = snap();
+    Vector q = Vector::Zero(1);
+    int solves = 0;
+    solver::NewtonReport rep;
+    double start = 0;
+    do {
+        start = q[0];
+        rep = solver::newton_solve(p, q, 0.0, lin, no);
+        ++solves;
+        if (!rep.converged) {
+            REQUIRE(rep.travelled);
+            CHECK(std::abs(q[0] - start) > 500);
+            CHECK(std::abs(q[0] - start) <= 1000); // at most two steps of 500 past the start
+        }
+    } while (!rep.converged && solves < 40);
+    MESSAGE("travel 500: ", solves, " solves, x = ", q[0]);
+    REQUIRE(rep.converged);
+    CHECK_FALSE(rep.travelled);
+    CHECK(q[0] == doctest::Approx(snap_stable_root()).epsilon(1e-9));
+    CHECK(solves >= 6); // 5826 in solves of at most 1000
 }
 
 TEST_SUITE_END();

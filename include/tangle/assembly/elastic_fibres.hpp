@@ -4,11 +4,13 @@
 /// of their nodes.
 
 #include <tangle/assembly/concepts.hpp>
+#include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/sparse_system.hpp>
 #include <tangle/beam/concepts.hpp>
 #include <tangle/beam/fibre.hpp>
 #include <tangle/core/types.hpp>
 
+#include <algorithm>
 #include <array>
 #include <memory>
 #include <numeric>
@@ -45,6 +47,25 @@ class ElasticFibres {
     /// Global DOF of component c (0..8) of node n of fibre f.
     Index dof(std::size_t f, int node, int c) const noexcept {
         return 9 * (m_data->first_node[f] + node) + c;
+    }
+
+    /// Reduced indices (DofMap::reduced) of the free or tied position DOFs of every node,
+    /// sorted, each once (a tied DOF shares its root's): the unknowns that measure how far a
+    /// fibre point moved (solver::NewtonOptions::max_travel with solver::MaxAbsOver).
+    std::vector<Index> reduced_position_dofs(const DofMap& map) const {
+        std::vector<Index> out;
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            for (int n = 0; n < fibre(f).nodes(); ++n) {
+                for (int c = 0; c < 3; ++c) {
+                    if (const Index i = map.reduced(dof(f, n, c)); i >= 0) {
+                        out.push_back(i);
+                    }
+                }
+            }
+        }
+        std::sort(out.begin(), out.end());
+        out.erase(std::unique(out.begin(), out.end()), out.end());
+        return out;
     }
 
     /// Reference placement of all nodes as one full vector.

@@ -956,28 +956,7 @@ CompressionResult run_compression(
     // contact set is rebuilt there and Newton goes on): two fibres out of the detection's reach
     // then cannot come into contact unseen within one solve.
     no.max_travel = ds.margin * r;
-    {
-        std::vector<Index> positions;
-        const auto& dm = model.dofs();
-        for (std::size_t f = 0; f < fibres.fibres(); ++f) {
-            for (int n = 0; n < fibres.fibre(f).nodes(); ++n) {
-                for (int k = 0; k < 3; ++k) {
-                    if (const Index i = dm.reduced(fibres.dof(f, n, k)); i >= 0) {
-                        positions.push_back(i);
-                    }
-                }
-            }
-        }
-        std::sort(positions.begin(), positions.end());
-        positions.erase(std::unique(positions.begin(), positions.end()), positions.end());
-        no.travel = [positions = std::move(positions)](const Vector& dq) {
-            double m = 0;
-            for (const Index i : positions) {
-                m = std::max(m, std::abs(dq[i]));
-            }
-            return m;
-        };
-    }
+    no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
     solver::ContactLoopOptions loop;
     // The levels of the loop accept a state whose residual with refreshed contact elements is
     // below loop_tolerance E r^2 (by default 1e-5, 2.8e-9 for the paper's fibres): the faces then

@@ -50,6 +50,7 @@ struct IncrementRecord {
     int newton_solves = 0;
     int stalled_levels = 0; ///< contact loop levels accepted at their stall tolerance
     int blended_sets = 0;   ///< 1 when the increment ended on a blend of two contact sets
+    int travel_updates = 0; ///< contact sets rebuilt where Newton travelled (max_travel)
     double residual = 0;
     double seconds = 0; ///< wall time of the increment, failed attempts included
 };
@@ -175,6 +176,7 @@ SteppingReport solve_incremental_with(
         rec.newton_solves = nr.newton_solves;
         rec.stalled_levels = nr.stalled_levels;
         rec.blended_sets = nr.blended_sets;
+        rec.travel_updates = nr.travel_updates;
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();
         t_start = now;

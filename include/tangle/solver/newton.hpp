@@ -13,6 +13,7 @@
 #include <limits>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace tangle::solver {
 
@@ -49,12 +50,20 @@ struct NewtonOptions {
     /// most 4) when it grows; switched off below 1e-10), so the converged state
     /// is the undamped equilibrium. It keeps a nearly singular tangent (slender fibres held by
     /// few supports, whose softest modes are a million times softer than their stretching) from
-    /// throwing the iterate along those modes. A step along which the line search finds no
-    /// length that lowers |du . r| below its value at the iterate is not taken: the iterate
-    /// stays, mu grows tenfold (at least to this value) and the step is solved again (each
-    /// rejection counts as an iteration). With an exact tangent a nearly free mode (a fibre
-    /// rolling on a face) gives a step of radii for a residual of 1e-8, along which the
-    /// contacts change before the residual falls. 0: plain Newton, every step taken.
+    /// throwing the iterate along those modes. The damping also acts as a trust region on the
+    /// energy, so that the solve ends at a stable equilibrium, never at an unstable one that
+    /// plain Newton would jump to where the tangent has a negative mode (a fibre squeezed out
+    /// sideways, a section rolling on a face):
+    ///  - a step that climbs (du . r > 0), or a damped tangent that is singular, is not taken:
+    ///    mu grows tenfold (at least to this value) and the step is solved again;
+    ///  - a step along which du . r keeps its sign and does not shrink (by line_search_ratio)
+    ///    lowers the energy all along it: taken in full, and mu lowered tenfold, so that the
+    ///    solve follows the mode as far as the force that drives it is unresisted (a snap);
+    ///  - a step along which the line search finds no length that lowers |du . r| below its
+    ///    value at the iterate is not taken either (mu tenfold): the linear model does not hold
+    ///    along it.
+    /// Each rejection counts as an iteration (NewtonReport::rejected_steps, descent_steps).
+    /// 0: plain Newton, every step taken.
     double damping = 0;
     /// Largest travel of the iterate from the start of the solve, measured by `travel`: each
     /// step is shortened to at most max_travel, and the solve stops (NewtonReport::travelled,
@@ -87,6 +96,19 @@ struct NewtonOptions {
     bool verbose = false;
 };
 
+/// Travel measure for NewtonOptions::travel: the largest |dq_i| over a set of unknowns (the
+/// position DOFs of the fibres, assembly::ElasticFibres::reduced_position_dofs).
+struct MaxAbsOver {
+    std::vector<Index> indices;
+    double operator()(const Vector& dq) const {
+        double m = 0;
+        for (const Index i : indices) {
+            m = std::max(m, std::abs(dq[i]));
+        }
+        return m;
+    }
+};
+
 /// Outcome of newton_solve().
 struct NewtonReport {
     bool converged = false;
@@ -96,12 +118,12 @@ struct NewtonReport {
     double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
     int line_searches = 0;   ///< iterations that shortened the step
     int rejected_steps = 0;  ///< damped steps not taken (NewtonOptions::damping)
-    int descent_steps = 0;   ///< damped steps taken in full along a descent (NewtonOptions::damping)
+    int descent_steps = 0; ///< damped steps taken in full along a descent (NewtonOptions::damping)
     /// The solve stopped at NewtonOptions::max_travel from its start (not converged).
     bool travelled = false;
     /// Contact sets rebuilt after a Newton solve travelled (solve_contact_step).
     int travel_updates = 0;
-    double tolerance = 0;    ///< the residual threshold the solve converged to
+    double tolerance = 0; ///< the residual threshold the solve converged to
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
     int contact_sets = 0;    ///< loop A: contact elements rebuilt
     int normal_updates = 0;  ///< loop B: normal directions recomputed
@@ -199,17 +221,37 @@ NewtonReport newton_solve(
             && it - best_iteration >= opt.stagnation) {
             break;
         }
-        if (mu > 1e-10) {
-            damped = k;
-            for (Index i = 0; i < damped.outerSize(); ++i) {
-                double& kii = damped.coeffRef(i, i);
-                kii += mu * std::max(std::abs(kii), 1e-300);
+        bool singular = false;
+        try {
+            if (mu > 1e-10) {
+                damped = k;
+                for (Index i = 0; i < damped.outerSize(); ++i) {
+                    double& kii = damped.coeffRef(i, i);
+                    kii += mu * std::max(std::abs(kii), 1e-300);
+                }
+                linear.factorize(damped, problem_pattern_version(problem));
+            } else {
+                linear.factorize(k, problem_pattern_version(problem));
             }
-            linear.factorize(damped, problem_pattern_version(problem));
-        } else {
-            linear.factorize(k, problem_pattern_version(problem));
+            linear.solve(-r, du);
+        } catch (const SingularSystem&) {
+            // With damping, a tangent made singular by a damping that just cancels its
+            // negative mode: a stiffer damping. Without, or at the largest damping, the
+            // system is singular.
+            if (!(opt.damping > 0) || mu >= 1e6) {
+                throw;
+            }
+            singular = true;
         }
-        linear.solve(-r, du);
+        if (singular) {
+            ++rep.rejected_steps;
+            mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+            if (opt.verbose) {
+                std::clog << "  newton " << it + 1 << ": singular damped tangent, damping " << mu
+                          << '\n';
+            }
+            continue;
+        }
         if (opt.max_travel > 0) {
             const double m = measure(du);
             if (m > opt.max_travel) {
@@ -240,8 +282,8 @@ NewtonReport newton_solve(
         // is soft or negative along du (a fibre slid or rolled by a force that nothing in reach
         // resists). The full step is taken and the damping lowered tenfold, so that the next
         // steps go further, up to the configuration where the force is resisted.
-        const bool descends = opt.damping > 0 && std::isfinite(g1) && g0 < 0
-                              && g1 <= opt.line_search_ratio * g0;
+        const bool descends =
+            opt.damping > 0 && std::isfinite(g1) && g0 < 0 && g1 <= opt.line_search_ratio * g0;
         if (descends) {
             ++rep.descent_steps;
         }
@@ -347,8 +389,8 @@ NewtonReport newton_solve(
         if (opt.max_travel > 0 && measure(q - q_start) > opt.max_travel) {
             rep.travelled = true;
             rep.message = tangle::detail::concat(
-                "travelled beyond ", opt.max_travel, " in ", it + 1, " iterations (|r| = ",
-                rep.residual, ")");
+                "travelled beyond ", opt.max_travel, " in ", it + 1,
+                " iterations (|r| = ", rep.residual, ")");
             return rep;
         }
     }
