@@ -75,6 +75,12 @@ struct SectionJet {
         }
     }
 
+    /// Section director t = g1 x g2 and its derivative in zeta: continuous along the fibre (the
+    /// nodal section vectors are shared), where the centre-line tangent of C0 elements jumps at
+    /// the nodes.
+    Vec3<double> director() const { return g1.cross(g2); }
+    Vec3<double> director_z() const { return g1z.cross(g2) + g1.cross(g2z); }
+
     /// Particle x0 + xi1 g1 + xi2 g2 and its derivative in zeta.
     Vec3<double> particle(const Eigen::Vector2d& xi) const { return x0 + xi[0] * g1 + xi[1] * g2; }
     Vec3<double> particle_z(const Eigen::Vector2d& xi) const {
@@ -136,33 +142,35 @@ Eigen::Vector2d support_point(
     return (-side * r / scale) * u;
 }
 
-/// Jacobian of F(zeta_l, zeta_m) = (g . x0_l', -g . x0_m') at the sections a (on l) and b (on
-/// m), g = x0_l - x0_m - T, x0' the centre-line tangents in zeta, the curvature terms included.
+/// Jacobian of F(zeta_l, zeta_m) = (g . t_l, -g . t_m) at the sections a (on l) and b (on m),
+/// g = x0_l - x0_m - T, t the section directors, the curvature terms included.
 template<beam::BeamElement Element>
 Eigen::Matrix2d closest_approach_jacobian(
     const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
     const Vec3<double> g = a.x0 - b.x0 - translation;
+    const Vec3<double> tl = a.director();
+    const Vec3<double> tm = b.director();
     Eigen::Matrix2d jac;
-    jac << a.x0z.squaredNorm() + g.dot(a.x0zz), -b.x0z.dot(a.x0z), -a.x0z.dot(b.x0z),
-        b.x0z.squaredNorm() - g.dot(b.x0zz);
+    jac << a.x0z.dot(tl) + g.dot(a.director_z()), -b.x0z.dot(tl), -a.x0z.dot(tm),
+        b.x0z.dot(tm) - g.dot(b.director_z());
     return jac;
 }
 
 /// How well the closest approach of two centre lines is isolated at the sections a (on l) and b
-/// (on m): det closest_approach_jacobian() over |x0_l'|^2 |x0_m'|^2. For straight fibres
+/// (on m): det closest_approach_jacobian() over |x0_l'| |t_l| |x0_m'| |t_m|. For straight fibres
 /// crossing at theta it is sin^2 theta; it falls to 0 where a fibre wraps around the other (a
-/// strand over a cylinder: the distance does not change along the wrap, g . x0_l'' cancels
-/// |x0_l'|^2) and is negative where the distance has a saddle. A point contact needs it well
+/// strand over a cylinder: the distance does not change along the wrap, g . t_l' cancels
+/// x0_l' . t_l) and is negative where the distance has a saddle. A point contact needs it well
 /// above 0.
 template<beam::BeamElement Element>
 double crossing_conditioning(
     const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
-    const double scale = a.x0z.squaredNorm() * b.x0z.squaredNorm();
+    const double scale = a.x0z.norm() * a.director().norm() * b.x0z.norm() * b.director().norm();
     return scale > 0 ? closest_approach_jacobian(a, b, translation).determinant() / scale : 0.0;
 }
 
 /// How well the projection of the other centre onto each centre line is isolated: the diagonal
-/// of closest_approach_jacobian() over |x0'|^2 (onto l, onto m). 1 on a straight fibre,
+/// of closest_approach_jacobian() over |x0'| |t| (onto l, onto m). 1 on a straight fibre,
 /// 1 - |g| kappa on a fibre of curvature kappa bent away from the other centre: 0 where the
 /// other fibre's centre is the wrap's centre of curvature (every point of the arc is as
 /// close), negative beyond.
@@ -170,8 +178,8 @@ template<beam::BeamElement Element>
 Eigen::Vector2d projection_conditioning(
     const SectionJet<Element>& a, const SectionJet<Element>& b, const Vec3<double>& translation) {
     const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
-    const double sl = a.x0z.squaredNorm();
-    const double sm = b.x0z.squaredNorm();
+    const double sl = a.x0z.norm() * a.director().norm();
+    const double sm = b.x0z.norm() * b.director().norm();
     return {sl > 0 ? jac(0, 0) / sl : 0.0, sm > 0 ? jac(1, 1) / sm : 0.0};
 }
 
@@ -183,15 +191,11 @@ struct PointState {
     bool pinned = false;
 };
 
-/// Newton for the contact point: F(zeta_l, zeta_m) = (g . x0_l', -g . x0_m') = 0 with g the
-/// centre difference x0_l - x0_m - T (the closest approach of the two centre lines, the centre
-/// difference normal to both; for a projection, the closest point of one centre line to the
-/// other's centre). The centre lines, not the section directors: under a concentrated contact
-/// load the enriched sections shear by several degrees against their centre line (8 to 11
-/// degrees at crossings of the paper sample at 89 %), and the root of g . (g1 x g2) then sits
-/// a third of a radius from the deepest overlap of the centre lines. The tangents of C0
-/// elements jump at the nodes, so that the root can lie on a node: solved on the coordinates
-/// that move (both for a crossing, zeta_m for a
+/// Newton for the contact point: F(zeta_l, zeta_m) = (g . t_l, -g . t_m) = 0 with g the centre
+/// difference x0_l - x0_m - T and t the section directors g1 x g2 (the centre difference normal
+/// to both fibre directions, Durville's crossing normal; the directors are continuous across
+/// the nodes, so F is, where the centre-line tangents of C0 elements jump and a root could sit
+/// between two elements), on the coordinates that move (both for a crossing, zeta_m for a
 /// projection), element by element: a coordinate that leaves its element moves on to the
 /// neighbour, and is pinned at the boundary where the step from either side points back across
 /// it, or at a fibre end. @p jet_l(e, zeta) and @p jet_m(e, zeta) evaluate the sections;
@@ -221,8 +225,8 @@ bool solve_contact_point(
         if (!fl && !fm) {
             return true;
         }
-        const Vec3<double>& tl = a.x0z;
-        const Vec3<double>& tm = b.x0z;
+        const Vec3<double> tl = a.director();
+        const Vec3<double> tm = b.director();
         const double f[2] = {g.dot(tl), -g.dot(tm)};
         const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
         double all = jac(0, 0);
@@ -321,16 +325,20 @@ Eigen::Matrix<double, 6, 2 * Element::dofs> point_sensitivity(
     constexpr int nodes = Element::order + 1;
     Eigen::Matrix<double, 6, 2 * n> p = Eigen::Matrix<double, 6, 2 * n>::Zero();
     if (free_l || free_m) {
-        // F = (g . x0_l', -g . x0_m'): only the positions enter.
+        // F = (g . t_l, -g . t_m), t = g1 x g2: g . (g1 x g2) = g1 . (g2 x g) = g2 . (g x g1).
         const Vec3<double> g = a.x0 - b.x0 - translation;
-        const Vec3<double>& tl = a.x0z;
-        const Vec3<double>& tm = b.x0z;
+        const Vec3<double> tl = a.director();
+        const Vec3<double> tm = b.director();
         Eigen::Matrix<double, 2, 2 * n> df = Eigen::Matrix<double, 2, 2 * n>::Zero();
         for (int i = 0; i < nodes; ++i) {
-            df.template block<1, 3>(0, 9 * i) = (a.n[i] * tl + a.dn[i] * g).transpose();
+            df.template block<1, 3>(0, 9 * i) = (a.n[i] * tl).transpose();
+            df.template block<1, 3>(0, 9 * i + 3) = (a.n[i] * a.g2.cross(g)).transpose();
+            df.template block<1, 3>(0, 9 * i + 6) = (a.n[i] * g.cross(a.g1)).transpose();
             df.template block<1, 3>(0, n + 9 * i) = (-b.n[i] * tl).transpose();
             df.template block<1, 3>(1, 9 * i) = (-a.n[i] * tm).transpose();
-            df.template block<1, 3>(1, n + 9 * i) = (b.n[i] * tm - b.dn[i] * g).transpose();
+            df.template block<1, 3>(1, n + 9 * i) = (b.n[i] * tm).transpose();
+            df.template block<1, 3>(1, n + 9 * i + 3) = (-b.n[i] * b.g2.cross(g)).transpose();
+            df.template block<1, 3>(1, n + 9 * i + 6) = (-b.n[i] * g.cross(b.g1)).transpose();
         }
         const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
         if (free_l && free_m) {

@@ -823,7 +823,7 @@ class FibreContact {
     /// How the points of each zone of the last detection move (moving_points; fixed
     /// otherwise). A zone that is not `along` whose closest approach at its anchor is isolated
     /// like that of straight fibres crossing at more than point_angle_deg
-    /// (crossing_conditioning() above sin^2 of it: the crossing angle of the centre lines,
+    /// (crossing_conditioning() above sin^2 of it: the crossing angle of the section directors,
     /// and the curvature that makes a fibre wrapped around another a contact along a length) is
     /// a crossing. The others pair fixed material points on one fibre with their projections on
     /// the other: onto m, unless the projection onto m is less than half as well isolated as
@@ -911,8 +911,8 @@ class FibreContact {
             (move_l && at_junction(l, c.fibre_l, nl)) || (move_m && at_junction(m, c.fibre_m, nm));
         c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
         c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
-        // The normal along the centre difference at the contact point (normal to both centre
-        // lines at a crossing, to m's at a projection), oriented like the present one.
+        // The normal along the centre difference at the contact point (normal to both section
+        // directors at a crossing, to m's at a projection), oriented like the present one.
         const SectionJet<Element> a = jet_l(l.element, l.zeta);
         const SectionJet<Element> b = jet_m(m.element, m.zeta);
         const Vec3<double> g = a.x0 - b.x0 - translation;
