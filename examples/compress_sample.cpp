@@ -116,15 +116,6 @@ std::map<std::string, Flag> flags(Options& o) {
         "tolerance of the contact loop's levels, times E r^2 (looser: fewer failures, faces "
         "balanced less well)",
         s.loop_tolerance);
-    add("--stall-tolerance",
-        "a level of the contact loop that spends its budget with its residual below this (same "
-        "units) is accepted and flagged in curves.csv (0: it fails the increment)",
-        s.stall_tolerance);
-    add_flag(
-        "--accept-best",
-        "1: a Newton solve of the contact loop that runs out of iterations is accepted at its "
-        "best iterate when that is within the level's tolerance; 0: it fails the increment",
-        s.accept_best);
     add_flag(
         "--normals-in-newton",
         "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
@@ -143,39 +134,9 @@ std::map<std::string, Flag> flags(Options& o) {
     add("--keep-angle", "... and turns them by less than this on the outlines (radians)",
         s.keep_angle);
     add("--viscosity",
-        "viscous regularisation, times E: forces viscosity E m (q - q_affine) / dc on the free "
-        "DOFs, m the lumped length (0: none)",
+        "opt-in viscous dashpot, times E: forces viscosity E m (q - q_affine) / dc on the free "
+        "DOFs, m the lumped length (0: none, every increment a static equilibrium)",
         s.viscosity);
-    add_int(
-        "--viscosity-raises",
-        "tenfold raises of the viscosity allowed where an increment fails at the smallest step "
-        "(0: fixed viscosity)",
-        s.viscosity_raises);
-    add_int(
-        "--stagnant-sets",
-        "loop A gives up on an increment (which is then cut) after this many contact sets that do "
-        "not halve the residual with new elements (0: it spends its ten updates)",
-        s.stagnant_sets);
-    add_flag(
-        "--blend-cycles",
-        "1: an increment that fails at the smallest step with the viscosity raises spent is "
-        "solved again, loop A ending a cycle on the union of its last two contact sets at half "
-        "weights (flagged in curves.csv, blended_sets); 0: the run ends there",
-        s.blend_cycles);
-    add_int(
-        "--viscosity-hold",
-        "converged increments in a row without a cut at a raised viscosity before it is lowered "
-        "tenfold",
-        s.viscosity_hold);
-    add("--viscosity-imbalance",
-        "a raised viscosity is lowered at once after an increment whose net viscous force "
-        "exceeds this fraction of the load (0: no limit)",
-        s.viscosity_imbalance);
-    add_int(
-        "--viscosity-backoff",
-        "doublings of the imbalance rule's suspension where the level it left fails again after "
-        "one, in a row (0: always viscosity-hold increments)",
-        s.viscosity_backoff);
     add("--compression", "final compression 1 - h/h0", s.compression);
     add("--step", "first compression increment", s.initial_step);
     add("--max-step", "largest compression increment", s.max_step);

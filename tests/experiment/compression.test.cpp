@@ -72,57 +72,59 @@ TEST_SUITE("experiment") {
         CHECK(
             r.rows.back().volume_fraction
             == doctest::Approx(r.initial_volume_fraction / 0.7).epsilon(1e-12));
+        const double er2 = s.young * s.sample.radius * s.sample.radius;
         for (const auto& row : r.rows) {
+            CAPTURE(row.increment);
             // The adaptive penalty keeps every zone within its target.
             CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
-            // The viscosity of every increment is a tenfold raise of the base, at most
-            // viscosity_raises of them.
-            const double raises = std::log10(row.viscosity / s.viscosity);
-            CHECK(raises == doctest::Approx(std::round(raises)).epsilon(1e-9));
-            CHECK(raises >= -1e-9);
-            CHECK(raises <= s.viscosity_raises + 1e-9);
+            // The recorded out-of-balance is the residual over the forces present; the contact
+            // loop accepts residuals up to loop_tolerance E r^2, the scale is at least
+            // E r^2 / 1000.
+            CHECK(row.force_scale >= 1e-3 * er2);
+            CHECK(row.force_scale >= std::abs(row.load));
+            CHECK(row.out_of_balance == doctest::Approx(row.residual / row.force_scale));
+            CHECK(row.residual <= 1.01 * s.loop_tolerance * er2);
+            // No viscous term by default.
+            CHECK(row.viscous_force == 0.0);
         }
-        // The faces carry the load and balance each other with the net viscous force (no
-        // other support in z) at every increment whose load is well above the equilibrium
-        // tolerance (the contact loop accepts residuals up to loop_tolerance E r^2).
+        CHECK(r.rows.back().viscous_work == 0.0);
+        // The faces carry the load and balance each other (no other support in z) at every
+        // increment whose load is well above the equilibrium tolerance.
         const auto& end = r.rows.back();
         CHECK(end.load > r.rows.front().load);
-        const double resolved = std::max(
-            1e-3 * end.load, 10 * s.loop_tolerance * s.young * s.sample.radius * s.sample.radius);
+        const double resolved = std::max(1e-3 * end.load, 10 * s.loop_tolerance * er2);
         int loaded = 0;
-        double viscous = 0;
         for (const auto& row : r.rows) {
             CHECK(row.load >= -1e-12 * end.load);
             if (row.load > resolved) {
                 CAPTURE(row.increment);
                 ++loaded;
-                CHECK(std::abs(row.load - row.load_bottom + row.viscous_force) <= 0.01 * row.load);
-                viscous = std::max(viscous, std::abs(row.viscous_force) / row.load);
+                CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
             }
         }
         CHECK(loaded >= 5);
-        CHECK(end.viscous_work > 0);
-        MESSAGE(
-            "viscous work ", end.viscous_work, " of an external work ", end.external_work,
-            "; net viscous force up to ", viscous, " of the load");
-        // Without the viscous regularisation the faces balance each other alone.
+        // With the opt-in viscous dashpot the faces balance with the net viscous force.
         {
-            auto plain = s;
-            plain.viscosity = 0;
-            plain.output.clear();
-            const auto p = ex::run_compression(plain);
+            auto damped = s;
+            damped.viscosity = 1e-8;
+            damped.output.clear();
+            const auto p = ex::run_compression(damped);
             REQUIRE(p.completed);
+            double viscous = 0;
             for (const auto& row : p.rows) {
                 if (row.load > resolved) {
                     CAPTURE(row.increment);
-                    CHECK(row.viscous_force == 0.0);
-                    CHECK(std::abs(row.load - row.load_bottom) <= 0.01 * row.load);
+                    CHECK(
+                        std::abs(row.load - row.load_bottom + row.viscous_force)
+                        <= 0.01 * row.load);
+                    viscous = std::max(viscous, std::abs(row.viscous_force) / row.load);
                 }
             }
-            CHECK(p.rows.back().viscous_work == 0.0);
-            // The regularisation changes the final load by little.
+            CHECK(p.rows.back().viscous_work > 0);
             MESSAGE(
-                "final load ", end.load, " with the viscous term, ", p.rows.back().load,
+                "dashpot 1e-8 E: viscous work ", p.rows.back().viscous_work,
+                " of an external work ", p.rows.back().external_work, ", net viscous force up to ",
+                viscous, " of the load; final load ", p.rows.back().load, " against ", end.load,
                 " without");
             CHECK(end.load == doctest::Approx(p.rows.back().load).epsilon(0.05));
         }
@@ -330,10 +332,8 @@ TEST_SUITE("experiment") {
         REQUIRE(in);
         auto back = ex::read_settings(in);
         CHECK(back.viscosity == sliced.viscosity);
-        CHECK(back.viscosity_raises == sliced.viscosity_raises);
-        CHECK(back.viscosity_hold == sliced.viscosity_hold);
-        CHECK(back.viscosity_backoff == sliced.viscosity_backoff);
-        CHECK(back.viscosity_imbalance == sliced.viscosity_imbalance);
+        CHECK(back.keep_reach == sliced.keep_reach);
+        CHECK(back.moving_points == sliced.moving_points);
         back.output = sliced.output;
         const auto c = ex::run_compression(back, nullptr, true);
         INFO(c.message);
@@ -392,17 +392,8 @@ TEST_SUITE("experiment") {
         t.keep_angle = std::nan("");
         expect(t, "keep angle");
         t = s;
-        t.viscosity_raises = -1;
-        expect(t, "tenfold raises of the viscosity");
-        t = s;
-        t.viscosity_hold = 0;
-        expect(t, "increments at a raised viscosity");
-        t = s;
-        t.viscosity_imbalance = 1.5;
-        expect(t, "viscous force allowed against the load");
-        t = s;
-        t.viscosity_backoff = 11;
-        expect(t, "doublings of the imbalance rule's suspension");
+        t.viscosity = -1e-8;
+        expect(t, "viscosity");
         // An output folder under a regular file cannot be created.
         const auto file = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / "not-a-folder";
         std::filesystem::create_directories(file.parent_path());
@@ -416,41 +407,26 @@ TEST_SUITE("experiment") {
         CHECK_THROWS_WITH_AS(
             ex::run_compression(t, nullptr, true), doctest::Contains("checkpoint"),
             InvalidArgument);
-        // accept_best is stored as 0 or 1 and read back; another value is named.
+        // The flags are stored as 0 or 1 and read back; another value is named.
         t = s;
-        t.accept_best = false;
+        t.moving_points = false;
         std::stringstream file_text;
         ex::write_settings(file_text, t);
-        CHECK(file_text.str().find("accept_best 0") != std::string::npos);
-        CHECK_FALSE(ex::read_settings(file_text).accept_best);
+        CHECK(file_text.str().find("moving_points 0") != std::string::npos);
+        CHECK_FALSE(ex::read_settings(file_text).moving_points);
         std::string bad_text = file_text.str();
-        bad_text.replace(bad_text.find("accept_best 0"), 13, "accept_best 2");
+        bad_text.replace(bad_text.find("moving_points 0"), 15, "moving_points 2");
         std::istringstream bad_file(bad_text);
         CHECK_THROWS_WITH_AS(
-            ex::read_settings(bad_file), doctest::Contains("accept_best"), InvalidArgument);
-        // blend_cycles too (the driver's default is on); a settings file of a run that
-        // predates the key reads as off, the behaviour of then.
-        t = s;
-        CHECK(t.blend_cycles);
-        std::stringstream blend_text;
-        ex::write_settings(blend_text, t);
-        std::string old_text = blend_text.str();
-        const auto key = old_text.find("blend_cycles 1\n");
-        REQUIRE(key != std::string::npos);
-        old_text.erase(key, 15);
+            ex::read_settings(bad_file), doctest::Contains("moving_points"), InvalidArgument);
+        // A settings file of an earlier release (version 1, whose solver differs) is named.
+        std::string old_text = file_text.str();
+        old_text.replace(
+            old_text.find("tangle_compression_settings 2"), 29, "tangle_compression_settings 1");
         std::istringstream old_file(old_text);
-        CHECK_FALSE(ex::read_settings(old_file).blend_cycles);
-        CHECK(ex::read_settings(blend_text).blend_cycles);
-        // viscosity_backoff likewise: absent, the fixed suspension of then.
-        CHECK(t.viscosity_backoff == 4);
-        std::string no_backoff = blend_text.str();
-        const auto bk = no_backoff.find("viscosity_backoff 4\n");
-        REQUIRE(bk != std::string::npos);
-        no_backoff.erase(bk, 20);
-        std::istringstream no_backoff_file(no_backoff);
-        CHECK(ex::read_settings(no_backoff_file).viscosity_backoff == 0);
-        std::istringstream backoff_file(blend_text.str());
-        CHECK(ex::read_settings(backoff_file).viscosity_backoff == 4);
+        CHECK_THROWS_WITH_AS(
+            ex::read_settings(old_file), doctest::Contains("tangle_compression_settings 1"),
+            InvalidArgument);
     }
 }
 

@@ -17,9 +17,7 @@
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>
-#include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/contact_loop.hpp>
-#include <tangle/solver/last_resort.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <algorithm>
@@ -31,7 +29,6 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <optional>
 #include <ostream>
 #include <sstream>
 #include <string>
@@ -45,7 +42,7 @@ namespace tangle::experiment {
 /// E x length^2), nu = 0.3, elements of 0.025 (about the paper's 1800 nodes), largest
 /// penetration 0.1 r, regularisation a quarter of it, initial penalty kc = E, reversible slip
 /// 0.02 r, compression increments of 0.01 at most (adaptive: cut on failure, grown when easy),
-/// viscous regularisation 1e-8 E.
+/// no viscous regularisation.
 struct CompressionSettings {
     sample::SampleParameters sample;
     double young = 1.0;
@@ -64,19 +61,6 @@ struct CompressionSettings {
     /// tolerance): 1e-5 makes the faces balance to 1 % from the first contact on; a looser one
     /// accepts contact sets that change the residual by more on a refresh.
     double loop_tolerance = 1e-5;
-    /// A level of the contact loop that spends its budget with its residual between
-    /// loop_tolerance and stall_tolerance (same units) is accepted, the increment flagged in
-    /// curves.csv (stalled_levels, residual); 0: such a level fails the increment. The paper
-    /// sample stalled at 5 and 1.6 times the loop tolerance (seeds 1 and 2, at 83 % and 63 %),
-    /// out-of-balance forces of 3e-4 of the load.
-    double stall_tolerance = 1e-4;
-    /// A Newton solve of the contact loop that runs out of iterations is accepted at its best
-    /// iterate when that is within the level's tolerance (solver::ContactLoopOptions::
-    /// accept_best). Past 84 % the paper sample (seed 1) cut every other increment because an
-    /// inner solve cycled with period 4 (|r| from 9e-10 to 2e-8, a contact switching between
-    /// stick and slip) to its 30 iterations, its best iterate within the level's tolerance
-    /// (4e-9) but not the inner one (4e-10).
-    bool accept_best = true;
     /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
     /// recomputed after every Newton step instead of once per converged solve (Durville's loop
     /// B, false). On the paper sample (seed 5) it reached 80 % in the time the classic loop took
@@ -87,70 +71,24 @@ struct CompressionSettings {
     /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
     /// closest approach of the centre lines, a contact along a length pairs its lattice points
     /// on one fibre with their projections on the other, the normals following the points.
-    /// false: Durville's fixed particles. With them, four of the paper's five samples reach
-    /// 90 % in 138-154 increments (docs/compression.md). A settings file without the key reads
-    /// as false.
+    /// false: Durville's fixed particles.
     bool moving_points = true;
-    /// Loop A gives up after this many contact sets without progress
-    /// (solver::ContactLoopOptions::stagnant_sets; 0: it spends its ten updates). On seed 1
-    /// from 87.5 % with fixed particles, in 800 s beside a run without it, it went 7 % further
-    /// (to 89.05 % against 88.95 %). A settings file without the key reads as 0.
-    int stagnant_sets = 4;
-    /// The last resort of an increment that fails at the smallest step with the viscosity raises
-    /// spent, where the run would end: it is solved again with the blend of loop A's last two
-    /// contact sets where loop A cycles (solver::ContactLoopOptions::blend_cycles: their union
-    /// at half weights, solved and accepted), flagged in curves.csv (blended_sets). Without it,
-    /// runs with fixed particles stop on such cycles (seeds 1 and 4, at 89.3 % and 73.3 %).
-    /// Blending at the first cycle instead accepts the cycles that a cut of the step or a raise
-    /// of the viscosity resolve: seed 1 then blends every increment from 85.3 % on, at steps of
-    /// 1e-5 and 100 Newton iterations each. After a blended increment the next viscosity_hold
-    /// increments blend at loop A's first cycle (a blended one starts the count again): a cycle
-    /// that comes back at every increment otherwise fails each one at the smallest step first
-    /// (seed 4 from 78.8 % on, 1e-5 of compression per increment). A settings file without the
-    /// key reads as false.
-    bool blend_cycles = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
-    /// The paper sample needs more: at 21 % compression a sliding crossing moves its contact
-    /// point by half a step at every pass of the loop, which never settles with 0.25 (the run
-    /// stopped there) and settles with 0.75 (the run goes on past 38 %).
+    /// The paper sample needs more: with the library's values loop A cycles on seeds 2 and 5
+    /// (at 71 % and 34 %, the residual with new elements at 300 times the loop's tolerance for
+    /// its ten updates) and the runs stop; with 0.75 and 0.25 the five seeds reach 90 %.
     double keep_reach = 0.75;
     double keep_angle = 0.25;
-    /// Viscous regularisation (assembly::ViscousRegularization), times E: forces
-    /// viscosity E m (q - q_aff) / dc on the free DOFs, m the lumped length (times r^2 / 4 on the
-    /// section vectors), q_aff the last converged state carried by the affine compression of
-    /// the increment, dc its compression increment. 0: none. It spreads a snap (a fibre
-    /// sliding over another within one increment) over increments; curves.csv reports the
-    /// work it dissipates beside the external work. The default, 1e-8, takes the paper sample
-    /// past the snap that stopped it at 37.5 % for a viscous work of about 3 % of the external
-    /// work (most of it dissipated in the snaps themselves), the faces still balancing to
-    /// 0.1 %; 1e-7 also passes, with a load 7 % higher at 42 % compression.
-    double viscosity = 1e-8;
-    /// Adaptive viscosity: an increment that fails at the smallest step is retried with the
-    /// viscosity raised tenfold, at most viscosity_raises times (0: never raised); after
-    /// viscosity_hold converged increments at a raised level it is lowered tenfold again, down
-    /// to viscosity. curves.csv reports the level of every increment. The paper sample at 83 %
-    /// needs 1e-7 to pass a snap where 1e-8 stopped; seed 1 at 88.47 % needs 1e-5 (a third
-    /// raise) to pass a cycle of the contact elements among three nearly parallel fibres,
-    /// where 1e-6 stopped it (the imbalance rule below lowered it again 9 increments later).
-    int viscosity_raises = 3;
-    int viscosity_hold = 10;
-    /// A raised viscosity is lowered tenfold at once after an increment whose net viscous force
-    /// on the fibres (what unbalances the faces: load - load_bottom) exceeds this fraction of
-    /// the load (0: never for this reason). At 1e-6 the viscous force of the paper sample
-    /// (seed 3) was 2 % of the load on average between 77 % and 85 % compression, up to 3.9 %;
-    /// seed 1 at 87-89 %, 0.3 % on average. Where the level this rule left fails at the
-    /// smallest step on the very next increment, the rule is suspended for viscosity_hold
-    /// increments (solver::AdaptiveViscosity::lower_for_imbalance): seed 2 at 83 % alternated
-    /// between 1e-6 and 1e-7 at every increment, each one paying for a failed attempt.
-    double viscosity_imbalance = 0.01;
-    /// Doublings of that suspension where the lowered level fails again after it, in a row
-    /// (solver::AdaptiveViscosityOptions::backoff): 10, 20, 40, 80, 160 increments with 4; a
-    /// lowering whose level converges starts again at viscosity_hold. Seed 2 past 84 %, with a
-    /// fixed suspension: 71 lowerings to 1e-7 in 600 increments, each failing at the smallest
-    /// step on the next increment. Settings key absent in older runs' files: 0.
-    int viscosity_backoff = 4;
+    /// Viscous regularisation (assembly::ViscousRegularization), an opt-in dashpot, times E:
+    /// forces viscosity E m (q - q_aff) / dc on the free DOFs, m the lumped length (times r^2 / 4
+    /// on the section vectors), q_aff the last converged state carried by the affine
+    /// compression of the increment, dc its compression increment. curves.csv reports the work
+    /// it dissipates beside the external work. 0 (the default): none, every increment a static
+    /// equilibrium; Newton follows the snaps of the sample itself (solver::NewtonOptions::
+    /// damping and max_travel).
+    double viscosity = 0;
     double compression = 0.9;     ///< final 1 - height / initial height
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
@@ -195,12 +133,6 @@ struct CompressionSettings {
             std::isfinite(loop_tolerance) && loop_tolerance > 0 && loop_tolerance < 1,
             "compression: contact loop tolerance", loop_tolerance, "in (0, 1)");
         require(
-            std::isfinite(stall_tolerance)
-                && (stall_tolerance == 0
-                    || (stall_tolerance >= loop_tolerance && stall_tolerance < 1)),
-            "compression: stall tolerance of the contact loop", stall_tolerance,
-            "0 (none) or in [loop tolerance, 1)");
-        require(
             std::isfinite(keep_reach) && keep_reach >= 0 && keep_reach <= 2,
             "compression: keep reach (contact steps)", keep_reach, "in [0, 2]");
         require(
@@ -209,24 +141,6 @@ struct CompressionSettings {
         require(
             std::isfinite(viscosity) && viscosity >= 0, "compression: viscosity", viscosity,
             ">= 0 (0: none)");
-        require(
-            viscosity_raises >= 0 && viscosity_raises <= 6,
-            "compression: tenfold raises of the viscosity", viscosity_raises, "in [0, 6]");
-        require(
-            viscosity_hold >= 1, "compression: increments at a raised viscosity", viscosity_hold,
-            ">= 1");
-        require(
-            viscosity_backoff >= 0 && viscosity_backoff <= 10,
-            "compression: doublings of the imbalance rule's suspension", viscosity_backoff,
-            "in [0, 10]");
-        require(
-            stagnant_sets >= 0, "compression: contact sets without progress before loop A gives up",
-            stagnant_sets, ">= 0 (0: never)");
-        require(
-            std::isfinite(viscosity_imbalance) && viscosity_imbalance >= 0
-                && viscosity_imbalance <= 1,
-            "compression: viscous force allowed against the load", viscosity_imbalance,
-            "in [0, 1] (0: no limit)");
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
@@ -258,10 +172,13 @@ struct IncrementRow {
     /// Net z force of the viscous regularisation (as a residual, resisting): the faces balance
     /// as load - load_bottom + viscous_force = 0.
     double viscous_force = 0;
-    double viscosity = 0;   ///< viscous regularisation of the increment, times E (adaptive)
-    double residual = 0;    ///< out-of-balance |r| the increment converged to
-    int stalled_levels = 0; ///< contact loop levels accepted at the stall tolerance
-    int blended_sets = 0;   ///< 1: the increment ended on the union of two contact sets
+    double residual = 0; ///< out-of-balance |r| the increment converged to
+    /// The force scale of the state: the largest of the face loads, the total magnitude of
+    /// the contact forces (fibre-fibre and fibre-face) and E r^2 / 1000.
+    double force_scale = 0;
+    /// residual / force_scale: the out-of-balance left, relative to the forces present.
+    double out_of_balance = 0;
+    int travel_updates = 0; ///< contact sets rebuilt where Newton travelled half the margin
     /// Closest approach of two centre lines over the sum of their sections' extents along it
     /// (the deformed sections), found on samples independently of the contact detection
     /// (contact::closest_approach(), 8 samples per element, parts of the line within the
@@ -356,18 +273,18 @@ namespace detail {
 
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
-           "active_zones,iterations,contact_sets,cuts,max_penetration,external_work,viscous_work,"
-           "viscous_force,viscosity,residual,stalled_levels,blended_sets,closest_approach,"
-           "closest_approach_nominal,wall_seconds\n";
+           "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
+           "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
+           "closest_approach,closest_approach_nominal,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
     out << r.increment << ',' << r.compression << ',' << r.volume_fraction << ',' << r.load << ','
         << r.load_bottom << ',' << r.active_elements << ',' << r.active_zones << ',' << r.iterations
-        << ',' << r.contact_sets << ',' << r.cuts << ',' << r.max_penetration << ','
-        << r.external_work << ',' << r.viscous_work << ',' << r.viscous_force << ',' << r.viscosity
-        << ',' << r.residual << ',' << r.stalled_levels << ',' << r.blended_sets << ','
-        << r.closest_approach << ',' << r.closest_nominal << ',' << r.seconds << '\n';
+        << ',' << r.contact_sets << ',' << r.travel_updates << ',' << r.cuts << ','
+        << r.max_penetration << ',' << r.external_work << ',' << r.viscous_work << ','
+        << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
+        << ',' << r.closest_approach << ',' << r.closest_nominal << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -376,54 +293,32 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
     out << std::dec << r.increment << ' ' << std::hexfloat << r.compression << ' '
         << r.volume_fraction << ' ' << r.load << ' ' << r.load_bottom << ' ' << std::dec
         << r.active_elements << ' ' << r.active_zones << ' ' << r.iterations << ' '
-        << r.contact_sets << ' ' << r.cuts << ' ' << std::hexfloat << r.max_penetration << ' '
-        << r.external_work << ' ' << r.viscous_work << ' ' << r.viscous_force << ' ' << r.viscosity
-        << ' ' << r.residual << ' ' << std::dec << r.stalled_levels << ' ' << std::hexfloat
-        << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << ' ' << std::dec
-        << r.blended_sets << '\n';
+        << r.contact_sets << ' ' << r.travel_updates << ' ' << r.cuts << ' ' << std::hexfloat
+        << r.max_penetration << ' ' << r.external_work << ' ' << r.viscous_work << ' '
+        << r.viscous_force << ' ' << r.residual << ' ' << r.force_scale << ' ' << r.out_of_balance
+        << ' ' << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << '\n';
     out.flags(flags);
 }
 
-/// @p version 1 (checkpoints before the work columns) has no external and viscous work, 2 no
-/// viscous force, 3 no viscosity, residual and stalled levels (those rows get @p viscosity, the
-/// run's fixed one), 4 no closest approach (NaN in those rows: not measured), 5 the closest
-/// approach of the nominal radii only (it goes to closest_nominal, closest_approach is NaN),
-/// 7 no blended sets (0 in those rows: loop A did not blend then).
-inline IncrementRow read_row_exact(std::istream& in, int version, double viscosity) {
+inline IncrementRow read_row_exact(std::istream& in) {
     IncrementRow r;
     in >> r.increment;
     r.compression = read_double(in);
     r.volume_fraction = read_double(in);
     r.load = read_double(in);
     r.load_bottom = read_double(in);
-    in >> r.active_elements >> r.active_zones >> r.iterations >> r.contact_sets >> r.cuts;
+    in >> r.active_elements >> r.active_zones >> r.iterations >> r.contact_sets >> r.travel_updates
+        >> r.cuts;
     r.max_penetration = read_double(in);
-    if (version >= 2) {
-        r.external_work = read_double(in);
-        r.viscous_work = read_double(in);
-    }
-    if (version >= 3) {
-        r.viscous_force = read_double(in);
-    }
-    r.viscosity = viscosity;
-    if (version >= 4) {
-        r.viscosity = read_double(in);
-        r.residual = read_double(in);
-        in >> r.stalled_levels;
-    }
+    r.external_work = read_double(in);
+    r.viscous_work = read_double(in);
+    r.viscous_force = read_double(in);
+    r.residual = read_double(in);
+    r.force_scale = read_double(in);
+    r.out_of_balance = read_double(in);
     r.seconds = read_double(in);
-    constexpr double none = std::numeric_limits<double>::quiet_NaN();
-    r.closest_approach = version >= 5 ? read_double(in) : none;
-    r.closest_nominal = none;
-    if (version >= 6) {
-        r.closest_nominal = read_double(in);
-    } else if (version == 5) {
-        r.closest_nominal = r.closest_approach;
-        r.closest_approach = none;
-    }
-    if (version >= 8) {
-        in >> r.blended_sets;
-    }
+    r.closest_approach = read_double(in);
+    r.closest_nominal = read_double(in);
     return r;
 }
 
@@ -466,7 +361,7 @@ inline void write_power_law(std::ostream& out, const char* name, const PowerLaw&
 inline void write_settings(std::ostream& out, const CompressionSettings& s) {
     const auto flags = out.flags();
     out << std::hexfloat;
-    out << "tangle_compression_settings 1\n";
+    out << "tangle_compression_settings 2\n";
     out << "box_x " << s.sample.box.x() << "\nbox_y " << s.sample.box.y() << "\nbox_z "
         << s.sample.box.z() << "\nradius " << s.sample.radius << "\ncurvature_radius "
         << s.sample.curvature_radius << "\nvolume_fraction " << s.sample.volume_fraction
@@ -476,35 +371,26 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
         << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
         << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
-        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nstall_tolerance "
-        << s.stall_tolerance << "\nkeep_reach " << s.keep_reach << "\nkeep_angle " << s.keep_angle
-        << "\nviscosity " << s.viscosity << "\ncompression " << s.compression << "\ninitial_step "
-        << s.initial_step << "\nmax_step " << s.max_step << "\nmin_step " << s.min_step << std::dec
-        << "\noutput_every " << s.output_every << "\ncheckpoint_every " << s.checkpoint_every
-        << "\nviscosity_raises " << s.viscosity_raises << "\nviscosity_hold " << s.viscosity_hold
-        << "\nstagnant_sets " << s.stagnant_sets << "\naccept_best " << (s.accept_best ? 1 : 0)
-        << "\nnormals_in_newton " << (s.normals_in_newton ? 1 : 0) << "\nblend_cycles "
-        << (s.blend_cycles ? 1 : 0) << "\nmoving_points " << (s.moving_points ? 1 : 0)
-        << "\nviscosity_backoff " << s.viscosity_backoff << std::hexfloat
-        << "\nviscosity_imbalance " << s.viscosity_imbalance << std::dec << '\n';
+        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nkeep_reach " << s.keep_reach
+        << "\nkeep_angle " << s.keep_angle << "\nviscosity " << s.viscosity << "\ncompression "
+        << s.compression << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step
+        << "\nmin_step " << s.min_step << std::dec << "\noutput_every " << s.output_every
+        << "\ncheckpoint_every " << s.checkpoint_every << "\nnormals_in_newton "
+        << (s.normals_in_newton ? 1 : 0) << "\nmoving_points " << (s.moving_points ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
 /// Reads what write_settings() wrote (output and stop_after are not stored).
 inline CompressionSettings read_settings(std::istream& in) {
     CompressionSettings s;
-    // Absent from the files of runs that predate them.
-    s.normals_in_newton = false;
-    s.stagnant_sets = 0;
-    s.blend_cycles = false;
-    s.viscosity_backoff = 0;
-    s.moving_points = false;
     std::string key;
     int version = 0;
     in >> key >> version;
     require(
-        static_cast<bool>(in) && key == "tangle_compression_settings" && version == 1,
-        "compression: settings file header", key, "tangle_compression_settings 1");
+        static_cast<bool>(in) && key == "tangle_compression_settings" && version == 2,
+        "compression: settings file header", tangle::detail::concat(key, ' ', version),
+        "tangle_compression_settings 2 (version 1: a run of an earlier release, whose solver "
+        "differs; start it afresh)");
     std::map<std::string, double*> doubles{
         {"box_x", &s.sample.box.x()},
         {"box_y", &s.sample.box.y()},
@@ -526,15 +412,13 @@ inline CompressionSettings read_settings(std::istream& in) {
         {"penalty", &s.penalty},
         {"damping", &s.damping},
         {"loop_tolerance", &s.loop_tolerance},
-        {"stall_tolerance", &s.stall_tolerance},
         {"keep_reach", &s.keep_reach},
         {"keep_angle", &s.keep_angle},
         {"viscosity", &s.viscosity},
         {"compression", &s.compression},
         {"initial_step", &s.initial_step},
         {"max_step", &s.max_step},
-        {"min_step", &s.min_step},
-        {"viscosity_imbalance", &s.viscosity_imbalance}};
+        {"min_step", &s.min_step}};
     while (in >> key) {
         if (auto it = doubles.find(key); it != doubles.end()) {
             *it->second = read_double(in);
@@ -544,26 +428,13 @@ inline CompressionSettings read_settings(std::istream& in) {
             in >> s.output_every;
         } else if (key == "checkpoint_every") {
             in >> s.checkpoint_every;
-        } else if (key == "viscosity_raises") {
-            in >> s.viscosity_raises;
-        } else if (key == "viscosity_hold") {
-            in >> s.viscosity_hold;
-        } else if (key == "viscosity_backoff") {
-            in >> s.viscosity_backoff;
-        } else if (key == "stagnant_sets") {
-            in >> s.stagnant_sets;
-        } else if (
-            key == "accept_best" || key == "normals_in_newton" || key == "blend_cycles"
-            || key == "moving_points") {
+        } else if (key == "normals_in_newton" || key == "moving_points") {
             int flag = -1;
             in >> flag;
             require(
                 !in || flag == 0 || flag == 1, "compression: settings file, " + key, flag,
                 "0 or 1");
-            (key == "accept_best"         ? s.accept_best
-             : key == "normals_in_newton" ? s.normals_in_newton
-             : key == "moving_points"     ? s.moving_points
-                                          : s.blend_cycles) = flag == 1;
+            (key == "normals_in_newton" ? s.normals_in_newton : s.moving_points) = flag == 1;
         } else {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
@@ -579,9 +450,8 @@ inline void
 write_summary(std::ostream& out, const CompressionSettings& s, const CompressionResult& r) {
     using detail::json_number;
     const IncrementRow last = r.rows.empty() ? IncrementRow{} : r.rows.back();
-    int stalled = 0;
-    int blended = 0;
-    double viscosity_max = s.viscosity;
+    double worst_balance = 0;
+    int travel_updates = 0;
     double closest = 1;
     double nominal = 1;
     for (const auto& row : r.rows) {
@@ -591,9 +461,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         if (row.closest_nominal < nominal) {
             nominal = row.closest_nominal;
         }
-        stalled += row.stalled_levels > 0 ? 1 : 0;
-        blended += row.blended_sets > 0 ? 1 : 0;
-        viscosity_max = std::max(viscosity_max, row.viscosity);
+        worst_balance = std::max(worst_balance, row.out_of_balance);
+        travel_updates += row.travel_updates;
     }
     std::string msg;
     for (const char ch : r.message) {
@@ -619,8 +488,8 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
-        << ",\n  \"largest_viscosity\": " << json_number(viscosity_max)
-        << ",\n  \"stalled_increments\": " << stalled << ",\n  \"blended_increments\": " << blended
+        << ",\n  \"largest_out_of_balance\": " << json_number(worst_balance)
+        << ",\n  \"travel_updates\": " << travel_updates
         << ",\n  \"newton_iterations\": " << r.iterations
         << ",\n  \"wall_seconds\": " << json_number(r.seconds)
         << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
@@ -646,15 +515,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"keep_angle\": " << json_number(s.keep_angle)
         << ", \"moving_points\": " << (s.moving_points ? "true" : "false")
         << ", \"viscosity\": " << json_number(s.viscosity)
-        << ", \"viscosity_raises\": " << s.viscosity_raises
-        << ", \"viscosity_hold\": " << s.viscosity_hold
-        << ", \"viscosity_backoff\": " << s.viscosity_backoff
-        << ", \"stagnant_sets\": " << s.stagnant_sets
-        << ", \"viscosity_imbalance\": " << json_number(s.viscosity_imbalance)
-        << ", \"stall_tolerance\": " << json_number(s.stall_tolerance)
-        << ", \"accept_best\": " << (s.accept_best ? "true" : "false")
-        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false")
-        << ", \"blend_cycles\": " << (s.blend_cycles ? "true" : "false") << "}\n}\n";
+        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false") << "}\n}\n";
 }
 
 /// Runs the compression of one sample. Progress: one line per converged increment on
@@ -833,15 +694,6 @@ CompressionResult run_compression(
     double lambda0 = 0;
     solver::SteppingState state;
     std::vector<double> frame_times;
-    // Adaptive viscosity (solver::AdaptiveViscosity): tenfold raises in effect and converged
-    // increments since the last change (a checkpoint's, for a resumed run).
-    int raised = 0;
-    int at_level = 0;
-    int suspended = 0;
-    int imbalance_lowered = 0;
-    int failed_lowerings = 0;
-    // Converged increments left that blend at loop A's first cycle, after a last resort.
-    int blend_hold = 0;
     if (resume) {
         std::string tag;
         int version = 0;
@@ -850,9 +702,10 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version == 11,
-            "compression: checkpoint header", tag,
-            "tangle_compression_checkpoint 11 (the contact elements' format of this release)");
+                && version == 12,
+            "compression: checkpoint header", tangle::detail::concat(tag, ' ', version),
+            "tangle_compression_checkpoint 12 (older versions: runs of an earlier release, whose "
+            "solver differs; start them afresh)");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
             "the seed and size of the sample of these settings");
@@ -868,30 +721,13 @@ CompressionResult run_compression(
         std::size_t rows = 0;
         checkpoint_in >> rows;
         for (std::size_t i = 0; i < rows && checkpoint_in; ++i) {
-            res.rows.push_back(detail::read_row_exact(checkpoint_in, version, s.viscosity));
+            res.rows.push_back(detail::read_row_exact(checkpoint_in));
         }
         const Vector frames = read_vector(checkpoint_in);
         frame_times.assign(frames.begin(), frames.end());
-        if (version >= 4) {
-            checkpoint_in >> raised >> at_level;
-        }
-        if (version >= 7) {
-            // Before version 7 the imbalance rule was never suspended.
-            checkpoint_in >> suspended >> imbalance_lowered;
-        }
-        if (version >= 9) {
-            checkpoint_in >> blend_hold;
-        }
-        if (version >= 10) {
-            checkpoint_in >> failed_lowerings;
-        }
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
-        if (version >= 6) {
-            // Before version 6 the detector started afresh: grids and normal orientations of
-            // the first detection could differ from the uninterrupted run's.
-            model.template term<Fibres>().load_detection_history(checkpoint_in);
-        }
+        model.template term<Fibres>().load_detection_history(checkpoint_in);
         require(
             static_cast<bool>(checkpoint_in) && q.size() == model.size()
                 && state.q_previous.size() == model.size(),
@@ -963,10 +799,7 @@ CompressionResult run_compression(
     // balance to 1 % from the first contact on (loads from 5e-8), which the loop's own default
     // 1e-4 does not give.
     loop.tolerance = s.loop_tolerance;
-    loop.stall_tolerance = s.stall_tolerance;
-    loop.accept_best = s.accept_best;
     loop.normals_in_newton = s.normals_in_newton;
-    loop.stagnant_sets = s.stagnant_sets;
     loop.verbose = s.solver_verbose;
     no.verbose = s.solver_verbose;
 
@@ -1003,24 +836,6 @@ CompressionResult run_compression(
         *progress << "sample " << s.sample.seed << ": resumed at increment " << state.increments
                   << ", compression " << c * lambda0 << std::endl;
     }
-    // Adaptive viscosity: a tenfold raise where an increment fails at the smallest step.
-    std::optional<solver::AdaptiveViscosity> adaptive;
-    if (s.viscosity > 0) {
-        solver::AdaptiveViscosityOptions ao;
-        ao.raises = s.viscosity_raises;
-        ao.hold = s.viscosity_hold;
-        ao.backoff = s.viscosity_backoff;
-        adaptive.emplace(
-            model.template term<Viscous>(), ao,
-            [&](double l, double coefficient, const std::string& why) {
-                if (progress != nullptr) {
-                    *progress << "sample " << s.sample.seed << ": viscosity "
-                              << coefficient / s.young << " from the increment to compression "
-                              << c * l << " (" << why << ")" << std::endl;
-                }
-            });
-        adaptive->restore(raised, at_level, suspended, imbalance_lowered != 0, failed_lowerings);
-    }
     const double vf0 = smp.volume_fraction;
     int this_run = 0;
     auto save_checkpoint = [&](const Vector& qr, double lambda) {
@@ -1028,7 +843,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 11 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 12 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -1044,10 +859,6 @@ CompressionResult run_compression(
             write_vector(
                 o, Eigen::Map<const Vector>(
                        frame_times.data(), static_cast<Index>(frame_times.size())));
-            o << (adaptive ? adaptive->raised() : 0) << ' ' << (adaptive ? adaptive->at_level() : 0)
-              << ' ' << (adaptive ? adaptive->suspended() : 0) << ' '
-              << (adaptive && adaptive->lowered_for_imbalance() ? 1 : 0) << ' ' << blend_hold << ' '
-              << (adaptive ? adaptive->failed_lowerings() : 0) << '\n';
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
             model.template term<Fibres>().save_detection_history(o);
@@ -1063,42 +874,9 @@ CompressionResult run_compression(
     auto contact_step = [&](auto& p, Vector& x, double l) {
         return solver::solve_contact_step(p, x, l, lin, no, loop);
     };
-    // The last resort (blend_cycles): loop A blends the last two sets of a cycle.
-    solver::ContactLoopOptions blend_loop = loop;
-    blend_loop.blend_cycles = true;
-    auto blend_step = [&](auto& p, Vector& x, double l) {
-        return solver::solve_contact_step(p, x, l, lin, no, blend_loop);
-    };
-    auto primary = [&](auto& p, Vector& x, double l) {
-        return adaptive ? adaptive->solve(contact_step, p, x, l, run_opt) : contact_step(p, x, l);
-    };
-    auto fallback = [&](auto& p, Vector& x, double l) {
-        return adaptive ? adaptive->solve(blend_step, p, x, l, run_opt) : blend_step(p, x, l);
-    };
-    // Where the run would end (the next cut below the smallest step, the viscosity raises
-    // spent), the increment is solved again with the blend of loop A's last two sets; a
-    // blended increment holds the blend at loop A's first cycle for viscosity_hold increments:
-    // a cycle that comes back at every increment (seed 4 at 79 %) otherwise fails each one at
-    // the smallest step first, and the step never grows.
-    solver::LastResort last_resort(
-        primary, fallback, lambda0, solver::LastResortOptions{s.viscosity_hold},
-        [](const solver::NewtonReport& nr) { return nr.blended_sets > 0; },
-        [&](double l, const std::string& why) {
-            if (progress != nullptr) {
-                *progress << "sample " << s.sample.seed << ": the increment to compression "
-                          << c * l << " failed at the smallest step (" << why
-                          << "); solved again, a cycle of contact sets ending on their blend"
-                          << std::endl;
-            }
-        });
-    last_resort.restore(blend_hold);
-    auto step = [&](auto& p, Vector& x, double l) {
-        return s.blend_cycles ? last_resort.solve(p, x, l, run_opt) : primary(p, x, l);
-    };
     const auto rep = solver::solve_incremental_with(
-        model, q, lambda0, run_opt, step,
+        model, q, lambda0, run_opt, contact_step,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
-            blend_hold = last_resort.hold_left(); // for the checkpoint
             IncrementRow row;
             row.increment = rec.index;
             row.compression = c * rec.lambda;
@@ -1192,17 +970,14 @@ CompressionResult run_compression(
             for (Index i = 2; i < visc.last_forces().size(); i += 9) {
                 row.viscous_force += visc.last_forces()[i];
             }
-            row.viscosity = adaptive ? adaptive->level() / s.young : 0.0;
-            if (adaptive && s.viscosity_imbalance > 0
-                && std::abs(row.viscous_force) > s.viscosity_imbalance * std::abs(row.load)) {
-                adaptive->lower_for_imbalance(
-                    rec.lambda, tangle::detail::concat(
-                                    "net viscous force ", std::abs(row.viscous_force), " above ",
-                                    s.viscosity_imbalance, " of the load ", row.load));
-            }
             row.residual = rec.residual;
-            row.stalled_levels = rec.stalled_levels;
-            row.blended_sets = rec.blended_sets;
+            // The forces present (model.full_residual above assembled the contact terms at qr).
+            row.force_scale = std::max(
+                {std::abs(row.load), std::abs(row.load_bottom),
+                 t.force_scale() + model.template term<Faces>().force_scale(),
+                 1e-3 * s.young * r * r});
+            row.out_of_balance = row.residual / row.force_scale;
+            row.travel_updates = rec.travel_updates;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;
             row.cuts = rec.cuts;
@@ -1220,15 +995,9 @@ CompressionResult run_compression(
                           << " (bottom " << row.load_bottom << "), contact elements "
                           << row.active_elements << " (zones " << row.active_zones << "), Newton "
                           << row.iterations << ", " << row.seconds << " s";
-                if (row.blended_sets > 0) {
-                    *progress << ", two contact sets blended";
-                }
                 if (s.viscosity > 0) {
                     *progress << ", viscous work " << row.viscous_work << " (external "
                               << row.external_work << ")";
-                    if (row.viscosity > s.viscosity * (1 + 1e-9)) {
-                        *progress << ", viscosity " << row.viscosity;
-                    }
                 }
                 *progress << std::endl;
             }
