@@ -2,10 +2,8 @@
 /// @file
 /// @brief Umbrella header of the solver module.
 
-#include <tangle/solver/adaptive_viscosity.hpp>
 #include <tangle/solver/concepts.hpp>
 #include <tangle/solver/contact_loop.hpp>
-#include <tangle/solver/last_resort.hpp>
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/load_stepping.hpp>
 #include <tangle/solver/newton.hpp>

@@ -611,7 +611,6 @@ struct CapstanRun {
     solver::SteppingReport report;
     double ratio = 0; ///< T_out / T_in at the end
     double penetration_ratio = 0;
-    int stalled = 0;         ///< increments with a level accepted at the stall tolerance
     int most_iterations = 0; ///< Newton iterations of the hardest increment
     int crossings = 0;       ///< contact elements placed as crossings, summed over increments
 };
@@ -680,7 +679,6 @@ capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-6, bool mov
         model, q, 0.0, lin, so, solver::NewtonOptions{}, loop,
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             t_out = -model.full_residual(qr, rec.lambda)[bx];
-            out.stalled += rec.stalled_levels > 0 ? 1 : 0;
             out.most_iterations = std::max(out.most_iterations, rec.iterations);
             out.crossings += static_cast<int>(std::count_if(
                 model.term<CoulombContact>().elements().begin(),
@@ -706,7 +704,6 @@ TEST_CASE("Capstan: a flexible fibre wrapped over a rigid cylinder by theta = pi
     const double exact = std::exp(mu * std::numbers::pi);
     CHECK(ratio == doctest::Approx(exact).epsilon(0.03));
     CHECK(run.penetration_ratio <= 1.0);
-    CHECK(run.stalled == 0);
     MESSAGE(
         "capstan: T_out / T_in = ", ratio, ", exp(mu pi) = ", exact, ", error ", ratio / exact - 1,
         "; ", rep.increments.size(), " increments, ", rep.total_iterations, " Newton iterations");
@@ -723,7 +720,6 @@ TEST_CASE("Capstan with contact points that follow the configuration: the wrap i
     CHECK(run.crossings == 0); // the strand crosses the cylinder at 90 degrees, yet wraps it
     CHECK(run.ratio == doctest::Approx(exact).epsilon(0.03));
     CHECK(run.penetration_ratio <= 1.0);
-    CHECK(run.stalled == 0);
     CHECK(run.most_iterations <= 8);
     MESSAGE(
         "capstan, moving points: T_out / T_in = ", run.ratio, " (exp(mu pi) = ", exact, "), ",
@@ -731,39 +727,6 @@ TEST_CASE("Capstan with contact points that follow the configuration: the wrap i
         " Newton iterations, at most ", run.most_iterations,
         " per increment; fixed particles: ", fixed.report.increments.size(), " increments, ",
         fixed.report.total_iterations, " iterations, at most ", fixed.most_iterations);
-}
-
-TEST_CASE("Contact loop stall tolerance: levels that spend their budget just above the "
-          "tolerance are accepted and counted, the capstan ratio unchanged; without it the "
-          "increment fails") {
-    const double exact = std::exp(0.2 * std::numbers::pi);
-    solver::ContactLoopOptions tight;
-    tight.tolerance = 1e-6;
-    tight.max_normal_updates = 4;
-    tight.max_element_updates = 3;
-    // Increments of 0.1, cut at most twice.
-    const double min_step = 0.03;
-    const CapstanRun strict = capstan(tight, min_step);
-    MESSAGE("strict: ", strict.report.message);
-    CHECK_FALSE(strict.report.completed);
-    auto lenient = tight;
-    lenient.stall_tolerance = 1e-4;
-    const CapstanRun run = capstan(lenient, min_step);
-    INFO(run.report.message);
-    REQUIRE(run.report.completed);
-    CHECK(run.stalled > 0);
-    CHECK(run.ratio == doctest::Approx(exact).epsilon(0.03));
-    // Against the run with the default budgets (no stall): within 1 %.
-    const CapstanRun full = capstan({});
-    REQUIRE(full.report.completed);
-    CHECK(run.ratio == doctest::Approx(full.ratio).epsilon(0.01));
-    MESSAGE(
-        "stall tolerance 1e-4: ", run.stalled, " of ", run.report.increments.size(),
-        " increments stalled, T_out / T_in = ", run.ratio, " (exp(mu pi) = ", exact, ")");
-    // A stall tolerance below the tolerance is refused.
-    auto bad = tight;
-    bad.stall_tolerance = 1e-7;
-    CHECK_THROWS_WITH_AS(capstan(bad), doctest::Contains("stall tolerance"), InvalidArgument);
 }
 
 TEST_CASE("Loop B inside Newton (normals recomputed after every step): the capstan ratio of "
@@ -783,7 +746,6 @@ TEST_CASE("Loop B inside Newton (normals recomputed after every step): the capst
     // 0.6 % at the loop's default 1e-4, 0.2 % at 1e-6.
     CHECK(run.ratio == doctest::Approx(outer.ratio).epsilon(5e-3));
     CHECK(run.penetration_ratio <= 1.0);
-    CHECK(run.stalled == 0);
     int outer_updates = 0;
     int inside_updates = 0;
     for (const auto& rec : outer.report.increments) {
@@ -1053,112 +1015,6 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
     CHECK(zone().length > 8 * h);
     CHECK(zone().length < 9 * h);
     CHECK_FALSE(zone().along);
-}
-
-TEST_CASE("FibreContact: the blend of two contact sets is their average (forces, tangent, "
-          "energy, weights), on the zones of the current detection, and survives a checkpoint") {
-    // The crossing at 25 degrees of the revert case: at 2 r a crossing grid, at 0.5 r a
-    // lattice of nearly parallel contact (other elements, other particles). Three terms with
-    // the same history: `both` detects the two sets and blends them, `first` stops at the first
-    // set, `second` detects both (its second set is `both`'s, kept particles included).
-    const double d0 = 2.21 * r;
-    const assembly::ElasticFibres<Beam> fibres = crossing_at_25_degrees(d0);
-    DetectionSettings ds;
-    ds.anchor_crossings = true;
-    auto make = [&] {
-        return FibreContact<Beam>(
-            fibres, box, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
-            ContactSettings{.penalty = 1.0}, ds);
-    };
-    auto at = [&](double d) {
-        Vector q = fibres.reference();
-        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
-            q[fibres.dof(1, n, 2)] -= 0.5 * (d - d0);
-            q[fibres.dof(1, n, 0)] += 1e-3 * r * n; // some tangential motion: friction
-        }
-        for (int n = 0; n < fibres.fibre(0).nodes(); ++n) {
-            q[fibres.dof(0, n, 2)] += 0.5 * (d - d0);
-        }
-        return q;
-    };
-    const Vector q0 = at(d0);
-    const Vector qa = at(2.0 * r);
-    const Vector qb = at(0.5 * r);
-    auto first = make();
-    auto second = make();
-    auto both = make();
-    for (auto* t : {&first, &second, &both}) {
-        t->refresh_elements(q0, 0.0);
-        t->commit(q0, 0.0);
-        // A failed attempt, reverted: no set before the next one.
-        t->refresh_elements(qb, 0.0);
-        t->revert();
-        t->refresh_elements(qa, 0.0);
-    }
-    CHECK(both.blend_previous_elements() == 0);
-    second.refresh_elements(qb, 0.0);
-    both.refresh_elements(qb, 0.0);
-    REQUIRE(first.detection().zones.size() == 1);
-    REQUIRE(second.detection().zones.size() == 1);
-    CHECK_FALSE(first.detection().zones[0].along);
-    CHECK(second.detection().zones[0].along);
-    const std::size_t na = first.elements().size();
-    const std::size_t nb = second.elements().size();
-    CHECK(na != nb);
-    CHECK(both.blend_previous_elements() == na + nb);
-    CHECK(both.blended());
-    CHECK(both.blend_previous_elements() == 0); // once
-    REQUIRE(both.elements().size() == na + nb);
-    // One zone: the first set's overlaps the second's.
-    CHECK(both.zones().size() == 1);
-    auto weight = [](const FibreContact<Beam>& t) {
-        double w = 0;
-        for (const auto& e : t.elements()) {
-            w += e.weight;
-        }
-        return w;
-    };
-    CHECK(weight(both) == doctest::Approx(0.5 * (weight(first) + weight(second))).epsilon(1e-14));
-    // At a configuration between the two, where both sets carry loads.
-    const Vector q = at(1.0 * r);
-    TermOnly<FibreContact<Beam>> sa(q.size(), first);
-    TermOnly<FibreContact<Beam>> sb(q.size(), second);
-    TermOnly<FibreContact<Beam>> su(q.size(), both);
-    const Vector ra = sa.residual(first, q, 0.0);
-    const Vector rb = sb.residual(second, q, 0.0);
-    const Vector ru = su.residual(both, q, 0.0);
-    REQUIRE(first.active_elements() >= 1);
-    REQUIRE(second.active_elements() >= 1);
-    // The union counts as the mean of the two sets.
-    CHECK(both.active_elements() == (first.active_elements() + second.active_elements() + 1) / 2);
-    CHECK(both.active_zones() == 1);
-    CHECK((ru - 0.5 * (ra + rb)).norm() <= 1e-13 * ru.norm());
-    const Eigen::MatrixXd ka = sa.tangent(first, q, 0.0);
-    const Eigen::MatrixXd kb = sb.tangent(second, q, 0.0);
-    const Eigen::MatrixXd ku = su.tangent(both, q, 0.0);
-    CHECK((ku - 0.5 * (ka + kb)).norm() <= 1e-13 * ku.norm());
-    CHECK(
-        both.energy(q, 0.0)
-        == doctest::Approx(0.5 * (first.energy(q, 0.0) + second.energy(q, 0.0))).epsilon(1e-13));
-    CHECK(tangent_error(both, q, 0.0, 1e-8 * r) < 1e-6);
-    // Committed and written to a checkpoint: a term restored from it holds the union, whose
-    // elements the next refresh keeps.
-    both.commit(q, 0.0);
-    CHECK(both.blend_previous_elements() == 0); // a commit closes the increment
-    std::stringstream file;
-    both.save_state(file);
-    auto restored = make();
-    restored.load_state(file);
-    REQUIRE(restored.elements().size() == na + nb);
-    CHECK(weight(restored) == weight(both));
-    both.refresh_elements(q, 0.0);
-    restored.refresh_elements(q, 0.0);
-    CHECK_FALSE(both.blended());
-    REQUIRE(restored.elements().size() == both.elements().size());
-    for (std::size_t i = 0; i < both.elements().size(); ++i) {
-        CHECK(restored.elements()[i].s_l == both.elements()[i].s_l);
-        CHECK(restored.elements()[i].weight == both.elements()[i].weight);
-    }
 }
 
 TEST_SUITE_END();

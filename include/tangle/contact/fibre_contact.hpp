@@ -344,7 +344,6 @@ class FibreContact {
         m_committed_elements = m_elements;
         m_committed_detection = m_detector.history();
         m_has_commit = true;
-        forget_before();
     }
 
     /// Writes the committed history (friction records, zones and their penalties, the committed
@@ -454,8 +453,6 @@ class FibreContact {
         m_zones = m_committed_zones;
         m_elements.clear();
         m_coefficients.clear();
-        forget_before();
-        m_blended = false;
         m_pattern_dirty = true;
     }
 
@@ -488,9 +485,7 @@ class FibreContact {
             zs.kc = inherited_penalty(zs);
             zones.push_back(zs);
         }
-        m_before_zones = std::move(m_zones);
         m_zones = std::move(zones);
-        m_blended = false;
         // The previous elements, by fibre pair, image and abscissa on l, for kept_element().
         m_keep_index.clear();
         if (m_settings.keep_reach > 0) {
@@ -537,7 +532,6 @@ class FibreContact {
             elements.push_back(c);
         }
         const std::vector<std::size_t> kept = kept_elements(elements);
-        m_before_coefficients = std::move(m_coefficients);
         m_coefficients.clear();
         m_coefficients.reserve(elements.size());
         for (std::size_t i = 0; i < elements.size(); ++i) {
@@ -579,7 +573,6 @@ class FibreContact {
                                                 && x.element_l == y.element_l
                                                 && x.element_m == y.element_m;
                                      });
-        m_before_elements = std::move(m_elements);
         m_elements = std::move(elements);
         if (!same_blocks) {
             m_pattern_dirty = true;
@@ -626,64 +619,6 @@ class FibreContact {
             m_coefficients[i] = {coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m)};
         }
     }
-
-    /// Replaces the contact elements by the union of them and those before the last
-    /// refresh_elements() (the set loop A had before), every weight halved: for a loop A that
-    /// cycles between two sets (solver::ContactLoopOptions::blend_cycles), the average of the
-    /// two discretisations of the same contacts. The force of the union at any configuration is
-    /// the mean of the two sets' forces. The earlier set's elements keep their particles,
-    /// normals, reference positions and slips (both sets belong to the same increment); their
-    /// zones are the overlapping zones of the current detection (same fibres and image, both
-    /// intervals overlapping; the larger penalty), or are added to the zones when none
-    /// overlaps. Returns the size of the union, or 0 (nothing changed) when there is no earlier
-    /// set of this increment or the elements are a union already.
-    std::size_t blend_previous_elements() {
-        if (m_blended || m_before_elements.empty()
-            || m_before_coefficients.size() != m_before_elements.size()) {
-            return 0;
-        }
-        std::vector<int> zone_of(m_before_zones.size(), -1);
-        const std::size_t current = m_zones.size();
-        for (std::size_t j = 0; j < m_before_zones.size(); ++j) {
-            const ZoneState& b = m_before_zones[j];
-            for (std::size_t i = 0; i < current; ++i) {
-                ZoneState& z = m_zones[i];
-                if (z.fibre_l == b.fibre_l && z.fibre_m == b.fibre_m && z.shift == b.shift
-                    && z.a_l <= b.b_l && b.a_l <= z.b_l && z.a_m <= b.b_m && b.a_m <= z.b_m) {
-                    zone_of[j] = static_cast<int>(i);
-                    z.kc = std::max(z.kc, b.kc);
-                    break;
-                }
-            }
-        }
-        for (std::size_t j = 0; j < m_before_zones.size(); ++j) {
-            if (zone_of[j] < 0) {
-                zone_of[j] = static_cast<int>(m_zones.size());
-                m_zones.push_back(m_before_zones[j]);
-            }
-        }
-        for (auto& c : m_elements) {
-            c.weight *= 0.5;
-        }
-        for (std::size_t i = 0; i < m_before_elements.size(); ++i) {
-            ContactElementState c = m_before_elements[i];
-            c.weight *= 0.5;
-            c.zone = zone_of[static_cast<std::size_t>(c.zone)];
-            m_elements.push_back(c);
-            m_coefficients.push_back(m_before_coefficients[i]);
-        }
-        for (auto& c : m_elements) {
-            c.kc = m_zones[static_cast<std::size_t>(c.zone)].kc;
-        }
-        forget_before();
-        m_blended = true;
-        m_pattern_dirty = true;
-        return m_elements.size();
-    }
-
-    /// Whether the contact elements are the union of two sets (blend_previous_elements()),
-    /// until the next refresh_elements().
-    bool blended() const noexcept { return m_blended; }
 
     /// Per-zone adaptation of the penalty: a zone whose largest penetration at q exceeds its
     /// target gets kc' = kc phi(p_max) / phi(goal target), which keeps its largest reaction and
@@ -748,15 +683,12 @@ class FibreContact {
     const FL& friction_law() const noexcept { return m_friction; }
     geometry::PeriodicCell cell(double lambda) const { return m_cell(lambda); }
 
-    /// Contact elements carrying a normal reaction at the last assembly. For the union of two
-    /// sets (blended()), the mean of the two sets' counts (half the union's, rounded up): the
-    /// contact count of a discretisation, not twice it.
+    /// Contact elements carrying a normal reaction at the last assembly.
     std::size_t active_elements() const noexcept {
-        const auto loaded = static_cast<std::size_t>(
+        return static_cast<std::size_t>(
             std::count_if(m_elements.begin(), m_elements.end(), [](const auto& c) {
                 return c.normal_force > 0;
             }));
-        return m_blended ? (loaded + 1) / 2 : loaded;
     }
     /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|): the
     /// force scale of the contact loop's level tolerances.
@@ -982,12 +914,6 @@ class FibreContact {
         sys.add(m_blocks[i], m_fe, m_ke);
     }
 
-    void forget_before() {
-        m_before_elements.clear();
-        m_before_coefficients.clear();
-        m_before_zones.clear();
-    }
-
     struct HistoryRecord {
         std::size_t fl, fm;
         geometry::Shift shift;
@@ -1143,12 +1069,6 @@ class FibreContact {
     std::vector<ZoneState> m_committed_zones;
     std::vector<ContactElementState> m_committed_elements;
     std::vector<HistoryRecord> m_history;
-    // The contact set before the last refresh_elements() of the increment, for
-    // blend_previous_elements(); empty after a commit or a revert.
-    std::vector<ContactElementState> m_before_elements;
-    std::vector<std::pair<Coefficients, Coefficients>> m_before_coefficients;
-    std::vector<ZoneState> m_before_zones;
-    bool m_blended = false;
     Vector m_q_n;
     double m_lambda_n = 0;
     bool m_has_commit = false;

@@ -871,8 +871,27 @@ CompressionResult run_compression(
     if (s.stop_after > 0) {
         run_opt.max_increments = s.stop_after;
     }
+    // An increment whose converged state has two fibres closer than one radius between their
+    // centre lines (the audit's ratio below 1/2: one passed into the other, which no contact
+    // element of the set resists) is not an equilibrium of the sample: it is refused, and the
+    // stepper cuts it.
     auto contact_step = [&](auto& p, Vector& x, double l) {
-        return solver::solve_contact_step(p, x, l, lin, no, loop);
+        solver::NewtonReport nr = solver::solve_contact_step(p, x, l, lin, no, loop);
+        if (nr.converged) {
+            Vector full;
+            p.expand(x, l, full);
+            const auto& t = p.template term<Fibres>();
+            const contact::Approach a = contact::closest_approach(
+                t.fibres(), full, t.cell(l), chains, ds.self_exclusion_radii * s.sample.radius);
+            if (a.ratio < 0.5) {
+                nr.converged = false;
+                nr.message = tangle::detail::concat(
+                    "fibres ", a.fibre_a, " (s = ", a.s_a, ") and ", a.fibre_b, " (s = ", a.s_b,
+                    ") passed into each other: their sections overlap by ", 2 * (1 - a.ratio),
+                    " r");
+            }
+        }
+        return nr;
     };
     const auto rep = solver::solve_incremental_with(
         model, q, lambda0, run_opt, contact_step,

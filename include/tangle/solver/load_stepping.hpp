@@ -32,8 +32,7 @@ struct SteppingOptions {
     bool extrapolate = true;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
-    /// (solve_incremental_with ends the run there; remedies such as AdaptiveViscosity and
-    /// LastResort act only then).
+    /// (solve_incremental_with ends the run there).
     bool final_failure(double h) const noexcept { return h * cut < min_step; }
 };
 
@@ -48,8 +47,6 @@ struct IncrementRecord {
     int normal_updates = 0;  ///< contact loop B iterations
     int penalty_updates = 0; ///< zone penalties raised
     int newton_solves = 0;
-    int stalled_levels = 0; ///< contact loop levels accepted at their stall tolerance
-    int blended_sets = 0;   ///< 1 when the increment ended on a blend of two contact sets
     int travel_updates = 0; ///< contact sets rebuilt where Newton travelled (max_travel)
     double residual = 0;
     double seconds = 0; ///< wall time of the increment, failed attempts included
@@ -174,8 +171,6 @@ SteppingReport solve_incremental_with(
         rec.normal_updates = nr.normal_updates;
         rec.penalty_updates = nr.penalty_updates;
         rec.newton_solves = nr.newton_solves;
-        rec.stalled_levels = nr.stalled_levels;
-        rec.blended_sets = nr.blended_sets;
         rec.travel_updates = nr.travel_updates;
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();

@@ -78,20 +78,6 @@ struct NewtonOptions {
     std::function<double(const Vector&)> travel;
     /// Give up when ||r|| exceeds this factor times ||r_0||.
     double divergence_factor = 1e8;
-    /// When the iterations run out, put q back at the iterate with the smallest residual (the
-    /// problem assembled there) instead of leaving it at the last one: a law that switches
-    /// branch near the solution (stick and slip, contact opening) can make Newton cycle
-    /// between a few iterates whose best is far better than the last. The solve still reports
-    /// converged = false, with residual the best one and kept_best set (also when the best is
-    /// the last); the caller decides (solve_contact_step accepts it within its level's
-    /// tolerance).
-    bool keep_best = false;
-    /// With keep_best: stop early, at the best iterate, once its residual is at most
-    /// accept_residual and the last `stagnation` iterations have not improved on it (a cycle
-    /// across a law's kink repeats its iterates; running it to max_iterations only costs).
-    /// 0: run to max_iterations.
-    int stagnation = 0;
-    double accept_residual = 0;
     /// Print one line per iteration (residual, energy ratio, step length) to std::clog.
     bool verbose = false;
 };
@@ -129,14 +115,6 @@ struct NewtonReport {
     int normal_updates = 0;  ///< loop B: normal directions recomputed
     int penalty_updates = 0; ///< zones whose penalty was raised
     int newton_solves = 0;   ///< Newton solves of the increment
-    /// Levels accepted at ContactLoopOptions::stall_tolerance once their budget was spent.
-    int stalled_levels = 0;
-    /// Newton solves that ran out of iterations and ended at their best iterate
-    /// (NewtonOptions::keep_best); in a contact loop, those it accepted within its tolerance.
-    int kept_best = 0;
-    /// Loop A sets solved as the union of the last two contact sets at half weights, after
-    /// they cycled (ContactLoopOptions::blend_cycles): 0 or 1 per increment.
-    int blended_sets = 0;
     std::string message;
 };
 
@@ -188,9 +166,6 @@ NewtonReport newton_solve(
     SparseMatrix damped;
     Vector du;
     Vector trial;
-    Vector best_q;
-    double best_residual = std::numeric_limits<double>::infinity();
-    int best_iteration = 0;
     for (int it = 0;; ++it) {
         rep.iterations = it;
         const auto& k = problem.matrix();
@@ -210,15 +185,6 @@ NewtonReport newton_solve(
             return rep;
         }
         if (it == opt.max_iterations) {
-            break;
-        }
-        if (opt.keep_best && rep.residual < best_residual) {
-            best_residual = rep.residual;
-            best_q = q;
-            best_iteration = it;
-        }
-        if (opt.keep_best && opt.stagnation > 0 && best_residual <= opt.accept_residual
-            && it - best_iteration >= opt.stagnation) {
             break;
         }
         bool singular = false;
@@ -394,27 +360,9 @@ NewtonReport newton_solve(
             return rep;
         }
     }
-    const double last = rep.residual;
-    bool moved_back = false;
-    if (opt.keep_best) {
-        // The solve ends at its best iterate: an earlier one, or the last when it is the best
-        // (a slow but steady solve; counting only the earlier ones made the contact loop reject
-        // a last iterate of 1.1e-9 within its level's 8.4e-9: paper sample, seed 5, 88.6 %).
-        if (best_residual < rep.residual) {
-            q = best_q;
-            problem.assemble(q, lambda, true);
-            rep.residual = problem.residual().norm();
-            moved_back = true;
-        }
-        rep.kept_best = 1;
-    }
     rep.message = tangle::detail::concat(
-        "no convergence in ", rep.iterations, " iterations (|r| = ", last,
+        "no convergence in ", rep.iterations, " iterations (|r| = ", rep.residual,
         ", |r0| = ", rep.residual0, ")");
-    if (moved_back) {
-        rep.message += tangle::detail::concat(
-            "; back at iterate ", best_iteration, " (|r| = ", rep.residual, ")");
-    }
     return rep;
 }
 
