@@ -28,7 +28,10 @@ struct SteppingOptions {
     /// Step cut after a failed increment.
     double cut = 0.5;
     int max_increments = 100000;
-    /// Start each increment from the secant extrapolation of the last two converged states.
+    /// Start each increment from the secant extrapolation of the last two converged states,
+    /// except after an increment whose Newton solves travelled (NewtonReport::travel_updates:
+    /// a snap), whose two states differ by the jump, not by a trend: extrapolated, it throws
+    /// the next start as far again, fibres into fibres.
     bool extrapolate = true;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
@@ -156,7 +159,7 @@ SteppingReport solve_incremental_with(
         }
         q_prev = q;
         lambda_prev = lambda;
-        have_prev = true;
+        have_prev = nr.travel_updates == 0;
         q = trial;
         lambda = target;
         problem.commit(q, lambda);
