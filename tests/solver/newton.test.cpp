@@ -319,37 +319,6 @@ TEST_CASE("Newton: max_travel shortens every step and stops the solve once the i
     CHECK(solves >= 6); // 5826 in solves of at most 1000
 }
 
-TEST_CASE("Load stepping: no secant start after an increment whose Newton travelled (a snap)") {
-    // r(x) = x - 10 lambda: increments of 0.1 move x by 1, and the secant start of the second
-    // and third increments is x + 1. When the first increment reports a travel (as the contact
-    // loop does where Newton stopped at max_travel), the second starts where the first ended.
-    for (const bool snap : {false, true}) {
-        CAPTURE(snap);
-        Scalar p{[](double x) { return x; }, [](double) { return 1.0; }};
-        solver::Factorization<solver::Lu> lin;
-        solver::SteppingOptions so;
-        so.initial_step = 0.1;
-        so.max_step = 0.1;
-        so.lambda_end = 0.3;
-        std::vector<double> starts;
-        auto step = [&](Scalar& problem, Vector& x, double l) {
-            starts.push_back(x[0]);
-            problem = Scalar{[l](double y) { return y - 10 * l; }, [](double) { return 1.0; }};
-            solver::NewtonReport nr = solver::newton_solve(problem, x, l, lin);
-            nr.travel_updates = snap && starts.size() == 1 ? 1 : 0;
-            return nr;
-        };
-        Vector q = Vector::Zero(1);
-        const auto rep = solver::solve_incremental_with(p, q, 0.0, so, step, [](auto&&...) {});
-        REQUIRE(rep.completed);
-        REQUIRE(starts.size() == 3);
-        CHECK(starts[0] == doctest::Approx(0.0));
-        CHECK(starts[1] == doctest::Approx(snap ? 1.0 : 2.0));
-        CHECK(starts[2] == doctest::Approx(3.0));
-        CHECK(q[0] == doctest::Approx(3.0));
-    }
-}
-
 TEST_SUITE_END();
 
 } // namespace TANGLE_TEST_UNIT

@@ -28,10 +28,7 @@ struct SteppingOptions {
     /// Step cut after a failed increment.
     double cut = 0.5;
     int max_increments = 100000;
-    /// Start each increment from the secant extrapolation of the last two converged states,
-    /// except after an increment whose Newton solves travelled (NewtonReport::travel_updates:
-    /// a snap), whose two states differ by the jump, not by a trend: extrapolated, it throws
-    /// the next start as far again, fibres into fibres.
+    /// Start each increment from the secant extrapolation of the last two converged states.
     bool extrapolate = true;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
@@ -159,7 +156,7 @@ SteppingReport solve_incremental_with(
         }
         q_prev = q;
         lambda_prev = lambda;
-        have_prev = nr.travel_updates == 0;
+        have_prev = true;
         q = trial;
         lambda = target;
         problem.commit(q, lambda);
