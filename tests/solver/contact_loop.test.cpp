@@ -93,6 +93,7 @@ TEST_CASE("Contact loop A: settling contact sets converge when the residual with
           "within the tolerance; a cycle of two sets spends the budget and fails, named") {
     const LoopRun settle = run_loop(converging);
     REQUIRE(settle.report.converged);
+    CHECK(settle.report.failure == solver::Failure::none);
     // 0.9 x 0.1^a within the tolerance, 1e-6 x the force scale 1.1 (the first set's
     // out-of-balance), first at a = 6.
     CHECK(settle.report.contact_sets == 6);
@@ -100,6 +101,7 @@ TEST_CASE("Contact loop A: settling contact sets converge when the residual with
     CHECK(settle.x == doctest::Approx(converging(6)).epsilon(1e-9));
     const LoopRun cycle = run_loop(alternating);
     CHECK_FALSE(cycle.report.converged);
+    CHECK(cycle.report.failure == solver::Failure::elements_unsettled);
     CHECK(cycle.report.contact_sets == 10);
     CHECK(cycle.report.message.find("did not settle in 10 updates") != std::string::npos);
 }

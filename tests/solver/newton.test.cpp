@@ -127,6 +127,7 @@ TEST_CASE("Newton: a damped step along which no length lowers |du . r| is not ta
     Vector plain = Vector::Constant(1, 3.0);
     const auto a = solver::newton_solve(p, plain, 0.0, lin, no);
     CHECK_FALSE(a.converged);
+    CHECK(a.failure == solver::Failure::diverged); // the steps run away from the root
     CHECK(a.rejected_steps == 0);
     CHECK(std::abs(plain[0] - 1) > 2.0); // taken steps went away from the root
     no.damping = 2e-3; // 2e-3, 2e-2, 0.2, 2: the damped tangent -0.5 + 0.5 mu turns positive
@@ -308,6 +309,8 @@ TEST_CASE("Newton: max_travel shortens every step and stops the solve once the i
         ++solves;
         if (!rep.converged) {
             REQUIRE(rep.travelled);
+            CHECK(rep.failure == solver::Failure::travelled);
+            CHECK(std::string(solver::failure_name(rep.failure)) == "travelled");
             CHECK(std::abs(q[0] - start) > 500);
             CHECK(std::abs(q[0] - start) <= 1000); // at most two steps of 500 past the start
         }

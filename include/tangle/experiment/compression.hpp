@@ -235,6 +235,8 @@ fit_power_law(const std::vector<double>& x, const std::vector<double>& y, double
 /// What a run did.
 struct CompressionResult {
     bool completed = false;
+    /// Why the increment that ended an incomplete run failed (none otherwise).
+    solver::Failure failure = solver::Failure::none;
     std::string message;
     std::uint64_t seed = 0;
     std::size_t fibres = 0;
@@ -472,8 +474,9 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         msg += ch == '\n' ? ' ' : ch;
     }
     out << "{\n  \"seed\": " << s.sample.seed
-        << ",\n  \"completed\": " << (r.completed ? "true" : "false") << ",\n  \"message\": \""
-        << msg << "\",\n  \"fibres\": " << r.fibres << ",\n  \"nodes\": " << r.nodes
+        << ",\n  \"completed\": " << (r.completed ? "true" : "false") << ",\n  \"failure\": \""
+        << solver::failure_name(r.failure) << "\",\n  \"message\": \"" << msg
+        << "\",\n  \"fibres\": " << r.fibres << ",\n  \"nodes\": " << r.nodes
         << ",\n  \"dofs\": " << r.dofs << ",\n  \"periodic_links\": " << r.links
         << ",\n  \"initial_volume_fraction\": " << json_number(r.initial_volume_fraction)
         << ",\n  \"target_compression\": " << json_number(s.compression)
@@ -885,6 +888,7 @@ CompressionResult run_compression(
                 t.fibres(), full, t.cell(l), chains, ds.self_exclusion_radii * s.sample.radius);
             if (a.ratio < 0.5) {
                 nr.converged = false;
+                nr.failure = solver::Failure::refused;
                 nr.message = tangle::detail::concat(
                     "fibres ", a.fibre_a, " (s = ", a.s_a, ") and ", a.fibre_b, " (s = ", a.s_b,
                     ") passed into each other: their sections overlap by ", 2 * (1 - a.ratio),
@@ -1047,6 +1051,7 @@ CompressionResult run_compression(
             "stopped after ", this_run, " increments as asked; --resume continues");
     } else {
         res.message = rep.message;
+        res.failure = rep.failure;
     }
     if (!stopped) {
         save_checkpoint(q, rep.lambda);

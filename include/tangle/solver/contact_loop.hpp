@@ -170,6 +170,7 @@ NewtonReport solve_contact_step(
                 // The iterate left the reach of the contact set's detection: a new set from
                 // here, and Newton goes on (not a pass of loop A: nothing has converged).
                 if (++total.travel_updates > loop.max_travel_updates) {
+                    total.failure = Failure::travel_budget;
                     total.message = tangle::detail::concat(
                         "Newton travelled beyond the detection's reach ", loop.max_travel_updates,
                         " times in one increment (|r| = ", nr.residual, ")");
@@ -187,6 +188,7 @@ NewtonReport solve_contact_step(
                 break;
             }
             if (!nr.converged) {
+                total.failure = nr.failure;
                 total.message = tangle::detail::concat(
                     "Newton: ", nr.message, " (contact set ", a + 1, ", normals ", b + 1, ")");
                 return total;
@@ -215,6 +217,7 @@ NewtonReport solve_contact_step(
                 break;
             }
             if (b + 1 >= loop.max_normal_updates) {
+                total.failure = Failure::normals_unsettled;
                 total.message = tangle::detail::concat(
                     "normal directions did not settle in ", loop.max_normal_updates,
                     " updates (|r| = ", rb, " > ", loop.tolerance * ref, ")");
@@ -254,6 +257,7 @@ NewtonReport solve_contact_step(
             return total;
         }
         if (a + 1 >= loop.max_element_updates) {
+            total.failure = Failure::elements_unsettled;
             total.message = tangle::detail::concat(
                 "contact elements did not settle in ", loop.max_element_updates,
                 " updates (|r| with new elements = ", ra, ", tolerance ",

@@ -58,6 +58,9 @@ struct SteppingReport {
     double lambda = 0;
     int total_iterations = 0;
     std::vector<IncrementRecord> increments;
+    /// Why the last attempt of the increment that ended the run failed (none when completed or
+    /// stopped at max_increments).
+    Failure failure = Failure::none;
     std::string message;
 };
 
@@ -140,6 +143,7 @@ SteppingReport solve_incremental_with(
             why = nr.message;
         } catch (const SingularSystem& e) {
             ok = false;
+            nr.failure = Failure::singular;
             why = e.what();
         }
         if (!ok) {
@@ -147,6 +151,7 @@ SteppingReport solve_incremental_with(
             ++cuts;
             step = h * opt.cut;
             if (opt.final_failure(h)) {
+                rep.failure = nr.failure;
                 rep.message = tangle::detail::concat(
                     "increment to lambda = ", target, " failed (", why, ") with step ", h,
                     " and the next step would be below the minimum ", opt.min_step);

@@ -95,6 +95,47 @@ struct MaxAbsOver {
     }
 };
 
+/// Why a solve (newton_solve, solve_contact_step) or an increment did not converge.
+enum class Failure : unsigned char {
+    none,               ///< converged
+    not_converged,      ///< Newton's iterations ran out
+    non_finite,         ///< a residual was not finite
+    diverged,           ///< the residual exceeded NewtonOptions::divergence_factor x its start
+    singular,           ///< a tangent could not be factorised (SingularSystem)
+    travelled,          ///< stopped at NewtonOptions::max_travel (the caller rebuilds, goes on)
+    travel_budget,      ///< more than ContactLoopOptions::max_travel_updates travels
+    normals_unsettled,  ///< loop B spent its budget
+    elements_unsettled, ///< loop A spent its budget
+    refused,            ///< converged, but the caller refused the state (an audit failed)
+};
+
+/// Name of a failure, for messages and records.
+constexpr const char* failure_name(Failure f) noexcept {
+    switch (f) {
+    case Failure::none:
+        return "none";
+    case Failure::not_converged:
+        return "not converged";
+    case Failure::non_finite:
+        return "non-finite residual";
+    case Failure::diverged:
+        return "diverged";
+    case Failure::singular:
+        return "singular tangent";
+    case Failure::travelled:
+        return "travelled";
+    case Failure::travel_budget:
+        return "travel budget spent";
+    case Failure::normals_unsettled:
+        return "normals unsettled";
+    case Failure::elements_unsettled:
+        return "contact elements unsettled";
+    case Failure::refused:
+        return "state refused";
+    }
+    return "unknown";
+}
+
 /// Outcome of newton_solve().
 struct NewtonReport {
     bool converged = false;
@@ -111,10 +152,11 @@ struct NewtonReport {
     int travel_updates = 0;
     double tolerance = 0; ///< the residual threshold the solve converged to
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
-    int contact_sets = 0;    ///< loop A: contact elements rebuilt
-    int normal_updates = 0;  ///< loop B: normal directions recomputed
-    int penalty_updates = 0; ///< zones whose penalty was raised
-    int newton_solves = 0;   ///< Newton solves of the increment
+    int contact_sets = 0;            ///< loop A: contact elements rebuilt
+    int normal_updates = 0;          ///< loop B: normal directions recomputed
+    int penalty_updates = 0;         ///< zones whose penalty was raised
+    int newton_solves = 0;           ///< Newton solves of the increment
+    Failure failure = Failure::none; ///< why it did not converge (none when it did)
     std::string message;
 };
 
@@ -149,6 +191,7 @@ NewtonReport newton_solve(
     rep.residual0 = r.norm();
     rep.residual = rep.residual0;
     if (!std::isfinite(rep.residual0)) {
+        rep.failure = Failure::non_finite;
         rep.message = "non-finite residual at the start";
         return rep;
     }
@@ -345,21 +388,25 @@ NewtonReport newton_solve(
                       << ", damping = " << mu << (descends ? " (descent)" : "") << '\n';
         }
         if (!std::isfinite(rep.residual)) {
+            rep.failure = Failure::non_finite;
             rep.message = "non-finite residual";
             return rep;
         }
         if (rep.residual > opt.divergence_factor * std::max(ref, 1e-300)) {
+            rep.failure = Failure::diverged;
             rep.message = "residual diverged";
             return rep;
         }
         if (opt.max_travel > 0 && measure(q - q_start) > opt.max_travel) {
             rep.travelled = true;
+            rep.failure = Failure::travelled;
             rep.message = tangle::detail::concat(
                 "travelled beyond ", opt.max_travel, " in ", it + 1,
                 " iterations (|r| = ", rep.residual, ")");
             return rep;
         }
     }
+    rep.failure = Failure::not_converged;
     rep.message = tangle::detail::concat(
         "no convergence in ", rep.iterations, " iterations (|r| = ", rep.residual,
         ", |r0| = ", rep.residual0, ")");
