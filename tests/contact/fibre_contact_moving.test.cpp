@@ -14,9 +14,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -280,6 +282,39 @@ TEST_CASE("Moving contact points: a crossing that passes a periodic junction of 
 
 namespace {
 
+using CrossingContact = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+
+/// The directors of fibre 0's two end sections held, its y held at the first end (the other
+/// end free along the fibre: no membrane force), z at both ends prescribed by @p z(lambda),
+/// an offset from the reference.
+void hold_ends(
+    assembly::DofMap& dofs,
+    const assembly::ElasticFibres<Beam>& fibres,
+    const Vector& ref,
+    const std::function<double(double)>& z) {
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (const int n : {0, last}) {
+        bc::fix_components(dofs, fibres, ref, 0, n, {3, 4, 5, 6, 7, 8});
+        if (n == 0) {
+            bc::fix_components(dofs, fibres, ref, 0, n, {bc::y});
+        }
+        const Index iz = fibres.dof(0, n, bc::z);
+        const double zr = ref[iz];
+        dofs.fix_motion(iz, [zr, z](double l) { return zr + z(l); });
+    }
+}
+
+/// Total normal force (sum of weight x R_N) and deepest penetration of the contact elements.
+std::pair<double, double> contact_load(const CrossingContact& t) {
+    double rn = 0;
+    double p = 0;
+    for (const auto& c : t.elements()) {
+        rn += c.weight * c.normal_force;
+        p = std::max(p, c.penetration);
+    }
+    return {rn, p};
+}
+
 struct SlideRun {
     bool completed = false;
     std::string message;
@@ -314,16 +349,8 @@ SlideRun slide_crossing(double mu, double travel, int steps) {
         const double xr = ref[ix];
         dofs.fix_motion(ix, [xr, drag](double l) { return xr + drag(l); });
     }
-    for (const int n : {0, last}) {
-        bc::fix_components(dofs, fibres, ref, 0, n, {3, 4, 5, 6, 7, 8});
-        if (n == 0) {
-            bc::fix_components(dofs, fibres, ref, 0, n, {bc::y});
-        }
-        const Index iz = fibres.dof(0, n, bc::z);
-        const double zr = ref[iz];
-        dofs.fix_motion(iz, [zr, press](double l) { return zr + press(l); });
-    }
-    using Term = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    hold_ends(dofs, fibres, ref, press);
+    using Term = CrossingContact;
     Term contact(
         fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
         RegularizedPenalty(0.01 * r), RegularizedCoulomb(mu, 1e-3 * r),
@@ -343,12 +370,7 @@ SlideRun slide_crossing(double mu, double travel, int steps) {
         [&](const solver::IncrementRecord& rec, const Vector& qr) {
             const Vector& rf = model.full_residual(qr, rec.lambda);
             const auto& t = model.template term<Term>();
-            double rn = 0;
-            double p = 0;
-            for (const auto& c : t.elements()) {
-                rn += c.weight * c.normal_force;
-                p = std::max(p, c.penetration);
-            }
+            const auto [rn, p] = contact_load(t);
             out.u.push_back(drag(rec.lambda));
             out.normal.push_back(rn);
             double fx = 0;
@@ -442,17 +464,11 @@ PressRun press_from_afar(double max_travel) {
         bc::clamp(dofs, fibres, ref, 1, n);
     }
     const int last = fibres.fibre(0).nodes() - 1;
+    hold_ends(dofs, fibres, ref, [drop](double l) { return -drop * l; });
     for (const int n : {0, last}) {
-        // Clamped, one end free along the fibre (no membrane force).
-        bc::fix_components(dofs, fibres, ref, 0, n, {3, 4, 5, 6, 7, 8});
         bc::fix_components(dofs, fibres, ref, 0, n, {bc::x});
-        if (n == 0) {
-            bc::fix_components(dofs, fibres, ref, 0, n, {bc::y});
-        }
-        const Index iz = fibres.dof(0, n, bc::z);
-        dofs.fix(iz, ref[iz], -drop);
     }
-    using Term = FibreContact<Beam, RegularizedPenalty, RegularizedCoulomb>;
+    using Term = CrossingContact;
     Term contact(
         fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
         RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
@@ -476,12 +492,8 @@ PressRun press_from_afar(double max_travel) {
             Vector qf;
             model.expand(qr, rec.lambda, qf);
             out.z_mid = qf[fibres.dof(0, last / 2, bc::z)];
-            out.normal_force = 0;
-            double p = 0;
-            for (const auto& c : model.template term<Term>().elements()) {
-                out.normal_force += c.weight * c.normal_force;
-                p = std::max(p, c.penetration);
-            }
+            const auto [rn, p] = contact_load(model.template term<Term>());
+            out.normal_force = rn;
             out.travel_updates = rec.travel_updates;
             const double ei = std::numbers::pi * std::pow(r, 4) / 4;
             // The ends end at 5 r - 7 r = -2 r, the contact at 2 r - p: a drop of 4 r - p.

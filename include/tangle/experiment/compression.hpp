@@ -878,14 +878,17 @@ CompressionResult run_compression(
     // centre lines (the audit's ratio below 1/2: one passed into the other, which no contact
     // element of the set resists) is not an equilibrium of the sample: it is refused, and the
     // stepper cuts it.
+    // The audit of the last converged attempt, which the increment's record reuses.
+    contact::Approach audit;
     auto contact_step = [&](auto& p, Vector& x, double l) {
         solver::NewtonReport nr = solver::solve_contact_step(p, x, l, lin, no, loop);
         if (nr.converged) {
             Vector full;
             p.expand(x, l, full);
             const auto& t = p.template term<Fibres>();
-            const contact::Approach a = contact::closest_approach(
+            audit = contact::closest_approach(
                 t.fibres(), full, t.cell(l), chains, ds.self_exclusion_radii * s.sample.radius);
+            const contact::Approach& a = audit;
             if (a.ratio < 0.5) {
                 nr.converged = false;
                 nr.failure = solver::Failure::refused;
@@ -921,11 +924,7 @@ CompressionResult run_compression(
             row.active_zones = t.active_zones();
             row.max_penetration = t.penetration_ratio() * s.penetration_target;
             {
-                Vector full;
-                model.expand(qr, rec.lambda, full);
-                const contact::Approach a = contact::closest_approach(
-                    t.fibres(), full, t.cell(rec.lambda), chains,
-                    ds.self_exclusion_radii * s.sample.radius);
+                const contact::Approach& a = audit; // of this converged state (contact_step)
                 row.closest_approach = a.ratio;
                 row.closest_nominal = a.nominal;
                 // Twice the target between two centre lines: a contact the detection missed

@@ -127,8 +127,12 @@ NewtonReport solve_contact_step(
     NewtonReport total;
     total.newton_solves = 0;
     Vector qf;
-    problem.expand(q, lambda, qf);
-    detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+    // Loop A's refresh: new contact elements of every contact term at q (qf its expansion).
+    auto refresh_elements = [&]() {
+        problem.expand(q, lambda, qf);
+        detail::for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+    };
+    refresh_elements();
     NewtonOptions opt = newton;
     if (loop.inner_tolerance > 0) {
         // Newton's tolerance is relative to the largest of its own initial residual and
@@ -176,9 +180,7 @@ NewtonReport solve_contact_step(
                         " times in one increment (|r| = ", nr.residual, ")");
                     return total;
                 }
-                problem.expand(q, lambda, qf);
-                detail::for_each_contact_term(
-                    problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+                refresh_elements();
                 if (loop.verbose) {
                     problem.assemble(q, lambda, false);
                     std::clog << "  contact set " << a + 1 << ": Newton travelled (" << nr.message

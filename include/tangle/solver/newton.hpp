@@ -206,6 +206,11 @@ NewtonReport newton_solve(
     const double q_scale = std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
     double energy0 = -1;
     double mu = opt.damping;
+    // A damped step not taken: counted, the damping ten times stiffer (at least its start).
+    auto reject = [&]() {
+        ++rep.rejected_steps;
+        mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+    };
     SparseMatrix damped;
     Vector du;
     Vector trial;
@@ -253,8 +258,7 @@ NewtonReport newton_solve(
             singular = true;
         }
         if (singular) {
-            ++rep.rejected_steps;
-            mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+            reject();
             if (opt.verbose) {
                 std::clog << "  newton " << it + 1 << ": singular damped tangent, damping " << mu
                           << '\n';
@@ -274,8 +278,7 @@ NewtonReport newton_solve(
         if (opt.damping > 0 && g0 > 0 && mu < 1e6) {
             // The damped tangent is not positive along its own step (a negative mode left
             // undamped): the step climbs the energy. Not taken; a tenfold damping turns it.
-            ++rep.rejected_steps;
-            mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+            reject();
             if (opt.verbose) {
                 std::clog << "  newton " << it + 1 << ": du . r = " << g0
                           << " > 0, step rejected, damping " << mu << '\n';
@@ -339,8 +342,7 @@ NewtonReport newton_solve(
                 // does not hold along this direction. Rejected: the iterate stays (its
                 // quantities placed again), a stiffer damping gives a shorter, better-turned
                 // step.
-                ++rep.rejected_steps;
-                mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+                reject();
                 if (opt.verbose) {
                     std::clog << "  newton " << it + 1 << ": |du . r| = " << best_g
                               << " at best along the step, above " << std::abs(g0)
