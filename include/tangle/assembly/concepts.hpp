@@ -6,6 +6,7 @@
 #include <tangle/core/types.hpp>
 
 #include <concepts>
+#include <string>
 
 namespace tangle::assembly {
 
@@ -45,5 +46,18 @@ concept DynamicPatternTerm = requires(const T& t) {
 template<class T>
 concept ConfigurationTerm =
     requires(T& t, const Vector& q, double lambda) { t.prepare(q, lambda); };
+
+/// A term that knows the magnitude of the forces it applied at its last assembly (contact
+/// forces, applied loads): force_scale(). Model::force_scale() takes the largest.
+template<class T>
+concept ForceScaleTerm = requires(const T& t) {
+    { t.force_scale() } -> std::convertible_to<double>;
+};
+
+/// A term that can tell an inadmissible configuration: an empty message when q is admissible.
+template<class T>
+concept AdmissibilityTerm = requires(const T& t, const Vector& q) {
+    { t.inadmissibility(q) } -> std::convertible_to<std::string>;
+};
 
 } // namespace tangle::assembly

@@ -8,12 +8,14 @@
 #include <tangle/assembly/sparse_system.hpp>
 #include <tangle/beam/concepts.hpp>
 #include <tangle/beam/fibre.hpp>
+#include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
 
 #include <algorithm>
 #include <array>
 #include <memory>
 #include <numeric>
+#include <string>
 #include <vector>
 
 namespace tangle::assembly {
@@ -66,6 +68,37 @@ class ElasticFibres {
         std::sort(out.begin(), out.end());
         out.erase(std::unique(out.begin(), out.end()), out.end());
         return out;
+    }
+
+    /// Empty when every element of q is admissible; otherwise which element is inverted and
+    /// where. An element is inverted where the orientation of its section frame
+    /// det[g1, g2, x0'] has changed sign from the reference (a section turned through the
+    /// centre line, or the centre line folded back on itself: x0' reversed, its nodes out of
+    /// order along it), checked at 4 P + 1 evenly spaced points of each element of order P,
+    /// its ends included. The energy of such a configuration is finite, so Newton can
+    /// converge to it; it is no state of a fibre.
+    std::string inadmissibility(const Vector& q) const {
+        constexpr int samples = 4 * Element::order + 1;
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            const auto& fib = fibre(f);
+            for (int e = 0; e < fib.elements(); ++e) {
+                const auto qe = element_vector(q, f, e);
+                const auto& ref = fib.reference().template segment<Element::dofs>(
+                    9 * FibreType::first_node(e));
+                const auto& el = fib.element(e);
+                for (int k = 0; k < samples; ++k) {
+                    const double zeta = -1.0 + 2.0 * k / (samples - 1);
+                    const double d = frame_determinant(el, qe, zeta);
+                    const double d0 = frame_determinant(el, ref, zeta);
+                    if (!(d * d0 > 0)) {
+                        return tangle::detail::concat(
+                            "fibre ", f, ", element ", e, " inverted at zeta = ", zeta,
+                            ": det[g1, g2, x0'] = ", d, " (", d0, " in the reference)");
+                    }
+                }
+            }
+        }
+        return {};
     }
 
     /// Reference placement of all nodes as one full vector.
@@ -147,6 +180,14 @@ class ElasticFibres {
     }
 
   private:
+    template<class Nodal>
+    static double frame_determinant(const Element& el, const Nodal& qe, double zeta) {
+        const Vec3<double> t = el.centreline_derivative(qe, zeta);
+        const Vec3<double> g1 = el.section_vector(qe, zeta, 1);
+        const Vec3<double> g2 = el.section_vector(qe, zeta, 2);
+        return g1.cross(g2).dot(t);
+    }
+
     struct Data {
         std::vector<FibreType> fibres;
         std::vector<Index> first_node;

@@ -8,8 +8,12 @@
 #include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
 
+#include <algorithm>
+#include <string>
 #include <tuple>
+#include <type_traits>
 #include <utility>
+#include <vector>
 
 namespace tangle::assembly {
 
@@ -104,6 +108,48 @@ class Model {
         std::apply([&](auto&... t) { (f(t), ...); }, m_terms);
     }
 
+    /// Magnitude of the forces present at the last assembly: the largest of the sum of the
+    /// reactions' magnitudes at the prescribed DOFs and of each ForceScaleTerm's force_scale()
+    /// (contact forces, applied loads). Like the residual it measures, it counts the generalised
+    /// forces on section vectors (moments, the section vectors being unit vectors) with those
+    /// on positions. The solvers measure equilibrium against it (solver::ForceScaledProblem).
+    double force_scale() const {
+        double f = m_system.reactions().cwiseAbs().sum();
+        std::apply(
+            [&](const auto&... t) {
+                (
+                    [&](const auto& term) {
+                        if constexpr (ForceScaleTerm<std::decay_t<decltype(term)>>) {
+                            f = std::max(f, static_cast<double>(term.force_scale()));
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+        return f;
+    }
+
+    /// Empty when the configuration (q_red, lambda) is admissible for every term that can tell
+    /// (no inverted element); otherwise the first term's message (solver::AdmissibleProblem).
+    std::string inadmissibility(const Vector& q_red, double lambda) {
+        m_dofs.expand(q_red, lambda, m_full);
+        std::string why;
+        std::apply(
+            [&](const auto&... t) {
+                (
+                    [&](const auto& term) {
+                        if constexpr (AdmissibilityTerm<std::decay_t<decltype(term)>>) {
+                            if (why.empty()) {
+                                why = term.inadmissibility(m_full);
+                            }
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
+        return why;
+    }
+
     const SparseSystem::Matrix& matrix() const noexcept { return m_system.matrix(); }
     const Vector& residual() const noexcept { return m_system.residual(); }
     const SparseSystem& system() const noexcept { return m_system; }
@@ -184,9 +230,21 @@ class Model {
         }
         m_dofs.finalize();
         m_system.reset(m_dofs);
+        track_reactions();
         std::apply([&](auto&... t) { (t.declare(m_system), ...); }, m_terms);
         m_system.finalize_pattern();
         m_pattern_stale = false;
+    }
+
+    /// Every prescribed DOF: force_scale() counts its reaction.
+    void track_reactions() {
+        std::vector<Index> dofs;
+        for (Index i = 0; i < m_dofs.full_size(); ++i) {
+            if (m_dofs.reduced(i) < 0) {
+                dofs.push_back(i);
+            }
+        }
+        m_system.track_reactions(dofs);
     }
 
     DofMap m_dofs;

@@ -40,7 +40,28 @@ class SparseSystem {
         m_slot_start.assign(1, 0);
         m_pattern_ready = false;
         m_rhs = Vector::Zero(m_n);
+        m_reaction_slot.assign(static_cast<std::size_t>(dofs.full_size()), -1);
+        m_reactions.resize(0);
     }
+
+    /// Keeps, at every assembly, the residual at these prescribed full DOFs (the reactions of
+    /// the supports, with the opposite sign): reactions(). Call after reset(); free DOFs in the
+    /// list are ignored.
+    void track_reactions(std::span<const Index> full_dofs) {
+        require(m_dofs != nullptr, "SparseSystem::track_reactions: DOF map", "none", "reset() first");
+        Index n = 0;
+        for (const Index i : full_dofs) {
+            require(
+                i >= 0 && i < m_dofs->full_size(), "SparseSystem::track_reactions: DOF index", i,
+                "0 <= index < the full size");
+            if (m_dofs->reduced(i) < 0 && m_reaction_slot[static_cast<std::size_t>(i)] < 0) {
+                m_reaction_slot[static_cast<std::size_t>(i)] = static_cast<int>(n++);
+            }
+        }
+        m_reactions = Vector::Zero(n);
+    }
+    /// The residual at the tracked prescribed DOFs (track_reactions) of the last assembly.
+    const Vector& reactions() const noexcept { return m_reactions; }
 
     Index size() const noexcept { return m_n; }
 
@@ -166,6 +187,7 @@ class SparseSystem {
     /// Zeroes the residual, and the matrix values when @p matrix.
     void set_zero(bool matrix) {
         m_rhs.setZero();
+        m_reactions.setZero();
         if (m_collect_full) {
             m_full.setZero(m_dofs->full_size());
         }
@@ -192,6 +214,8 @@ class SparseSystem {
         for (Index a = 0; a < n; ++a) {
             if (d[static_cast<std::size_t>(a)] >= 0) {
                 m_rhs[d[static_cast<std::size_t>(a)]] += fe[a];
+            } else if (m_reactions.size() > 0) {
+                react(b, a, fe[a]);
             }
         }
         if (!m_want_matrix) {
@@ -218,6 +242,8 @@ class SparseSystem {
         for (std::size_t a = 0; a < d.size(); ++a) {
             if (d[a] >= 0) {
                 m_rhs[d[a]] += fe[static_cast<Index>(a)];
+            } else if (m_reactions.size() > 0) {
+                react(b, static_cast<Index>(a), fe[static_cast<Index>(a)]);
             }
         }
     }
@@ -230,6 +256,9 @@ class SparseSystem {
         const Index r = m_dofs->reduced(full_dof);
         if (r >= 0) {
             m_rhs[r] += value;
+        } else if (const int slot = m_reaction_slot[static_cast<std::size_t>(full_dof)];
+                   slot >= 0) {
+            m_reactions[slot] += value;
         }
     }
 
@@ -247,6 +276,15 @@ class SparseSystem {
     const Vector& full_residual() const noexcept { return m_full; }
 
   private:
+    /// Entry a of block b, a prescribed DOF: into its reaction, if tracked.
+    void react(BlockId b, Index a, double value) {
+        const Index full = m_block_full[static_cast<std::size_t>(
+            m_block_start[static_cast<std::size_t>(b)] + a)];
+        if (const int slot = m_reaction_slot[static_cast<std::size_t>(full)]; slot >= 0) {
+            m_reactions[slot] += value;
+        }
+    }
+
     template<class VecE>
     void collect(BlockId b, const VecE& fe) {
         const auto ub = static_cast<std::size_t>(b);
@@ -277,6 +315,8 @@ class SparseSystem {
     bool m_want_matrix = true;
     bool m_collect_full = false;
     Vector m_full;
+    std::vector<int> m_reaction_slot; ///< per full DOF: its entry in m_reactions, or -1
+    Vector m_reactions;
     std::size_t m_pattern_version = 0;
     // Work space of finalize_pattern(), kept between calls.
     struct ColumnBlock {

@@ -59,6 +59,17 @@ class NodalLoads {
     /// The load factor a(lambda).
     double factor(double lambda) const { return m_path ? m_path(lambda) : lambda; }
 
+    /// Keeps the load factor of the coming assembly (force_scale()).
+    void prepare(const Vector& /*q*/, double lambda) { m_last_factor = factor(lambda); }
+    /// Sum of the magnitudes of the loads at the last assembly, |a(lambda)| sum |f_i|.
+    double force_scale() const {
+        double f = 0;
+        for (const auto& l : m_loads) {
+            f += std::abs(l.value);
+        }
+        return std::abs(m_last_factor) * f;
+    }
+
   private:
     struct Load {
         Index dof;
@@ -66,6 +77,7 @@ class NodalLoads {
     };
     std::vector<Load> m_loads;
     std::function<double(double)> m_path;
+    double m_last_factor = 0;
 };
 
 /// A moment lambda M about a fixed unit axis e, applied on one section vector g of an end
@@ -137,6 +149,12 @@ class EndMoment {
     Index dof() const noexcept { return m_dof; }
     const Vec3<double>& axis() const noexcept { return m_axis; }
 
+    /// Keeps the load factor of the coming assembly (force_scale()).
+    void prepare(const Vector& /*q*/, double lambda) { m_last_lambda = lambda; }
+    /// Magnitude |lambda M| of the moment at the last assembly (the generalised force on the
+    /// section vector, a unit vector, is |lambda M| / |p|).
+    double force_scale() const { return std::abs(m_last_lambda * m_moment); }
+
   private:
     Vec3<double> project(const Vec3<double>& g) const { return g - g.dot(m_axis) * m_axis; }
     double increment(const Vector& q) const {
@@ -150,10 +168,12 @@ class EndMoment {
     double m_theta_committed = 0;
     Vec3<double> m_p_committed;
     assembly::BlockId m_block = -1;
+    double m_last_lambda = 0;
 };
 
 static_assert(assembly::AssemblyTerm<NodalLoads>);
 static_assert(assembly::AssemblyTerm<EndMoment>);
 static_assert(assembly::HistoryTerm<EndMoment>);
+static_assert(assembly::ForceScaleTerm<NodalLoads> && assembly::ForceScaleTerm<EndMoment>);
 
 } // namespace tangle::bc

@@ -117,6 +117,12 @@ raised_penalty(const NL& law, double kc, double p_max, double target, double goa
     return std::min(kc_max, kc * std::max(ratio, 1.0 + 1e-3));
 }
 
+/// How a contact term's contact moved over an increment (FibreContact::contact_motion).
+struct ContactMotion {
+    double slide = 0;   ///< largest tangential relative motion of a loaded element, in contact steps
+    double changed = 0; ///< share of the contact force in pairs that opened or closed
+};
+
 /// Total magnitude of the contact forces of a set of elements, sum of w (R_N + |t|).
 template<class State>
 double contact_force_scale(const std::vector<State>& elements) noexcept {

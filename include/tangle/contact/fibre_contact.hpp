@@ -374,7 +374,8 @@ class FibreContact {
             for (const double v :
                  {c.zeta_l,  c.zeta_m,    c.s_l,       c.s_m,       c.xi_l[0], c.xi_l[1], c.xi_m[0],
                   c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,  c.step,    c.kc,
-                  c.d_n[0],  c.d_n[1],    c.d_n[2],    c.e_n[0],    c.e_n[1],  c.e_n[2]}) {
+                  c.d_n[0],  c.d_n[1],    c.d_n[2],    c.e_n[0],    c.e_n[1],  c.e_n[2],
+                  c.normal_force}) {
                 out << ' ' << v;
             }
             out << '\n';
@@ -427,7 +428,8 @@ class FibreContact {
             for (double* v : {&c.zeta_l,    &c.zeta_m,  &c.s_l,     &c.s_m,       &c.xi_l[0],
                               &c.xi_l[1],   &c.xi_m[0], &c.xi_m[1], &c.normal[0], &c.normal[1],
                               &c.normal[2], &c.weight,  &c.step,    &c.kc,        &c.d_n[0],
-                              &c.d_n[1],    &c.d_n[2],  &c.e_n[0],  &c.e_n[1],    &c.e_n[2]}) {
+                              &c.d_n[1],    &c.d_n[2],  &c.e_n[0],  &c.e_n[1],    &c.e_n[2],
+                              &c.normal_force}) {
                 *v = read_double(in);
             }
         }
@@ -693,6 +695,72 @@ class FibreContact {
     /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|): the
     /// force scale of the contact loop's level tolerances.
     double force_scale() const noexcept { return contact_force_scale(m_elements); }
+
+    /// How the contact moved over the increment, from the last commit to the last assembly
+    /// (solver::SteppingOptions::max_slide, max_contact_change):
+    ///  - slide: the largest tangential motion |P_N (d - d_n)| of the particles of a loaded
+    ///    element relative to each other since the commit, in contact steps of its zone (the
+    ///    friction history is carried from one set of elements to the next within
+    ///    ContactSettings::history_reach contact steps);
+    ///  - changed: the share of the normal contact force carried by the pairs of fibres (with
+    ///    their image) that are loaded now and were not at the commit, or were and are not now,
+    ///    each counted at the state where it is loaded, over the larger of the two totals.
+    ContactMotion contact_motion() const {
+        ContactMotion m;
+        using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
+        auto key = [](const ContactElementState& c) {
+            return Key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]};
+        };
+        auto loads = [&](const std::vector<ContactElementState>& elements, double& total) {
+            std::vector<std::pair<Key, double>> out;
+            for (const auto& c : elements) {
+                if (c.normal_force > 0 && !c.beyond) {
+                    out.emplace_back(key(c), c.weight * c.normal_force);
+                    total += c.weight * c.normal_force;
+                }
+            }
+            std::sort(out.begin(), out.end());
+            std::vector<std::pair<Key, double>> merged;
+            for (const auto& [k, f] : out) {
+                if (!merged.empty() && merged.back().first == k) {
+                    merged.back().second += f;
+                } else {
+                    merged.emplace_back(k, f);
+                }
+            }
+            return merged;
+        };
+        for (const auto& c : m_elements) {
+            if (c.normal_force > 0 && !c.beyond && c.step > 0) {
+                const Vec3<double> dd = c.d - c.d_n;
+                const Vec3<double> t = dd - dd.dot(c.normal) * c.normal;
+                m.slide = std::max(m.slide, t.norm() / c.step);
+            }
+        }
+        if (!m_has_commit) {
+            return m;
+        }
+        double now_total = 0;
+        double then_total = 0;
+        const auto now = loads(m_elements, now_total);
+        const auto then = loads(m_committed_elements, then_total);
+        double changed = 0;
+        std::size_t i = 0;
+        std::size_t j = 0;
+        while (i < now.size() || j < then.size()) {
+            if (j == then.size() || (i < now.size() && now[i].first < then[j].first)) {
+                changed += now[i++].second;
+            } else if (i == now.size() || then[j].first < now[i].first) {
+                changed += then[j++].second;
+            } else {
+                ++i;
+                ++j;
+            }
+        }
+        const double total = std::max(now_total, then_total);
+        m.changed = total > 0 ? changed / total : 0.0;
+        return m;
+    }
 
     /// Zones with at least one loaded element at the last assembly.
     std::size_t active_zones() const {

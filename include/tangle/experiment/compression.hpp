@@ -705,9 +705,9 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version == 12,
+                && version == 13,
             "compression: checkpoint header", tangle::detail::concat(tag, ' ', version),
-            "tangle_compression_checkpoint 12 (older versions: runs of an earlier release, whose "
+            "tangle_compression_checkpoint 13 (older versions: runs of an earlier release, whose "
             "solver differs; start them afresh)");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
@@ -786,9 +786,9 @@ CompressionResult run_compression(
     so.easy_iterations = 30;
     solver::NewtonOptions no;
     no.max_iterations = 30;
-    // Force scale E r^2: residuals below 1e-8 of it are equilibrium (loads at 2 % are about
-    // 1e-3 of it).
-    no.force_scale = s.young * r * r;
+    // Equilibrium is measured against the forces present (the fibre-fibre and the face
+    // contact forces), with a floor of 1e-3 E r^2 (the face loads at 0.5 % compression).
+    no.force_scale = 1e-3 * s.young * r * r;
     no.residual_tolerance = 1e-8;
     no.damping = s.damping;
     // A Newton solve stops once a fibre point has travelled half the detection's margin (the
@@ -798,9 +798,8 @@ CompressionResult run_compression(
     no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
     solver::ContactLoopOptions loop;
     // The levels of the loop accept a state whose residual with refreshed contact elements is
-    // below loop_tolerance E r^2 (by default 1e-5, 2.8e-9 for the paper's fibres): the faces then
-    // balance to 1 % from the first contact on (loads from 5e-8), which the loop's own default
-    // 1e-4 does not give.
+    // below loop_tolerance (by default 1e-5) times that force scale; the stepper refuses any
+    // state out of balance by more than 1e-4 of it.
     loop.tolerance = s.loop_tolerance;
     loop.normals_in_newton = s.normals_in_newton;
     loop.verbose = s.solver_verbose;
@@ -846,7 +845,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 12 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 13 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -993,12 +992,10 @@ CompressionResult run_compression(
                 row.viscous_force += visc.last_forces()[i];
             }
             row.residual = rec.residual;
-            // The forces present (model.full_residual above assembled the contact terms at qr).
-            row.force_scale = std::max(
-                {std::abs(row.load), std::abs(row.load_bottom),
-                 t.force_scale() + model.template term<Faces>().force_scale(),
-                 1e-3 * s.young * r * r});
-            row.out_of_balance = row.residual / row.force_scale;
+            // The forces present at the accepted state (NewtonOptions: the largest of the
+            // contact terms' total force and the floor), and the out-of-balance against them.
+            row.force_scale = rec.force_scale;
+            row.out_of_balance = rec.out_of_balance;
             row.travel_updates = rec.travel_updates;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;

@@ -7,6 +7,7 @@
 #include <Eigen/SparseCore>
 
 #include <concepts>
+#include <string>
 
 namespace tangle::solver {
 
@@ -34,6 +35,24 @@ concept StaticProblem = requires(P& p, const Vector& q, double lambda, bool matr
     { p.matrix() } -> std::convertible_to<const SparseMatrix&>;
     p.commit(q, lambda);
     p.revert();
+};
+
+/// A static problem that knows the forces it carries: force_scale() is, at the last assembly,
+/// the magnitude of the forces present (applied loads, reactions at prescribed DOFs, contact
+/// forces). Newton, the contact loop and the stepper measure equilibrium against it (see
+/// NewtonOptions), so that the accuracy asked for does not depend on where a solve started.
+/// Models: assembly::Model.
+template<class P>
+concept ForceScaledProblem = StaticProblem<P> && requires(const P& p) {
+    { p.force_scale() } -> std::convertible_to<double>;
+};
+
+/// A static problem that can tell an inadmissible configuration (an inverted element): the
+/// returned message is empty when q is admissible at lambda. Newton never steps to, and the
+/// stepper never accepts, an inadmissible iterate. Models: assembly::Model.
+template<class P>
+concept AdmissibleProblem = StaticProblem<P> && requires(P& p, const Vector& q, double lambda) {
+    { p.inadmissibility(q, lambda) } -> std::convertible_to<std::string>;
 };
 
 } // namespace tangle::solver

@@ -32,6 +32,14 @@ concept ContactLevels = requires(T& t, const T& ct, const Vector& q, double lamb
     { ct.force_scale() } -> std::convertible_to<double>;
 };
 
+/// A contact term that tells how its contact moved over the increment (FibreContact):
+/// contact_motion() with the members slide and changed (contact::ContactMotion).
+template<class T>
+concept ContactMotionTerm = requires(const T& t) {
+    { t.contact_motion().slide } -> std::convertible_to<double>;
+    { t.contact_motion().changed } -> std::convertible_to<double>;
+};
+
 /// Settings of solve_contact_step().
 struct ContactLoopOptions {
     /// Loop A: contact-element rebuilds per increment before giving up.
@@ -39,9 +47,8 @@ struct ContactLoopOptions {
     /// Loop B: normal updates per set of contact elements before giving up.
     int max_normal_updates = 8;
     /// A level has converged when refreshing its quantities at Newton's converged state leaves
-    /// the residual below tolerance x the force scale (the largest of NewtonOptions::force_scale,
-    /// the out-of-balance at the start of the increment and the total magnitude of the contact
-    /// forces), or below Newton's own threshold. The contact forces are then consistent with
+    /// the residual below tolerance x the force scale of that state (NewtonOptions: the forces
+    /// present, at least NewtonOptions::force_scale), or below Newton's own threshold. The contact forces are then consistent with
     /// the contact elements to about that fraction (the travelling-contact test measures
     /// 1.2e-4 at 1e-4 and 1.4e-6 at 1e-6), far below the discretisation error of the contact.
     double tolerance = 1e-4;
@@ -141,7 +148,18 @@ NewtonReport solve_contact_step(
             std::max(newton.residual_tolerance, loop.inner_tolerance * loop.tolerance);
         opt.energy_tolerance = std::numeric_limits<double>::infinity();
     }
+    // The force scale of the last assembly (NewtonOptions::residual_tolerance): the forces
+    // present at that state; for a problem that does not know them, the largest of the floor,
+    // the increment's starting out-of-balance and the contact forces.
     double ref = newton.force_scale;
+    auto scale = [&]() {
+        if constexpr (ForceScaledProblem<Problem>) {
+            const double f = problem.force_scale();
+            return std::max(newton.force_scale, f > 0 ? f : total.residual0);
+        } else {
+            return detail::contact_force_scale(problem, ref);
+        }
+    };
     bool first = true;
     for (int a = 0;; ++a) {
         double newton_tol = 0;
@@ -164,12 +182,13 @@ NewtonReport solve_contact_step(
             total.rejected_steps += nr.rejected_steps;
             total.descent_steps += nr.descent_steps;
             total.residual = nr.residual;
-            total.energy_ratio = nr.energy_ratio;
+            total.correction_energy = nr.correction_energy;
             if (first) {
                 total.residual0 = nr.residual0;
                 first = false;
             }
             newton_tol = nr.tolerance;
+            total.roundoff = nr.roundoff;
             if (nr.travelled) {
                 // The iterate left the reach of the contact set's detection: a new set from
                 // here, and Newton goes on (not a pass of loop A: nothing has converged).
@@ -195,11 +214,14 @@ NewtonReport solve_contact_step(
                     "Newton: ", nr.message, " (contact set ", a + 1, ", normals ", b + 1, ")");
                 return total;
             }
-            // Later solves of the increment start near equilibrium: their tolerance is relative
-            // to the increment's force scale, not to their own small initial residual.
-            ref = std::max(ref, nr.residual0);
-            opt.force_scale = ref;
-            ref = detail::contact_force_scale(problem, ref);
+            if constexpr (!ForceScaledProblem<Problem>) {
+                // Later solves of the increment start near equilibrium: their tolerance is
+                // relative to the increment's force scale, not to their own small initial
+                // residual.
+                ref = std::max(ref, nr.residual0);
+                opt.force_scale = ref;
+                ref = detail::contact_force_scale(problem, ref);
+            }
             problem.expand(q, lambda, qf);
             double change = 0;
             detail::for_each_contact_term(problem, [&](auto& t) {
@@ -211,6 +233,7 @@ NewtonReport solve_contact_step(
             }
             problem.assemble(q, lambda, false);
             const double rb = problem.residual().norm();
+            ref = scale();
             if (loop.verbose) {
                 std::clog << "  contact set " << a + 1 << ", normals " << b + 1 << ": largest turn "
                           << change << " rad, |r| = " << rb << '\n';
@@ -249,6 +272,9 @@ NewtonReport solve_contact_step(
         ++total.contact_sets;
         problem.assemble(q, lambda, false);
         const double ra = problem.residual().norm();
+        ref = scale();
+        total.force_scale = ref;
+        total.tolerance = std::max(loop.tolerance * ref, newton_tol);
         if (loop.verbose) {
             std::clog << "  contact set " << a + 1 << ": " << raised
                       << " penalties raised, |r| with new elements = " << ra << '\n';
@@ -256,6 +282,14 @@ NewtonReport solve_contact_step(
         if (raised == 0 && ra <= std::max(loop.tolerance * ref, newton_tol)) {
             total.converged = true;
             total.residual = ra;
+            problem.for_each_term([&](const auto& t) {
+                if constexpr (ContactMotionTerm<std::decay_t<decltype(t)>>) {
+                    const auto m = t.contact_motion();
+                    total.contact_slide = std::max(total.contact_slide, static_cast<double>(m.slide));
+                    total.contact_change =
+                        std::max(total.contact_change, static_cast<double>(m.changed));
+                }
+            });
             return total;
         }
         if (a + 1 >= loop.max_element_updates) {

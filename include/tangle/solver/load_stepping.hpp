@@ -30,6 +30,22 @@ struct SteppingOptions {
     int max_increments = 100000;
     /// Start each increment from the secant extrapolation of the last two converged states.
     bool extrapolate = true;
+    /// A converged increment is accepted only when, assembled afresh, its out-of-balance
+    /// ||r|| is at most equilibrium_tolerance x its force scale F (NewtonOptions; the larger of
+    /// the solver's F and the problem's at that state), or within the solver's round-off floor,
+    /// and no element of it is inverted (AdmissibleProblem); otherwise it is cut. The solvers'
+    /// own criteria are tighter: this is what the stepper guarantees of every accepted state.
+    double equilibrium_tolerance = 1e-4;
+    /// Contact-aware steps (solvers that report NewtonReport::contact_slide, contact_change):
+    ///  - an increment along which a loaded contact slid by more than max_slide contact steps
+    ///    is redone with a cut step (unless that would go below min_step): the friction
+    ///    history follows the material only within a few contact steps, and the path of the
+    ///    friction forces is resolved only by increments that slide less than a contact step;
+    ///  - after an increment in which pairs that carry more than max_contact_change of the
+    ///    contact force opened or closed, the step is cut;
+    ///  - the step grows only when both stayed below half their bound.
+    double max_slide = 0.5;
+    double max_contact_change = 0.25;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
     /// (solve_incremental_with ends the run there).
@@ -49,7 +65,11 @@ struct IncrementRecord {
     int newton_solves = 0;
     int travel_updates = 0; ///< contact sets rebuilt where Newton travelled (max_travel)
     double residual = 0;
-    double seconds = 0; ///< wall time of the increment, failed attempts included
+    double force_scale = 0;    ///< F of the accepted state (SteppingOptions)
+    double out_of_balance = 0; ///< residual / force_scale
+    double contact_slide = 0;  ///< NewtonReport::contact_slide
+    double contact_change = 0; ///< NewtonReport::contact_change
+    double seconds = 0;        ///< wall time of the increment, failed attempts included
 };
 
 /// Outcome of solve_incremental().
@@ -57,6 +77,7 @@ struct SteppingReport {
     bool completed = false;
     double lambda = 0;
     int total_iterations = 0;
+    double largest_out_of_balance = 0; ///< over the accepted increments
     std::vector<IncrementRecord> increments;
     /// Why the last attempt of the increment that ended the run failed (none when completed or
     /// stopped at max_increments).
@@ -105,6 +126,13 @@ SteppingReport solve_incremental_with(
         "solve_incremental: steps (initial, min, max)", opt.initial_step,
         "initial > 0, min > 0, max >= min");
     require(opt.cut > 0 && opt.cut < 1, "solve_incremental: cut factor", opt.cut, "in (0, 1)");
+    require(
+        opt.equilibrium_tolerance > 0, "solve_incremental: equilibrium tolerance",
+        opt.equilibrium_tolerance, "> 0");
+    require(
+        opt.max_slide > 0 && opt.max_contact_change > 0,
+        "solve_incremental: max_slide, max_contact_change",
+        tangle::detail::concat(opt.max_slide, ", ", opt.max_contact_change), "> 0");
     using clock = std::chrono::steady_clock;
     SteppingReport rep;
     double lambda = lambda0;
@@ -146,6 +174,43 @@ SteppingReport solve_incremental_with(
             nr.failure = Failure::singular;
             why = e.what();
         }
+        double scale = 0;
+        double balance = 0;
+        if (ok) {
+            // The state as the stepper accepts it: assembled afresh, measured against the
+            // forces present there, no element inverted.
+            problem.assemble(trial, target, false);
+            const double res = problem.residual().norm();
+            scale = nr.force_scale;
+            if constexpr (ForceScaledProblem<Problem>) {
+                scale = std::max(scale, static_cast<double>(problem.force_scale()));
+            }
+            if (!(scale > 0)) {
+                scale = std::max(res, 1e-300);
+            }
+            balance = res / scale;
+            if (!(res <= std::max(opt.equilibrium_tolerance * scale, nr.roundoff))) {
+                ok = false;
+                nr.failure = Failure::out_of_balance;
+                why = tangle::detail::concat(
+                    "out of balance: |r| = ", res, " > ", opt.equilibrium_tolerance,
+                    " x the force scale ", scale);
+            }
+            if constexpr (AdmissibleProblem<Problem>) {
+                if (std::string bad = problem.inadmissibility(trial, target); ok && !bad.empty()) {
+                    ok = false;
+                    nr.failure = Failure::inverted;
+                    why = tangle::detail::concat("inverted element: ", bad);
+                }
+            }
+            if (ok && nr.contact_slide > opt.max_slide && !opt.final_failure(h)) {
+                // Not a failure: the increment is redone shorter.
+                problem.revert();
+                ++cuts;
+                step = h * opt.cut;
+                continue;
+            }
+        }
         if (!ok) {
             problem.revert();
             ++cuts;
@@ -177,13 +242,22 @@ SteppingReport solve_incremental_with(
         rec.penalty_updates = nr.penalty_updates;
         rec.newton_solves = nr.newton_solves;
         rec.travel_updates = nr.travel_updates;
+        rec.force_scale = scale;
+        rec.out_of_balance = balance;
+        rec.contact_slide = nr.contact_slide;
+        rec.contact_change = nr.contact_change;
+        rep.largest_out_of_balance = std::max(rep.largest_out_of_balance, balance);
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();
         t_start = now;
         rep.total_iterations += nr.iterations;
         rep.increments.push_back(rec);
         cuts = 0;
-        if (nr.iterations <= opt.easy_iterations) {
+        if (nr.contact_change > opt.max_contact_change) {
+            step = std::max(h * opt.cut, opt.min_step);
+        } else if (
+            nr.iterations <= opt.easy_iterations && nr.contact_slide <= 0.5 * opt.max_slide
+            && nr.contact_change <= 0.5 * opt.max_contact_change) {
             step = std::min(h * opt.growth, opt.max_step);
         } else {
             step = h;

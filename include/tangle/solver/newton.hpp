@@ -30,13 +30,30 @@ std::size_t problem_pattern_version(const P& p) {
 /// Settings of newton_solve().
 struct NewtonOptions {
     int max_iterations = 30;
-    /// Residual criterion: ||r|| <= residual_tolerance * max(||r_0||, force_scale), or below the
-    /// round-off floor roundoff_factor * eps * max|K_ii| * max(1, ||q||_inf).
+    /// The equilibrium criterion, the one every solver level measures against (newton_solve,
+    /// solve_contact_step, solve_incremental_with). With F the force scale of the iterate:
+    ///
+    ///     F = max(force_scale, problem.force_scale())      (solver::ForceScaledProblem)
+    ///
+    /// the forces present at that state (reactions at prescribed DOFs, applied loads, contact
+    /// forces; assembly::Model::force_scale()), never the out-of-balance the solve started
+    /// from, an iterate has converged when
+    ///  - residual: ||r|| <= residual_tolerance * F, or ||r|| is below the round-off floor
+    ///    roundoff_factor * eps * max|K_ii| * max(1, ||q_0||_inf);
+    ///  - energy of the correction: |du . r| <= energy_tolerance * F * L, du the last step
+    ///    and L = length_scale (0: the largest |q_i| of the start, the size of the structure):
+    ///    the last correction does less work than a force of residual_tolerance F would over
+    ///    energy_tolerance / residual_tolerance of the size.
+    /// So an increment that starts far from equilibrium (a large step, a change of direction of
+    /// the drive) is solved as accurately as one that starts close. A problem that does not
+    /// know its forces (not ForceScaledProblem), or knows none (F = 0: no support reacts, no
+    /// load, no contact), is measured against the larger of force_scale and ||r_0||.
     double residual_tolerance = 1e-9;
-    /// Force scale of the problem (0: use ||r_0||, the out-of-balance at the start).
+    /// Floor of the force scale F (an absolute force: e.g. a small fraction of E r^2 for
+    /// fibres of radius r), below which forces are not resolved.
     double force_scale = 0.0;
-    /// Energy criterion: |du_k . r_k| <= energy_tolerance * |du_1 . r_0|.
-    double energy_tolerance = 1e-18;
+    double energy_tolerance = 1e-16;
+    double length_scale = 0.0;
     double roundoff_factor = 1e3;
     /// Line search (Crisfield / Matthies-Strang): accept a step length alpha when
     /// |du . r(q + alpha du)| <= line_search_ratio |du . r(q)|; otherwise regula falsi on alpha.
@@ -107,6 +124,8 @@ enum class Failure : unsigned char {
     normals_unsettled,  ///< loop B spent its budget
     elements_unsettled, ///< loop A spent its budget
     refused,            ///< converged, but the caller refused the state (an audit failed)
+    inverted,           ///< an element inverted (AdmissibleProblem) and no step avoided it
+    out_of_balance,     ///< converged by the solver's criteria, but not by the stepper's
 };
 
 /// Name of a failure, for messages and records.
@@ -132,6 +151,10 @@ constexpr const char* failure_name(Failure f) noexcept {
         return "contact elements unsettled";
     case Failure::refused:
         return "state refused";
+    case Failure::inverted:
+        return "inverted element";
+    case Failure::out_of_balance:
+        return "out of balance";
     }
     return "unknown";
 }
@@ -142,7 +165,7 @@ struct NewtonReport {
     int iterations = 0;
     double residual = 0;     ///< final ||r||
     double residual0 = 0;    ///< initial ||r||
-    double energy_ratio = 0; ///< final |du . r| / |du_1 . r_0|
+    double correction_energy = 0; ///< final |du . r| (NewtonOptions::energy_tolerance)
     int line_searches = 0;   ///< iterations that shortened the step
     int rejected_steps = 0;  ///< damped steps not taken (NewtonOptions::damping)
     int descent_steps = 0; ///< damped steps taken in full along a descent (NewtonOptions::damping)
@@ -150,12 +173,19 @@ struct NewtonReport {
     bool travelled = false;
     /// Contact sets rebuilt after a Newton solve travelled (solve_contact_step).
     int travel_updates = 0;
-    double tolerance = 0; ///< the residual threshold the solve converged to
+    double tolerance = 0;   ///< the residual threshold the solve converged to
+    double force_scale = 0; ///< F of the final iterate (NewtonOptions)
+    double roundoff = 0;    ///< the round-off floor of the residual
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
     int contact_sets = 0;            ///< loop A: contact elements rebuilt
     int normal_updates = 0;          ///< loop B: normal directions recomputed
     int penalty_updates = 0;         ///< zones whose penalty was raised
     int newton_solves = 0;           ///< Newton solves of the increment
+    /// How the contact moved over the increment (contact::ContactMotion of every contact term
+    /// that tells, the largest): slide in contact steps, share of the force in opened or
+    /// closed pairs. SteppingOptions::max_slide and max_contact_change act on them.
+    double contact_slide = 0;
+    double contact_change = 0;
     Failure failure = Failure::none; ///< why it did not converge (none when it did)
     std::string message;
 };
@@ -195,7 +225,31 @@ NewtonReport newton_solve(
         rep.message = "non-finite residual at the start";
         return rep;
     }
-    const double ref = std::max(rep.residual0, opt.force_scale);
+    // The force scale F of the current iterate (NewtonOptions::residual_tolerance).
+    auto force_scale = [&]() {
+        double f = 0;
+        if constexpr (ForceScaledProblem<Problem>) {
+            f = problem.force_scale();
+        }
+        if (!(f > 0)) {
+            f = rep.residual0;
+        }
+        return std::max(f, opt.force_scale);
+    };
+    // An inadmissible configuration (an inverted element): its message, empty when admissible.
+    auto inadmissible = [&](const Vector& x) -> std::string {
+        if constexpr (AdmissibleProblem<Problem>) {
+            return problem.inadmissibility(x, lambda);
+        } else {
+            return {};
+        }
+    };
+    if (std::string why = inadmissible(q); !why.empty()) {
+        rep.failure = Failure::inverted;
+        rep.message = tangle::detail::concat("inadmissible start: ", why);
+        return rep;
+    }
+    double ref = force_scale();
     auto measure = [&opt](const Vector& dq) {
         if (opt.travel) {
             return opt.travel(dq);
@@ -203,8 +257,9 @@ NewtonReport newton_solve(
         return dq.size() ? dq.cwiseAbs().maxCoeff() : 0.0;
     };
     const Vector q_start = opt.max_travel > 0 ? q : Vector();
-    const double q_scale = std::max(1.0, q.size() ? q.cwiseAbs().maxCoeff() : 0.0);
-    double energy0 = -1;
+    const double q_max = q.size() ? q.cwiseAbs().maxCoeff() : 0.0;
+    const double q_scale = std::max(1.0, q_max);
+    const double length = opt.length_scale > 0 ? opt.length_scale : (q_max > 0 ? q_max : 1.0);
     double mu = opt.damping;
     // A damped step not taken: counted, the damping ten times stiffer (at least its start).
     auto reject = [&]() {
@@ -227,7 +282,10 @@ NewtonReport newton_solve(
             opt.roundoff_factor * std::numeric_limits<double>::epsilon() * kmax * q_scale;
         const double tol = std::max(opt.residual_tolerance * ref, floor);
         rep.tolerance = tol;
-        if ((it > 0 && rep.residual <= tol && rep.energy_ratio <= opt.energy_tolerance)
+        rep.force_scale = ref;
+        rep.roundoff = floor;
+        if ((it > 0 && rep.residual <= tol
+             && rep.correction_energy <= opt.energy_tolerance * ref * length)
             || rep.residual <= floor) {
             rep.converged = true;
             return rep;
@@ -271,10 +329,31 @@ NewtonReport newton_solve(
                 du *= opt.max_travel / m;
             }
         }
-        const double g0 = du.dot(r);
-        if (energy0 < 0) {
-            energy0 = std::abs(g0);
+        if (std::string why = inadmissible(q + du); !why.empty()) {
+            // The step inverts an element: a stiffer damping (a shorter, better-turned step),
+            // or without damping the step halved until it does not.
+            if (opt.damping > 0 && mu < 1e6) {
+                reject();
+                if (opt.verbose) {
+                    std::clog << "  newton " << it + 1 << ": step inverts an element (" << why
+                              << "), rejected, damping " << mu << '\n';
+                }
+                continue;
+            }
+            int halvings = 0;
+            while (!why.empty() && halvings < 30) {
+                du *= 0.5;
+                ++halvings;
+                why = inadmissible(q + du);
+            }
+            if (!why.empty()) {
+                rep.failure = Failure::inverted;
+                rep.message = tangle::detail::concat(
+                    "every step from iterate ", it, " inverts an element: ", why);
+                return rep;
+            }
         }
+        const double g0 = du.dot(r);
         if (opt.damping > 0 && g0 > 0 && mu < 1e6) {
             // The damped tangent is not positive along its own step (a negative mode left
             // undamped): the step climbs the energy. Not taken; a tenfold damping turns it.
@@ -336,6 +415,9 @@ NewtonReport newton_solve(
                 }
             }
             alpha = best_a;
+            if (alpha != 1.0 && !inadmissible(q + alpha * du).empty()) {
+                alpha = 1.0; // q + du is admissible (checked above)
+            }
             ++rep.line_searches;
             if (opt.damping > 0 && !(best_g < std::abs(g0))) {
                 // No step length along du brings du . r below its value at q: the linear model
@@ -381,11 +463,13 @@ NewtonReport newton_solve(
             mu *= ratio < 1 ? std::min(ratio * ratio, 0.3) : std::min(ratio, 4.0);
             mu = std::min(mu, 1e6);
         }
-        // Energy of the step: |du . r| at the new point, relative to the first step's.
-        rep.energy_ratio = energy0 > 0 ? std::abs(alpha * du.dot(r)) / energy0 : 0.0;
+        // Energy of the step: |du . r| at the new point (NewtonOptions::energy_tolerance), and
+        // the force scale of the new iterate.
+        rep.correction_energy = std::abs(alpha * du.dot(r));
+        ref = force_scale();
         if (opt.verbose) {
             std::clog << "  newton " << it + 1 << ": |r| = " << rep.residual
-                      << ", energy ratio = " << rep.energy_ratio << ", step = " << alpha
+                      << ", |du . r| = " << rep.correction_energy << ", step = " << alpha
                       << ", |du| = " << du.norm() << ", max |du_i| = " << du.cwiseAbs().maxCoeff()
                       << ", damping = " << mu << (descends ? " (descent)" : "") << '\n';
         }
