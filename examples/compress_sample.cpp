@@ -113,8 +113,8 @@ std::map<std::string, Flag> flags(Options& o) {
     add("--penalty", "initial penalty coefficient kc (0: E)", s.penalty);
     add("--damping", "Levenberg-Marquardt damping of Newton (0: plain Newton)", s.damping);
     add("--loop-tolerance",
-        "tolerance of the contact loop's levels, times E r^2 (looser: fewer failures, faces "
-        "balanced less well)",
+        "tolerance of the contact loop's levels, times the contact forces present (at least "
+        "E r^2 / 1000)",
         s.loop_tolerance);
     add_flag(
         "--normals-in-newton",

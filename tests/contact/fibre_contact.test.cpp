@@ -534,11 +534,18 @@ TEST_CASE("Friction history follows the material: a contact point travelling alo
             ": largest |T / (mu N) - 1| while sliding = ", worst);
     }
     // Control: with the history looked up at the exact abscissae only, every rebuilt element
-    // starts from zero slip and the force falls to half the plateau (one increment's slip).
+    // starts from zero slip and the force falls to one increment's slip over the reversible
+    // slip (the stepper shortened the steps after the contact opened: a change of the whole
+    // contact force, SteppingOptions::max_contact_change).
     const DragRun forgetful =
         drag_on_rigid_fibre(mu, slip, n_load, path, 2.0, step, 1e-9, 1e-6, 0.02);
     REQUIRE(forgetful.completed);
-    CHECK(std::abs(forgetful.force.back()) / (mu * n_load) == doctest::Approx(0.5).epsilon(1e-3));
+    const auto n = forgetful.u.size();
+    const double last_slip = forgetful.u[n - 1] - forgetful.u[n - 2];
+    CHECK(last_slip < slip);
+    CHECK(
+        std::abs(forgetful.force.back()) / (mu * n_load)
+        == doctest::Approx(last_slip / slip).epsilon(1e-3));
 }
 
 TEST_CASE("Parallel beams pushed together: line contact over the overlap, uniform pressure") {

@@ -57,9 +57,8 @@ struct CompressionSettings {
     /// without contacts is held by bending alone and its twist modes are about 1e-8 of its
     /// stretching stiffness, so plain Newton steps fly off along them.
     double damping = 1e-3;
-    /// Tolerance of the contact loop's levels, times E r^2 (solver::ContactLoopOptions::
-    /// tolerance): 1e-5 makes the faces balance to 1 % from the first contact on; a looser one
-    /// accepts contact sets that change the residual by more on a refresh.
+    /// Tolerance of the contact loop's levels (solver::ContactLoopOptions::tolerance), times
+    /// the force scale of the state (the contact forces present, at least E r^2 / 1000).
     double loop_tolerance = 1e-5;
     /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
     /// recomputed after every Newton step instead of once per converged solve (Durville's loop
@@ -173,11 +172,16 @@ struct IncrementRow {
     /// as load - load_bottom + viscous_force = 0.
     double viscous_force = 0;
     double residual = 0; ///< out-of-balance |r| the increment converged to
-    /// The force scale of the state: the largest of the face loads, the total magnitude of
-    /// the contact forces (fibre-fibre and fibre-face) and E r^2 / 1000.
+    /// The force scale of the state (solver::NewtonOptions): the larger of the total
+    /// magnitudes of the fibre-fibre and of the fibre-face contact forces, at least E r^2 / 1000.
     double force_scale = 0;
     /// residual / force_scale: the out-of-balance left, relative to the forces present.
     double out_of_balance = 0;
+    /// How the contact moved over the increment (solver::IncrementRecord): the largest slide of
+    /// a loaded contact in contact steps, the share of the contact force in pairs of fibres
+    /// that opened or closed.
+    double contact_slide = 0;
+    double contact_change = 0;
     int travel_updates = 0; ///< contact sets rebuilt where Newton travelled half the margin
     /// Closest approach of two centre lines over the sum of their sections' extents along it
     /// (the deformed sections), found on samples independently of the contact detection
@@ -277,7 +281,7 @@ inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
            "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
-           "closest_approach,closest_approach_nominal,wall_seconds\n";
+           "contact_slide,contact_change,closest_approach,closest_approach_nominal,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -286,7 +290,8 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << ',' << r.contact_sets << ',' << r.travel_updates << ',' << r.cuts << ','
         << r.max_penetration << ',' << r.external_work << ',' << r.viscous_work << ','
         << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
-        << ',' << r.closest_approach << ',' << r.closest_nominal << ',' << r.seconds << '\n';
+        << ',' << r.contact_slide << ',' << r.contact_change << ',' << r.closest_approach << ','
+        << r.closest_nominal << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -298,7 +303,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.contact_sets << ' ' << r.travel_updates << ' ' << r.cuts << ' ' << std::hexfloat
         << r.max_penetration << ' ' << r.external_work << ' ' << r.viscous_work << ' '
         << r.viscous_force << ' ' << r.residual << ' ' << r.force_scale << ' ' << r.out_of_balance
-        << ' ' << r.seconds << ' ' << r.closest_approach << ' ' << r.closest_nominal << '\n';
+        << ' ' << r.contact_slide << ' ' << r.contact_change << ' ' << r.seconds << ' '
+        << r.closest_approach << ' ' << r.closest_nominal << '\n';
     out.flags(flags);
 }
 
@@ -318,6 +324,8 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.residual = read_double(in);
     r.force_scale = read_double(in);
     r.out_of_balance = read_double(in);
+    r.contact_slide = read_double(in);
+    r.contact_change = read_double(in);
     r.seconds = read_double(in);
     r.closest_approach = read_double(in);
     r.closest_nominal = read_double(in);
@@ -996,6 +1004,8 @@ CompressionResult run_compression(
             // contact terms' total force and the floor), and the out-of-balance against them.
             row.force_scale = rec.force_scale;
             row.out_of_balance = rec.out_of_balance;
+            row.contact_slide = rec.contact_slide;
+            row.contact_change = rec.contact_change;
             row.travel_updates = rec.travel_updates;
             row.iterations = rec.iterations;
             row.contact_sets = rec.contact_sets;

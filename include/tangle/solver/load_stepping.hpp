@@ -40,11 +40,13 @@ struct SteppingOptions {
     ///  - an increment along which a loaded contact slid by more than max_slide contact steps
     ///    is redone with a cut step (unless that would go below min_step): the friction
     ///    history follows the material only within a few contact steps, and the path of the
-    ///    friction forces is resolved only by increments that slide less than a contact step;
+    ///    friction forces is resolved only by increments that slide less than a contact step.
+    ///    A slide that does not shrink with the cut step (a snap: a fibre squeezed out or
+    ///    rolled, as far at any step) is accepted at the second attempt;
     ///  - after an increment in which pairs that carry more than max_contact_change of the
     ///    contact force opened or closed, the step is cut;
     ///  - the step grows only when both stayed below half their bound.
-    double max_slide = 0.5;
+    double max_slide = 1.0;
     double max_contact_change = 0.25;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
@@ -145,6 +147,7 @@ SteppingReport solve_incremental_with(
         lambda_prev = lambda;
     }
     int cuts = 0;
+    double slide_redone = 0; // slide of the attempt last redone for max_slide (this increment)
     auto t_start = clock::now();
     Vector trial;
     // The start is a converged state: history terms measure their first increment from it.
@@ -203,10 +206,14 @@ SteppingReport solve_incremental_with(
                     why = tangle::detail::concat("inverted element: ", bad);
                 }
             }
-            if (ok && nr.contact_slide > opt.max_slide && !opt.final_failure(h)) {
-                // Not a failure: the increment is redone shorter.
+            // A slide beyond the bound that a shorter step would shorten: not a failure, the
+            // increment is redone shorter. One that did not shrink with the last cut (to
+            // 3/4 of it or less) is a snap, whose slide no step resolves: accepted.
+            const bool snap = slide_redone > 0 && nr.contact_slide > 0.75 * slide_redone;
+            if (ok && nr.contact_slide > opt.max_slide && !snap && !opt.final_failure(h)) {
                 problem.revert();
                 ++cuts;
+                slide_redone = nr.contact_slide;
                 step = h * opt.cut;
                 continue;
             }
@@ -253,6 +260,7 @@ SteppingReport solve_incremental_with(
         rep.total_iterations += nr.iterations;
         rep.increments.push_back(rec);
         cuts = 0;
+        slide_redone = 0;
         if (nr.contact_change > opt.max_contact_change) {
             step = std::max(h * opt.cut, opt.min_step);
         } else if (
