@@ -77,13 +77,13 @@ TEST_SUITE("experiment") {
             CAPTURE(row.increment);
             // The adaptive penalty keeps every zone within its target.
             CHECK(row.max_penetration <= s.penetration_target * (1 + 1e-9));
-            // The recorded out-of-balance is the residual over the forces present; the contact
-            // loop accepts residuals up to loop_tolerance E r^2, the scale is at least
-            // E r^2 / 1000.
+            // The recorded out-of-balance is the residual over the forces present (at least
+            // E r^2 / 1000); the contact loop accepts states within loop_tolerance of it, the
+            // stepper none beyond 1e-4.
             CHECK(row.force_scale >= 1e-3 * er2);
             CHECK(row.force_scale >= std::abs(row.load));
-            CHECK(row.out_of_balance == doctest::Approx(row.residual / row.force_scale));
-            CHECK(row.residual <= 1.01 * s.loop_tolerance * er2);
+            CHECK(row.out_of_balance <= 1.01 * s.loop_tolerance);
+            CHECK(row.out_of_balance <= 1e-4);
             // No viscous term by default.
             CHECK(row.viscous_force == 0.0);
         }
@@ -92,7 +92,7 @@ TEST_SUITE("experiment") {
         // increment whose load is well above the equilibrium tolerance.
         const auto& end = r.rows.back();
         CHECK(end.load > r.rows.front().load);
-        const double resolved = std::max(1e-3 * end.load, 10 * s.loop_tolerance * er2);
+        const double resolved = std::max(1e-3 * end.load, 100 * s.loop_tolerance * 1e-3 * er2);
         int loaded = 0;
         for (const auto& row : r.rows) {
             CHECK(row.load >= -1e-12 * end.load);

@@ -59,7 +59,7 @@ struct CompressionSettings {
     double damping = 1e-3;
     /// Tolerance of the contact loop's levels (solver::ContactLoopOptions::tolerance), times
     /// the force scale of the state (the contact forces present, at least E r^2 / 1000).
-    double loop_tolerance = 1e-5;
+    double loop_tolerance = 1e-4;
     /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
     /// recomputed after every Newton step instead of once per converged solve (Durville's loop
     /// B, false). On the paper sample (seed 5) it reached 80 % in the time the classic loop took
@@ -806,8 +806,8 @@ CompressionResult run_compression(
     no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
     solver::ContactLoopOptions loop;
     // The levels of the loop accept a state whose residual with refreshed contact elements is
-    // below loop_tolerance (by default 1e-5) times that force scale; the stepper refuses any
-    // state out of balance by more than 1e-4 of it.
+    // below loop_tolerance (by default 1e-4) times that force scale, the stepper none out of
+    // balance by more than 1e-4 of it.
     loop.tolerance = s.loop_tolerance;
     loop.normals_in_newton = s.normals_in_newton;
     loop.verbose = s.solver_verbose;

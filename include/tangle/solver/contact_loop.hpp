@@ -68,8 +68,9 @@ struct ContactLoopOptions {
     /// paper sample at 70 % a contact set took six to eight passes of three to nineteen
     /// iterations each. false: Durville's loop B, the normals fixed during each solve.
     bool normals_in_newton = false;
-    /// Newton solves that stop at NewtonOptions::max_travel (the contact set rebuilt where
-    /// they stopped, Newton going on from there) allowed per increment before it fails.
+    /// Newton solves that stop at NewtonOptions::max_travel, or run out of iterations while
+    /// going down the energy (the contact set rebuilt where they stopped, Newton going on
+    /// from there), allowed per increment before it fails.
     int max_travel_updates = 50;
     /// One line per level to std::clog.
     bool verbose = false;
@@ -189,20 +190,30 @@ NewtonReport solve_contact_step(
             }
             newton_tol = nr.tolerance;
             total.roundoff = nr.roundoff;
-            if (nr.travelled) {
+            // A solve that ran out of iterations while it went down the energy (descent steps
+            // along a soft or negative mode, or its residual down tenfold) is unfinished, not
+            // wrong: like a travelled one, it goes on from where it stopped, with a new
+            // contact set (a snap takes as many iterations at any step, so a cut step would
+            // not help).
+            const bool unfinished = nr.failure == Failure::not_converged
+                                    && (nr.descent_steps > 0 || nr.residual < 0.1 * nr.residual0);
+            if (nr.travelled || unfinished) {
                 // The iterate left the reach of the contact set's detection: a new set from
                 // here, and Newton goes on (not a pass of loop A: nothing has converged).
                 if (++total.travel_updates > loop.max_travel_updates) {
                     total.failure = Failure::travel_budget;
                     total.message = tangle::detail::concat(
-                        "Newton travelled beyond the detection's reach ", loop.max_travel_updates,
-                        " times in one increment (|r| = ", nr.residual, ")");
+                        "Newton travelled beyond the detection's reach, or ran out of iterations "
+                        "going down, ",
+                        loop.max_travel_updates, " times in one increment (|r| = ", nr.residual,
+                        ")");
                     return total;
                 }
                 refresh_elements();
                 if (loop.verbose) {
                     problem.assemble(q, lambda, false);
-                    std::clog << "  contact set " << a + 1 << ": Newton travelled (" << nr.message
+                    std::clog << "  contact set " << a + 1 << ": Newton "
+                              << (unfinished ? "unfinished" : "travelled") << " (" << nr.message
                               << "), new elements, |r| = " << problem.residual().norm() << '\n';
                 }
                 travelled = true;
