@@ -147,9 +147,6 @@ class Model {
             m_terms);
     }
 
-    /// Forces a rebuild of the sparsity pattern at the next assembly.
-    void invalidate_pattern() noexcept { m_pattern_stale = true; }
-
   private:
     /// Lets every ConfigurationTerm place its configuration-dependent state at m_full.
     void prepare_terms(double lambda) {

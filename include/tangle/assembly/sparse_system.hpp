@@ -159,7 +159,6 @@ class SparseSystem {
     /// when it changes.
     std::size_t pattern_version() const noexcept { return m_pattern_version; }
 
-    bool pattern_ready() const noexcept { return m_pattern_ready; }
     Index blocks() const noexcept { return static_cast<Index>(m_block_start.size()) - 1; }
     Index nonzeros() const noexcept { return m_matrix.nonZeros(); }
 

@@ -62,28 +62,11 @@ class ViscousRegularization {
     }
 
     double coefficient() const noexcept { return m_coefficient; }
-    /// Changes c between increments (an adaptive regularisation: raised to get past a snap,
-    /// lowered after it). The next increment's forces, tangent and dissipated work use it; the
-    /// work already dissipated stays. A term built with c = 0 declares no blocks, so it can only
-    /// keep 0 (build it with c > 0 to adapt it); c > 0 cannot go to 0 either, which would leave
-    /// declared blocks empty: set it as small as wanted instead.
-    void set_coefficient(double c) {
-        require(
-            std::isfinite(c) && (m_coefficient > 0 ? c > 0 : c == 0),
-            "ViscousRegularization: new coefficient", c,
-            m_coefficient > 0 ? "> 0 (the term was built active)"
-                              : "0 (the term was built with c = 0 and declares no blocks)");
-        m_coefficient = c;
-    }
     const Vector& mass() const noexcept { return m_mass; }
     /// Work dissipated over the committed increments.
     double dissipated_work() const noexcept { return m_dissipated; }
     /// Restores the dissipated work (a resumed run).
     void set_dissipated_work(double w) noexcept { m_dissipated = w; }
-    /// Whether a converged state has been committed (the term is active after it).
-    bool has_reference() const noexcept { return m_have_previous; }
-    /// lambda of the last commit (0 before the first).
-    double committed_lambda() const noexcept { return m_lambda_previous; }
     /// The viscous forces (as residual contributions, per full DOF) of the last committed
     /// increment at its converged state: what the increment's equilibrium included. Empty
     /// before a commit with an active term.

@@ -31,12 +31,6 @@ class NodalLoads {
         require_finite("NodalLoads::add: value", value);
         m_loads.push_back({dof, value});
     }
-    /// Adds lambda * force on the three DOFs first, first + 1, first + 2 (a node's x0).
-    void add_force(Index first, const Vec3<double>& force) {
-        for (int c = 0; c < 3; ++c) {
-            add(first + c, force[c]);
-        }
-    }
 
     void declare(assembly::SparseSystem& /*sys*/) {}
 

@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <span>
 #include <utility>
 #include <vector>
 
@@ -78,7 +77,6 @@ class Fibre {
     int elements() const noexcept { return static_cast<int>(m_elements.size()); }
     int nodes() const noexcept { return elements() * order + 1; }
     const Element& element(int e) const noexcept { return m_elements[static_cast<std::size_t>(e)]; }
-    std::span<const Element> element_list() const noexcept { return m_elements; }
     /// First fibre-local node of element e.
     static constexpr int first_node(int e) noexcept { return e * order; }
     /// Reference nodal vector, 9 entries per node: (X0, G1, G2).

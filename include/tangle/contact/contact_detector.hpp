@@ -347,9 +347,6 @@ class ContactDetector {
         m_verlet.invalidate(); // the cached pairs were found with other exclusions
     }
 
-    /// Forgets the normals of the previous detection (a new, unrelated configuration).
-    void reset_history() { set_history(Detection{}); }
-
     /// Writes what the next detection remembers of the last one (keep_orientation): its zones
     /// (fibres, image, intervals, grid) and its elements' abscissae and normals, every number
     /// exact, so that a run resumed from a checkpoint detects as the uninterrupted run does.

@@ -167,8 +167,6 @@ template<
 class FibreContact {
   public:
     using CellFunction = std::function<geometry::PeriodicCell(double)>;
-    using NormalLawType = NL;
-    using FrictionLawType = FL;
     static constexpr bool symmetric = FL::symmetric;
     static constexpr int nodes = Element::order + 1;
     static constexpr int n3 = 3 * nodes;           ///< coefficients per particle
@@ -220,13 +218,13 @@ class FibreContact {
                     m_starts[f][static_cast<std::size_t>(e)] + fib.element(e).length();
             }
         }
-        m_rmin = std::numeric_limits<double>::infinity();
-        for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
-            m_rmin = std::min(m_rmin, m_fibres.fibre(f).radius());
-        }
         if constexpr (requires { m_normal.regularization(); }) {
+            double rmin = std::numeric_limits<double>::infinity();
+            for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
+                rmin = std::min(rmin, m_fibres.fibre(f).radius());
+            }
             require(
-                m_normal.regularization() >= 1e-6 * m_rmin,
+                m_normal.regularization() >= 1e-6 * rmin,
                 "FibreContact: regularisation depth of the normal law", m_normal.regularization(),
                 "at least 1e-6 of the smallest fibre radius");
         }
@@ -1056,7 +1054,6 @@ class FibreContact {
     FL m_friction;
     ContactSettings m_settings;
     ContactDetector<Broad> m_detector;
-    double m_rmin = 0;
     std::vector<std::vector<double>> m_starts; ///< per fibre, the abscissae of element starts
 
     Detection m_detection;

@@ -25,12 +25,6 @@ class SingularSystem : public std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
-/// An iterative procedure stopped without meeting its tolerance.
-class ConvergenceFailure : public std::runtime_error {
-  public:
-    using std::runtime_error::runtime_error;
-};
-
 namespace detail {
 
 template<class... Parts>

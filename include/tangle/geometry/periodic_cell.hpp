@@ -47,18 +47,6 @@ class PeriodicCell {
         return {s[0] * m_lengths.x(), s[1] * m_lengths.y(), s[2] * m_lengths.z()};
     }
 
-    /// Shift that brings p into the cell along the periodic axes (wrap(p) = p + translation).
-    Shift wrap_shift(const Vec3<double>& p) const noexcept {
-        Shift s{0, 0, 0};
-        for (int a = 0; a < 3; ++a) {
-            if (m_periodic[static_cast<std::size_t>(a)]) {
-                s[static_cast<std::size_t>(a)] =
-                    -static_cast<int>(std::floor((p[a] - m_origin[a]) / m_lengths[a]));
-            }
-        }
-        return s;
-    }
-
     /// Shortest image of a vector d along the periodic axes.
     Vec3<double> minimum_image(Vec3<double> d) const noexcept {
         for (int a = 0; a < 3; ++a) {
