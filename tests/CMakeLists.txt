@@ -63,4 +63,15 @@ if(TANGLE_HAVE_MAVX2)
            COMMAND tangle_cell_sweep_avx2)
   set_tests_properties("CellSweep: AVX2 block test gives BruteForce's pairs"
                        PROPERTIES SKIP_RETURN_CODE 77)
+  # One program of two translation units, one built with -mavx2 -mfma: each keeps its own
+  # CellSweep variant (an ISA-named inline namespace) and finds BruteForce's pairs.
+  add_executable(tangle_cell_sweep_isa simd/cell_sweep_isa_main.cpp simd/cell_sweep_isa_avx2.cpp)
+  target_link_libraries(tangle_cell_sweep_isa PRIVATE tangle::tangle tangle_warnings)
+  target_include_directories(tangle_cell_sweep_isa PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  set_source_files_properties(simd/cell_sweep_isa_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  add_test(NAME "CellSweep: AVX2 and default translation units of one program keep their own variants"
+           COMMAND tangle_cell_sweep_isa)
+  set_tests_properties(
+    "CellSweep: AVX2 and default translation units of one program keep their own variants"
+    PROPERTIES SKIP_RETURN_CODE 77)
 endif()

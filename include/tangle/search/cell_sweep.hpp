@@ -19,11 +19,20 @@
 #include <vector>
 
 // The block test uses AVX2 or SSE2 where the compiler targets them; TANGLE_NO_SIMD selects the
-// portable scalar test (the three give the same masks, see tests/simd/).
+// portable scalar test (the three give the same masks, see tests/simd/). Each variant is its own
+// entity, CellSweep in the inline namespace tangle::search::avx2, sse2 or scalar, so that
+// translation units of one program built for different instruction sets (a -mavx2 kernel beside
+// portable code) each keep their own definitions of its inline functions instead of sharing
+// whichever one the linker picks. The headers it includes (the standard library, Eigen, the
+// search concepts) stay ordinary inline code, the same for every instruction set.
 #if !defined(TANGLE_NO_SIMD) && defined(__AVX2__)
 #define TANGLE_CELL_SWEEP_AVX2 1
+#define TANGLE_CELL_SWEEP_ISA avx2
 #elif !defined(TANGLE_NO_SIMD) && defined(__SSE2__)
 #define TANGLE_CELL_SWEEP_SSE2 1
+#define TANGLE_CELL_SWEEP_ISA sse2
+#else
+#define TANGLE_CELL_SWEEP_ISA scalar
 #endif
 #if defined(TANGLE_CELL_SWEEP_AVX2) || defined(TANGLE_CELL_SWEEP_SSE2)
 #include <immintrin.h>
@@ -41,6 +50,10 @@ struct CellSweepSettings {
     /// Upper bound on the number of columns, as a multiple of the number of boxes.
     double max_columns_per_piece = 1.0;
 };
+
+/// The instruction-set variant of the CellSweep (see above): tangle::search::CellSweep names
+/// the one of the including translation unit.
+inline namespace TANGLE_CELL_SWEEP_ISA {
 
 /// Columns of a uniform (y, z) grid over the cell (periodic axes) or over the boxes' bounds
 /// (open axes). A box spanning the unwrapped columns u0..u1 along y (and z) is inserted in
@@ -678,5 +691,7 @@ class CellSweep : detail::SearchInput {
 };
 
 static_assert(BroadPhase<CellSweep>);
+
+} // namespace TANGLE_CELL_SWEEP_ISA
 
 } // namespace tangle::search
