@@ -136,7 +136,8 @@ TEST_CASE("SparseSystem: the pattern of random blocks (tied and fixed DOFs, repe
         }
         const auto version = sys.pattern_version();
         sys.finalize_pattern();
-        CHECK(sys.pattern_version() == version + 1);
+        CHECK(sys.pattern_version() != version);
+        CHECK(sys.pattern_version() != 0);
         Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(nr, nr);
         Eigen::MatrixXi structure = Eigen::MatrixXi::Identity(nr, nr);
         sys.set_zero(true);

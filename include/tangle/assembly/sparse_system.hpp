@@ -10,6 +10,8 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <span>
 #include <vector>
 
@@ -152,10 +154,12 @@ class SparseSystem {
             }
         }
         m_pattern_ready = true;
-        ++m_pattern_version;
+        m_pattern_version = next_pattern_version();
     }
 
-    /// Incremented at every finalize_pattern(): solvers redo their symbolic analysis only
+    /// Identity of the pattern, new at every finalize_pattern() and unique in the process
+    /// (0 before the first): equal versions of any two systems mean the same pattern (a copy of
+    /// a system keeps its version until it builds its own). Solvers redo their symbolic analysis
     /// when it changes.
     std::size_t pattern_version() const noexcept { return m_pattern_version; }
 
@@ -276,6 +280,13 @@ class SparseSystem {
     bool m_want_matrix = true;
     bool m_collect_full = false;
     Vector m_full;
+    /// A new pattern identity, unique in the process (never 0): one counter for every
+    /// SparseSystem, so that two systems never share an identity for different patterns.
+    static std::size_t next_pattern_version() noexcept {
+        static std::atomic<std::size_t> last{0};
+        return last.fetch_add(1, std::memory_order_relaxed) + 1;
+    }
+
     std::size_t m_pattern_version = 0;
     // Work space of finalize_pattern(), kept between calls.
     struct ColumnBlock {

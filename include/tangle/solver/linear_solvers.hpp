@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace tangle::solver {
@@ -22,8 +23,36 @@ using Lu = Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>>;
 static_assert(LinearSolver<Ldlt>);
 static_assert(LinearSolver<Lu>);
 
-/// Factorises a with solver s, reusing the symbolic analysis while the pattern version is
-/// unchanged (for solvers that split analyzePattern/factorize), and throws SingularSystem when
+/// Sparsity fingerprint of a: its size, entry count and a 64-bit FNV-1a hash of each column's
+/// row indices. Two different patterns share one with probability about 2^-64.
+inline std::uint64_t pattern_fingerprint(const SparseMatrix& a) noexcept {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    const auto mix = [&h](std::uint64_t v) {
+        h ^= v;
+        h *= 0x100000001b3ull;
+    };
+    mix(static_cast<std::uint64_t>(a.rows()));
+    mix(static_cast<std::uint64_t>(a.cols()));
+    mix(static_cast<std::uint64_t>(a.nonZeros()));
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const int* counts = a.innerNonZeroPtr();
+    for (Index j = 0; j < a.outerSize(); ++j) {
+        const int begin = outer[j];
+        const int end = counts != nullptr ? begin + counts[j] : outer[j + 1];
+        mix(static_cast<std::uint64_t>(end - begin));
+        for (int k = begin; k < end; ++k) {
+            mix(static_cast<std::uint64_t>(inner[k]));
+        }
+    }
+    return h;
+}
+
+/// Factorises a with solver s, reusing the symbolic analysis of the previous matrix when it has
+/// the same pattern: the same pattern version (SparseSystem::pattern_version(), unique in the
+/// process) and the same pattern_fingerprint() (checked at every factorisation, so that a
+/// caller passing a constant version still gets a fresh analysis for a new pattern). For
+/// solvers that split analyzePattern/factorize. Throws SingularSystem when
 /// the matrix is singular: the solver reports it, or (for LDLT) a pivot is below
 /// pivot_tolerance times its row's diagonal entry, the signature of an unconstrained
 /// rigid-body mode.
@@ -58,11 +87,13 @@ class Factorization {
                           s.analyzePattern(a);
                           s.factorize(a);
                       }) {
-            if (!m_analyzed || pattern_version != m_version || a.rows() != m_rows) {
+            const std::uint64_t fingerprint = pattern_fingerprint(a);
+            if (!m_analyzed || pattern_version != m_version || fingerprint != m_fingerprint) {
                 m_solver.analyzePattern(a);
                 m_analyzed = true;
                 m_version = pattern_version;
-                m_rows = a.rows();
+                m_fingerprint = fingerprint;
+                ++m_analyses;
             }
             m_solver.factorize(a);
         } else {
@@ -109,6 +140,8 @@ class Factorization {
     }
 
     L& solver() noexcept { return m_solver; }
+    /// Symbolic analyses made so far (for solvers that split analyzePattern/factorize).
+    int analyses() const noexcept { return m_analyses; }
 
   private:
     L m_solver;
@@ -116,7 +149,8 @@ class Factorization {
     bool m_analyzed = false;
     bool m_empty = false;
     std::size_t m_version = 0;
-    Index m_rows = 0;
+    std::uint64_t m_fingerprint = 0;
+    int m_analyses = 0;
     std::vector<Index> m_inverse;
 };
 
