@@ -199,15 +199,15 @@ Approach closest_approach(
             key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
     }
     std::sort(binned.begin(), binned.end());
-    // The section's extent along unit direction n: r |G^T n| / |P n|.
-    auto extent = [](const Sample& p, const Vec3<double>& n) {
-        const double b1 = p.g1.dot(n);
-        const double b2 = p.g2.dot(n);
+    // The section's extent along unit direction u: r |G^T u| / |P u|.
+    auto extent = [](const Sample& p, const Vec3<double>& u) {
+        const double b1 = p.g1.dot(u);
+        const double b2 = p.g2.dot(u);
         const double a11 = p.g1.squaredNorm();
         const double a12 = p.g1.dot(p.g2);
         const double a22 = p.g2.squaredNorm();
         const double det = a11 * a22 - a12 * a12;
-        // |P n|^2 = b^T (G^T G)^-1 b
+        // |P u|^2 = b^T (G^T G)^-1 b
         const double pn2 = (a22 * b1 * b1 - 2 * a12 * b1 * b2 + a11 * b2 * b2) / det;
         const double gn2 = b1 * b1 + b2 * b2;
         return pn2 > 1e-24 ? p.radius * std::sqrt(gn2 / pn2) : p.radius;

@@ -19,6 +19,7 @@
 #include <array>
 #include <cmath>
 #include <istream>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <ostream>
@@ -964,11 +965,11 @@ class ContactDetector {
         // Length of the intermediate geometry.
         constexpr int sub = 16;
         double len = 0;
-        Vec3<double> prev = centre(0);
+        Vec3<double> last = centre(0);
         for (int i = 1; i <= sub; ++i) {
             const Vec3<double> x = centre(static_cast<double>(i) / sub);
-            len += (x - prev).norm();
-            prev = x;
+            len += (x - last).norm();
+            last = x;
         }
         pz.length = len;
         const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);

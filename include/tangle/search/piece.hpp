@@ -6,6 +6,7 @@
 #include <tangle/geometry/aabb.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
 
+#include <algorithm>
 #include <compare>
 #include <cstdint>
 
