@@ -75,3 +75,24 @@ if(TANGLE_HAVE_MAVX2)
     "CellSweep: AVX2 and default translation units of one program keep their own variants"
     PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# Every public header compiles on its own: one generated translation unit per header that only
+# includes it, built as an object library with stricter warnings (as errors). Eigen's headers
+# come from an imported target, hence as system headers whose warnings do not count. scripts/test
+# runs clang-tidy on these translation units.
+option(TANGLE_HEADER_CHECK "Compile every public header on its own, with strict warnings" ON)
+if(TANGLE_HEADER_CHECK)
+  file(GLOB_RECURSE tangle_public_headers CONFIGURE_DEPENDS RELATIVE "${PROJECT_SOURCE_DIR}/include"
+       "${PROJECT_SOURCE_DIR}/include/tangle/*.hpp")
+  set(tangle_header_units)
+  foreach(header IN LISTS tangle_public_headers)
+    string(REGEX REPLACE "\\.hpp$" ".cpp" unit "${header}")
+    set(unit "${CMAKE_CURRENT_BINARY_DIR}/header_check/${unit}")
+    file(CONFIGURE OUTPUT "${unit}" CONTENT "#include <${header}>\n" @ONLY)
+    list(APPEND tangle_header_units "${unit}")
+  endforeach()
+  add_library(tangle_header_check OBJECT ${tangle_header_units})
+  target_link_libraries(tangle_header_check PRIVATE tangle::tangle)
+  target_compile_options(tangle_header_check PRIVATE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror>)
+endif()
