@@ -78,7 +78,7 @@ class EndMoment {
     /// @param axis unit axis e (normalised here).
     /// @param moment magnitude M at lambda = 1 (right-hand rule about e).
     /// @param g_reference the section vector in the reference placement.
-    EndMoment(Index g_dof, Vec3<double> axis, double moment, Vec3<double> g_reference)
+    EndMoment(Index g_dof, const Vec3<double>& axis, double moment, const Vec3<double>& g_reference)
         : m_dof(g_dof), m_moment(moment) {
         require(g_dof >= 0, "EndMoment: DOF index", g_dof, ">= 0");
         require_finite("EndMoment: moment", moment);

@@ -301,14 +301,17 @@ class EnrichedBeam {
         int n = 0;
         for (int a = 0; a < blocks; ++a) {
             for (int c = a; c < blocks; ++c) {
-                idx[a][c] = n;
-                idx[c][a] = n;
+                idx[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)] = n;
+                idx[static_cast<std::size_t>(c)][static_cast<std::size_t>(a)] = n;
                 ++n;
             }
         }
         return idx;
     }
     static constexpr auto gram_index = gram_index_table();
+    static constexpr int gram_at(int a, int c) noexcept {
+        return gram_index[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)];
+    }
 
     /// Coefficient vectors phi_i (i = 1, 2, 3) of a_i = V phi_i at (zeta, xi1, xi2).
     Mat<S, blocks, 3> phi(S zeta, S xi1, S xi2) const noexcept {
@@ -375,15 +378,15 @@ class EnrichedBeam {
         constexpr std::array<std::array<int, 2>, 6> ij{
             {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
         for (int row = 0; row < 6; ++row) {
-            const int i = ij[row][0];
-            const int j = ij[row][1];
+            const int i = ij[static_cast<std::size_t>(row)][0];
+            const int j = ij[static_cast<std::size_t>(row)][1];
             const S scale = (i == j) ? S(0.5) : S(1);
             for (int a = 0; a < blocks; ++a) {
                 for (int c = a; c < blocks; ++c) {
                     // Symmetric L = scale (psi_i psi_j^T + psi_j psi_i^T) / 2 ... in vech form the
                     // off-diagonal entry counts twice.
                     const S sym = S(0.5) * (psi(a, i) * psi(c, j) + psi(a, j) * psi(c, i));
-                    l(row, gram_index[a][c]) += scale * ((a == c) ? sym : S(2) * sym);
+                    l(row, gram_at(a, c)) += scale * ((a == c) ? sym : S(2) * sym);
                 }
             }
         }
@@ -436,7 +439,7 @@ class EnrichedBeam {
                 kk.noalias() += l.transpose() * dl;
                 kk.noalias() += l0.transpose() * cl;
                 // Mass: x = sum_k N_k (x0_k + xi1 g1_k + xi2 g2_k).
-                std::array<S, 3 * nodes> nu{};
+                Vec<S, 3 * nodes> nu;
                 for (int k = 0; k < nodes; ++k) {
                     nu[3 * k] = n[k];
                     nu[3 * k + 1] = sp.xi1 * n[k];
@@ -478,7 +481,7 @@ class EnrichedBeam {
             const S scale = std::sqrt(std::abs(lambda[r]));
             for (int a = 0; a < blocks; ++a) {
                 for (int c = 0; c < blocks; ++c) {
-                    const S u = eig.eigenvectors()(gram_index[a][c], r);
+                    const S u = eig.eigenvectors()(gram_at(a, c), r);
                     m_factors(a, blocks * m_rank + c) = scale * ((a == c) ? u : S(0.5) * u);
                 }
             }

@@ -141,7 +141,7 @@ Fibre<Element> make_fibre_from_nodes(
     }
     const auto frames = parallel_transport<S>(tangents, g1_start);
     Vector reference(9 * n);
-    for (int k = 0; k < n; ++k) {
+    for (Index k = 0; k < n; ++k) {
         const auto uk = static_cast<std::size_t>(k);
         reference.segment<3>(9 * k) = points[uk];
         reference.segment<3>(9 * k + 3) = frames[uk].first;

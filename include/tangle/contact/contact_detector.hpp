@@ -404,7 +404,9 @@ class ContactDetector {
             z.along = along != 0;
             require(
                 static_cast<bool>(in) && z.first_element >= 0 && z.n_elements >= 0
-                    && static_cast<std::size_t>(z.first_element + z.n_elements) <= ne,
+                    && static_cast<std::size_t>(z.first_element)
+                               + static_cast<std::size_t>(z.n_elements)
+                           <= ne,
                 "ContactDetector::load_history: zone elements", z.first_element,
                 "a range of the saved elements");
         }

@@ -127,10 +127,12 @@ inline Vec3<double> any_normal(const Vec3<double>& t) {
 class PointGrid {
   public:
     PointGrid(const Vec3<double>& box, double cell) : m_box(box) {
-        for (int a = 0; a < 3; ++a) {
-            m_n[a] = std::max(1, static_cast<int>(std::floor(box[a] / cell)));
+        for (std::size_t a = 0; a < 3; ++a) {
+            m_n[a] = std::max(1, static_cast<int>(std::floor(box[static_cast<Index>(a)] / cell)));
         }
-        m_cells.resize(static_cast<std::size_t>(m_n[0] * m_n[1] * m_n[2]));
+        m_cells.resize(
+            static_cast<std::size_t>(m_n[0]) * static_cast<std::size_t>(m_n[1])
+            * static_cast<std::size_t>(m_n[2]));
     }
     void add(const Vec3<double>& x, double arc) {
         m_cells[cell_index(cell_of(x))].push_back({x, arc});
@@ -167,17 +169,21 @@ class PointGrid {
     };
     std::array<int, 3> cell_of(const Vec3<double>& x) const {
         std::array<int, 3> c{};
-        for (int a = 0; a < 3; ++a) {
-            const double u = x[a] / m_box[a] - std::floor(x[a] / m_box[a]);
+        for (std::size_t a = 0; a < 3; ++a) {
+            const auto ia = static_cast<Index>(a);
+            const double u = x[ia] / m_box[ia] - std::floor(x[ia] / m_box[ia]);
             c[a] = std::min(m_n[a] - 1, static_cast<int>(u * m_n[a]));
         }
         return c;
     }
     std::size_t cell_index(std::array<int, 3> c) const {
-        for (int a = 0; a < 3; ++a) {
+        for (std::size_t a = 0; a < 3; ++a) {
             c[a] = ((c[a] % m_n[a]) + m_n[a]) % m_n[a];
         }
-        return static_cast<std::size_t>((c[2] * m_n[1] + c[1]) * m_n[0] + c[0]);
+        return (static_cast<std::size_t>(c[2]) * static_cast<std::size_t>(m_n[1])
+                + static_cast<std::size_t>(c[1]))
+                   * static_cast<std::size_t>(m_n[0])
+               + static_cast<std::size_t>(c[0]);
     }
     Vec3<double> m_box;
     std::array<int, 3> m_n{};

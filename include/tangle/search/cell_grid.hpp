@@ -92,7 +92,9 @@ class CellGrid : detail::SearchInput {
             m_dims[static_cast<std::size_t>(a)] = na;
             m_inv_h[a] = na / m_span[a];
         }
-        const std::size_t n_cells = static_cast<std::size_t>(m_dims[0]) * m_dims[1] * m_dims[2];
+        const std::size_t n_cells = static_cast<std::size_t>(m_dims[0])
+                                    * static_cast<std::size_t>(m_dims[1])
+                                    * static_cast<std::size_t>(m_dims[2]);
         // Pass 1: cell ranges and entries per cell.
         compute_ranges();
         m_count.assign(n_cells + 1, 0);

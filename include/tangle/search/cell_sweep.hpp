@@ -179,7 +179,8 @@ class CellSweep : detail::SearchInput {
                 static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
             m_inv_width[ua] = m_dims[ua] / m_span[a];
         }
-        const std::size_t n_columns = static_cast<std::size_t>(m_dims[0]) * m_dims[1];
+        const std::size_t n_columns =
+            static_cast<std::size_t>(m_dims[0]) * static_cast<std::size_t>(m_dims[1]);
         m_inv_lx = 1.0 / m_span.x();
         // Pass 1: the check of every box, column ranges, copies per column, and the largest
         // extent, coordinates and arc lengths (for the tolerances).
@@ -418,8 +419,9 @@ class CellSweep : detail::SearchInput {
             int wy = wy0;
             int cy = cy0;
             for (int uy = r[0]; uy <= r[1]; ++uy) {
-                f(static_cast<std::size_t>(cy + ny * cz), wy, wz,
-                  (uy == r[0] ? 1u : 0u) | (uz == r[2] ? 2u : 0u));
+                f(static_cast<std::size_t>(cy)
+                      + static_cast<std::size_t>(ny) * static_cast<std::size_t>(cz),
+                  wy, wz, (uy == r[0] ? 1u : 0u) | (uz == r[2] ? 2u : 0u));
                 if (++cy == ny) {
                     cy = 0;
                     ++wy;
@@ -647,9 +649,13 @@ class CellSweep : detail::SearchInput {
         const auto& wq = m_w[q];
         const geometry::Shift s{wp[0] - wq[0] + k, wp[1] - wq[1], wp[2] - wq[2]};
         const float tol = m_tol;
-        const bool sure = (m_lox[q] + ox <= m_hix[p] - tol) & (m_hix[q] + ox >= m_lox[p] + tol)
-                          & (m_loy[q] <= m_hiy[p] - tol) & (m_hiy[q] >= m_loy[p] + tol)
-                          & (m_loz[q] <= m_hiz[p] - tol) & (m_hiz[q] >= m_loz[p] + tol);
+        // Bitwise: all six comparisons without branches.
+        const unsigned sure = static_cast<unsigned>(m_lox[q] + ox <= m_hix[p] - tol)
+                              & static_cast<unsigned>(m_hix[q] + ox >= m_lox[p] + tol)
+                              & static_cast<unsigned>(m_loy[q] <= m_hiy[p] - tol)
+                              & static_cast<unsigned>(m_hiy[q] >= m_loy[p] + tol)
+                              & static_cast<unsigned>(m_loz[q] <= m_hiz[p] - tol)
+                              & static_cast<unsigned>(m_hiz[q] >= m_loz[p] + tol);
         if (!sure
             && !detail::overlaps(
                 m_pieces[static_cast<std::size_t>(a)], m_pieces[static_cast<std::size_t>(b)],
