@@ -40,6 +40,8 @@ void BM_contact_assembly(benchmark::State& state) {
     sys.finalize_pattern();
     const bool matrix = state.range(1) != 0;
     for (auto _ : state) {
+        // What the model does per assembly: the elements' state at q, then their contributions.
+        term.prepare(q, 0.0);
         sys.set_zero(matrix);
         term.add_to(q, 0.0, sys);
         benchmark::DoNotOptimize(sys.residual().data());

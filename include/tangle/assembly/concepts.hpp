@@ -12,7 +12,10 @@ namespace tangle::assembly {
 /// A contribution to the residual r = f_int - f_ext and its tangent dr/dq.
 /// declare() registers its DOF blocks in the pattern (once per pattern build); add_to() adds
 /// its residual, and its tangent when sys.wants_matrix(), at the full configuration q and load
-/// factor lambda; energy() is its potential (0 for non-conservative terms).
+/// factor lambda; energy() is its potential (0 for non-conservative terms). add_to() and
+/// energy() are const and leave the term as it is (state that follows the configuration is
+/// placed by ConfigurationTerm::prepare() before the assembly): concurrent calls on one term,
+/// into distinct systems, are safe.
 /// Semantic: the residual is the gradient of energy() for conservative terms and the tangent
 /// the Jacobian of the residual. Models: ElasticFibres, NodalLoads, EndMoment.
 template<class T>

@@ -20,6 +20,12 @@ namespace tangle::assembly {
 ///    a tie whose root is fixed makes a fixed DOF.
 /// The reduced index of a tied DOF is its root's, so assembling a full contribution into the
 /// reduced system is a pure index map (T^T K T with T a 0/1 matrix, never formed).
+///
+/// The resolved tables (roots of the ties, numbering of the free DOFs) are a cache of the
+/// declared conditions, rebuilt by finalize() and, lazily, by the first const accessor after a
+/// change; they are the only mutable members, and change nothing a caller can observe. A const
+/// DofMap is safe to share between threads once finalize() has run after its last change (the
+/// model calls it before every pattern build).
 class DofMap {
   public:
     enum class Kind : unsigned char { free, fixed, tied };

@@ -34,6 +34,11 @@ namespace tangle::assembly {
 /// A backward-Euler step of a dashpot, tangent c m_i / dt on the diagonal: symmetric positive,
 /// it also stiffens the directions a quasi-static problem leaves free. The work it dissipates,
 /// c m (q - qref)^2 / dt summed at each commit, is what a user compares with the external work.
+///
+/// State and threads: prepare() keeps qref at the lambda of the coming assembly (one call of the
+/// reference motion per load factor); add_to(), energy() and increment_work() only read the term
+/// (at a lambda prepare() did not see they compute qref locally), so concurrent calls are safe.
+/// prepare() and commit() modify it: one thread at a time, none of them during add_to().
 class ViscousRegularization {
   public:
     /// qref (full) from the last converged state q_n at lambda_n and the current lambda.
@@ -90,12 +95,24 @@ class ViscousRegularization {
         }
     }
 
+    /// The reference qref at lambda, before an assembly there (ConfigurationTerm: the model calls
+    /// it before every assembly); add_to() and increment_work() at another lambda compute their
+    /// own.
+    void prepare(const Vector& /*q*/, double lambda) {
+        if (m_motion && pseudo_time(lambda) > 0
+            && (lambda != m_ref_lambda || m_ref.size() != m_previous.size())) {
+            m_motion(m_previous, m_lambda_previous, lambda, m_ref);
+            m_ref_lambda = lambda;
+        }
+    }
+
     void add_to(const Vector& q, double lambda, SparseSystem& sys) const {
         const double dt = pseudo_time(lambda);
         if (!(dt > 0) || m_blocks.empty()) {
             return;
         }
-        const Vector& ref = reference(lambda);
+        Vector scratch;
+        const Vector& ref = reference(lambda, scratch);
         const double scale = m_coefficient / dt;
         Eigen::Matrix<double, 1, 1> f;
         Eigen::Matrix<double, 1, 1> k;
@@ -121,7 +138,8 @@ class ViscousRegularization {
         if (!(dt > 0) || m_blocks.empty()) {
             return 0;
         }
-        const Vector& ref = reference(lambda);
+        Vector scratch;
+        const Vector& ref = reference(lambda, scratch);
         double w = 0;
         for (const Index i : m_dof) {
             const double d = q[i] - ref[i];
@@ -131,11 +149,13 @@ class ViscousRegularization {
     }
 
     void commit(const Vector& q, double lambda) {
+        prepare(q, lambda);
         m_dissipated += increment_work(q, lambda);
         const double dt = pseudo_time(lambda);
         m_last_forces.setZero(q.size());
         if (dt > 0 && !m_blocks.empty()) {
-            const Vector& ref = reference(lambda);
+            Vector scratch;
+            const Vector& ref = reference(lambda, scratch);
             for (const Index i : m_dof) {
                 m_last_forces[i] = m_coefficient * m_mass[i] * (q[i] - ref[i]) / dt;
             }
@@ -154,15 +174,17 @@ class ViscousRegularization {
         return m_have_previous ? m_time_scale * (lambda - m_lambda_previous) : 0.0;
     }
 
-    const Vector& reference(double lambda) const {
+    /// qref at lambda: q_n without a reference motion, the one prepare() placed at lambda, or
+    /// else computed into @p scratch.
+    const Vector& reference(double lambda, Vector& scratch) const {
         if (!m_motion) {
             return m_previous;
         }
-        if (lambda != m_ref_lambda || m_ref.size() != m_previous.size()) {
-            m_motion(m_previous, m_lambda_previous, lambda, m_ref);
-            m_ref_lambda = lambda;
+        if (lambda == m_ref_lambda && m_ref.size() == m_previous.size()) {
+            return m_ref;
         }
-        return m_ref;
+        m_motion(m_previous, m_lambda_previous, lambda, scratch);
+        return scratch;
     }
 
     Vector m_mass;
@@ -176,8 +198,8 @@ class ViscousRegularization {
     bool m_have_previous = false;
     double m_dissipated = 0;
     Vector m_last_forces;
-    mutable Vector m_ref;
-    mutable double m_ref_lambda = std::numeric_limits<double>::quiet_NaN();
+    Vector m_ref; ///< qref at m_ref_lambda, placed by prepare()
+    double m_ref_lambda = std::numeric_limits<double>::quiet_NaN();
 };
 
 } // namespace tangle::assembly

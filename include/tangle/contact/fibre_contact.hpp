@@ -159,6 +159,13 @@ struct ZoneState {
 /// contact_kernel(). The levels of the solution loop call refresh_elements() (loop A),
 /// refresh_normals() (loop B) and adapt_penalty(); commit() stores the friction history on the
 /// material abscissae and the zones' penalties, revert() restores them.
+///
+/// State and threads: prepare(q, lambda) (assembly::ConfigurationTerm, called by the model before
+/// every assembly) places the moving points and computes every element's response at q, which
+/// the observers report; add_to() and energy() only read the term, their scratch is local, so
+/// concurrent calls on one term (into distinct systems) are safe. prepare(), the levels of the
+/// loop, commit(), revert() and the state I/O modify the term: one thread at a time, none of
+/// them during add_to().
 template<
     beam::BeamElement Element,
     NormalLaw NL = RegularizedPenalty,
@@ -260,31 +267,34 @@ class FibreContact {
         m_pattern_dirty = false;
     }
 
+    /// Residual and tangent of the elements as placed by the last prepare() (at the same q);
+    /// the term itself is left untouched.
     void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
         const geometry::PeriodicCell cell = m_cell(lambda);
         const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
         const bool matrix = sys.wants_matrix();
+        Eigen::Matrix<double, dofs, 1> fe;
+        Eigen::Matrix<double, dofs, dofs> ke;
         for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
+            const auto& c = m_elements[i];
             const auto& [cl, cm] = m_coefficients[i];
             if (c.motion != PointMotion::fixed) {
-                add_moving(q, cell, cell_n, i, sys);
+                add_moving(q, cell, cell_n, i, sys, fe, ke);
                 continue;
             }
-            c.d = relative_position(q, cell, c, cl, cm);
             const KernelResult r = contact_kernel(
-                m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
-            c.take(r);
+                m_normal, m_friction, c.kc, c.weight, c.normal,
+                relative_position(q, cell, c, cl, cm), c.d_n, c.e_n, matrix);
             if (!contributes(r, matrix)) {
                 continue;
             }
             Eigen::Matrix<double, 2 * n3, 1> coef;
             coef << cl, -cm;
-            scatter(coef, r, matrix, m_fe, m_ke);
+            scatter(coef, r, matrix, fe, ke);
             if (matrix) {
-                sys.add(m_blocks[i], m_fe, m_ke);
+                sys.add(m_blocks[i], fe, ke);
             } else {
-                sys.add_vector(m_blocks[i], m_fe);
+                sys.add_vector(m_blocks[i], fe);
             }
         }
     }
@@ -593,17 +603,26 @@ class FibreContact {
             set_normal(c, q, cell, sin_switch);
             change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
         }
-        prepare(q, lambda); // the support points of moving elements face the new normals
+        place_points(q, lambda); // the support points of moving elements face the new normals
         return change;
     }
 
     // ---- ConfigurationTerm ----
 
+    /// The state of the elements at configuration q, before an assembly at q (the model calls
+    /// it before every assembly): place_points(), then the response of every element (relative
+    /// position, penetration, normal force, friction traction and slip), which the observers
+    /// below report as the response at the last assembly.
+    void prepare(const Vector& q, double lambda) {
+        place_points(q, lambda);
+        update_responses(q, lambda);
+    }
+
     /// Places the particles of the moving contact elements (ContactSettings::moving_points) at
     /// configuration q: the closest approach of a crossing, the projection of a lattice point of
-    /// a contact along a length, the support points along the normals. The model calls it
-    /// before every assembly; a point that moves into another element changes the pattern.
-    void prepare(const Vector& q, double lambda) {
+    /// a contact along a length, the support points along the normals. A point that moves into
+    /// another element changes the pattern.
+    void place_points(const Vector& q, double lambda) {
         if (!m_settings.moving_points) {
             return;
         }
@@ -864,36 +883,28 @@ class FibreContact {
         const geometry::PeriodicCell& cell,
         const geometry::PeriodicCell& cell_n,
         std::size_t i,
-        assembly::SparseSystem& sys) const {
-        auto& c = m_elements[i];
-        const bool matrix = sys.wants_matrix();
-        const SectionJet<Element> a(m_fibres.element_vector(q, c.fibre_l, c.element_l), c.zeta_l);
-        const SectionJet<Element> b(m_fibres.element_vector(q, c.fibre_m, c.element_m), c.zeta_m);
-        const SectionJet<Element> an(
-            m_fibres.element_vector(m_q_n, c.fibre_l, c.element_l), c.zeta_l);
-        const SectionJet<Element> bn(
-            m_fibres.element_vector(m_q_n, c.fibre_m, c.element_m), c.zeta_m);
-        const Vec3<double> translation = cell.translation(c.shift);
-        c.d = a.particle(c.xi_l) - b.particle(c.xi_m) - translation;
-        c.d_n = an.particle(c.xi_l) - bn.particle(c.xi_m) - cell_n.translation(c.shift);
+        assembly::SparseSystem& sys,
+        Eigen::Matrix<double, dofs, 1>& fe,
+        Eigen::Matrix<double, dofs, dofs>& ke) const {
+        const auto& c = m_elements[i];
         if (c.beyond) {
-            KernelResult none;
-            none.penetration = -c.normal.dot(c.d);
-            c.take(none);
             return;
         }
-        const KernelResult r = contact_kernel(
-            m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, matrix);
-        c.take(r);
+        const bool matrix = sys.wants_matrix();
+        const MovingJets j = moving_jets(q, cell, cell_n, c);
+        const auto& [a, b, an, bn, d, d_n] = j;
+        const Vec3<double> translation = cell.translation(c.shift);
+        const KernelResult r =
+            contact_kernel(m_normal, m_friction, c.kc, c.weight, c.normal, d, d_n, c.e_n, matrix);
         if (!contributes(r, matrix)) {
             return;
         }
         const auto& [cl, cm] = m_coefficients[i];
         Eigen::Matrix<double, 2 * n3, 1> coef;
         coef << cl, -cm;
-        scatter(coef, r, matrix, m_fe, m_ke);
+        scatter(coef, r, matrix, fe, ke);
         if (!matrix) {
-            sys.add_vector(m_blocks[i], m_fe);
+            sys.add_vector(m_blocks[i], fe);
             return;
         }
         Eigen::Matrix<double, 3, dofs> dn;
@@ -905,11 +916,60 @@ class FibreContact {
             r.k3 * particle_derivative(a, b, c.xi_l, c.xi_m)
             - r.k3_slip * particle_derivative(an, bn, c.xi_l, c.xi_m);
         const Eigen::Matrix<double, 3, dofs> gp = g3 * p + r.k3_normal * dn;
-        for (int j = 0; j < 2 * n3; ++j) {
-            m_ke.template middleRows<3>(3 * j) += coef[j] * gp;
+        for (int k = 0; k < 2 * n3; ++k) {
+            ke.template middleRows<3>(3 * k) += coef[k] * gp;
         }
-        m_ke.noalias() += coefficient_derivative(a, b, c.xi_l, c.xi_m, r.f3) * p;
-        sys.add(m_blocks[i], m_fe, m_ke);
+        ke.noalias() += coefficient_derivative(a, b, c.xi_l, c.xi_m, r.f3) * p;
+        sys.add(m_blocks[i], fe, ke);
+    }
+
+    /// The sections of a moving element at q and at the last commit, and the relative
+    /// positions d and d_n of its particles there.
+    struct MovingJets {
+        SectionJet<Element> a, b, an, bn;
+        Vec3<double> d, d_n;
+    };
+    MovingJets moving_jets(
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        const geometry::PeriodicCell& cell_n,
+        const ContactElementState& c) const {
+        MovingJets j{
+            SectionJet<Element>(m_fibres.element_vector(q, c.fibre_l, c.element_l), c.zeta_l),
+            SectionJet<Element>(m_fibres.element_vector(q, c.fibre_m, c.element_m), c.zeta_m),
+            SectionJet<Element>(m_fibres.element_vector(m_q_n, c.fibre_l, c.element_l), c.zeta_l),
+            SectionJet<Element>(m_fibres.element_vector(m_q_n, c.fibre_m, c.element_m), c.zeta_m),
+            Vec3<double>::Zero(),
+            Vec3<double>::Zero()};
+        j.d = j.a.particle(c.xi_l) - j.b.particle(c.xi_m) - cell.translation(c.shift);
+        j.d_n = j.an.particle(c.xi_l) - j.bn.particle(c.xi_m) - cell_n.translation(c.shift);
+        return j;
+    }
+
+    /// The response of every element at q (prepare()): relative positions, and for moving
+    /// elements the relative position d_n of the same material points at the last commit.
+    void update_responses(const Vector& q, double lambda) {
+        const geometry::PeriodicCell cell = m_cell(lambda);
+        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            auto& c = m_elements[i];
+            if (c.motion != PointMotion::fixed) {
+                const MovingJets j = moving_jets(q, cell, cell_n, c);
+                c.d = j.d;
+                c.d_n = j.d_n;
+            } else {
+                const auto& [cl, cm] = m_coefficients[i];
+                c.d = relative_position(q, cell, c, cl, cm);
+            }
+            if (c.beyond) {
+                KernelResult none;
+                none.penetration = -c.normal.dot(c.d);
+                c.take(none);
+                continue;
+            }
+            c.take(contact_kernel(
+                m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, false));
+        }
     }
 
     struct HistoryRecord {
@@ -1057,7 +1117,7 @@ class FibreContact {
     std::vector<std::vector<double>> m_starts; ///< per fibre, the abscissae of element starts
 
     Detection m_detection;
-    mutable std::vector<ContactElementState> m_elements;
+    std::vector<ContactElementState> m_elements;
     std::vector<std::size_t> m_keep_index;
     Detection m_committed_detection; ///< the detector's memory at the last commit
     /// Particle coefficients of each contact element (l, m): fixed while the element lives.
@@ -1072,8 +1132,6 @@ class FibreContact {
 
     std::vector<assembly::BlockId> m_blocks;
     bool m_pattern_dirty = true;
-    mutable Eigen::Matrix<double, dofs, 1> m_fe;
-    mutable Eigen::Matrix<double, dofs, dofs> m_ke;
 };
 
 } // namespace tangle::contact

@@ -95,6 +95,12 @@ struct PlaneElementState {
 /// the friction history is kept against (plane, fibre, material abscissa). The gap is
 /// d . n with d = x_particle - plane point; the friction slip is the particle's tangential
 /// motion relative to the plane.
+///
+/// State and threads: prepare(q, lambda) (called by the model before every assembly) places the
+/// particles and computes every element's response at q, which the observers report; add_to()
+/// and energy() only read the term, their scratch is local, so concurrent calls on one term
+/// (into distinct systems) are safe. prepare(), the contact levels, commit(), revert() and the
+/// state I/O modify the term: one thread at a time, none of them during add_to().
 template<
     beam::BeamElement Element,
     NormalLaw NL = RegularizedPenalty,
@@ -168,43 +174,47 @@ class PlaneContact {
         m_pattern_dirty = false;
     }
 
-    /// With follow_section, moves every particle to the point of its section facing the plane
-    /// at q (assembly::ConfigurationTerm: called before every assembly).
-    void prepare(const Vector& q, double /*lambda*/) {
-        if (!m_where.follow_section) {
-            return;
+    /// The state of the elements at q, before an assembly at q (assembly::ConfigurationTerm:
+    /// called by the model before every assembly): with follow_section, every particle moved to
+    /// the point of its section facing the plane; then the response of every element
+    /// (penetration, normal force, friction traction and slip), which the observers report.
+    void prepare(const Vector& q, double lambda) {
+        if (m_where.follow_section) {
+            for (auto& c : m_elements) {
+                place_particle(q, c);
+            }
         }
         for (auto& c : m_elements) {
-            place_particle(q, c);
-        }
-    }
-
-    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
-        const bool matrix = sys.wants_matrix();
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
-            const auto co = P::coefficients(c.zeta, c.xi);
-            const Vec3<double> d = relative_position(q, lambda, c, co);
-            const auto& n = m_planes[c.plane].normal;
-            // The fibre plays l and the plane m: d = x - plane point, force on the fibre -f3.
-            const KernelResult r =
-                contact_kernel(m_normal, m_friction, c.kc, c.weight, n, d, c.d_n, c.e_n, matrix);
+            const KernelResult r = response(q, lambda, c, P::coefficients(c.zeta, c.xi), false);
             c.penetration = r.penetration;
             c.normal_force = r.normal_force;
             c.traction = r.traction;
             c.slip = r.slip;
             c.sliding = r.sliding;
+        }
+    }
+
+    /// Residual and tangent of the elements as placed by the last prepare() (at the same q);
+    /// the term itself is left untouched.
+    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
+        const bool matrix = sys.wants_matrix();
+        Eigen::Matrix<double, Element::dofs, 1> fe;
+        Eigen::Matrix<double, Element::dofs, Element::dofs> ke;
+        for (std::size_t i = 0; i < m_elements.size(); ++i) {
+            const auto& c = m_elements[i];
+            const auto co = P::coefficients(c.zeta, c.xi);
+            const KernelResult r = response(q, lambda, c, co, matrix);
             if (!contributes(r, matrix)) {
                 continue;
             }
-            scatter(co, r, matrix, m_fe, m_ke);
+            scatter(co, r, matrix, fe, ke);
             if (matrix && c.facing) {
-                add_particle_derivative(q, c, co, r);
+                add_particle_derivative(q, c, co, r, ke);
             }
             if (matrix) {
-                sys.add(m_blocks[i], m_fe, m_ke);
+                sys.add(m_blocks[i], fe, ke);
             } else {
-                sys.add_vector(m_blocks[i], m_fe);
+                sys.add_vector(m_blocks[i], fe);
             }
         }
     }
@@ -454,6 +464,19 @@ class PlaneContact {
         return m_fibres.fibre(z % m_fibres.fibres()).radius();
     }
 
+    /// The contact kernel of element c at q. The fibre plays l and the plane m: d = x - plane
+    /// point, force on the fibre -f3.
+    KernelResult response(
+        const Vector& q,
+        double lambda,
+        const PlaneElementState& c,
+        const typename P::Coefficients& co,
+        bool matrix) const {
+        return contact_kernel(
+            m_normal, m_friction, c.kc, c.weight, m_planes[c.plane].normal,
+            relative_position(q, lambda, c, co), c.d_n, c.e_n, matrix);
+    }
+
     Vec3<double> relative_position(
         const Vector& q,
         double lambda,
@@ -508,7 +531,7 @@ class PlaneContact {
         } // else: a fibre normal to the plane keeps its particle
     }
 
-    /// Adds to m_ke the part of the tangent through the facing particle's motion. With
+    /// Adds to ke the part of the tangent through the facing particle's motion. With
     /// u = G^T n, xi = -r u / |u| moves as d xi = -r / |u| (I - uh uh^T) dG^T n (softened:
     /// support_scale() in place of |u|); that changes
     /// the relative position by G d xi (+ n d offset: the initial penetration left free is
@@ -520,7 +543,8 @@ class PlaneContact {
         const Vector& q,
         const PlaneElementState& c,
         const typename P::Coefficients& co,
-        const KernelResult& r) const {
+        const KernelResult& r,
+        Eigen::Matrix<double, Element::dofs, Element::dofs>& ke) const {
         constexpr int n = Element::dofs;
         constexpr int nodes = Element::order + 1;
         const auto& normal = m_planes[c.plane].normal;
@@ -549,11 +573,11 @@ class PlaneContact {
         }
         const Eigen::Matrix<double, 3, n> gp = (r.k3 * dd - r.k3_slip * dd_n) * dxi;
         for (int j = 0; j < n / 3; ++j) {
-            m_ke.template middleRows<3>(3 * j) += co[j] * gp;
+            ke.template middleRows<3>(3 * j) += co[j] * gp;
         }
         for (int a = 0; a < nodes; ++a) {
-            m_ke.template middleRows<3>(9 * a + 3) += (s.n[a] * r.f3) * dxi.row(0);
-            m_ke.template middleRows<3>(9 * a + 6) += (s.n[a] * r.f3) * dxi.row(1);
+            ke.template middleRows<3>(9 * a + 3) += (s.n[a] * r.f3) * dxi.row(0);
+            ke.template middleRows<3>(9 * a + 6) += (s.n[a] * r.f3) * dxi.row(1);
         }
     }
 
@@ -582,7 +606,7 @@ class PlaneContact {
     ContactSettings m_settings;
     PlaneContactSettings m_where;
     Vector m_reference; ///< reference configuration (initial penetrations)
-    mutable std::vector<PlaneElementState> m_elements;
+    std::vector<PlaneElementState> m_elements;
     std::vector<double> m_zone_kc;
     std::vector<double> m_committed_kc;
     std::vector<double> m_zone_max;
@@ -592,8 +616,6 @@ class PlaneContact {
     bool m_has_commit = false;
     std::vector<assembly::BlockId> m_blocks;
     bool m_pattern_dirty = true;
-    mutable Eigen::Matrix<double, Element::dofs, 1> m_fe;
-    mutable Eigen::Matrix<double, Element::dofs, Element::dofs> m_ke;
 };
 
 } // namespace tangle::contact

@@ -71,7 +71,9 @@ inline namespace TANGLE_CELL_SWEEP_ISA {
 /// by more is rejected, and the rare pair in between is decided by the exact double-precision
 /// test shared by every model, so the pair set is BruteForce's bit for bit. Boxes of any size
 /// are handled (a box longer than the cell has several copies in one column). Buffers persist
-/// across builds; find_pairs() allocates nothing once the output has grown.
+/// across builds; find_pairs() allocates nothing once the output has grown. find_pairs() only
+/// reads the structure (its scratch is on the stack): concurrent calls into distinct outputs are
+/// safe; build() modifies it.
 class CellSweep : detail::SearchInput {
   public:
     static constexpr std::string_view name = "CellSweep";
@@ -263,12 +265,6 @@ class CellSweep : detail::SearchInput {
             v->resize(total);
         }
         m_flags.resize(total);
-        // A scan meets at most one column and the blocks reaching into its sentinels.
-        std::size_t longest = 0;
-        for (std::size_t c = 0; c < n_columns; ++c) {
-            longest = std::max(longest, m_count[c]);
-        }
-        m_hits.resize(longest + 2 * kPad);
         m_chain.resize(total);
         m_s0.resize(total);
         m_s1.resize(total);
@@ -330,8 +326,7 @@ class CellSweep : detail::SearchInput {
                + (m_bucket.capacity() + m_key_bucket.capacity()) * sizeof(std::size_t)
                + (m_start.capacity() + m_end.capacity() + m_count.capacity()) * sizeof(std::size_t)
                + m_ranges.capacity() * sizeof(std::array<int, 4>)
-               + m_keys.capacity() * sizeof(std::pair<float, std::uint32_t>)
-               + m_hits.capacity() * sizeof(std::uint32_t);
+               + m_keys.capacity() * sizeof(std::pair<float, std::uint32_t>);
     }
 
   private:
@@ -348,6 +343,8 @@ class CellSweep : detail::SearchInput {
 
     /// Sentinels after each column: a scan reads blocks of kPad boxes.
     static constexpr std::size_t kPad = 8;
+    /// Hits a scan buffers before deciding them (a multiple of kPad).
+    static constexpr std::size_t kHits = 32 * kPad;
 
     /// The column width w minimising copies(w) * (build + scan * blocks(w)) per box: a box of
     /// mean extent e has (1 + e / w)^2 copies, and a scan meets about rho (w + e)^2 ex copies
@@ -598,9 +595,9 @@ class CellSweep : detail::SearchInput {
                        m_s0[p],
                        m_s1[p],
                        m_exclusion};
-        // The block tests append their hits to a buffer without branching; the hits are
-        // decided afterwards.
-        std::uint32_t* hits = m_hits.data();
+        // The block tests append their hits to a buffer on the stack without branching; the
+        // hits are decided when it is nearly full and at the end of the scan.
+        std::array<std::uint32_t, kHits> hits; // NOLINT(*-member-init): written before read
         std::size_t n_hits = 0;
         const float* const base[8] = {m_lox.data(), m_hix.data(), m_loy.data(), m_hiy.data(),
                                       m_loz.data(), m_hiz.data(), m_s0.data(),  m_s1.data()};
@@ -615,6 +612,12 @@ class CellSweep : detail::SearchInput {
             for (unsigned b = 0; b < kPad; ++b) {
                 hits[n_hits] = static_cast<std::uint32_t>(j + b);
                 n_hits += (mask >> b) & 1u;
+            }
+            if (n_hits > kHits - kPad) {
+                for (std::size_t h = 0; h < n_hits; ++h) {
+                    accept(p, hits[h], k, ox, out);
+                }
+                n_hits = 0;
             }
             if (base[0][j + kPad - 1] > l.hx) {
                 break;
@@ -681,8 +684,6 @@ class CellSweep : detail::SearchInput {
     std::vector<float> m_s0, m_s1;
     std::vector<std::array<double, 2>> m_arc;
     std::vector<std::int32_t> m_piece;
-    /// Scratch of find_pairs(), sized by build(): one CellSweep serves one thread at a time.
-    mutable std::vector<std::uint32_t> m_hits;
     std::vector<std::array<std::int16_t, 4>> m_w;
     float m_exclusion = 0; ///< below it, a same-chain arc-length gap is surely excluded
     std::vector<Staged> m_stage;

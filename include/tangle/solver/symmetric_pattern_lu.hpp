@@ -44,6 +44,8 @@ namespace tangle::solver {
 /// above refinement_tolerance and each correction halves it. A solve whose residual stays
 /// above sqrt(refinement_tolerance) after them sets info() to NumericalIssue (the matrix is
 /// singular, or too ill-conditioned for this factorisation), as does an empty row and column.
+/// solve() records its corrections (refinements()) and that outcome (info()), so it is not
+/// const: one thread at a time per solver.
 class SymmetricPatternLu {
   public:
     explicit SymmetricPatternLu(
@@ -130,7 +132,7 @@ class SymmetricPatternLu {
     /// residual can tell, a correction gains nothing: on the paper sample's tangent at 86 %
     /// (17328 unknowns) the residual of a plain solve is 1.3e-12 and three corrections left it
     /// there, quadrupling the solve's time (5 to 21 ms).
-    Vector solve(const Vector& b) const {
+    Vector solve(const Vector& b) {
         Vector x = solve_once(b);
         m_refinements = 0;
         const double bn = b.norm();
@@ -635,8 +637,8 @@ class SymmetricPatternLu {
     Index m_n = 0;
     bool m_analyzed = false;
     int m_perturbed = 0;
-    mutable int m_refinements = 0;
-    mutable Eigen::ComputationInfo m_info = Eigen::InvalidInput;
+    int m_refinements = 0;
+    Eigen::ComputationInfo m_info = Eigen::InvalidInput;
     SparseMatrix m_a;
     std::vector<int> m_new_of_old;
     std::vector<int> m_up_ptr, m_up_index, m_lo_ptr, m_lo_index;
