@@ -10,7 +10,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <numeric>
+#include <utility>
 #include <vector>
 
 namespace tangle::bc {

@@ -4,8 +4,6 @@
 
 #include <tangle/core/eigen.hpp>
 
-#include <cstddef>
-
 namespace tangle {
 
 /// Index type of global degrees of freedom (signed, as Eigen's).

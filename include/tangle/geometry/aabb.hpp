@@ -4,7 +4,6 @@
 
 #include <tangle/core/types.hpp>
 
-#include <algorithm>
 #include <limits>
 
 namespace tangle::geometry {

@@ -6,7 +6,6 @@
 #include <tangle/search/detail/image_copies.hpp>
 
 #include <algorithm>
-#include <array>
 #include <cstdint>
 #include <span>
 #include <string_view>
