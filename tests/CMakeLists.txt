@@ -63,4 +63,36 @@ if(TANGLE_HAVE_MAVX2)
            COMMAND tangle_cell_sweep_avx2)
   set_tests_properties("CellSweep: AVX2 block test gives BruteForce's pairs"
                        PROPERTIES SKIP_RETURN_CODE 77)
+  # One program of two translation units, one built with -mavx2 -mfma: each keeps its own
+  # CellSweep variant (an ISA-named inline namespace) and finds BruteForce's pairs.
+  add_executable(tangle_cell_sweep_isa simd/cell_sweep_isa_main.cpp simd/cell_sweep_isa_avx2.cpp)
+  target_link_libraries(tangle_cell_sweep_isa PRIVATE tangle::tangle tangle_warnings)
+  target_include_directories(tangle_cell_sweep_isa PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  set_source_files_properties(simd/cell_sweep_isa_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  add_test(NAME "CellSweep: AVX2 and default translation units of one program keep their own variants"
+           COMMAND tangle_cell_sweep_isa)
+  set_tests_properties(
+    "CellSweep: AVX2 and default translation units of one program keep their own variants"
+    PROPERTIES SKIP_RETURN_CODE 77)
+endif()
+
+# Every public header compiles on its own: one generated translation unit per header that only
+# includes it, built as an object library with stricter warnings (as errors). Eigen's headers
+# come from an imported target, hence as system headers whose warnings do not count. scripts/test
+# runs clang-tidy on these translation units.
+option(TANGLE_HEADER_CHECK "Compile every public header on its own, with strict warnings" ON)
+if(TANGLE_HEADER_CHECK)
+  file(GLOB_RECURSE tangle_public_headers CONFIGURE_DEPENDS RELATIVE "${PROJECT_SOURCE_DIR}/include"
+       "${PROJECT_SOURCE_DIR}/include/tangle/*.hpp")
+  set(tangle_header_units)
+  foreach(header IN LISTS tangle_public_headers)
+    string(REGEX REPLACE "\\.hpp$" ".cpp" unit "${header}")
+    set(unit "${CMAKE_CURRENT_BINARY_DIR}/header_check/${unit}")
+    file(CONFIGURE OUTPUT "${unit}" CONTENT "#include <${header}>\n" @ONLY)
+    list(APPEND tangle_header_units "${unit}")
+  endforeach()
+  add_library(tangle_header_check OBJECT ${tangle_header_units})
+  target_link_libraries(tangle_header_check PRIVATE tangle::tangle)
+  target_compile_options(tangle_header_check PRIVATE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror>)
 endif()

@@ -10,6 +10,8 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <span>
 #include <vector>
 
@@ -173,14 +175,15 @@ class SparseSystem {
             }
         }
         m_pattern_ready = true;
-        ++m_pattern_version;
+        m_pattern_version = next_pattern_version();
     }
 
-    /// Incremented at every finalize_pattern(): solvers redo their symbolic analysis only
+    /// Identity of the pattern, new at every finalize_pattern() and unique in the process
+    /// (0 before the first): equal versions of any two systems mean the same pattern (a copy of
+    /// a system keeps its version until it builds its own). Solvers redo their symbolic analysis
     /// when it changes.
     std::size_t pattern_version() const noexcept { return m_pattern_version; }
 
-    bool pattern_ready() const noexcept { return m_pattern_ready; }
     Index blocks() const noexcept { return static_cast<Index>(m_block_start.size()) - 1; }
     Index nonzeros() const noexcept { return m_matrix.nonZeros(); }
 
@@ -317,6 +320,13 @@ class SparseSystem {
     Vector m_full;
     std::vector<int> m_reaction_slot; ///< per full DOF: its entry in m_reactions, or -1
     Vector m_reactions;
+    /// A new pattern identity, unique in the process (never 0): one counter for every
+    /// SparseSystem, so that two systems never share an identity for different patterns.
+    static std::size_t next_pattern_version() noexcept {
+        static std::atomic<std::size_t> last{0};
+        return last.fetch_add(1, std::memory_order_relaxed) + 1;
+    }
+
     std::size_t m_pattern_version = 0;
     // Work space of finalize_pattern(), kept between calls.
     struct ColumnBlock {

@@ -10,7 +10,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <numeric>
+#include <utility>
 #include <vector>
 
 namespace tangle::bc {
@@ -30,12 +30,6 @@ class NodalLoads {
         require(dof >= 0, "NodalLoads::add: DOF index", dof, ">= 0");
         require_finite("NodalLoads::add: value", value);
         m_loads.push_back({dof, value});
-    }
-    /// Adds lambda * force on the three DOFs first, first + 1, first + 2 (a node's x0).
-    void add_force(Index first, const Vec3<double>& force) {
-        for (int c = 0; c < 3; ++c) {
-            add(first + c, force[c]);
-        }
     }
 
     void declare(assembly::SparseSystem& /*sys*/) {}
@@ -96,7 +90,7 @@ class EndMoment {
     /// @param axis unit axis e (normalised here).
     /// @param moment magnitude M at lambda = 1 (right-hand rule about e).
     /// @param g_reference the section vector in the reference placement.
-    EndMoment(Index g_dof, Vec3<double> axis, double moment, Vec3<double> g_reference)
+    EndMoment(Index g_dof, const Vec3<double>& axis, double moment, const Vec3<double>& g_reference)
         : m_dof(g_dof), m_moment(moment) {
         require(g_dof >= 0, "EndMoment: DOF index", g_dof, ">= 0");
         require_finite("EndMoment: moment", moment);

@@ -10,8 +10,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
-#include <span>
 #include <utility>
 #include <vector>
 
@@ -78,7 +76,6 @@ class Fibre {
     int elements() const noexcept { return static_cast<int>(m_elements.size()); }
     int nodes() const noexcept { return elements() * order + 1; }
     const Element& element(int e) const noexcept { return m_elements[static_cast<std::size_t>(e)]; }
-    std::span<const Element> element_list() const noexcept { return m_elements; }
     /// First fibre-local node of element e.
     static constexpr int first_node(int e) noexcept { return e * order; }
     /// Reference nodal vector, 9 entries per node: (X0, G1, G2).
@@ -143,7 +140,7 @@ Fibre<Element> make_fibre_from_nodes(
     }
     const auto frames = parallel_transport<S>(tangents, g1_start);
     Vector reference(9 * n);
-    for (int k = 0; k < n; ++k) {
+    for (Index k = 0; k < n; ++k) {
         const auto uk = static_cast<std::size_t>(k);
         reference.segment<3>(9 * k) = points[uk];
         reference.segment<3>(9 * k + 3) = frames[uk].first;

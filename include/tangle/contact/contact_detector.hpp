@@ -19,6 +19,7 @@
 #include <array>
 #include <cmath>
 #include <istream>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <ostream>
@@ -347,9 +348,6 @@ class ContactDetector {
         m_verlet.invalidate(); // the cached pairs were found with other exclusions
     }
 
-    /// Forgets the normals of the previous detection (a new, unrelated configuration).
-    void reset_history() { set_history(Detection{}); }
-
     /// Writes what the next detection remembers of the last one (keep_orientation): its zones
     /// (fibres, image, intervals, grid) and its elements' abscissae and normals, every number
     /// exact, so that a run resumed from a checkpoint detects as the uninterrupted run does.
@@ -406,7 +404,9 @@ class ContactDetector {
             z.along = along != 0;
             require(
                 static_cast<bool>(in) && z.first_element >= 0 && z.n_elements >= 0
-                    && static_cast<std::size_t>(z.first_element + z.n_elements) <= ne,
+                    && static_cast<std::size_t>(z.first_element)
+                               + static_cast<std::size_t>(z.n_elements)
+                           <= ne,
                 "ContactDetector::load_history: zone elements", z.first_element,
                 "a range of the saved elements");
         }
@@ -967,11 +967,11 @@ class ContactDetector {
         // Length of the intermediate geometry.
         constexpr int sub = 16;
         double len = 0;
-        Vec3<double> prev = centre(0);
+        Vec3<double> last = centre(0);
         for (int i = 1; i <= sub; ++i) {
             const Vec3<double> x = centre(static_cast<double>(i) / sub);
-            len += (x - prev).norm();
-            prev = x;
+            len += (x - last).norm();
+            last = x;
         }
         pz.length = len;
         const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);

@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -19,11 +18,20 @@
 #include <vector>
 
 // The block test uses AVX2 or SSE2 where the compiler targets them; TANGLE_NO_SIMD selects the
-// portable scalar test (the three give the same masks, see tests/simd/).
+// portable scalar test (the three give the same masks, see tests/simd/). Each variant is its own
+// entity, CellSweep in the inline namespace tangle::search::avx2, sse2 or scalar, so that
+// translation units of one program built for different instruction sets (a -mavx2 kernel beside
+// portable code) each keep their own definitions of its inline functions instead of sharing
+// whichever one the linker picks. The headers it includes (the standard library, Eigen, the
+// search concepts) stay ordinary inline code, the same for every instruction set.
 #if !defined(TANGLE_NO_SIMD) && defined(__AVX2__)
 #define TANGLE_CELL_SWEEP_AVX2 1
+#define TANGLE_CELL_SWEEP_ISA avx2
 #elif !defined(TANGLE_NO_SIMD) && defined(__SSE2__)
 #define TANGLE_CELL_SWEEP_SSE2 1
+#define TANGLE_CELL_SWEEP_ISA sse2
+#else
+#define TANGLE_CELL_SWEEP_ISA scalar
 #endif
 #if defined(TANGLE_CELL_SWEEP_AVX2) || defined(TANGLE_CELL_SWEEP_SSE2)
 #include <immintrin.h>
@@ -42,6 +50,10 @@ struct CellSweepSettings {
     double max_columns_per_piece = 1.0;
 };
 
+/// The instruction-set variant of the CellSweep (see above): tangle::search::CellSweep names
+/// the one of the including translation unit.
+inline namespace TANGLE_CELL_SWEEP_ISA {
+
 /// Columns of a uniform (y, z) grid over the cell (periodic axes) or over the boxes' bounds
 /// (open axes). A box spanning the unwrapped columns u0..u1 along y (and z) is inserted in
 /// each, the wrapped column u mod n holding the copy box - w L with w = floor(u / n), and
@@ -58,7 +70,9 @@ struct CellSweepSettings {
 /// by more is rejected, and the rare pair in between is decided by the exact double-precision
 /// test shared by every model, so the pair set is BruteForce's bit for bit. Boxes of any size
 /// are handled (a box longer than the cell has several copies in one column). Buffers persist
-/// across builds; find_pairs() allocates nothing once the output has grown.
+/// across builds; find_pairs() allocates nothing once the output has grown. find_pairs() only
+/// reads the structure (its scratch is on the stack): concurrent calls into distinct outputs are
+/// safe; build() modifies it.
 class CellSweep : detail::SearchInput {
   public:
     static constexpr std::string_view name = "CellSweep";
@@ -166,7 +180,8 @@ class CellSweep : detail::SearchInput {
                 static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
             m_inv_width[ua] = m_dims[ua] / m_span[a];
         }
-        const std::size_t n_columns = static_cast<std::size_t>(m_dims[0]) * m_dims[1];
+        const std::size_t n_columns =
+            static_cast<std::size_t>(m_dims[0]) * static_cast<std::size_t>(m_dims[1]);
         m_inv_lx = 1.0 / m_span.x();
         // Pass 1: the check of every box, column ranges, copies per column, and the largest
         // extent, coordinates and arc lengths (for the tolerances).
@@ -249,12 +264,6 @@ class CellSweep : detail::SearchInput {
             v->resize(total);
         }
         m_flags.resize(total);
-        // A scan meets at most one column and the blocks reaching into its sentinels.
-        std::size_t longest = 0;
-        for (std::size_t c = 0; c < n_columns; ++c) {
-            longest = std::max(longest, m_count[c]);
-        }
-        m_hits.resize(longest + 2 * kPad);
         m_chain.resize(total);
         m_s0.resize(total);
         m_s1.resize(total);
@@ -316,8 +325,7 @@ class CellSweep : detail::SearchInput {
                + (m_bucket.capacity() + m_key_bucket.capacity()) * sizeof(std::size_t)
                + (m_start.capacity() + m_end.capacity() + m_count.capacity()) * sizeof(std::size_t)
                + m_ranges.capacity() * sizeof(std::array<int, 4>)
-               + m_keys.capacity() * sizeof(std::pair<float, std::uint32_t>)
-               + m_hits.capacity() * sizeof(std::uint32_t);
+               + m_keys.capacity() * sizeof(std::pair<float, std::uint32_t>);
     }
 
   private:
@@ -334,6 +342,8 @@ class CellSweep : detail::SearchInput {
 
     /// Sentinels after each column: a scan reads blocks of kPad boxes.
     static constexpr std::size_t kPad = 8;
+    /// Hits a scan buffers before deciding them (a multiple of kPad).
+    static constexpr std::size_t kHits = 32 * kPad;
 
     /// The column width w minimising copies(w) * (build + scan * blocks(w)) per box: a box of
     /// mean extent e has (1 + e / w)^2 copies, and a scan meets about rho (w + e)^2 ex copies
@@ -405,8 +415,9 @@ class CellSweep : detail::SearchInput {
             int wy = wy0;
             int cy = cy0;
             for (int uy = r[0]; uy <= r[1]; ++uy) {
-                f(static_cast<std::size_t>(cy + ny * cz), wy, wz,
-                  (uy == r[0] ? 1u : 0u) | (uz == r[2] ? 2u : 0u));
+                f(static_cast<std::size_t>(cy)
+                      + static_cast<std::size_t>(ny) * static_cast<std::size_t>(cz),
+                  wy, wz, (uy == r[0] ? 1u : 0u) | (uz == r[2] ? 2u : 0u));
                 if (++cy == ny) {
                     cy = 0;
                     ++wy;
@@ -583,9 +594,9 @@ class CellSweep : detail::SearchInput {
                        m_s0[p],
                        m_s1[p],
                        m_exclusion};
-        // The block tests append their hits to a buffer without branching; the hits are
-        // decided afterwards.
-        std::uint32_t* hits = m_hits.data();
+        // The block tests append their hits to a buffer on the stack without branching; the
+        // hits are decided when it is nearly full and at the end of the scan.
+        std::array<std::uint32_t, kHits> hits; // NOLINT(*-member-init): written before read
         std::size_t n_hits = 0;
         const float* const base[8] = {m_lox.data(), m_hix.data(), m_loy.data(), m_hiy.data(),
                                       m_loz.data(), m_hiz.data(), m_s0.data(),  m_s1.data()};
@@ -600,6 +611,12 @@ class CellSweep : detail::SearchInput {
             for (unsigned b = 0; b < kPad; ++b) {
                 hits[n_hits] = static_cast<std::uint32_t>(j + b);
                 n_hits += (mask >> b) & 1u;
+            }
+            if (n_hits > kHits - kPad) {
+                for (std::size_t h = 0; h < n_hits; ++h) {
+                    accept(p, hits[h], k, ox, out);
+                }
+                n_hits = 0;
             }
             if (base[0][j + kPad - 1] > l.hx) {
                 break;
@@ -634,9 +651,13 @@ class CellSweep : detail::SearchInput {
         const auto& wq = m_w[q];
         const geometry::Shift s{wp[0] - wq[0] + k, wp[1] - wq[1], wp[2] - wq[2]};
         const float tol = m_tol;
-        const bool sure = (m_lox[q] + ox <= m_hix[p] - tol) & (m_hix[q] + ox >= m_lox[p] + tol)
-                          & (m_loy[q] <= m_hiy[p] - tol) & (m_hiy[q] >= m_loy[p] + tol)
-                          & (m_loz[q] <= m_hiz[p] - tol) & (m_hiz[q] >= m_loz[p] + tol);
+        // Bitwise: all six comparisons without branches.
+        const unsigned sure = static_cast<unsigned>(m_lox[q] + ox <= m_hix[p] - tol)
+                              & static_cast<unsigned>(m_hix[q] + ox >= m_lox[p] + tol)
+                              & static_cast<unsigned>(m_loy[q] <= m_hiy[p] - tol)
+                              & static_cast<unsigned>(m_hiy[q] >= m_loy[p] + tol)
+                              & static_cast<unsigned>(m_loz[q] <= m_hiz[p] - tol)
+                              & static_cast<unsigned>(m_hiz[q] >= m_loz[p] + tol);
         if (!sure
             && !detail::overlaps(
                 m_pieces[static_cast<std::size_t>(a)], m_pieces[static_cast<std::size_t>(b)],
@@ -662,8 +683,6 @@ class CellSweep : detail::SearchInput {
     std::vector<float> m_s0, m_s1;
     std::vector<std::array<double, 2>> m_arc;
     std::vector<std::int32_t> m_piece;
-    /// Scratch of find_pairs(), sized by build(): one CellSweep serves one thread at a time.
-    mutable std::vector<std::uint32_t> m_hits;
     std::vector<std::array<std::int16_t, 4>> m_w;
     float m_exclusion = 0; ///< below it, a same-chain arc-length gap is surely excluded
     std::vector<Staged> m_stage;
@@ -678,5 +697,7 @@ class CellSweep : detail::SearchInput {
 };
 
 static_assert(BroadPhase<CellSweep>);
+
+} // namespace TANGLE_CELL_SWEEP_ISA
 
 } // namespace tangle::search
