@@ -13,10 +13,12 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <numbers>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -1015,6 +1017,69 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
     CHECK(zone().length > 8 * h);
     CHECK(zone().length < 9 * h);
     CHECK_FALSE(zone().along);
+}
+
+TEST_CASE("FibreContact: prepare() places the responses the observers report; add_to() leaves "
+          "the term as it is, and two threads assembling one term agree") {
+    const double zm = 1.7 * r;
+    const Vec3<double> t(std::cos(1.0), std::sin(1.0), 0);
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 4),
+         straight(Vec3<double>(0, 0, zm) - 0.3 * t, Vec3<double>(0, 0, zm) + 0.3 * t, 4)});
+    FibreContact<Beam> term(
+        fibres, box, RegularizedPenalty(0.05 * r), RegularizedCoulomb(0.3, 1e-3),
+        ContactSettings{.penalty = 1.0});
+    Vector q = fibres.reference();
+    term.refresh_elements(q, 0.0);
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        q[fibres.dof(1, n, 0)] += 2e-5; // some stick
+    }
+    term.refresh_elements(q, 0.0);
+    // Fibre m pressed 0.1 r further down.
+    Vector deeper = q;
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        deeper[fibres.dof(1, n, 2)] -= 0.1 * r;
+    }
+    term.prepare(q, 0.0);
+    const double scale = term.force_scale();
+    REQUIRE(term.active_elements() >= 1);
+    REQUIRE(scale > 0);
+    const std::vector<ContactElementState> prepared = term.elements();
+    // Two systems assembled at once from the same const term.
+    assembly::DofMap dofs(q.size());
+    std::array<assembly::SparseSystem, 2> systems;
+    for (auto& sys : systems) {
+        sys.reset(dofs);
+        term.declare(sys);
+        sys.finalize_pattern();
+        sys.set_zero(true);
+    }
+    const FibreContact<Beam>& reader = term;
+    {
+        std::thread other([&] { reader.add_to(q, 0.0, systems[1]); });
+        reader.add_to(q, 0.0, systems[0]);
+        other.join();
+    }
+    CHECK(systems[0].residual().norm() > 0);
+    CHECK(systems[0].residual() == systems[1].residual());
+    CHECK(Eigen::MatrixXd(systems[0].matrix()) == Eigen::MatrixXd(systems[1].matrix()));
+    // The term is as prepare() left it: an assembly changes no element.
+    REQUIRE(term.elements().size() == prepared.size());
+    for (std::size_t i = 0; i < prepared.size(); ++i) {
+        CHECK(term.elements()[i].normal_force == prepared[i].normal_force);
+        CHECK(term.elements()[i].penetration == prepared[i].penetration);
+        CHECK(term.elements()[i].traction == prepared[i].traction);
+        CHECK(term.elements()[i].d == prepared[i].d);
+    }
+    // An assembly at another configuration changes nothing either; prepare() there does.
+    systems[0].set_zero(false);
+    reader.add_to(deeper, 0.0, systems[0]);
+    CHECK(term.force_scale() == scale);
+    term.prepare(deeper, 0.0);
+    CHECK(term.force_scale() > 1.5 * scale);
+    for (std::size_t i = 0; i < prepared.size(); ++i) {
+        CHECK(term.elements()[i].penetration > prepared[i].penetration + 0.05 * r);
+    }
 }
 
 TEST_SUITE_END();
