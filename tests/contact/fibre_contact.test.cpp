@@ -1019,7 +1019,7 @@ TEST_CASE("FibreContact: revert brings the detector's memory back to the commit"
     CHECK_FALSE(zone().along);
 }
 
-TEST_CASE("FibreContact: prepare() places the responses the observers report; add_to() leaves "
+TEST_CASE("FibreContact: prepare() places the responses the observers report, add_to() leaves "
           "the term as it is, and two threads assembling one term agree") {
     const double zm = 1.7 * r;
     const Vec3<double> t(std::cos(1.0), std::sin(1.0), 0);
