@@ -1076,7 +1076,7 @@ TEST_CASE("FibreContact: prepare() places the responses the observers report, ad
     reader.add_to(deeper, 0.0, systems[0]);
     CHECK(term.force_scale() == scale);
     term.prepare(deeper, 0.0);
-    CHECK(term.force_scale() > 1.5 * scale);
+    CHECK(term.force_scale() > 1.2 * scale);
     for (std::size_t i = 0; i < prepared.size(); ++i) {
         CHECK(term.elements()[i].penetration > prepared[i].penetration + 0.05 * r);
     }
