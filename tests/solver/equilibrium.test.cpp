@@ -85,11 +85,11 @@ struct CrossingRun {
 /// above m along x (length 1, 20 elements). Over lambda in [0, 1] l's ends are lowered by
 /// 0.5 r (l presses on m), over [1, 2] they are moved along x by 0.15 (the crossing is
 /// dragged along m, a kink in the prescribed path at lambda = 1; l's stretching stiffness is
-/// ten thousand times the bending stiffness that carries the contact force). @p steps: the increments'
-/// end points (empty: the stepper's adaptive steps from `so`).
+/// ten thousand times the bending stiffness that carries the contact force). @p steps: the
+/// increments' end points (empty: the stepper's adaptive steps from `so`).
 template<bool scaled>
-CrossingRun crossing_run(
-    double mu, const solver::SteppingOptions& so, const std::vector<double>& steps = {}) {
+CrossingRun
+crossing_run(double mu, const solver::SteppingOptions& so, const std::vector<double>& steps = {}) {
     constexpr double r = 0.01;
     constexpr double len = 0.8;
     const double delta = 0.5 * r;
@@ -226,8 +226,8 @@ TEST_CASE("Equilibrium against the forces present: a crossing pressed and then d
         const double e_new = worst_error(adaptive, ref);
         const double e_old = worst_error(legacy, ref);
         MESSAGE(
-            "mu = ", mu, ": reference N(1) = ", interpolate(ref, 1.0), ", N(2) = ",
-            interpolate(ref, 2.0), "; force scale criterion: ", adaptive.states.size(),
+            "mu = ", mu, ": reference N(1) = ", interpolate(ref, 1.0),
+            ", N(2) = ", interpolate(ref, 2.0), "; force scale criterion: ", adaptive.states.size(),
             " increments, ", adaptive.cuts, " cuts, worst |N - N_ref| / N_max = ", e_new,
             ", largest out-of-balance / F = ", adaptive.largest_out_of_balance,
             "; relative to each solve's start: ", legacy.states.size(), " increments, worst ",

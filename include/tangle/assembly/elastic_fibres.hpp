@@ -83,8 +83,8 @@ class ElasticFibres {
             const auto& fib = fibre(f);
             for (int e = 0; e < fib.elements(); ++e) {
                 const auto qe = element_vector(q, f, e);
-                const auto& ref = fib.reference().template segment<Element::dofs>(
-                    9 * FibreType::first_node(e));
+                const auto& ref =
+                    fib.reference().template segment<Element::dofs>(9 * FibreType::first_node(e));
                 const auto& el = fib.element(e);
                 for (int k = 0; k < samples; ++k) {
                     const double zeta = -1.0 + 2.0 * k / (samples - 1);

@@ -50,7 +50,8 @@ class SparseSystem {
     /// the supports, with the opposite sign): reactions(). Call after reset(); free DOFs in the
     /// list are ignored.
     void track_reactions(std::span<const Index> full_dofs) {
-        require(m_dofs != nullptr, "SparseSystem::track_reactions: DOF map", "none", "reset() first");
+        require(
+            m_dofs != nullptr, "SparseSystem::track_reactions: DOF map", "none", "reset() first");
         Index n = 0;
         for (const Index i : full_dofs) {
             require(
@@ -281,8 +282,8 @@ class SparseSystem {
   private:
     /// Entry a of block b, a prescribed DOF: into its reaction, if tracked.
     void react(BlockId b, Index a, double value) {
-        const Index full = m_block_full[static_cast<std::size_t>(
-            m_block_start[static_cast<std::size_t>(b)] + a)];
+        const Index full =
+            m_block_full[static_cast<std::size_t>(m_block_start[static_cast<std::size_t>(b)] + a)];
         if (const int slot = m_reaction_slot[static_cast<std::size_t>(full)]; slot >= 0) {
             m_reactions[slot] += value;
         }

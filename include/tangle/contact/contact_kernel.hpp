@@ -119,7 +119,7 @@ raised_penalty(const NL& law, double kc, double p_max, double target, double goa
 
 /// How a contact term's contact moved over an increment (FibreContact::contact_motion).
 struct ContactMotion {
-    double slide = 0;   ///< largest tangential relative motion of a loaded element, in contact steps
+    double slide = 0; ///< largest tangential relative motion of a loaded element, in contact steps
     double changed = 0; ///< share of the contact force in pairs that opened or closed
 };
 

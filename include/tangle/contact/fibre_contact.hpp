@@ -380,10 +380,10 @@ class FibreContact {
                 << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
                 << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion);
             for (const double v :
-                 {c.zeta_l,  c.zeta_m,    c.s_l,       c.s_m,       c.xi_l[0], c.xi_l[1], c.xi_m[0],
-                  c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,  c.step,    c.kc,
-                  c.d_n[0],  c.d_n[1],    c.d_n[2],    c.e_n[0],    c.e_n[1],  c.e_n[2],
-                  c.normal_force}) {
+                 {c.zeta_l,  c.zeta_m,  c.s_l,         c.s_m,       c.xi_l[0],   c.xi_l[1],
+                  c.xi_m[0], c.xi_m[1], c.normal[0],   c.normal[1], c.normal[2], c.weight,
+                  c.step,    c.kc,      c.d_n[0],      c.d_n[1],    c.d_n[2],    c.e_n[0],
+                  c.e_n[1],  c.e_n[2],  c.normal_force}) {
                 out << ' ' << v;
             }
             out << '\n';
@@ -433,11 +433,11 @@ class FibreContact {
                 >> c.element_l >> c.element_m >> rule >> motion;
             c.rule = static_cast<NormalRule>(rule);
             c.motion = static_cast<PointMotion>(motion);
-            for (double* v : {&c.zeta_l,    &c.zeta_m,  &c.s_l,     &c.s_m,       &c.xi_l[0],
-                              &c.xi_l[1],   &c.xi_m[0], &c.xi_m[1], &c.normal[0], &c.normal[1],
-                              &c.normal[2], &c.weight,  &c.step,    &c.kc,        &c.d_n[0],
-                              &c.d_n[1],    &c.d_n[2],  &c.e_n[0],  &c.e_n[1],    &c.e_n[2],
-                              &c.normal_force}) {
+            for (double* v :
+                 {&c.zeta_l,  &c.zeta_m,  &c.s_l,         &c.s_m,       &c.xi_l[0],   &c.xi_l[1],
+                  &c.xi_m[0], &c.xi_m[1], &c.normal[0],   &c.normal[1], &c.normal[2], &c.weight,
+                  &c.step,    &c.kc,      &c.d_n[0],      &c.d_n[1],    &c.d_n[2],    &c.e_n[0],
+                  &c.e_n[1],  &c.e_n[2],  &c.normal_force}) {
                 *v = read_double(in);
             }
         }

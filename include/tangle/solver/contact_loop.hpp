@@ -48,9 +48,10 @@ struct ContactLoopOptions {
     int max_normal_updates = 8;
     /// A level has converged when refreshing its quantities at Newton's converged state leaves
     /// the residual below tolerance x the force scale of that state (NewtonOptions: the forces
-    /// present, at least NewtonOptions::force_scale), or below Newton's own threshold. The contact forces are then consistent with
-    /// the contact elements to about that fraction (the travelling-contact test measures
-    /// 1.2e-4 at 1e-4 and 1.4e-6 at 1e-6), far below the discretisation error of the contact.
+    /// present, at least NewtonOptions::force_scale), or below Newton's own threshold. The contact
+    /// forces are then consistent with the contact elements to about that fraction (the
+    /// travelling-contact test measures 1.2e-4 at 1e-4 and 1.4e-6 at 1e-6), far below the
+    /// discretisation error of the contact.
     double tolerance = 1e-4;
     /// Loop B also stops at once when no normal turned by more than this (radians).
     double normal_tolerance = 1e-9;
@@ -296,7 +297,8 @@ NewtonReport solve_contact_step(
             problem.for_each_term([&](const auto& t) {
                 if constexpr (ContactMotionTerm<std::decay_t<decltype(t)>>) {
                     const auto m = t.contact_motion();
-                    total.contact_slide = std::max(total.contact_slide, static_cast<double>(m.slide));
+                    total.contact_slide =
+                        std::max(total.contact_slide, static_cast<double>(m.slide));
                     total.contact_change =
                         std::max(total.contact_change, static_cast<double>(m.changed));
                 }

@@ -163,11 +163,11 @@ constexpr const char* failure_name(Failure f) noexcept {
 struct NewtonReport {
     bool converged = false;
     int iterations = 0;
-    double residual = 0;     ///< final ||r||
-    double residual0 = 0;    ///< initial ||r||
+    double residual = 0;          ///< final ||r||
+    double residual0 = 0;         ///< initial ||r||
     double correction_energy = 0; ///< final |du . r| (NewtonOptions::energy_tolerance)
-    int line_searches = 0;   ///< iterations that shortened the step
-    int rejected_steps = 0;  ///< damped steps not taken (NewtonOptions::damping)
+    int line_searches = 0;        ///< iterations that shortened the step
+    int rejected_steps = 0;       ///< damped steps not taken (NewtonOptions::damping)
     int descent_steps = 0; ///< damped steps taken in full along a descent (NewtonOptions::damping)
     /// The solve stopped at NewtonOptions::max_travel from its start (not converged).
     bool travelled = false;
@@ -177,10 +177,10 @@ struct NewtonReport {
     double force_scale = 0; ///< F of the final iterate (NewtonOptions)
     double roundoff = 0;    ///< the round-off floor of the residual
     // Levels of the contact loop (solve_contact_step), zero for a plain Newton solve.
-    int contact_sets = 0;            ///< loop A: contact elements rebuilt
-    int normal_updates = 0;          ///< loop B: normal directions recomputed
-    int penalty_updates = 0;         ///< zones whose penalty was raised
-    int newton_solves = 0;           ///< Newton solves of the increment
+    int contact_sets = 0;    ///< loop A: contact elements rebuilt
+    int normal_updates = 0;  ///< loop B: normal directions recomputed
+    int penalty_updates = 0; ///< zones whose penalty was raised
+    int newton_solves = 0;   ///< Newton solves of the increment
     /// How the contact moved over the increment (contact::ContactMotion of every contact term
     /// that tells, the largest): slide in contact steps, share of the force in opened or
     /// closed pairs. SteppingOptions::max_slide and max_contact_change act on them.
