@@ -401,8 +401,18 @@ TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over fi
         const SlideRun run = slide_crossing(mu, travel, 20);
         INFO(run.message);
         REQUIRE(run.completed);
-        REQUIRE(run.u.size() == 40);
-        const double n0 = run.normal[19]; // pressed, before the drag
+        // 20 increments of each phase, and those the stepper inserts (it shortens the step
+        // after the contact opens: SteppingOptions::max_contact_change).
+        REQUIRE(run.u.size() >= 40);
+        REQUIRE(run.u.size() <= 44);
+        // The first increment of the drag ends past lambda = 1: the press is complete.
+        std::size_t press_end = 0;
+        while (press_end < run.u.size() && run.u[press_end] == 0) {
+            ++press_end;
+        }
+        REQUIRE(press_end >= 19);
+        REQUIRE(press_end + 1 < run.u.size());
+        const double n0 = run.normal[press_end];
         CHECK(n0 > 0);
         // Beam theory for the clamped-clamped fibre l (shear and the penetration aside).
         CHECK(n0 == doctest::Approx(run.analytic).epsilon(0.02));
@@ -410,18 +420,20 @@ TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over fi
         double worst_drag = 0;
         int worst_its = 0;
         int worst_sets = 0;
-        for (std::size_t i = 20; i < run.u.size(); ++i) {
+        for (std::size_t i = press_end + 1; i < run.u.size(); ++i) {
             worst_normal = std::max(worst_normal, std::abs(run.normal[i] / n0 - 1));
             worst_its = std::max(worst_its, run.iterations[i]);
             worst_sets = std::max(worst_sets, run.contact_sets[i]);
-            if (i >= 22 && mu > 0) {
+            if (i >= press_end + 3 && mu > 0) {
                 worst_drag = std::max(
                     worst_drag,
                     std::abs(std::abs(run.drag[i]) / (mu * run.normal[i] + 1e-300) - 1));
             }
         }
         // The contact point crossed five elements of m.
-        CHECK(run.s_m.back() - run.s_m[19] == doctest::Approx(travel).epsilon(1e-9));
+        CHECK(
+            run.s_m.back() - run.s_m[press_end]
+            == doctest::Approx(run.u.back() - run.u[press_end]).epsilon(1e-9));
         CHECK(worst_normal < 0.01);
         CHECK(worst_its <= 6);
         CHECK(worst_sets == 1);
@@ -525,6 +537,67 @@ TEST_CASE("Contact loop with max_travel: a fibre pressed from out of the detecti
         bounded.normal_force / bounded.bending, "; without, at ", unbounded.z_mid / r, " r (",
         unbounded.completed ? "completed" : unbounded.message, ")");
     CHECK((!unbounded.completed || unbounded.z_mid < 0));
+}
+
+namespace {
+
+/// The treatments (point or line) of the contact elements of two straight fibres crossing at
+/// each angle in turn (degrees), 2.02 r apart, each detection refreshed from the last.
+std::vector<PointMotion> treatments(const std::vector<double>& angles) {
+    constexpr double r = 0.01;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.25, 0, 0}, {0.25, 0, 0}, 10, r),
+         straight({-0.25, 0, 2.02 * r}, {0.25, 0, 2.02 * r}, 10, r)});
+    const Vector ref = fibres.reference();
+    CrossingContact t(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    std::vector<PointMotion> out;
+    for (const double deg : angles) {
+        // Fibre 1 turned about the vertical through the middle (positions and section vectors).
+        const double a = deg * std::numbers::pi / 180;
+        Eigen::Matrix3d rot;
+        rot << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+        Vector q = ref;
+        for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+            for (int c = 0; c < 3; ++c) {
+                const Index i = fibres.dof(1, n, 3 * c);
+                const Vec3<double> v = ref.segment<3>(i);
+                q.segment<3>(i) = c == 0 ? Vec3<double>(rot * (v - Vec3<double>(0, 0, v.z())))
+                                               + Vec3<double>(0, 0, v.z())
+                                         : Vec3<double>(rot * v);
+            }
+        }
+        t.refresh_elements(q, 0.0);
+        REQUIRE(!t.elements().empty());
+        out.push_back(t.elements().front().motion);
+        for (const auto& c : t.elements()) {
+            CHECK(c.motion == out.back()); // one treatment per zone
+        }
+    }
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Moving contact points: the switch between point and line contact has a hysteresis "
+          "of 5 degrees about 20 degrees, so that loop A cannot alternate between the two") {
+    using enum PointMotion;
+    // Turned up from parallel: a line contact up to 25 degrees, a point above.
+    const auto up = treatments({10, 18, 24, 26, 35});
+    CHECK(up[0] != crossing);
+    CHECK(up[1] != crossing);
+    CHECK(up[2] != crossing);
+    CHECK(up[3] == crossing);
+    CHECK(up[4] == crossing);
+    // Turned down from a crossing: a point contact down to 15 degrees, a line below.
+    const auto down = treatments({35, 22, 16, 14, 10});
+    CHECK(down[0] == crossing);
+    CHECK(down[1] == crossing);
+    CHECK(down[2] == crossing);
+    CHECK(down[3] != crossing);
+    CHECK(down[4] != crossing);
 }
 
 TEST_SUITE_END();

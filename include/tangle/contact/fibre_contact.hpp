@@ -84,6 +84,13 @@ struct ContactSettings {
     /// steps). The all-angle schemes switch between 10 and 30 degrees (Meier, Popp and Wall
     /// 2017).
     double point_angle_deg = 20;
+    /// Hysteresis of that switch (degrees): a zone treated as a crossing stays one down to
+    /// point_angle_deg - point_angle_hysteresis_deg, a line contact stays one up to
+    /// point_angle_deg + point_angle_hysteresis_deg. Without it a zone whose angle at the
+    /// equilibrium of one treatment falls on the other side of the threshold made loop A
+    /// alternate between the two treatments for ever (seed 1 of the paper sample at 81.8 %:
+    /// fibres 1 and 15, one point element and eleven projected ones in turn).
+    double point_angle_hysteresis_deg = 5;
     /// Softening of the support points (particles on the deformed outlines along the normal)
     /// of sections nearly normal to the contact normal (contact::support_scale(): exact where
     /// |G^T N| >= this, the sine of the angle between the fibre and N for unit section
@@ -208,6 +215,12 @@ class FibreContact {
         require(
             settings.point_angle_deg >= 0 && settings.point_angle_deg < 90,
             "FibreContact: point-contact angle (degrees)", settings.point_angle_deg, "in [0, 90)");
+        require(
+            settings.point_angle_hysteresis_deg >= 0
+                && settings.point_angle_hysteresis_deg <= settings.point_angle_deg
+                && settings.point_angle_deg + settings.point_angle_hysteresis_deg < 90,
+            "FibreContact: point-contact angle hysteresis (degrees)",
+            settings.point_angle_hysteresis_deg, "in [0, point_angle_deg], their sum below 90");
         require(
             settings.history_reach > 0, "FibreContact: history reach (contact steps)",
             settings.history_reach, "> 0");
@@ -853,7 +866,40 @@ class FibreContact {
         if (!m_settings.moving_points) {
             return motion;
         }
-        const double sin_point = std::sin(m_settings.point_angle_deg * std::numbers::pi / 180);
+        auto sin2 = [](double deg) {
+            const double s = std::sin(deg * std::numbers::pi / 180);
+            return s * s;
+        };
+        const double keep_crossing =
+            sin2(m_settings.point_angle_deg - m_settings.point_angle_hysteresis_deg);
+        const double become_crossing =
+            sin2(m_settings.point_angle_deg + m_settings.point_angle_hysteresis_deg);
+        // The treatment each pair (with its image) has in the current elements, or else in the
+        // committed ones: the hysteresis of the switch.
+        using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
+        std::vector<std::pair<Key, bool>> was_crossing;
+        for (const auto* set : {&m_elements, &m_committed_elements}) {
+            if (!was_crossing.empty()) {
+                break;
+            }
+            for (const auto& c : *set) {
+                was_crossing.emplace_back(
+                    Key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]},
+                    c.motion == PointMotion::crossing);
+            }
+        }
+        std::sort(was_crossing.begin(), was_crossing.end());
+        auto previously_crossing = [&](const auto& z) {
+            const Key k{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]};
+            const auto it = std::lower_bound(
+                was_crossing.begin(), was_crossing.end(), std::pair<Key, bool>{k, false});
+            if (it != was_crossing.end() && it->first == k) {
+                return it->second;
+            }
+            const auto jt = std::lower_bound(
+                was_crossing.begin(), was_crossing.end(), std::pair<Key, bool>{k, true});
+            return jt != was_crossing.end() && jt->first == k && jt->second;
+        };
         for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
             const auto& z = m_detection.zones[zi];
             if (z.n_elements <= 0) {
@@ -870,7 +916,8 @@ class FibreContact {
                 m_fibres.element_vector(q, z.fibre_m, e.element_m), e.zeta_m);
             const Vec3<double> translation = cell.translation(z.shift);
             auto& mz = motion[zi];
-            if (!z.along && crossing_conditioning(a, b, translation) > sin_point * sin_point) {
+            const double threshold = previously_crossing(z) ? keep_crossing : become_crossing;
+            if (!z.along && crossing_conditioning(a, b, translation) > threshold) {
                 mz = PointMotion::crossing;
                 continue;
             }
