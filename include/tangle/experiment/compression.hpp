@@ -17,6 +17,8 @@
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>
+#include <tangle/search/cell_sweep.hpp>
+#include <tangle/search/concepts.hpp>
 #include <tangle/solver/contact_loop.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
@@ -543,10 +545,13 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
 ///
 /// Linear: the sparse solver of Newton's steps (solver::LinearSolver; the default,
 /// solver::SymmetricPatternLu, keeps the symmetric pattern of the tangent; solver::Lu pivots
-/// by rows).
+/// by rows). Broad: the broad phase of the contact detection (its default, the CellSweep of
+/// the instruction set the translation unit is built for, also keeps the instantiations of
+/// units built with different flags apart).
 template<
     beam::BeamElement Element = beam::QuadraticBeam,
-    solver::LinearSolver Linear = solver::SymmetricPatternLu>
+    solver::LinearSolver Linear = solver::SymmetricPatternLu,
+    search::BroadPhase Broad = search::CellSweep>
 CompressionResult run_compression(
     const CompressionSettings& s, std::ostream* progress = nullptr, bool resume = false) {
     using clock = std::chrono::steady_clock;
@@ -618,8 +623,8 @@ CompressionResult run_compression(
     cs.moving_points = s.moving_points;
     const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
     const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
-    using Fibres =
-        contact::FibreContact<Element, contact::RegularizedPenalty, contact::RegularizedCoulomb>;
+    using Fibres = contact::FibreContact<
+        Element, contact::RegularizedPenalty, contact::RegularizedCoulomb, Broad>;
     using Faces =
         contact::PlaneContact<Element, contact::RegularizedPenalty, contact::RegularizedCoulomb>;
     contact::DetectionSettings ds;

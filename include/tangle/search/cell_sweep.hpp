@@ -22,8 +22,11 @@
 // entity, CellSweep in the inline namespace tangle::search::avx2, sse2 or scalar, so that
 // translation units of one program built for different instruction sets (a -mavx2 kernel beside
 // portable code) each keep their own definitions of its inline functions instead of sharing
-// whichever one the linker picks. The headers it includes (the standard library, Eigen, the
-// search concepts) stay ordinary inline code, the same for every instruction set.
+// whichever one the linker picks. Templates that take the broad phase as a parameter with
+// CellSweep as its default (contact::FibreContact, experiment::run_compression) are distinct
+// specialisations per variant too; code that uses CellSweep inside a template not parameterised
+// by it would not be. The headers it includes (the standard library, Eigen, the search
+// concepts) stay ordinary inline code, the same for every instruction set.
 #if !defined(TANGLE_NO_SIMD) && defined(__AVX2__)
 #define TANGLE_CELL_SWEEP_AVX2 1
 #define TANGLE_CELL_SWEEP_ISA avx2
