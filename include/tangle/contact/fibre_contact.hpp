@@ -874,31 +874,21 @@ class FibreContact {
             sin2(m_settings.point_angle_deg - m_settings.point_angle_hysteresis_deg);
         const double become_crossing =
             sin2(m_settings.point_angle_deg + m_settings.point_angle_hysteresis_deg);
-        // The treatment each pair (with its image) has in the current elements, or else in the
-        // committed ones: the hysteresis of the switch.
+        // The pairs (with their image) treated as crossings in the current elements, or else
+        // in the committed ones: the hysteresis of the switch.
         using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
-        std::vector<std::pair<Key, bool>> was_crossing;
-        for (const auto* set : {&m_elements, &m_committed_elements}) {
-            if (!was_crossing.empty()) {
-                break;
-            }
-            for (const auto& c : *set) {
-                was_crossing.emplace_back(
-                    Key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]},
-                    c.motion == PointMotion::crossing);
+        std::vector<Key> crossings;
+        const auto& previous = m_elements.empty() ? m_committed_elements : m_elements;
+        for (const auto& c : previous) {
+            if (c.motion == PointMotion::crossing) {
+                crossings.emplace_back(c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]);
             }
         }
-        std::sort(was_crossing.begin(), was_crossing.end());
+        std::sort(crossings.begin(), crossings.end());
         auto previously_crossing = [&](const auto& z) {
-            const Key k{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]};
-            const auto it = std::lower_bound(
-                was_crossing.begin(), was_crossing.end(), std::pair<Key, bool>{k, false});
-            if (it != was_crossing.end() && it->first == k) {
-                return it->second;
-            }
-            const auto jt = std::lower_bound(
-                was_crossing.begin(), was_crossing.end(), std::pair<Key, bool>{k, true});
-            return jt != was_crossing.end() && jt->first == k && jt->second;
+            return std::binary_search(
+                crossings.begin(), crossings.end(),
+                Key{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]});
         };
         for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
             const auto& z = m_detection.zones[zi];

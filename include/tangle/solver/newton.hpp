@@ -11,6 +11,7 @@
 #include <functional>
 #include <iostream>
 #include <limits>
+#include <ostream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -262,9 +263,15 @@ NewtonReport newton_solve(
     const double length = opt.length_scale > 0 ? opt.length_scale : (q_max > 0 ? q_max : 1.0);
     double mu = opt.damping;
     // A damped step not taken: counted, the damping ten times stiffer (at least its start).
-    auto reject = [&]() {
+    // With opt.verbose, the line says why (reason writes it to the stream).
+    auto reject = [&](int it, auto&& reason) {
         ++rep.rejected_steps;
         mu = std::min(std::max(10 * mu, opt.damping), 1e6);
+        if (opt.verbose) {
+            std::clog << "  newton " << it + 1 << ": ";
+            reason(std::clog);
+            std::clog << ", step rejected, damping " << mu << '\n';
+        }
     };
     SparseMatrix damped;
     Vector du;
@@ -316,11 +323,7 @@ NewtonReport newton_solve(
             singular = true;
         }
         if (singular) {
-            reject();
-            if (opt.verbose) {
-                std::clog << "  newton " << it + 1 << ": singular damped tangent, damping " << mu
-                          << '\n';
-            }
+            reject(it, [](std::ostream& o) { o << "singular damped tangent"; });
             continue;
         }
         if (opt.max_travel > 0) {
@@ -333,11 +336,8 @@ NewtonReport newton_solve(
             // The step inverts an element: a stiffer damping (a shorter, better-turned step),
             // or without damping the step halved until it does not.
             if (opt.damping > 0 && mu < 1e6) {
-                reject();
-                if (opt.verbose) {
-                    std::clog << "  newton " << it + 1 << ": step inverts an element (" << why
-                              << "), rejected, damping " << mu << '\n';
-                }
+                reject(
+                    it, [&](std::ostream& o) { o << "step inverts an element (" << why << ")"; });
                 continue;
             }
             int halvings = 0;
@@ -357,11 +357,7 @@ NewtonReport newton_solve(
         if (opt.damping > 0 && g0 > 0 && mu < 1e6) {
             // The damped tangent is not positive along its own step (a negative mode left
             // undamped): the step climbs the energy. Not taken; a tenfold damping turns it.
-            reject();
-            if (opt.verbose) {
-                std::clog << "  newton " << it + 1 << ": du . r = " << g0
-                          << " > 0, step rejected, damping " << mu << '\n';
-            }
+            reject(it, [&](std::ostream& o) { o << "du . r = " << g0 << " > 0"; });
             continue;
         }
         double alpha = 1.0;
@@ -424,12 +420,10 @@ NewtonReport newton_solve(
                 // does not hold along this direction. Rejected: the iterate stays (its
                 // quantities placed again), a stiffer damping gives a shorter, better-turned
                 // step.
-                reject();
-                if (opt.verbose) {
-                    std::clog << "  newton " << it + 1 << ": |du . r| = " << best_g
-                              << " at best along the step, above " << std::abs(g0)
-                              << " at the iterate: step rejected, damping " << mu << '\n';
-                }
+                reject(it, [&](std::ostream& o) {
+                    o << "|du . r| = " << best_g << " at best along the step, above "
+                      << std::abs(g0) << " at the iterate";
+                });
                 if constexpr (!std::is_same_v<std::decay_t<AfterStep>, NoAfterStep>) {
                     after_step(static_cast<const Vector&>(q));
                 }
