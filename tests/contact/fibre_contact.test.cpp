@@ -635,7 +635,12 @@ capstan(const solver::ContactLoopOptions& loop, double min_step = 1e-6, bool mov
     const double small = 0.0025;
     const double rc = big + small;
     const double mu = 0.2;
-    const double t_in = 3e-3 * std::numbers::pi * small * small; // strain 3e-3
+    // Strain 1e-2: the strand's bending stiffness is then 1.5 % of T_in rc^2 (EI / (T rc^2)),
+    // so that the flexible strand of the capstan equation is a fair model. At 3e-3 (5 %) the
+    // ratio depends on how the contact samples the bending boundary layers at the ends: the
+    // moving points' lattice of half steps found 1.983, 5.8 % above exp(mu pi). The strand's
+    // elastic stretch, 1e-2 of its length, stays below the pull, so that it all slides.
+    const double t_in = 1e-2 * std::numbers::pi * small * small;
     const int n_el = 24;
     std::vector<Vec3<double>> nodes;
     for (int k = 0; k <= 2 * n_el; ++k) {

@@ -600,6 +600,136 @@ TEST_CASE("Moving contact points: the switch between point and line contact has 
     CHECK(down[4] != crossing);
 }
 
+TEST_CASE("Moving contact points: a line contact's points are material points of fibre l on "
+          "a lattice of its contact step, whatever the zone's ends (the distance threshold) do") {
+    // Two straight fibres 4 degrees apart, pressed 0.3 r into each other near x = 0.03, fibre m
+    // shifted along its axis so that the zone is not symmetric. The same configuration
+    // detected with two distance thresholds (margins 0.5 and 0.9 of the radii): the zones'
+    // ends differ, the loaded points do not.
+    constexpr double r = 0.01;
+    const double a = 4 * std::numbers::pi / 180;
+    const Vec3<double> t(std::cos(a), 0, std::sin(a));
+    const Vec3<double> c(0.03, 0, 1.7 * r);
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.3, 0, 0}, {0.3, 0, 0}, 40, r), straight(c - 0.31 * t, c + 0.37 * t, 40, r)});
+    const Vector q = fibres.reference();
+    struct Detected {
+        std::vector<ContactElementState> elements;
+        double force = 0;
+        double length = 0;
+    };
+    auto detect = [&](double margin) {
+        DetectionSettings d = anchored();
+        d.margin = margin;
+        FibreContact<Beam> term(
+            fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(3)),
+            RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+            ContactSettings{.penalty = 1.0, .moving_points = true}, d);
+        term.refresh_elements(q, 0.0);
+        TermOnly<FibreContact<Beam>> sys(q.size(), term);
+        sys.residual(term, q, 0.0);
+        Detected out{term.elements()};
+        for (const auto& e : term.elements()) {
+            out.force += e.weight * e.normal_force;
+            out.length += e.weight;
+        }
+        return out;
+    };
+    const Detected narrow = detect(0.5);
+    const Detected wide = detect(0.9);
+    REQUIRE(narrow.elements.size() >= 8);
+    CHECK(wide.elements.size() > narrow.elements.size());
+    // Every point but the zone's two ends at the middle of a step of the lattice, on fibre l.
+    for (const auto* d : {&narrow, &wide}) {
+        const auto& els = d->elements;
+        for (std::size_t i = 1; i + 1 < els.size(); ++i) {
+            CHECK(els[i].motion == PointMotion::projection);
+            const double j = els[i].s_l / els[i].step - 0.5;
+            CHECK(std::abs(j - std::round(j)) < 1e-9);
+        }
+    }
+    // The loaded points of the narrow zone are points of the wide one, at the same place on
+    // both fibres, with the same weight and force: the total force is the same.
+    int loaded = 0;
+    for (const auto& e : narrow.elements) {
+        if (e.normal_force <= 0) {
+            continue;
+        }
+        ++loaded;
+        const auto same =
+            std::find_if(wide.elements.begin(), wide.elements.end(), [&](const auto& w) {
+                return std::abs(w.s_l - e.s_l) < 1e-12;
+            });
+        REQUIRE(same != wide.elements.end());
+        CHECK(same->s_m == doctest::Approx(e.s_m).epsilon(1e-12));
+        CHECK(same->weight == doctest::Approx(e.weight).epsilon(1e-12));
+        CHECK(same->normal_force == doctest::Approx(e.normal_force).epsilon(1e-12));
+    }
+    CHECK(loaded >= 3);
+    CHECK(narrow.force > 0);
+    CHECK(wide.force == doctest::Approx(narrow.force).epsilon(1e-12));
+    // The weights measure the zone on fibre l: they sum to its extent there.
+    const auto extent = [](const Detected& d) {
+        return d.elements.back().s_l - d.elements.front().s_l;
+    };
+    CHECK(narrow.length == doctest::Approx(extent(narrow)).epsilon(1e-12));
+    CHECK(wide.length == doctest::Approx(extent(wide)).epsilon(1e-12));
+    MESSAGE(
+        "line contact: ", narrow.elements.size(), " and ", wide.elements.size(), " points, ",
+        loaded, " loaded, force ", narrow.force, " / ", wide.force);
+}
+
+TEST_CASE("Moving contact points: a fibre that crosses another twice within one proximity zone "
+          "has a contact element at each closest approach, each carrying its overlap") {
+    // Fibre l along x; fibre m a parabola y = sag - kappa x^2 in the plane z = 1.9 r, which
+    // crosses l's line at x = -0.02 and x = 0.02 at 50 degrees, its apex 1.19 r beside l: the
+    // centre lines come within 1.9 r twice and 2.24 r between, all within the detection's
+    // reach, so one zone holds both crossings. Four quadratic elements with nodes uniform in x
+    // hold the parabola exactly.
+    constexpr double r = 0.01;
+    const double xc = 0.02;
+    const double sag = 0.5 * xc * std::tan(50 * std::numbers::pi / 180);
+    const double kappa = sag / (xc * xc);
+    std::vector<Vec3<double>> nodes;
+    for (int k = 0; k <= 8; ++k) {
+        const double x = -0.05 + 0.1 * k / 8;
+        nodes.emplace_back(x, sag - kappa * x * x, 1.9 * r);
+    }
+    auto arc = beam::make_fibre_from_nodes<Beam>(
+        std::span<const Vec3<double>>(nodes), r, mat, Vec3<double>::UnitZ());
+    assembly::ElasticFibres<Beam> fibres({straight({-0.3, 0, 0}, {0.3, 0, 0}, 24, r), arc});
+    FibreContact<Beam> term(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(3)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    const Vector q = fibres.reference();
+    term.refresh_elements(q, 0.0);
+    REQUIRE(term.zones().size() == 1);
+    REQUIRE(term.elements().size() == 2);
+    std::vector<double> at;
+    for (const auto& e : term.elements()) {
+        CHECK(e.motion == PointMotion::crossing);
+        CHECK(!e.pinned_l);
+        CHECK(!e.pinned_m);
+        // The closest approach of the centre lines: on l's line, where m crosses it, 1.9 r
+        // below m's plane, the sections undeformed.
+        CHECK(e.penetration == doctest::Approx(0.1 * r).epsilon(1e-6));
+        at.push_back(e.s_l);
+    }
+    std::sort(at.begin(), at.end());
+    CHECK(at[0] == doctest::Approx(0.3 - xc).epsilon(1e-9));
+    CHECK(at[1] == doctest::Approx(0.3 + xc).epsilon(1e-9));
+    // A refresh at the same configuration returns the same two elements.
+    term.refresh_elements(q, 0.0);
+    CHECK(term.elements().size() == 2);
+    TermOnly<FibreContact<Beam>> sys(q.size(), term);
+    sys.residual(term, q, 0.0);
+    CHECK(term.active_elements() == 2);
+    const double err = tangent_error(term, q, 0.0, 1e-6 * r);
+    CHECK(err < 1e-6);
+    MESSAGE("two crossings in one zone at s_l = ", at[0], ", ", at[1], "; tangent error ", err);
+}
+
 TEST_SUITE_END();
 
 } // namespace TANGLE_TEST_UNIT

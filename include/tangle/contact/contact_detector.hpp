@@ -206,6 +206,10 @@ struct ContactElement {
     /// The element of a crossing zone at the closest approach of the centre lines
     /// (anchor_crossings, a zone that is not `along`); false everywhere else.
     bool anchor = false;
+    /// The element of a crossing zone nearest another local closest approach of the centre
+    /// lines than the anchor's (two curved fibres that touch twice in one zone); false
+    /// everywhere else.
+    bool secondary = false;
 };
 
 /// Result of one detection: zones and their contact elements (zone.first_element ..).
@@ -930,6 +934,39 @@ class ContactDetector {
         return {t_star, tl.cross(tm).norm()};
     }
 
+    /// Zone parameters of the local minima of the centre-line distance in a crossing zone
+    /// other than the closest approach @p t_star: interior minima of the 4k coarse samples of
+    /// crossing_anchor() more than two samples from t_star and from one another (the grid
+    /// point nearest each becomes a `secondary` element, which a moving contact point takes
+    /// to its own root).
+    template<class Element>
+    std::vector<double> other_minima(
+        const CentrelineView<Element>& vl,
+        const CentrelineView<Element>& vm,
+        const ProximityZone& pz,
+        int k,
+        double t_star) const {
+        const int coarse = 4 * k;
+        std::vector<double> g(static_cast<std::size_t>(coarse) + 1);
+        for (int i = 0; i <= coarse; ++i) {
+            const double t = static_cast<double>(i) / coarse;
+            g[static_cast<std::size_t>(i)] =
+                (vl.position(pz.s_l(t)) - vm.position(pz.s_m(t))).squaredNorm();
+        }
+        std::vector<double> out;
+        double last = t_star;
+        for (int i = 1; i < coarse; ++i) {
+            const auto u = static_cast<std::size_t>(i);
+            const double t = static_cast<double>(i) / coarse;
+            if (g[u] < g[u - 1] && g[u] < g[u + 1] && std::abs(t - t_star) > 2.0 / coarse
+                && std::abs(t - last) > 2.0 / coarse) {
+                out.push_back(t);
+                last = t;
+            }
+        }
+        return out;
+    }
+
     /// The zone of the previous detection on the same fibres and image whose intervals overlap
     /// those of @p z on both fibres (the largest overlap), or nullptr.
     const ProximityZone* previous_zone(const ProximityZone& z) const {
@@ -1078,6 +1115,23 @@ class ContactDetector {
                 }
             }
         }
+        // The other local closest approaches of a crossing zone, each at its nearest grid
+        // point.
+        std::vector<int> secondary;
+        if (anchor >= 0) {
+            for (const double tm : other_minima(vl, vm, pz, coarse, t_star)) {
+                int best = 0;
+                for (int i = 1; i <= k; ++i) {
+                    if (std::abs(grid(i) - tm) < std::abs(grid(best) - tm)) {
+                        best = i;
+                    }
+                }
+                if (best != anchor
+                    && std::find(secondary.begin(), secondary.end(), best) == secondary.end()) {
+                    secondary.push_back(best);
+                }
+            }
+        }
         pz.first_element = static_cast<int>(out.elements.size());
         for (int i = 0; i <= k; ++i) {
             const double t = grid(i);
@@ -1118,6 +1172,7 @@ class ContactDetector {
                 (pz.at_tip ? std::max(len, 2 * h) : len) * 0.5 * (grid(i + 1) - grid(i - 1));
             ce.step = h;
             ce.anchor = i == anchor;
+            ce.secondary = std::find(secondary.begin(), secondary.end(), i) != secondary.end();
             // Orientation memory: the normal of the nearest element of the previous detection.
             const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
             std::tie(ce.normal, ce.rule) =

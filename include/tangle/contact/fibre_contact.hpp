@@ -68,9 +68,10 @@ struct ContactSettings {
     double keep_angle = 0.1;
     /// Contact points that follow the configuration inside Newton (needs
     /// DetectionSettings::anchor_crossings). A crossing zone is one contact element at the
-    /// closest approach of the two centre lines, recomputed at every iterate; a zone along a
-    /// length (`along`) keeps its lattice of material points on fibre l, each paired with its
-    /// projection on fibre m's centre line, recomputed at every iterate. The particles are the
+    /// closest approach of the two centre lines, recomputed at every iterate; the other zones
+    /// (contacts along a length) are material points of one fibre on the lattice of the
+    /// contact step, each paired with its projection on the other fibre's centre line,
+    /// recomputed at every iterate (add_line_elements()). The particles are the
     /// support points of the deformed sections along the normal, and the tangent holds the
     /// derivatives of all of them (contact/contact_point.hpp). A crossing that slides along the
     /// fibres is then followed by Newton itself, where fixed particles measure a gap beside it;
@@ -527,8 +528,14 @@ class FibreContact {
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
             const PointMotion motion = motions[static_cast<std::size_t>(e.zone)];
-            if (motion == PointMotion::crossing && !e.anchor) {
-                continue; // a crossing zone is its element at the closest approach
+            if (motion == PointMotion::projection || motion == PointMotion::projection_on_l) {
+                if (&e == &m_detection.elements[static_cast<std::size_t>(z.first_element)]) {
+                    add_line_elements(z, e.zone, motion, elements);
+                }
+                continue;
+            }
+            if (motion == PointMotion::crossing && !e.anchor && !e.secondary) {
+                continue; // a crossing zone is its elements at the closest approaches
             }
             ContactElementState c;
             c.motion = motion;
@@ -587,6 +594,24 @@ class FibreContact {
             c.e_n = k != nullptr ? k->e_n : recovered_slip(c);
             c.d = relative_position(q, cell, c, cl, cm);
             c.penetration = -c.normal.dot(c.d);
+        }
+        // Two closest approaches of one crossing zone that moved to the same root are one
+        // contact (its elements are consecutive).
+        for (std::size_t i = 1; i < elements.size();) {
+            bool same = false;
+            const auto& b = elements[i];
+            for (std::size_t j = i; j-- > 0 && elements[j].zone == b.zone;) {
+                const auto& a = elements[j];
+                same = same
+                       || (a.motion == PointMotion::crossing && b.motion == PointMotion::crossing
+                           && std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m) < 0.25 * b.step);
+            }
+            if (same) {
+                elements.erase(elements.begin() + static_cast<std::ptrdiff_t>(i));
+                m_coefficients.erase(m_coefficients.begin() + static_cast<std::ptrdiff_t>(i));
+            } else {
+                ++i;
+            }
         }
         const bool same_blocks = elements.size() == m_elements.size()
                                  && std::equal(
@@ -915,6 +940,98 @@ class FibreContact {
             mz = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
         }
         return motion;
+    }
+
+    /// The section of fibre f at abscissa s (clamped to the fibre): element and parent
+    /// coordinate.
+    std::pair<int, double> section_at(std::size_t f, double s) const {
+        const auto& st = m_starts[f];
+        const auto it = std::upper_bound(st.begin() + 1, st.end() - 1, s);
+        const auto k = static_cast<std::size_t>(it - st.begin()) - 1;
+        const double zeta = 2 * (s - st[k]) / (st[k + 1] - st[k]) - 1;
+        return {static_cast<int>(k), std::clamp(zeta, -1.0, 1.0)};
+    }
+
+    /// The elements of a line contact (a zone whose points move as projections): fixed
+    /// material points of the fibre whose points are fixed (l for projection, m for
+    /// projection_on_l) at the zone's two ends and at the middle of every contact step h of
+    /// its abscissa between them ((j + 1/2) h: with h half an element, as the detection makes
+    /// it, never a node, where the tangent of C0 elements is one-sided; on the nodes, Newton
+    /// took up to 14 iterations per increment of the capstan test, 5 between them), each
+    /// paired with its projection on the other centre line
+    /// (placed by move_point()). The points are material and the lattice does not depend on
+    /// the zone: when the distance threshold moves the zone's ends, points appear or vanish
+    /// at the ends, where the fibres are a margin apart, and the inner ones stay. Each point
+    /// stands for the arc of its fibre between the midpoints to its neighbours (the
+    /// Gauss-point-to-segment integral of Meier, Popp and Wall over the fibre whose points are
+    /// fixed, by the midpoint rule on the reference arc length): the weights sum to the
+    /// zone's extent on that fibre, or to two steps in a zone at a fibre tip shorter than
+    /// that (see ContactDetector::build_elements). Durville's grid on the intermediate
+    /// geometry, cut by the plane normal to it, moves every inner point when a zone's end moves
+    /// on the other fibre, and loop A can alternate for ever between two such grids a step
+    /// apart (the paper sample, seed 3, at 48 %).
+    void add_line_elements(
+        const ProximityZone& z,
+        int zone,
+        PointMotion motion,
+        std::vector<ContactElementState>& out) const {
+        const bool on_m = motion == PointMotion::projection_on_l;
+        const double a = on_m ? std::min(z.a_m, z.b_m) : z.a_l;
+        const double b = on_m ? std::max(z.a_m, z.b_m) : z.b_l;
+        const auto first = m_detection.elements.begin() + z.first_element;
+        const auto last = first + z.n_elements;
+        const double h = first->step;
+        std::vector<double> points{a};
+        for (double j = std::floor(a / h - 0.5) + 1; (j + 0.5) * h < b; ++j) {
+            if ((j + 0.5) * h > a) {
+                points.push_back((j + 0.5) * h);
+            }
+        }
+        if (b > a) {
+            points.push_back(b);
+        }
+        const double span = b - a;
+        const double total = z.at_tip ? std::max(span, 2 * h) : span;
+        const double scale = span > 0 ? total / span : 0;
+        const std::size_t n = points.size();
+        for (std::size_t i = 0; i < n; ++i) {
+            const double s = points[i];
+            // The detection's element nearest this point gives the first normal and outline
+            // points (move_point() replaces them).
+            const auto near = std::min_element(first, last, [&](const auto& x, const auto& y) {
+                return std::abs((on_m ? x.s_m : x.s_l) - s) < std::abs((on_m ? y.s_m : y.s_l) - s);
+            });
+            ContactElementState c;
+            c.motion = motion;
+            c.fibre_l = z.fibre_l;
+            c.fibre_m = z.fibre_m;
+            c.shift = z.shift;
+            c.zone = zone;
+            c.xi_l = near->xi_l;
+            c.xi_m = near->xi_m;
+            c.normal = near->normal;
+            c.rule = near->rule;
+            // The other abscissa starts where the zone pairs this point.
+            double other = 0;
+            if (on_m) {
+                const double dm = z.b_m - z.a_m;
+                const double t = dm != 0 ? (z.reversed ? (z.b_m - s) : (s - z.a_m)) / dm : 0.5;
+                other = z.s_l(std::clamp(t, 0.0, 1.0));
+            } else {
+                const double t = span > 0 ? (s - a) / span : 0.5;
+                other = z.s_m(std::clamp(t, 0.0, 1.0));
+            }
+            c.s_l = on_m ? other : s;
+            c.s_m = on_m ? s : other;
+            std::tie(c.element_l, c.zeta_l) = section_at(z.fibre_l, c.s_l);
+            std::tie(c.element_m, c.zeta_m) = section_at(z.fibre_m, c.s_m);
+            const double lo = i > 0 ? points[i - 1] : s;
+            const double hi = i + 1 < n ? points[i + 1] : s;
+            c.weight = n == 1 ? total : scale * 0.5 * (hi - lo);
+            c.step = h;
+            c.kc = m_zones[static_cast<std::size_t>(zone)].kc;
+            out.push_back(c);
+        }
     }
 
     double abscissa(std::size_t f, int e, double zeta) const {

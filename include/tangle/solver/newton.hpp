@@ -340,8 +340,13 @@ NewtonReport newton_solve(
                     it, [&](std::ostream& o) { o << "step inverts an element (" << why << ")"; });
                 continue;
             }
+            // An admissible step shorter than 2^-10 of Newton's (at the largest damping, the
+            // gradient's direction) means the iterate lies on the boundary of the admissible
+            // configurations, the residual driving it through: no step makes progress (the
+            // steps a millionth long that were taken, each lowering the damping again, only
+            // went round until the iterations ran out).
             int halvings = 0;
-            while (!why.empty() && halvings < 30) {
+            while (!why.empty() && halvings < 10) {
                 du *= 0.5;
                 ++halvings;
                 why = inadmissible(q + du);
