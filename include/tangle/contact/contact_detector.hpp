@@ -841,22 +841,28 @@ class ContactDetector {
 
     /// Zone parameter t of the closest approach of the two centre lines (coarse samples, golden
     /// section, then the root of the distance's derivative, so that it is reproducible to
-    /// round-off), and the sine of the fibres' angle there.
+    /// round-off), and the sine of the fibres' angle there. @p samples receives the squared
+    /// distances at the 4k + 1 coarse samples (for other_minima()).
     template<class Element>
     std::pair<double, double> crossing_anchor(
         const CentrelineView<Element>& vl,
         const CentrelineView<Element>& vm,
         const ProximityZone& pz,
-        int k) const {
+        int k,
+        std::vector<double>& samples) const {
         auto gap2 = [&](double t) {
             return (vl.position(pz.s_l(t)) - vm.position(pz.s_m(t))).squaredNorm();
         };
         double t_star = 0;
         {
             const int coarse = 4 * k;
-            double best = gap2(0.0);
+            samples.resize(static_cast<std::size_t>(coarse) + 1);
+            for (int i = 0; i <= coarse; ++i) {
+                samples[static_cast<std::size_t>(i)] = gap2(static_cast<double>(i) / coarse);
+            }
+            double best = samples[0];
             for (int i = 1; i <= coarse; ++i) {
-                const double g = gap2(static_cast<double>(i) / coarse);
+                const double g = samples[static_cast<std::size_t>(i)];
                 if (g < best) {
                     best = g;
                     t_star = static_cast<double>(i) / coarse;
@@ -935,24 +941,12 @@ class ContactDetector {
     }
 
     /// Zone parameters of the local minima of the centre-line distance in a crossing zone
-    /// other than the closest approach @p t_star: interior minima of the 4k coarse samples of
-    /// crossing_anchor() more than two samples from t_star and from one another (the grid
+    /// other than the closest approach @p t_star: interior minima of the coarse samples @p g
+    /// of crossing_anchor() more than two samples from t_star and from one another (the grid
     /// point nearest each becomes a `secondary` element, which a moving contact point takes
     /// to its own root).
-    template<class Element>
-    std::vector<double> other_minima(
-        const CentrelineView<Element>& vl,
-        const CentrelineView<Element>& vm,
-        const ProximityZone& pz,
-        int k,
-        double t_star) const {
-        const int coarse = 4 * k;
-        std::vector<double> g(static_cast<std::size_t>(coarse) + 1);
-        for (int i = 0; i <= coarse; ++i) {
-            const double t = static_cast<double>(i) / coarse;
-            g[static_cast<std::size_t>(i)] =
-                (vl.position(pz.s_l(t)) - vm.position(pz.s_m(t))).squaredNorm();
-        }
+    static std::vector<double> other_minima(const std::vector<double>& g, double t_star) {
+        const int coarse = static_cast<int>(g.size()) - 1;
         std::vector<double> out;
         double last = t_star;
         for (int i = 1; i < coarse; ++i) {
@@ -1025,6 +1019,7 @@ class ContactDetector {
         const int coarse = std::max(2, static_cast<int>(1 / dt));
         double t_star = 0.5;
         bool on_lattice = false;
+        std::vector<double> samples; // the coarse squared distances of crossing_anchor()
         if (m_settings.anchor_crossings) {
             // A crossing is narrow: a few steps. A zone longer than 8 steps is a contact along
             // a length (nearly parallel fibres, or crossing at a shallow angle), where the
@@ -1046,7 +1041,7 @@ class ContactDetector {
             }
             bool along = len > long_zone * h;
             if (!along) {
-                const auto [t, sin_angle] = crossing_anchor(vl, vm, pz, coarse);
+                const auto [t, sin_angle] = crossing_anchor(vl, vm, pz, coarse, samples);
                 along = !(sin_angle > shallow * sin_switch);
                 t_star = t;
             }
@@ -1119,7 +1114,7 @@ class ContactDetector {
         // point.
         std::vector<int> secondary;
         if (anchor >= 0) {
-            for (const double tm : other_minima(vl, vm, pz, coarse, t_star)) {
+            for (const double tm : other_minima(samples, t_star)) {
                 int best = 0;
                 for (int i = 1; i <= k; ++i) {
                     if (std::abs(grid(i) - tm) < std::abs(grid(best) - tm)) {
