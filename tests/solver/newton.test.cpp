@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <numbers>
+#include <string>
 #include <support/cantilever.hpp>
 #include <utility>
 #include <vector>
@@ -263,6 +264,68 @@ double snap_stable_root() {
 }
 
 } // namespace
+
+namespace {
+
+// One unknown x driven by the load to a stop: r(x, lambda) = x - min(lambda, 1), admissible for
+// x <= 1 (an element inverts beyond). The path ends on the boundary of admissibility at
+// lambda = 1 and stays there.
+class Stop {
+  public:
+    Index size() const { return 1; }
+    void assemble(const Vector& q, double lambda, bool matrix) {
+        m_r.resize(1);
+        m_r[0] = q[0] - std::min(lambda, 1.0);
+        if (matrix) {
+            m_k.resize(1, 1);
+            m_k.insert(0, 0) = 1.0;
+            m_k.makeCompressed();
+        }
+    }
+    const Vector& residual() const { return m_r; }
+    const solver::SparseMatrix& matrix() const { return m_k; }
+    void commit(const Vector& q, double /*lambda*/) { max_accepted = std::max(max_accepted, q[0]); }
+    void revert() {}
+    std::string inadmissibility(const Vector& q, double /*lambda*/) const {
+        return q[0] > 1 + 1e-12 ? std::string("x beyond the stop") : std::string();
+    }
+    double max_accepted = 0;
+
+  private:
+    Vector m_r;
+    solver::SparseMatrix m_k;
+};
+
+static_assert(solver::AdmissibleProblem<Stop>);
+
+} // namespace
+
+TEST_CASE("Load stepping: where the secant extrapolation of the last two states inverts an "
+          "element (a path that stops on the boundary of admissibility), the increment starts "
+          "from the converged state") {
+    Stop p;
+    Vector q = Vector::Zero(1);
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.lambda_end = 2.0;
+    so.initial_step = 0.25;
+    so.max_step = 0.25;
+    so.min_step = 1e-3;
+    solver::NewtonOptions no;
+    no.force_scale = 1.0;
+    const auto rep =
+        solver::solve_incremental(p, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
+    MESSAGE("stop: ", rep.increments.size(), " increments, ", rep.message);
+    // The extrapolation from lambda = 1 puts x at 1 + h for every step h: without the fallback
+    // every cut extrapolates past the stop and the run ends there.
+    REQUIRE(rep.completed);
+    CHECK(q[0] == doctest::Approx(1.0));
+    CHECK(p.max_accepted <= 1 + 1e-12);
+    for (const auto& inc : rep.increments) {
+        CHECK(inc.cuts == 0);
+    }
+    CHECK(rep.increments.size() == 8);
+}
 
 TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
           "instead of jumping to the unstable one") {

@@ -28,7 +28,9 @@ struct SteppingOptions {
     /// Step cut after a failed increment.
     double cut = 0.5;
     int max_increments = 100000;
-    /// Start each increment from the secant extrapolation of the last two converged states.
+    /// Start each increment from the secant extrapolation of the last two converged states
+    /// (from the last converged state where that extrapolation inverts an element,
+    /// AdmissibleProblem).
     bool extrapolate = true;
     /// A converged increment is accepted only when, assembled afresh, its out-of-balance
     /// ||r|| is at most equilibrium_tolerance x its force scale F (NewtonOptions; the larger of
@@ -164,6 +166,14 @@ SteppingReport solve_incremental_with(
         trial = q;
         if (opt.extrapolate && have_prev && lambda > lambda_prev) {
             trial += (q - q_prev) * (h / (lambda - lambda_prev));
+            // A predictor that inverts an element predicts nothing (the path turned, or stopped
+            // at the boundary of admissibility, where a secant through the last two states
+            // leaves it at any step): the increment starts from the converged state.
+            if constexpr (AdmissibleProblem<Problem>) {
+                if (!problem.inadmissibility(trial, target).empty()) {
+                    trial = q;
+                }
+            }
         }
         NewtonReport nr;
         bool ok = false;
