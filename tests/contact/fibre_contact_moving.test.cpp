@@ -542,8 +542,9 @@ TEST_CASE("Contact loop with max_travel: a fibre pressed from out of the detecti
 namespace {
 
 /// The treatments (point or line) of the contact elements of two straight fibres crossing at
-/// each angle in turn (degrees), 2.02 r apart, each detection refreshed from the last.
-std::vector<PointMotion> treatments(const std::vector<double>& angles) {
+/// each angle in turn (degrees), 2.02 r apart, each detection refreshed from the last; each
+/// angle an increment of its own (committed) when `commit`, else all refreshes of one.
+std::vector<PointMotion> treatments(const std::vector<double>& angles, bool commit = true) {
     constexpr double r = 0.01;
     assembly::ElasticFibres<Beam> fibres(
         {straight({-0.25, 0, 0}, {0.25, 0, 0}, 10, r),
@@ -572,6 +573,9 @@ std::vector<PointMotion> treatments(const std::vector<double>& angles) {
         t.refresh_elements(q, 0.0);
         REQUIRE(!t.elements().empty());
         out.push_back(t.elements().front().motion);
+        if (commit) {
+            t.commit(q, 0.0);
+        }
         for (const auto& c : t.elements()) {
             CHECK(c.motion == out.back()); // one treatment per zone
         }
@@ -598,6 +602,23 @@ TEST_CASE("Moving contact points: the switch between point and line contact has 
     CHECK(down[2] == crossing);
     CHECK(down[3] != crossing);
     CHECK(down[4] != crossing);
+}
+
+TEST_CASE("Moving contact points: within an increment a zone keeps its treatment (point or line) "
+          "through the refreshes of loop A; it changes at the next increment") {
+    using enum PointMotion;
+    const auto within = treatments({35, 14, 13}, false);
+    CHECK(within[0] == crossing);
+    CHECK(within[1] == crossing);
+    CHECK(within[2] == crossing);
+    const auto line = treatments({13, 35, 60}, false);
+    CHECK(line[0] != crossing);
+    CHECK(line[1] != crossing);
+    CHECK(line[2] != crossing);
+    const auto across = treatments({35, 14, 13}, true);
+    CHECK(across[0] == crossing);
+    CHECK(across[1] != crossing);
+    CHECK(across[2] != crossing);
 }
 
 TEST_CASE("Moving contact points: a line contact's points are material points of fibre l on "

@@ -366,6 +366,7 @@ class FibreContact {
         m_committed_elements = m_elements;
         m_committed_detection = m_detector.history();
         m_has_commit = true;
+        m_fresh = true;
     }
 
     /// Writes the committed history (friction records, zones and their penalties, the committed
@@ -478,6 +479,7 @@ class FibreContact {
         m_elements.clear();
         m_coefficients.clear();
         m_pattern_dirty = true;
+        m_fresh = true;
     }
 
     // ---- Levels of the solution loop ----
@@ -622,6 +624,7 @@ class FibreContact {
                                                 && x.element_m == y.element_m;
                                      });
         m_elements = std::move(elements);
+        m_fresh = false;
         if (!same_blocks) {
             m_pattern_dirty = true;
         }
@@ -899,22 +902,30 @@ class FibreContact {
             sin2(m_settings.point_angle_deg - m_settings.point_angle_hysteresis_deg);
         const double become_crossing =
             sin2(m_settings.point_angle_deg + m_settings.point_angle_hysteresis_deg);
-        // The pairs (with their image) treated as crossings in the current elements, or else
-        // in the committed ones: the hysteresis of the switch.
+        // The pairs (with their image) treated as crossings and as line contacts in the current
+        // elements, or else in the committed ones: the hysteresis of the switch, and within an
+        // attempt (after its first refresh) the treatment itself, which then changes only
+        // between increments. Decided at every refresh, a zone can alternate for ever: the
+        // conditioning counts the fibres' curvature, the point load of a crossing bends them
+        // until the zone reads as a wrap, the spread load of the line contact straightens them
+        // until it reads as a crossing (the paper sample, seed 5 at 89.4 %, fibres 24 and 25).
         using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
         std::vector<Key> crossings;
+        std::vector<Key> lines;
         const auto& previous = m_elements.empty() ? m_committed_elements : m_elements;
         for (const auto& c : previous) {
-            if (c.motion == PointMotion::crossing) {
-                crossings.emplace_back(c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]);
-            }
+            const Key key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]};
+            (c.motion == PointMotion::crossing ? crossings : lines).push_back(key);
         }
         std::sort(crossings.begin(), crossings.end());
-        auto previously_crossing = [&](const auto& z) {
+        std::sort(lines.begin(), lines.end());
+        auto in = [](const std::vector<Key>& keys, const auto& z) {
             return std::binary_search(
-                crossings.begin(), crossings.end(),
+                keys.begin(), keys.end(),
                 Key{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]});
         };
+        auto previously_crossing = [&](const auto& z) { return in(crossings, z); };
+        const bool keep = !m_fresh && !m_elements.empty();
         for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
             const auto& z = m_detection.zones[zi];
             if (z.n_elements <= 0) {
@@ -932,7 +943,10 @@ class FibreContact {
             const Vec3<double> translation = cell.translation(z.shift);
             auto& mz = motion[zi];
             const double threshold = previously_crossing(z) ? keep_crossing : become_crossing;
-            if (!z.along && crossing_conditioning(a, b, translation) > threshold) {
+            const bool kept_crossing = keep && previously_crossing(z);
+            const bool kept_line = keep && !kept_crossing && in(lines, z);
+            if (!z.along && !kept_line
+                && (kept_crossing || crossing_conditioning(a, b, translation) > threshold)) {
                 mz = PointMotion::crossing;
                 continue;
             }
@@ -1351,6 +1365,9 @@ class FibreContact {
     Vector m_q_n;
     double m_lambda_n = 0;
     bool m_has_commit = false;
+    /// No refresh since the last commit or revert: the next one decides each zone's treatment
+    /// (point or line) afresh; the later ones of the attempt keep it (zone_motions()).
+    bool m_fresh = true;
 
     std::vector<assembly::BlockId> m_blocks;
     bool m_pattern_dirty = true;
