@@ -541,10 +541,22 @@ TEST_CASE("Contact loop with max_travel: a fibre pressed from out of the detecti
 
 namespace {
 
-/// The treatments (point or line) of the contact elements of two straight fibres crossing at
-/// each angle in turn (degrees), 2.02 r apart, each detection refreshed from the last; each
-/// angle an increment of its own (committed) when `commit`, else all refreshes of one.
-std::vector<PointMotion> treatments(const std::vector<double>& angles, bool commit = true) {
+/// How the contact of two straight fibres crossing at an angle is carried.
+struct Treatment {
+    double share = -1;  ///< the zone's point share (every element agrees)
+    int points = 0;     ///< crossing elements
+    int lines = 0;      ///< projected (line) elements
+    double point_w = 0; ///< their weights, summed
+    double line_w = 0;
+    double step = 0;
+    double extent = 0; ///< the zone's extent on fibre l
+};
+
+/// The treatments of the contact elements of two straight fibres crossing at each angle in
+/// turn (degrees), 2.02 r apart, each detection refreshed from the last; with commit_between,
+/// the configuration is committed before each refresh (a new increment), otherwise only before
+/// the first (the refreshes of loop A within one attempt).
+std::vector<Treatment> treatments(const std::vector<double>& angles, bool commit_between) {
     constexpr double r = 0.01;
     assembly::ElasticFibres<Beam> fibres(
         {straight({-0.25, 0, 0}, {0.25, 0, 0}, 10, r),
@@ -554,7 +566,7 @@ std::vector<PointMotion> treatments(const std::vector<double>& angles, bool comm
         fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
         RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
         ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
-    std::vector<PointMotion> out;
+    std::vector<Treatment> out;
     for (const double deg : angles) {
         // Fibre 1 turned about the vertical through the middle (positions and section vectors).
         const double a = deg * std::numbers::pi / 180;
@@ -570,55 +582,228 @@ std::vector<PointMotion> treatments(const std::vector<double>& angles, bool comm
                                          : Vec3<double>(rot * v);
             }
         }
-        t.refresh_elements(q, 0.0);
-        REQUIRE(!t.elements().empty());
-        out.push_back(t.elements().front().motion);
-        if (commit) {
+        if (commit_between || out.empty()) {
             t.commit(q, 0.0);
         }
+        t.refresh_elements(q, 0.0);
+        REQUIRE(!t.elements().empty());
+        REQUIRE(t.zones().size() == 1);
+        Treatment tr;
+        tr.share = t.elements().front().point_share;
+        tr.step = t.elements().front().step;
+        tr.extent = t.zones().front().b_l - t.zones().front().a_l;
         for (const auto& c : t.elements()) {
-            CHECK(c.motion == out.back()); // one treatment per zone
+            CHECK(c.point_share == tr.share); // one share per zone
+            if (c.motion == PointMotion::crossing) {
+                ++tr.points;
+                tr.point_w += c.weight;
+            } else {
+                ++tr.lines;
+                tr.line_w += c.weight;
+            }
         }
+        out.push_back(tr);
     }
     return out;
 }
 
 } // namespace
 
-TEST_CASE("Moving contact points: the switch between point and line contact has a hysteresis "
-          "of 5 degrees about 20 degrees, so that loop A cannot alternate between the two") {
-    using enum PointMotion;
-    // Turned up from parallel: a line contact up to 25 degrees, a point above.
-    const auto up = treatments({10, 18, 24, 26, 35});
-    CHECK(up[0] != crossing);
-    CHECK(up[1] != crossing);
-    CHECK(up[2] != crossing);
-    CHECK(up[3] == crossing);
-    CHECK(up[4] == crossing);
-    // Turned down from a crossing: a point contact down to 15 degrees, a line below.
-    const auto down = treatments({35, 22, 16, 14, 10});
-    CHECK(down[0] == crossing);
-    CHECK(down[1] == crossing);
-    CHECK(down[2] == crossing);
-    CHECK(down[3] != crossing);
-    CHECK(down[4] != crossing);
+TEST_CASE("Moving contact points: between 15 and 25 degrees a crossing is both a point and a "
+          "line contact, the point's share a smoothstep of the angle") {
+    const std::vector<double> angles{10, 14.9, 15.1, 17.5, 20, 22.5, 24.9, 25.1, 35};
+    const auto tr = treatments(angles, true);
+    for (std::size_t i = 0; i < angles.size(); ++i) {
+        CAPTURE(angles[i]);
+        const double u = std::clamp((angles[i] - 15) / 10, 0.0, 1.0);
+        CHECK(tr[i].share == doctest::Approx(u * u * (3 - 2 * u)).epsilon(1e-6));
+        // The point elements carry the share of a contact step, the line elements the rest of
+        // the zone's extent.
+        CHECK(tr[i].point_w == doctest::Approx(tr[i].share * tr[i].step).epsilon(1e-12));
+        CHECK(tr[i].line_w == doctest::Approx((1 - tr[i].share) * tr[i].extent).epsilon(1e-9));
+        CHECK((tr[i].points > 0) == (angles[i] > 15));
+        CHECK((tr[i].lines > 0) == (angles[i] < 25));
+    }
+    // Continuous: no step between neighbouring angles larger than the smoothstep's slope
+    // allows (1.5 / 10 per degree).
+    for (std::size_t i = 1; i < angles.size(); ++i) {
+        CHECK(
+            std::abs(tr[i].share - tr[i - 1].share) <= 0.15 * (angles[i] - angles[i - 1]) + 1e-12);
+    }
 }
 
-TEST_CASE("Moving contact points: within an increment a zone keeps its treatment (point or line) "
-          "through the refreshes of loop A; it changes at the next increment") {
-    using enum PointMotion;
-    const auto within = treatments({35, 14, 13}, false);
-    CHECK(within[0] == crossing);
-    CHECK(within[1] == crossing);
-    CHECK(within[2] == crossing);
-    const auto line = treatments({13, 35, 60}, false);
-    CHECK(line[0] != crossing);
-    CHECK(line[1] != crossing);
-    CHECK(line[2] != crossing);
-    const auto across = treatments({35, 14, 13}, true);
-    CHECK(across[0] == crossing);
-    CHECK(across[1] != crossing);
-    CHECK(across[2] != crossing);
+TEST_CASE("Moving contact points: within an attempt a zone keeps the point share its first "
+          "refresh gave it through the refreshes of loop A; it changes at the next increment") {
+    const auto within = treatments({35, 14, 20}, false);
+    CHECK(within[0].share == 1);
+    CHECK(within[1].share == 1);
+    CHECK(within[2].share == 1);
+    CHECK(within[1].lines == 0);
+    const auto line = treatments({13, 35, 20}, false);
+    CHECK(line[0].share == 0);
+    CHECK(line[1].share == 0);
+    CHECK(line[2].share == 0);
+    CHECK(line[1].points == 0);
+    const auto across = treatments({35, 14, 20}, true);
+    CHECK(across[0].share == 1);
+    CHECK(across[1].share == 0);
+    CHECK(across[2].share == doctest::Approx(0.5).epsilon(1e-6));
+}
+
+namespace {
+
+struct TurnRun {
+    bool completed = false;
+    std::string message;
+    std::vector<double> angle, normal, penetration, share;
+    std::vector<int> iterations, contact_sets;
+};
+
+/// Fibre l (length L, 16 elements, both ends clamped r / 2 above the touching height) pressed
+/// by a force P at its middle onto a clamped fibre m along x (the bending of l takes about a
+/// third of P, the contact the rest), then turned about the vertical through its middle from
+/// 90 to 0 degrees in increments of 0.5 degree, its clamps turning with it.
+TurnRun turn_crossing(double blend_deg, double line_resolution) {
+    constexpr double r = 0.01;
+    constexpr double len = 0.8;
+    const double x0 = 0.013;
+    const double lift = 0.5 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({x0, -0.5 * len, 2 * r + lift}, {x0, 0.5 * len, 2 * r + lift}, 16, r),
+         straight({-0.5, 0, 0}, {0.5, 0, 0}, 20, r)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        bc::clamp(dofs, fibres, ref, 1, n);
+    }
+    // The turn: phi = 0 up to lambda = 1, then -90 degrees x (lambda - 1).
+    auto phi = [](double l) { return -std::numbers::pi / 2 * std::clamp(l - 1, 0.0, 1.0); };
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (const int n : {0, last}) {
+        const Vec3<double> p = ref.segment<3>(fibres.dof(0, n, 0));
+        for (int c = 0; c < 9; ++c) {
+            const Index i = fibres.dof(0, n, c);
+            const int k = c % 3;
+            const Vec3<double> v = c < 3 ? Vec3<double>(p - Vec3<double>(x0, 0, 0))
+                                         : Vec3<double>(ref.segment<3>(fibres.dof(0, n, c - k)));
+            const double base = c < 3 && k == 0 ? x0 : 0;
+            dofs.fix_motion(i, [v, k, base, phi](double l) {
+                const double a = phi(l);
+                const double rx = std::cos(a) * v.x() - std::sin(a) * v.y();
+                const double ry = std::sin(a) * v.x() + std::cos(a) * v.y();
+                return base + (k == 0 ? rx : k == 1 ? ry : v.z());
+            });
+        }
+    }
+    const double ei = std::numbers::pi * std::pow(r, 4) / 4;
+    const double force = 3 * 192 * ei * lift / std::pow(len, 3);
+    using Term = CrossingContact;
+    Term contact(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+        ContactSettings{
+            .penalty = 1.0,
+            .moving_points = true,
+            .point_angle_blend_deg = blend_deg,
+            .line_resolution = line_resolution},
+        anchored());
+    bc::NodalLoads press([](double l) { return std::min(l, 1.0); });
+    press.add(fibres.dof(0, last / 2, bc::z), -force);
+    assembly::Model<assembly::ElasticFibres<Beam>, bc::NodalLoads, Term> model(
+        std::move(dofs), ref, fibres, press, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.1;
+    so.max_step = 0.1;
+    so.lambda_end = 1.0;
+    TurnRun out;
+    auto record = [&](const solver::IncrementRecord& rec, const Vector&) {
+        if (rec.lambda <= 1) {
+            return;
+        }
+        const auto& t = model.template term<Term>();
+        const auto [rn, pen] = contact_load(t);
+        out.angle.push_back(90 + phi(rec.lambda) * 180 / std::numbers::pi);
+        out.normal.push_back(rn);
+        out.penetration.push_back(pen);
+        out.share.push_back(t.elements().empty() ? -1 : t.elements().front().point_share);
+        out.iterations.push_back(rec.iterations);
+        out.contact_sets.push_back(rec.contact_sets);
+    };
+    const solver::ContactLoopOptions loop{.tolerance = 1e-8};
+    auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, solver::NewtonOptions{}, loop, record);
+    if (rep.completed) {
+        so.initial_step = 1.0 / 180;
+        so.max_step = 1.0 / 180;
+        so.lambda_end = 2.0;
+        rep = solver::solve_contact_incremental(
+            model, q, 1.0, lin, so, solver::NewtonOptions{}, loop, record);
+    }
+    out.completed = rep.completed;
+    out.message = rep.message;
+    return out;
+}
+
+/// The largest change of the total normal force between neighbouring increments, relative to
+/// the force, and the angle at which it happens.
+std::pair<double, double> largest_jump(const TurnRun& run) {
+    double worst = 0;
+    double at = 0;
+    for (std::size_t i = 1; i < run.normal.size(); ++i) {
+        const double j = std::abs(run.normal[i] / run.normal[i - 1] - 1);
+        if (j > worst) {
+            worst = j;
+            at = run.angle[i];
+        }
+    }
+    return {worst, at};
+}
+
+} // namespace
+
+TEST_CASE("Moving contact points: a crossing turned from 90 to 0 degrees under load, through "
+          "the point/line blend, shows no jump in its contact force") {
+    const TurnRun run = turn_crossing(5, 0.25);
+    INFO(run.message);
+    REQUIRE(run.completed);
+    REQUIRE(run.angle.size() >= 180);
+    CHECK(run.angle.back() == doctest::Approx(0.0));
+    const auto [jump, at] = largest_jump(run);
+    int worst_its = 0;
+    int worst_sets = 0;
+    double deepest = 0;
+    for (std::size_t i = 0; i < run.angle.size(); ++i) {
+        worst_its = std::max(worst_its, run.iterations[i]);
+        worst_sets = std::max(worst_sets, run.contact_sets[i]);
+        deepest = std::max(deepest, run.penetration[i]);
+    }
+    const TurnRun hard = turn_crossing(0, 0.25);
+    const auto [hard_jump, hard_at] = largest_jump(hard);
+    // The line lattice at the contact step, 2.5 r: the overlap of a crossing between two of its
+    // points, uncarried, grows as the share of the point elements fades.
+    const TurnRun coarse = turn_crossing(5, 0);
+    const auto [coarse_jump, coarse_at] = largest_jump(coarse);
+    MESSAGE(
+        "turned crossing: contact force ", run.normal.front(), " at 90 degrees, ",
+        run.normal.back(), " at 0; largest change between increments ", jump, " at ", at,
+        " degrees (a switch without the blend: ", hard_jump, " at ", hard_at,
+        " degrees; the line lattice at the contact step: ", coarse_jump, " at ", coarse_at,
+        " degrees); deepest penetration ", deepest / 0.01, " r; Newton iterations <= ", worst_its,
+        ", contact sets <= ", worst_sets);
+    CHECK(jump < 0.01);
+    CHECK(deepest <= 0.05 * 0.01);
+    CHECK(coarse.completed);
+    CHECK(coarse_jump > 0.01);
+    // The blend is crossed: point contact above 25 degrees, both in the band, line below 15.
+    for (std::size_t i = 0; i < run.angle.size(); ++i) {
+        if (run.angle[i] > 25.5) {
+            CHECK(run.share[i] == 1);
+        } else if (run.angle[i] < 14.5) {
+            CHECK(run.share[i] == 0);
+        }
+    }
 }
 
 TEST_CASE("Moving contact points: a line contact's points are material points of fibre l on "

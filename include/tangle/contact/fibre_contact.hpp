@@ -78,20 +78,30 @@ struct ContactSettings {
     /// loop A changes the contact set only when zones appear, vanish, merge or split. false:
     /// Durville's fixed material particles.
     bool moving_points = false;
-    /// With moving_points: a crossing zone whose fibres cross at more than this angle (degrees)
-    /// is a point contact at the closest approach; below it, and in zones along a length, each
-    /// element pairs its point on l with its projection on m (a line contact: the closest
-    /// approach of shallow crossings is ill-conditioned, and the contact spreads over several
-    /// steps). The all-angle schemes switch between 10 and 30 degrees (Meier, Popp and Wall
-    /// 2017).
+    /// With moving_points: a crossing zone whose fibres cross at more than point_angle_deg +
+    /// point_angle_blend_deg (degrees) is a point contact at the closest approach; below
+    /// point_angle_deg - point_angle_blend_deg, and in zones along a length, each element pairs
+    /// its point on l with its projection on m (a line contact: the closest approach of shallow
+    /// crossings is ill-conditioned, and the contact spreads over several steps). In between,
+    /// the zone is both, the point elements carrying a share w of the contact and the line
+    /// elements 1 - w, w rising smoothly (a smoothstep) with the angle across the band, so that
+    /// the contact force of a crossing turned through the band does not jump: the all-angle
+    /// scheme of Meier, Popp and Wall (2017), which blends between 10 and 30 degrees. The share
+    /// is decided at the first refresh of each attempt and kept by the later ones, so that loop
+    /// A never changes it: decided at every refresh, a zone could alternate for ever, the point
+    /// load of a crossing bending the fibres until the zone reads as a wrap, the spread load of
+    /// the line contact straightening them until it reads as a crossing (the paper sample, seed
+    /// 5 at 89.4 %, fibres 24 and 25).
     double point_angle_deg = 20;
-    /// Hysteresis of that switch (degrees): a zone treated as a crossing stays one down to
-    /// point_angle_deg - point_angle_hysteresis_deg, a line contact stays one up to
-    /// point_angle_deg + point_angle_hysteresis_deg. Without it a zone whose angle at the
-    /// equilibrium of one treatment falls on the other side of the threshold made loop A
-    /// alternate between the two treatments for ever (seed 1 of the paper sample at 81.8 %:
-    /// fibres 1 and 15, one point element and eleven projected ones in turn).
-    double point_angle_hysteresis_deg = 5;
+    double point_angle_blend_deg = 5;
+    /// With moving_points: the line elements' lattice is refined (h / k, k a whole number)
+    /// until the gap between straight fibres rises by at most line_resolution x the
+    /// penetration target from a point of the lattice to the middle between two, at the
+    /// zone's crossing conditioning (the curvature of the centre-line distance along l): an
+    /// overlap narrower than the lattice, which no point of it would carry. At the contact step
+    /// alone, a crossing at 15 degrees treated as a line lets the fibres overlap by 0.025 r
+    /// between two points 2.5 r apart, uncarried.
+    double line_resolution = 0.25;
     /// Softening of the support points (particles on the deformed outlines along the normal)
     /// of sections nearly normal to the contact normal (contact::support_scale(): exact where
     /// |G^T N| >= this, the sine of the angle between the fibre and N for unit section
@@ -116,6 +126,12 @@ struct ContactElementState {
     NormalRule rule = NormalRule::centres;
     /// How the particles move during a Newton solve (ContactSettings::moving_points).
     PointMotion motion = PointMotion::fixed;
+    /// The share of its zone's contact carried as a point contact (ContactSettings::
+    /// point_angle_blend_deg): its crossing elements weigh point_share of a contact step, its
+    /// line elements 1 - point_share of their arcs.
+    double point_share = 0;
+    /// A line element's lattice: the contact step over this (ContactSettings::line_resolution).
+    int substeps = 1;
     /// A moving abscissa held at an element boundary or a fibre end by the last placement.
     bool pinned_l = false, pinned_m = false;
     /// A moving point held at a fibre end that is a periodic junction: its contact lies on the
@@ -217,11 +233,14 @@ class FibreContact {
             settings.point_angle_deg >= 0 && settings.point_angle_deg < 90,
             "FibreContact: point-contact angle (degrees)", settings.point_angle_deg, "in [0, 90)");
         require(
-            settings.point_angle_hysteresis_deg >= 0
-                && settings.point_angle_hysteresis_deg <= settings.point_angle_deg
-                && settings.point_angle_deg + settings.point_angle_hysteresis_deg < 90,
-            "FibreContact: point-contact angle hysteresis (degrees)",
-            settings.point_angle_hysteresis_deg, "in [0, point_angle_deg], their sum below 90");
+            settings.point_angle_blend_deg >= 0
+                && settings.point_angle_blend_deg <= settings.point_angle_deg
+                && settings.point_angle_deg + settings.point_angle_blend_deg < 90,
+            "FibreContact: point/line blend half-width (degrees)", settings.point_angle_blend_deg,
+            "in [0, point_angle_deg], its sum with point_angle_deg below 90");
+        require(
+            settings.line_resolution >= 0, "FibreContact: line-contact resolution",
+            settings.line_resolution, ">= 0 (0: the contact step)");
         require(
             settings.history_reach > 0, "FibreContact: history reach (contact steps)",
             settings.history_reach, "> 0");
@@ -526,21 +545,22 @@ class FibreContact {
         }
         std::vector<ContactElementState> elements;
         elements.reserve(m_detection.elements.size());
-        const std::vector<PointMotion> motions = zone_motions(q, cell);
+        const std::vector<ZoneTreatment> treatments = zone_treatments(q, cell);
         for (const auto& e : m_detection.elements) {
             const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
-            const PointMotion motion = motions[static_cast<std::size_t>(e.zone)];
-            if (motion == PointMotion::projection || motion == PointMotion::projection_on_l) {
-                if (&e == &m_detection.elements[static_cast<std::size_t>(z.first_element)]) {
-                    add_line_elements(z, e.zone, motion, elements);
-                }
-                continue;
+            const ZoneTreatment& t = treatments[static_cast<std::size_t>(e.zone)];
+            const bool moving = t.line != PointMotion::fixed;
+            if (moving && t.point_share < 1
+                && &e == &m_detection.elements[static_cast<std::size_t>(z.first_element)]) {
+                add_line_elements(z, e.zone, t, elements);
             }
-            if (motion == PointMotion::crossing && !e.anchor && !e.secondary) {
-                continue; // a crossing zone is its elements at the closest approaches
+            if (moving && (t.point_share <= 0 || (!e.anchor && !e.secondary))) {
+                continue; // a crossing's point elements are at its closest approaches
             }
+            const PointMotion motion = moving ? PointMotion::crossing : PointMotion::fixed;
             ContactElementState c;
             c.motion = motion;
+            c.point_share = moving ? t.point_share : 0;
             c.fibre_l = z.fibre_l;
             c.fibre_m = z.fibre_m;
             c.shift = z.shift;
@@ -556,9 +576,10 @@ class FibreContact {
             c.normal = e.normal;
             c.rule = e.rule;
             // A crossing's element is a point contact: it stands for one contact step of
-            // intermediate geometry, whatever the zone's length (which the distance threshold
-            // sets, and which changes with the configuration).
-            c.weight = motion == PointMotion::crossing ? e.step : e.weight;
+            // intermediate geometry (its share of it in the blend band), whatever the zone's
+            // length (which the distance threshold sets, and which changes with the
+            // configuration).
+            c.weight = motion == PointMotion::crossing ? t.point_share * e.step : e.weight;
             c.step = e.step;
             c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
             elements.push_back(c);
@@ -878,54 +899,63 @@ class FibreContact {
             sin_switch, &old);
     }
 
-    /// How the points of each zone of the last detection move (moving_points; fixed
-    /// otherwise). A zone that is not `along` whose closest approach at its anchor is isolated
-    /// like that of straight fibres crossing at more than point_angle_deg
-    /// (crossing_conditioning() above sin^2 of it: the crossing angle of the section directors,
-    /// and the curvature that makes a fibre wrapped around another a contact along a length) is
-    /// a crossing. The others pair fixed material points on one fibre with their projections on
-    /// the other: onto m, unless the projection onto m is less than half as well isolated as
-    /// onto l (projection_conditioning(): m is the arc wrapped around l).
-    std::vector<PointMotion>
-    zone_motions(const Vector& q, const geometry::PeriodicCell& cell) const {
-        std::vector<PointMotion> motion(
-            m_detection.zones.size(),
-            m_settings.moving_points ? PointMotion::projection : PointMotion::fixed);
+    /// How a zone of the last detection is treated: the motion of its line elements (fixed:
+    /// Durville's fixed particles, every element of the zone) and the share of the contact its
+    /// point elements carry (ContactSettings::point_angle_blend_deg).
+    struct ZoneTreatment {
+        PointMotion line = PointMotion::fixed;
+        double point_share = 0;
+        int substeps = 1; ///< the line lattice's spacing: the contact step over this
+    };
+
+    /// The treatment of each zone of the last detection (moving_points; fixed otherwise). A
+    /// zone that is not `along` is a crossing by the isolation of its closest approach at its
+    /// anchor, measured like the angle of straight fibres crossing (crossing_conditioning(), sin^2
+    /// of an angle: the crossing angle of the section directors, and the curvature that makes a
+    /// fibre wrapped around another a contact along a length): a point contact above
+    /// point_angle_deg + point_angle_blend_deg, a line contact below point_angle_deg -
+    /// point_angle_blend_deg, both in between with the point share a smoothstep of that angle.
+    /// The line elements pair fixed material points on one fibre with their projections on the
+    /// other: onto m, unless the projection onto m is less than half as well isolated as onto l
+    /// (projection_conditioning(): m is the arc wrapped around l). After the first refresh of
+    /// an attempt, a zone that overlaps one of the current elements' zones (the same fibres and
+    /// image, abscissae on l within a step) keeps its point share.
+    std::vector<ZoneTreatment>
+    zone_treatments(const Vector& q, const geometry::PeriodicCell& cell) const {
+        std::vector<ZoneTreatment> out(m_detection.zones.size());
         if (!m_settings.moving_points) {
-            return motion;
+            return out;
         }
-        auto sin2 = [](double deg) {
-            const double s = std::sin(deg * std::numbers::pi / 180);
-            return s * s;
+        const double lo = m_settings.point_angle_deg - m_settings.point_angle_blend_deg;
+        const double width = 2 * m_settings.point_angle_blend_deg;
+        auto share_at = [&](double sin2) {
+            const double deg =
+                std::asin(std::sqrt(std::clamp(sin2, 0.0, 1.0))) * 180 / std::numbers::pi;
+            if (width <= 0) {
+                return deg > lo ? 1.0 : 0.0;
+            }
+            const double t = std::clamp((deg - lo) / width, 0.0, 1.0);
+            return t * t * (3 - 2 * t);
         };
-        const double keep_crossing =
-            sin2(m_settings.point_angle_deg - m_settings.point_angle_hysteresis_deg);
-        const double become_crossing =
-            sin2(m_settings.point_angle_deg + m_settings.point_angle_hysteresis_deg);
-        // The pairs (with their image) treated as crossings and as line contacts in the current
-        // elements, or else in the committed ones: the hysteresis of the switch, and within an
-        // attempt (after its first refresh) the treatment itself, which then changes only
-        // between increments. Decided at every refresh, a zone can alternate for ever: the
-        // conditioning counts the fibres' curvature, the point load of a crossing bends them
-        // until the zone reads as a wrap, the spread load of the line contact straightens them
-        // until it reads as a crossing (the paper sample, seed 5 at 89.4 %, fibres 24 and 25).
-        using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
-        std::vector<Key> crossings;
-        std::vector<Key> lines;
-        const auto& previous = m_elements.empty() ? m_committed_elements : m_elements;
-        for (const auto& c : previous) {
-            const Key key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]};
-            (c.motion == PointMotion::crossing ? crossings : lines).push_back(key);
+        // The current elements' treatments, by fibre pair, image and abscissa on l.
+        struct Kept {
+            std::tuple<std::size_t, std::size_t, int, int, int, double> key;
+            double share;
+            int substeps;
+        };
+        std::vector<Kept> kept;
+        if (!m_fresh) {
+            kept.reserve(m_elements.size());
+            for (const auto& c : m_elements) {
+                kept.push_back(
+                    {{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2], c.s_l},
+                     c.point_share,
+                     c.substeps});
+            }
+            std::sort(kept.begin(), kept.end(), [](const Kept& x, const Kept& y) {
+                return x.key < y.key;
+            });
         }
-        std::sort(crossings.begin(), crossings.end());
-        std::sort(lines.begin(), lines.end());
-        auto in = [](const std::vector<Key>& keys, const auto& z) {
-            return std::binary_search(
-                keys.begin(), keys.end(),
-                Key{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]});
-        };
-        auto previously_crossing = [&](const auto& z) { return in(crossings, z); };
-        const bool keep = !m_fresh && !m_elements.empty();
         for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
             const auto& z = m_detection.zones[zi];
             if (z.n_elements <= 0) {
@@ -941,19 +971,44 @@ class FibreContact {
             const SectionJet<Element> b(
                 m_fibres.element_vector(q, z.fibre_m, e.element_m), e.zeta_m);
             const Vec3<double> translation = cell.translation(z.shift);
-            auto& mz = motion[zi];
-            const double threshold = previously_crossing(z) ? keep_crossing : become_crossing;
-            const bool kept_crossing = keep && previously_crossing(z);
-            const bool kept_line = keep && !kept_crossing && in(lines, z);
-            if (!z.along && !kept_line
-                && (kept_crossing || crossing_conditioning(a, b, translation) > threshold)) {
-                mz = PointMotion::crossing;
-                continue;
+            auto& t = out[zi];
+            const auto k = std::lower_bound(
+                kept.begin(), kept.end(),
+                std::tuple{
+                    z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2], z.a_l - e.step},
+                [](const Kept& x, const auto& y) { return x.key < y; });
+            if (k != kept.end()
+                && std::tie(z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2])
+                       == std::tie(
+                           std::get<0>(k->key), std::get<1>(k->key), std::get<2>(k->key),
+                           std::get<3>(k->key), std::get<4>(k->key))
+                && std::get<5>(k->key) <= z.b_l + e.step) {
+                t.point_share = k->share;
+                t.substeps = k->substeps;
+            } else {
+                const double c = crossing_conditioning(a, b, translation);
+                if (!z.along) {
+                    t.point_share = share_at(c);
+                }
+                // The gap of straight fibres crossing with conditioning c rises by
+                // c d^2 / (2 (r_l + r_m)) at a distance d along l from the closest approach.
+                const double rl = m_fibres.fibre(z.fibre_l).radius();
+                const double rm = m_fibres.fibre(z.fibre_m).radius();
+                const double rise =
+                    m_settings.line_resolution * m_settings.penetration_target * std::min(rl, rm);
+                if (c > 0 && rise > 0) {
+                    const double spacing = 2 * std::sqrt(2 * (rl + rm) * rise / c);
+                    t.substeps =
+                        static_cast<int>(std::clamp(std::ceil(e.step / spacing), 1.0, 64.0));
+                }
+            }
+            if (z.along || it == last) {
+                t.point_share = 0; // no closest approach to put a point on
             }
             const Eigen::Vector2d iso = projection_conditioning(a, b, translation);
-            mz = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
+            t.line = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
         }
-        return motion;
+        return out;
     }
 
     /// The section of fibre f at abscissa s (clamped to the fibre): element and parent
@@ -987,14 +1042,16 @@ class FibreContact {
     void add_line_elements(
         const ProximityZone& z,
         int zone,
-        PointMotion motion,
+        const ZoneTreatment& treatment,
         std::vector<ContactElementState>& out) const {
+        const PointMotion motion = treatment.line;
         const bool on_m = motion == PointMotion::projection_on_l;
         const double a = on_m ? std::min(z.a_m, z.b_m) : z.a_l;
         const double b = on_m ? std::max(z.a_m, z.b_m) : z.b_l;
         const auto first = m_detection.elements.begin() + z.first_element;
         const auto last = first + z.n_elements;
-        const double h = first->step;
+        const double step = first->step;
+        const double h = step / treatment.substeps;
         std::vector<double> points{a};
         for (double j = std::floor(a / h - 0.5) + 1; (j + 0.5) * h < b; ++j) {
             if ((j + 0.5) * h > a) {
@@ -1005,7 +1062,7 @@ class FibreContact {
             points.push_back(b);
         }
         const double span = b - a;
-        const double total = z.at_tip ? std::max(span, 2 * h) : span;
+        const double total = z.at_tip ? std::max(span, 2 * step) : span;
         const double scale = span > 0 ? total / span : 0;
         const std::size_t n = points.size();
         for (std::size_t i = 0; i < n; ++i) {
@@ -1041,8 +1098,10 @@ class FibreContact {
             std::tie(c.element_m, c.zeta_m) = section_at(z.fibre_m, c.s_m);
             const double lo = i > 0 ? points[i - 1] : s;
             const double hi = i + 1 < n ? points[i + 1] : s;
-            c.weight = n == 1 ? total : scale * 0.5 * (hi - lo);
-            c.step = h;
+            c.weight = (1 - treatment.point_share) * (n == 1 ? total : scale * 0.5 * (hi - lo));
+            c.point_share = treatment.point_share;
+            c.substeps = treatment.substeps;
+            c.step = step;
             c.kc = m_zones[static_cast<std::size_t>(zone)].kc;
             out.push_back(c);
         }
