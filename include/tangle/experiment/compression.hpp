@@ -76,12 +76,12 @@ struct CompressionSettings {
     bool moving_points = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
-    /// (contact::ContactSettings::keep_reach, keep_angle; the library defaults are 0.25 and 0.1).
-    /// The paper sample needs more: with the library's values loop A cycles on seeds 2 and 5
-    /// (at 71 % and 34 %, the residual with new elements at 300 times the loop's tolerance for
-    /// its ten updates) and the runs stop; with 0.75 and 0.25 the five seeds reach 90 %.
-    double keep_reach = 0.75;
-    double keep_angle = 0.25;
+    /// (contact::ContactSettings::keep_reach, keep_angle, whose defaults these are). On the five
+    /// paper samples 0.75 and 0.25 do no better: the same three reach 90 % (seeds 1, 3, 4),
+    /// seed 2 goes to 89.5 % instead of 88.8 %, seed 5 to 89.2 % instead of 89.3 %, the CPU
+    /// time of the five within 5 %.
+    double keep_reach = 0.25;
+    double keep_angle = 0.1;
     /// Viscous regularisation (assembly::ViscousRegularization), an opt-in dashpot, times E:
     /// forces viscosity E m (q - q_aff) / dc on the free DOFs, m the lumped length (times r^2 / 4
     /// on the section vectors), q_aff the last converged state carried by the affine
