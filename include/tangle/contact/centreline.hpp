@@ -23,6 +23,16 @@ struct SectionState {
     Vec3<double> g2;
 };
 
+/// Element e and parent coordinate zeta of abscissa s on a fibre whose element e covers
+/// [starts[e], starts[e + 1]] (s clamped to the fibre).
+inline void locate_abscissa(const std::vector<double>& starts, double s, int& e, double& zeta) {
+    s = std::clamp(s, 0.0, starts.back());
+    const auto it = std::upper_bound(starts.begin() + 1, starts.end() - 1, s);
+    e = static_cast<int>(it - starts.begin()) - 1;
+    const auto k = static_cast<std::size_t>(e);
+    zeta = -1.0 + 2.0 * (s - starts[k]) / (starts[k + 1] - starts[k]);
+}
+
 /// The material abscissa s of a fibre runs over [0, length]: element e covers
 /// [start(e), start(e) + length(e)] (reference arc lengths) and s maps linearly to its parent
 /// coordinate zeta in [-1, 1]. For elements built with equal arc-length node spacing this is the
@@ -58,10 +68,7 @@ class CentrelineView {
 
     /// Element and parent coordinate of abscissa s (clamped to the fibre).
     void locate(double s, int& e, double& zeta) const noexcept {
-        s = std::clamp(s, 0.0, length());
-        const auto it = std::upper_bound(m_start.begin() + 1, m_start.end() - 1, s);
-        e = static_cast<int>(it - m_start.begin()) - 1;
-        zeta = -1.0 + 2.0 * (s - element_start(e)) / element_length(e);
+        locate_abscissa(m_start, s, e, zeta);
     }
 
     SectionState at(double s) const {

@@ -7,6 +7,7 @@
 #include <tangle/assembly/elastic_fibres.hpp>
 #include <tangle/assembly/sparse_system.hpp>
 #include <tangle/beam/concepts.hpp>
+#include <tangle/contact/centreline.hpp>
 #include <tangle/contact/contact_detector.hpp>
 #include <tangle/contact/contact_kernel.hpp>
 #include <tangle/contact/contact_point.hpp>
@@ -938,23 +939,27 @@ class FibreContact {
             return t * t * (3 - 2 * t);
         };
         // The current elements' treatments, by fibre pair, image and abscissa on l.
+        using Pair = std::tuple<std::size_t, std::size_t, int, int, int>;
         struct Kept {
-            std::tuple<std::size_t, std::size_t, int, int, int, double> key;
+            Pair pair;
+            double s_l;
             double share;
             int substeps;
+        };
+        auto before = [](const Kept& x, const Kept& y) {
+            return std::tie(x.pair, x.s_l) < std::tie(y.pair, y.s_l);
         };
         std::vector<Kept> kept;
         if (!m_fresh) {
             kept.reserve(m_elements.size());
             for (const auto& c : m_elements) {
                 kept.push_back(
-                    {{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2], c.s_l},
+                    {{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]},
+                     c.s_l,
                      c.point_share,
                      c.substeps});
             }
-            std::sort(kept.begin(), kept.end(), [](const Kept& x, const Kept& y) {
-                return x.key < y.key;
-            });
+            std::sort(kept.begin(), kept.end(), before);
         }
         for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
             const auto& z = m_detection.zones[zi];
@@ -972,17 +977,10 @@ class FibreContact {
                 m_fibres.element_vector(q, z.fibre_m, e.element_m), e.zeta_m);
             const Vec3<double> translation = cell.translation(z.shift);
             auto& t = out[zi];
+            const Pair pair{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]};
             const auto k = std::lower_bound(
-                kept.begin(), kept.end(),
-                std::tuple{
-                    z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2], z.a_l - e.step},
-                [](const Kept& x, const auto& y) { return x.key < y; });
-            if (k != kept.end()
-                && std::tie(z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2])
-                       == std::tie(
-                           std::get<0>(k->key), std::get<1>(k->key), std::get<2>(k->key),
-                           std::get<3>(k->key), std::get<4>(k->key))
-                && std::get<5>(k->key) <= z.b_l + e.step) {
+                kept.begin(), kept.end(), Kept{pair, z.a_l - e.step, 0, 0}, before);
+            if (k != kept.end() && k->pair == pair && k->s_l <= z.b_l + e.step) {
                 t.point_share = k->share;
                 t.substeps = k->substeps;
             } else {
@@ -1009,16 +1007,6 @@ class FibreContact {
             t.line = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
         }
         return out;
-    }
-
-    /// The section of fibre f at abscissa s (clamped to the fibre): element and parent
-    /// coordinate.
-    std::pair<int, double> section_at(std::size_t f, double s) const {
-        const auto& st = m_starts[f];
-        const auto it = std::upper_bound(st.begin() + 1, st.end() - 1, s);
-        const auto k = static_cast<std::size_t>(it - st.begin()) - 1;
-        const double zeta = 2 * (s - st[k]) / (st[k + 1] - st[k]) - 1;
-        return {static_cast<int>(k), std::clamp(zeta, -1.0, 1.0)};
     }
 
     /// The elements of a line contact (a zone whose points move as projections): fixed
@@ -1094,8 +1082,8 @@ class FibreContact {
             }
             c.s_l = on_m ? other : s;
             c.s_m = on_m ? s : other;
-            std::tie(c.element_l, c.zeta_l) = section_at(z.fibre_l, c.s_l);
-            std::tie(c.element_m, c.zeta_m) = section_at(z.fibre_m, c.s_m);
+            locate_abscissa(m_starts[z.fibre_l], c.s_l, c.element_l, c.zeta_l);
+            locate_abscissa(m_starts[z.fibre_m], c.s_m, c.element_m, c.zeta_m);
             const double lo = i > 0 ? points[i - 1] : s;
             const double hi = i + 1 < n ? points[i + 1] : s;
             c.weight = (1 - treatment.point_share) * (n == 1 ? total : scale * 0.5 * (hi - lo));
