@@ -650,6 +650,79 @@ TEST_CASE("Moving contact points: within an attempt a zone keeps the point share
     CHECK(across[2].share == doctest::Approx(0.5).epsilon(1e-6));
 }
 
+TEST_CASE("Moving contact points: a crossing keeps its own point share within an attempt "
+          "beside a line contact of the same fibres that overlaps it on l") {
+    // Fibre m lies along the top of fibre l up to x = -0.025, rises, and comes back under l
+    // across it at x = 0.015: two zones of one pair whose intervals on l overlap, one along
+    // (share 0) and one a crossing at 90 degrees (share 1). Its centre line is a polyline with
+    // its corners rounded by arcs of radius 2.5 r, sampled densely.
+    constexpr double r = 0.01;
+    const double d = 2.02 * r;
+    const std::vector<Vec3<double>> corners{{-0.15, 0, d},     {0, 0, d},        {0, 0, 0.1},
+                                            {0.015, 0.1, 0.1}, {0.015, 0.1, -d}, {0.015, -0.1, -d}};
+    const double fillet = 2.5 * r;
+    std::vector<Vec3<double>> dense{corners.front()};
+    for (std::size_t i = 1; i + 1 < corners.size(); ++i) {
+        const Vec3<double> u = (corners[i] - corners[i - 1]).normalized();
+        const Vec3<double> v = (corners[i + 1] - corners[i]).normalized();
+        const double turn = std::acos(std::clamp(u.dot(v), -1.0, 1.0));
+        const Vec3<double> n = (v - v.dot(u) * u).normalized();
+        const Vec3<double> start = corners[i] - fillet * std::tan(turn / 2) * u;
+        const Vec3<double> centre = start + fillet * n;
+        for (int k = 0; k <= 200; ++k) {
+            const double phi = turn * k / 200;
+            dense.emplace_back(centre + fillet * (-std::cos(phi) * n + std::sin(phi) * u));
+        }
+    }
+    dense.push_back(corners.back());
+    auto curve = [&](double t) {
+        const double x = t * static_cast<double>(dense.size() - 1);
+        const auto i = std::min(static_cast<std::size_t>(x), dense.size() - 2);
+        const double a = x - static_cast<double>(i);
+        return Vec3<double>((1 - a) * dense[i] + a * dense[i + 1]);
+    };
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.25, 0, 0}, {0.25, 0, 0}, 10, r), beam::make_fibre<Beam>(curve, 50, r, mat)});
+    const Vector q = fibres.reference();
+    CrossingContact t(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r),
+        ContactSettings{.penalty = 1.0, .moving_points = true}, anchored());
+    // The crossing's elements are those on the branch of m under l (beyond an arc length of
+    // 0.4; the branch along l ends before 0.2).
+    struct Shares {
+        double along = -1;
+        double crossing = -1;
+        int points = 0;
+    };
+    auto shares = [&] {
+        Shares out;
+        for (const auto& c : t.elements()) {
+            (c.s_m > 0.4 ? out.crossing : out.along) = c.point_share;
+            out.points += c.motion == PointMotion::crossing ? 1 : 0;
+        }
+        return out;
+    };
+    t.commit(q, 0.0);
+    t.refresh_elements(q, 0.0);
+    const Shares first = shares();
+    REQUIRE(first.along == 0);
+    REQUIRE(first.crossing == 1);
+    REQUIRE(first.points == 1);
+    // The two zones overlap on l within a contact step: the case the lookup must tell apart.
+    REQUIRE(t.zones().size() == 2);
+    const auto& za = t.zones()[0];
+    const auto& zb = t.zones()[1];
+    const double step = t.elements().front().step;
+    REQUIRE(std::max(za.a_l, zb.a_l) <= std::min(za.b_l, zb.b_l) + step);
+    // A second refresh of the same attempt: the crossing keeps its point, the line its lattice.
+    t.refresh_elements(q, 0.0);
+    const Shares second = shares();
+    CHECK(second.along == 0);
+    CHECK(second.crossing == 1);
+    CHECK(second.points == 1);
+}
+
 namespace {
 
 struct TurnRun {

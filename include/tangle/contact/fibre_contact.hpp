@@ -562,6 +562,7 @@ class FibreContact {
             ContactElementState c;
             c.motion = motion;
             c.point_share = moving ? t.point_share : 0;
+            c.substeps = t.substeps;
             c.fibre_l = z.fibre_l;
             c.fibre_m = z.fibre_m;
             c.shift = z.shift;
@@ -920,7 +921,7 @@ class FibreContact {
     /// other: onto m, unless the projection onto m is less than half as well isolated as onto l
     /// (projection_conditioning(): m is the arc wrapped around l). After the first refresh of
     /// an attempt, a zone that overlaps one of the current elements' zones (the same fibres and
-    /// image, abscissae on l within a step) keeps its point share.
+    /// image, abscissae on both fibres within a step) keeps its point share.
     std::vector<ZoneTreatment>
     zone_treatments(const Vector& q, const geometry::PeriodicCell& cell) const {
         std::vector<ZoneTreatment> out(m_detection.zones.size());
@@ -943,6 +944,7 @@ class FibreContact {
         struct Kept {
             Pair pair;
             double s_l;
+            double s_m;
             double share;
             int substeps;
         };
@@ -956,6 +958,7 @@ class FibreContact {
                 kept.push_back(
                     {{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]},
                      c.s_l,
+                     c.s_m,
                      c.point_share,
                      c.substeps});
             }
@@ -978,9 +981,28 @@ class FibreContact {
             const Vec3<double> translation = cell.translation(z.shift);
             auto& t = out[zi];
             const Pair pair{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]};
-            const auto k = std::lower_bound(
-                kept.begin(), kept.end(), Kept{pair, z.a_l - e.step, 0, 0}, before);
-            if (k != kept.end() && k->pair == pair && k->s_l <= z.b_l + e.step) {
+            // The current element of the same fibres and image nearest the zone's anchor, among
+            // those within a step of the zone on both fibres: two zones of one pair can overlap
+            // on l (a fibre m that lies along l and comes back across it), and a lookup by l
+            // alone gave the crossing the share of the line contact beside it (the paper
+            // sample, seed 2, 88.8 %: fibres 3 and 8, loop A cycling through the lattice the
+            // crossing wrongly became).
+            const Kept* k = nullptr;
+            {
+                const double m_lo = std::min(z.a_m, z.b_m) - e.step;
+                const double m_hi = std::max(z.a_m, z.b_m) + e.step;
+                double best = std::numeric_limits<double>::infinity();
+                for (auto j = std::lower_bound(
+                         kept.begin(), kept.end(), Kept{pair, z.a_l - e.step, 0, 0, 0}, before);
+                     j != kept.end() && j->pair == pair && j->s_l <= z.b_l + e.step; ++j) {
+                    const double dist = std::abs(j->s_l - e.s_l) + std::abs(j->s_m - e.s_m);
+                    if (j->s_m >= m_lo && j->s_m <= m_hi && dist < best) {
+                        best = dist;
+                        k = &*j;
+                    }
+                }
+            }
+            if (k != nullptr) {
                 t.point_share = k->share;
                 t.substeps = k->substeps;
             } else {
