@@ -119,6 +119,72 @@ TEST_CASE("Factorization: the symbolic analysis is redone for a new pattern even
     CHECK(lin.analyses() == 3);
 }
 
+TEST_CASE_TEMPLATE(
+    "Factorization with a pattern slack: a pattern inside the analysed one is factorised on its "
+    "analysis with the same solution, one outside it is analysed with it, and an analysed "
+    "pattern grown too loose is dropped",
+    L,
+    solver::Ldlt,
+    solver::SymmetricPatternLu) {
+    const assembly::DofMap dofs(n_dofs);
+    // Entries: the 8 diagonal ones and two per link. The chain without two of its links (18),
+    // the chain (22), the chain with two more links (26), and the matching (22).
+    const std::vector<std::array<Index, 2>> part = {{0, 1}, {1, 2}, {3, 4}, {4, 5}, {6, 7}};
+    std::vector<std::array<Index, 2>> more = chain;
+    more.insert(more.end(), {{0, 7}, {1, 4}});
+    solver::Factorization<L> lin;
+    lin.set_pattern_slack(0.2);
+    auto solve = [&](const std::vector<std::array<Index, 2>>& pairs) {
+        assembly::SparseSystem sys;
+        assemble_pairs(sys, dofs, pairs);
+        Vector x;
+        lin.factorize(sys.matrix(), sys.pattern_version());
+        lin.solve(sys.residual(), x);
+        CHECK(relative_error(sys.matrix(), x, sys.residual()) < 1e-12);
+        // The same solution as a factorisation of the matrix on its own pattern.
+        solver::Factorization<L> alone;
+        Vector y;
+        alone.factorize(sys.matrix(), sys.pattern_version());
+        alone.solve(sys.residual(), y);
+        CHECK((x - y).norm() <= 1e-12 * y.norm());
+        return sys.matrix().nonZeros();
+    };
+    REQUIRE(solve(chain) == 22);
+    CHECK(lin.analyses() == 1);
+    // Inside the chain's pattern, which has 22 / 18 = 1.22 times its entries (> 1.2): too
+    // loose, analysed alone.
+    REQUIRE(solve(part) == 18);
+    CHECK(lin.analyses() == 2);
+    CHECK(lin.stats().embedded == 0);
+    CHECK(lin.stats().analysed_entries == 18);
+    // Outside the part's pattern: analysed with it (the union is the chain's pattern).
+    solve(chain);
+    CHECK(lin.analyses() == 3);
+    CHECK(lin.stats().analysed_entries == 22);
+    // Two more links: analysed with the chain (26 entries, their union).
+    REQUIRE(solve(more) == 26);
+    CHECK(lin.analyses() == 4);
+    // The chain again: inside, 26 / 22 = 1.18 times its entries: no analysis, its values
+    // scattered into the analysed pattern.
+    solve(chain);
+    CHECK(lin.analyses() == 4);
+    CHECK(lin.stats().embedded == 1);
+    CHECK(lin.stats().analysed_entries == 26);
+    CHECK(lin.stats().matrix_entries == 22);
+    // The matching is not inside: the union (32 entries) is 1.45 times its entries, so it is
+    // analysed alone.
+    REQUIRE(solve(matching) == 22);
+    CHECK(lin.analyses() == 5);
+    CHECK(lin.stats().analysed_entries == 22);
+    CHECK(lin.stats().new_patterns == 5);
+    CHECK(lin.stats().factorizations == 6);
+    CHECK(lin.stats().solves == 6);
+    // Without slack every new pattern is analysed.
+    solver::Factorization<L> exact;
+    CHECK(exact.pattern_slack() == 0);
+    CHECK_THROWS_AS(exact.set_pattern_slack(-1), InvalidArgument);
+}
+
 TEST_SUITE_END();
 
 } // namespace TANGLE_TEST_UNIT

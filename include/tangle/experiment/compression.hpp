@@ -254,6 +254,8 @@ struct CompressionResult {
     int iterations = 0;
     double seconds = 0;
     bool resumed = false;
+    /// The linear solver's work in this process (from the start, or from the resume).
+    solver::LinearStats linear;
     /// Full configuration (every node's 9 coordinates) at the last converged increment, and its
     /// compression: what the checks of a finished run need (ties, faces, ParaView).
     Vector configuration;
@@ -505,7 +507,16 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"travel_updates\": " << travel_updates
         << ",\n  \"newton_iterations\": " << r.iterations
         << ",\n  \"wall_seconds\": " << json_number(r.seconds)
-        << ",\n  \"resumed\": " << (r.resumed ? "true" : "false") << ",\n  \"fits\": {\n";
+        << ",\n  \"resumed\": " << (r.resumed ? "true" : "false")
+        << ",\n  \"linear_solver\": {\"factorizations\": " << r.linear.factorizations
+        << ", \"analyses\": " << r.linear.analyses
+        << ", \"new_patterns\": " << r.linear.new_patterns
+        << ", \"embedded\": " << r.linear.embedded << ", \"solves\": " << r.linear.solves
+        << ", \"analysis_seconds\": " << json_number(r.linear.analysis_seconds)
+        << ", \"factorization_seconds\": " << json_number(r.linear.factorization_seconds)
+        << ", \"solve_seconds\": " << json_number(r.linear.solve_seconds)
+        << ", \"analysed_entries\": " << r.linear.analysed_entries
+        << ", \"matrix_entries\": " << r.linear.matrix_entries << "},\n  \"fits\": {\n";
     detail::write_power_law(out, "load_5_15", r.load_mid);
     out << ",\n";
     detail::write_power_law(out, "load_above_15", r.load_high);
@@ -662,12 +673,17 @@ CompressionResult run_compression(
         std::move(dofs), ref, fibres, between, faces, std::move(viscous));
     res.dofs = model.size();
 
+    // The tangent has a symmetric pattern and a skew part of about 1e-3 (slipping contacts):
+    // LU on that pattern without row exchanges, half the factorisation time of SparseLU's.
+    solver::Factorization<Linear> lin;
+
     std::ofstream csv;
     std::unique_ptr<io::PvdSeries> fibre_series;
     std::unique_ptr<io::PvdSeries> contact_series;
     auto write_progress_files = [&]() {
         res.fit();
         res.seconds = std::chrono::duration<double>(clock::now() - t0).count();
+        res.linear = lin.stats();
         if (!files) {
             return;
         }
@@ -786,9 +802,6 @@ CompressionResult run_compression(
         }
     }
 
-    // The tangent has a symmetric pattern and a skew part of about 1e-3 (slipping contacts):
-    // LU on that pattern without row exchanges, half the factorisation time of SparseLU's.
-    solver::Factorization<Linear> lin;
     solver::SteppingOptions so;
     so.initial_step = s.initial_step / c;
     so.max_step = s.max_step / c;
@@ -1073,6 +1086,12 @@ CompressionResult run_compression(
                   << (res.rows.empty() ? 0.0 : res.rows.back().compression) << " in "
                   << res.rows.size() << " increments, " << res.iterations << " Newton iterations, "
                   << res.seconds << " s" << std::endl;
+        const solver::LinearStats& ls = res.linear;
+        *progress << "sample " << s.sample.seed << ": linear solver: " << ls.factorizations
+                  << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
+                  << " symbolic analyses (" << ls.analysis_seconds << " s; " << ls.embedded
+                  << " of " << ls.new_patterns << " new patterns on an analysed superset), "
+                  << ls.solves << " solves (" << ls.solve_seconds << " s)" << std::endl;
     }
     return res;
 }

@@ -8,6 +8,8 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -48,14 +50,39 @@ inline std::uint64_t pattern_fingerprint(const SparseMatrix& a) noexcept {
     return h;
 }
 
-/// Factorises a with solver s, reusing the symbolic analysis of the previous matrix when it has
-/// the same pattern: the same pattern version (SparseSystem::pattern_version(), unique in the
-/// process) and the same pattern_fingerprint() (checked at every factorisation, so that a
-/// caller passing a constant version still gets a fresh analysis for a new pattern). For
-/// solvers that split analyzePattern/factorize. Throws SingularSystem when
-/// the matrix is singular: the solver reports it, or (for LDLT) a pivot is below
-/// pivot_tolerance times its row's diagonal entry, the signature of an unconstrained
-/// rigid-body mode.
+/// What a Factorization did so far: counts and wall time of its phases.
+struct LinearStats {
+    long factorizations = 0;
+    long analyses = 0;     ///< symbolic analyses (ordering, elimination tree, supernodes)
+    long new_patterns = 0; ///< factorisations of a pattern other than the previous one
+    long embedded = 0;     ///< of those, factorised on the analysis of a superset pattern
+    long solves = 0;
+    double analysis_seconds = 0;
+    double factorization_seconds = 0; ///< the numeric factorisations (and the value scatter)
+    double solve_seconds = 0;
+    Index analysed_entries = 0; ///< entries of the pattern last analysed
+    Index matrix_entries = 0;   ///< entries of the matrix last factorised
+};
+
+/// Factorises a with solver s, reusing the symbolic analysis of an earlier matrix while it
+/// applies. For solvers that split analyzePattern/factorize:
+///
+/// - the same pattern (the same pattern version, SparseSystem::pattern_version(), unique in
+///   the process, and the same pattern_fingerprint(), checked at every factorisation, so that a
+///   caller passing a constant version still gets a fresh analysis for a new pattern) reuses
+///   the analysis;
+/// - with a pattern slack s > 0 (set_pattern_slack()), a new pattern contained in the analysed
+///   one is factorised on it, its values scattered into the analysed pattern with explicit
+///   zeros elsewhere, while the analysed pattern has at most (1 + s) times its entries; a
+///   pattern outside it is analysed together with it (their union) when the union has at most
+///   (1 + s) times the new pattern's entries, alone otherwise. The contact set of a fibre
+///   network changes many times in a run, mostly among the same pairs of elements (loop A's
+///   refreshes, points that cross element boundaries, contacts that open and close): the
+///   analysed pattern then covers them all, at the price of the fill of the zeros it carries.
+///
+/// Throws SingularSystem when the matrix is singular: the solver reports it, or (for LDLT) a
+/// pivot is below pivot_tolerance times its row's diagonal entry, the signature of an
+/// unconstrained rigid-body mode.
 ///
 /// LU solvers with threshold partial pivoting (Eigen::SparseLU) get lu_pivot_threshold: the
 /// diagonal entry stays the pivot while it is at least that fraction of its column's largest
@@ -63,7 +90,9 @@ inline std::uint64_t pattern_fingerprint(const SparseMatrix& a) noexcept {
 /// fills the factors of a fibre network's tangent (diagonally dominant, nearly symmetric)
 /// with row exchanges it does not need: on the paper sample's tangent (16634 unknowns, COLAMD)
 /// 0.01 gives factors of 2.7e6 entries instead of 5.4e6, factorised 2.6 times faster, with the
-/// same residual of the solve (2e-11).
+/// same residual of the solve (2e-11). With partial pivoting the explicit zeros of a superset
+/// pattern can be chosen as no pivot, but they change the ordering; use the slack with solvers
+/// without row exchanges (LDLT, SymmetricPatternLu).
 template<LinearSolver L>
 class Factorization {
   public:
@@ -77,27 +106,82 @@ class Factorization {
         }
     }
 
+    /// The pattern slack s (see the class): 0, the default, analyses every new pattern.
+    void set_pattern_slack(double slack) {
+        require(std::isfinite(slack) && slack >= 0, "Factorization: pattern slack", slack, ">= 0");
+        m_slack = slack;
+    }
+    double pattern_slack() const noexcept { return m_slack; }
+
     void factorize(const SparseMatrix& a, std::size_t pattern_version) {
+        using clock = std::chrono::steady_clock;
         if (a.rows() == 0) {
             m_empty = true;
             return;
         }
         m_empty = false;
+        ++m_stats.factorizations;
+        m_stats.matrix_entries = a.nonZeros();
         if constexpr (requires(L& s) {
                           s.analyzePattern(a);
                           s.factorize(a);
                       }) {
+            if (!a.isCompressed()) {
+                SparseMatrix compressed = a;
+                compressed.makeCompressed();
+                factorize(compressed, pattern_version);
+                --m_stats.factorizations;
+                return;
+            }
             const std::uint64_t fingerprint = pattern_fingerprint(a);
             if (!m_analyzed || pattern_version != m_version || fingerprint != m_fingerprint) {
-                m_solver.analyzePattern(a);
-                m_analyzed = true;
+                if (m_analyzed) {
+                    ++m_stats.new_patterns;
+                }
                 m_version = pattern_version;
                 m_fingerprint = fingerprint;
-                ++m_analyses;
+                const bool loose = static_cast<double>(m_super.nonZeros())
+                                   > (1 + m_slack) * static_cast<double>(a.nonZeros());
+                if (m_analyzed && m_slack > 0 && !loose && embed(a)) {
+                    ++m_stats.embedded;
+                } else {
+                    if (m_analyzed && m_slack > 0) {
+                        SparseMatrix u = pattern_union(a, m_super);
+                        const bool fits = static_cast<double>(u.nonZeros())
+                                          <= (1 + m_slack) * static_cast<double>(a.nonZeros());
+                        m_super = fits ? std::move(u) : pattern_union(a, SparseMatrix());
+                    } else {
+                        m_super = pattern_union(a, SparseMatrix());
+                    }
+                    embed(a);
+                    const auto t0 = clock::now();
+                    m_solver.analyzePattern(m_super);
+                    m_stats.analysis_seconds +=
+                        std::chrono::duration<double>(clock::now() - t0).count();
+                    m_analyzed = true;
+                    ++m_stats.analyses;
+                    m_stats.analysed_entries = m_super.nonZeros();
+                }
             }
-            m_solver.factorize(a);
+            const auto t0 = clock::now();
+            if (m_super.nonZeros() == a.nonZeros()) {
+                m_solver.factorize(a);
+            } else {
+                double* v = m_super.valuePtr();
+                std::fill(v, v + m_super.nonZeros(), 0.0);
+                const double* av = a.valuePtr();
+                for (std::size_t k = 0; k < m_slot.size(); ++k) {
+                    v[m_slot[k]] = av[k];
+                }
+                m_solver.factorize(m_super);
+            }
+            m_stats.factorization_seconds +=
+                std::chrono::duration<double>(clock::now() - t0).count();
         } else {
+            const auto t0 = clock::now();
             m_solver.compute(a);
+            m_stats.factorization_seconds +=
+                std::chrono::duration<double>(clock::now() - t0).count();
         }
         if (m_solver.info() != Eigen::Success) {
             throw SingularSystem(
@@ -133,7 +217,11 @@ class Factorization {
             x.resize(0);
             return;
         }
+        const auto t0 = std::chrono::steady_clock::now();
         x = m_solver.solve(b);
+        m_stats.solve_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        ++m_stats.solves;
         if (m_solver.info() != Eigen::Success || !x.allFinite()) {
             throw SingularSystem("linear solve: the solution is not finite (singular tangent)");
         }
@@ -141,16 +229,85 @@ class Factorization {
 
     L& solver() noexcept { return m_solver; }
     /// Symbolic analyses made so far (for solvers that split analyzePattern/factorize).
-    int analyses() const noexcept { return m_analyses; }
+    int analyses() const noexcept { return static_cast<int>(m_stats.analyses); }
+    const LinearStats& stats() const noexcept { return m_stats; }
 
   private:
+    /// The pattern of a + b (compressed, zero values), column by column (both compressed with
+    /// sorted rows in each column, b possibly empty).
+    static SparseMatrix pattern_union(const SparseMatrix& a, const SparseMatrix& b) {
+        const Index n = a.cols();
+        const bool with_b = b.rows() == a.rows() && b.cols() == a.cols();
+        std::vector<int> outer(static_cast<std::size_t>(n) + 1, 0);
+        std::vector<int> inner;
+        inner.reserve(static_cast<std::size_t>(a.nonZeros() + (with_b ? b.nonZeros() : 0)));
+        const int* ao = a.outerIndexPtr();
+        const int* ai = a.innerIndexPtr();
+        const int* bo = with_b ? b.outerIndexPtr() : nullptr;
+        const int* bi = with_b ? b.innerIndexPtr() : nullptr;
+        for (Index j = 0; j < n; ++j) {
+            int p = ao[j];
+            const int pe = ao[j + 1];
+            int q = with_b ? bo[j] : 0;
+            const int qe = with_b ? bo[j + 1] : 0;
+            while (p < pe || q < qe) {
+                int row = 0;
+                if (q >= qe || (p < pe && ai[p] < bi[q])) {
+                    row = ai[p++];
+                } else if (p >= pe || bi[q] < ai[p]) {
+                    row = bi[q++];
+                } else {
+                    row = ai[p++];
+                    ++q;
+                }
+                inner.push_back(row);
+            }
+            outer[static_cast<std::size_t>(j) + 1] = static_cast<int>(inner.size());
+        }
+        SparseMatrix u(a.rows(), n);
+        u.resizeNonZeros(static_cast<Index>(inner.size()));
+        std::copy(outer.begin(), outer.end(), u.outerIndexPtr());
+        std::copy(inner.begin(), inner.end(), u.innerIndexPtr());
+        std::fill(u.valuePtr(), u.valuePtr() + u.nonZeros(), 0.0);
+        return u;
+    }
+
+    /// The slot in m_super of every entry of a (m_slot); false when an entry of a is outside.
+    bool embed(const SparseMatrix& a) {
+        if (m_super.rows() != a.rows() || m_super.cols() != a.cols()) {
+            return false;
+        }
+        const int* ao = a.outerIndexPtr();
+        const int* ai = a.innerIndexPtr();
+        const int* so = m_super.outerIndexPtr();
+        const int* si = m_super.innerIndexPtr();
+        m_slot.resize(static_cast<std::size_t>(a.nonZeros()));
+        for (Index j = 0; j < a.cols(); ++j) {
+            int q = so[j];
+            const int qe = so[j + 1];
+            for (int p = ao[j]; p < ao[j + 1]; ++p) {
+                while (q < qe && si[q] < ai[p]) {
+                    ++q;
+                }
+                if (q >= qe || si[q] != ai[p]) {
+                    return false;
+                }
+                m_slot[static_cast<std::size_t>(p)] = q++;
+            }
+        }
+        return true;
+    }
+
     L m_solver;
     double m_pivot_tolerance;
+    double m_slack = 0;
     bool m_analyzed = false;
     bool m_empty = false;
     std::size_t m_version = 0;
     std::uint64_t m_fingerprint = 0;
-    int m_analyses = 0;
+    SparseMatrix m_super; ///< the analysed pattern
+    std::vector<int> m_slot;
+    LinearStats m_stats;
     std::vector<Index> m_inverse;
 };
 
