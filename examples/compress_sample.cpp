@@ -18,6 +18,10 @@
 #include <string>
 #include <vector>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #ifndef TANGLE_PLOT_SCRIPT
 #define TANGLE_PLOT_SCRIPT ""
 #endif
@@ -219,6 +223,14 @@ Options parse(int argc, char** argv) {
 } // namespace
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+    // Memory freed by one symbolic analysis of the tangent serves the next: allocations of any
+    // size come from the heap, which is never given back. With glibc's defaults (blocks above
+    // 128 KiB mapped afresh, the heap trimmed) the runs spent their system time on page faults:
+    // seed 1 to 90 % took 726 000 minor faults and 122.7 s, 67 000 and 117.0 s with these.
+    mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    mallopt(M_TRIM_THRESHOLD, -1);
+#endif
     try {
         Options o = parse(argc, argv);
         std::ostream* progress = o.quiet ? nullptr : &std::cout;

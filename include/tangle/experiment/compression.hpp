@@ -676,6 +676,14 @@ CompressionResult run_compression(
     // The tangent has a symmetric pattern and a skew part of about 1e-3 (slipping contacts):
     // LU on that pattern without row exchanges, half the factorisation time of SparseLU's.
     solver::Factorization<Linear> lin;
+    // The contact set changes the pattern about every other factorisation (loop A, contact
+    // points that move into another element, contacts that open and close), mostly among pairs
+    // of elements met before: a pattern inside the analysed one, or whose union with it has at
+    // most 10 % more entries, reuses or widens the analysis. Seed 1 to 90 %: 401 analyses for
+    // 2403 factorisations instead of 1065 for 2396, 118.7 s instead of 139.8 (0.25: 350
+    // analyses, 124.9 s; 0.5: 355, 128.6 s, the zeros' fill costing more than the analyses
+    // saved).
+    lin.set_pattern_slack(0.1);
 
     std::ofstream csv;
     std::unique_ptr<io::PvdSeries> fibre_series;

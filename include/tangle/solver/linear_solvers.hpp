@@ -67,10 +67,9 @@ struct LinearStats {
 /// Factorises a with solver s, reusing the symbolic analysis of an earlier matrix while it
 /// applies. For solvers that split analyzePattern/factorize:
 ///
-/// - the same pattern (the same pattern version, SparseSystem::pattern_version(), unique in
-///   the process, and the same pattern_fingerprint(), checked at every factorisation, so that a
-///   caller passing a constant version still gets a fresh analysis for a new pattern) reuses
-///   the analysis;
+/// - the same pattern reuses the analysis: the same pattern version
+///   (SparseSystem::pattern_version(), unique in the process), or, for a caller that does not
+///   track patterns and passes version 0, the same pattern_fingerprint();
 /// - with a pattern slack s > 0 (set_pattern_slack()), a new pattern contained in the analysed
 ///   one is factorised on it, its values scattered into the analysed pattern with explicit
 ///   zeros elsewhere, while the analysed pattern has at most (1 + s) times its entries; a
@@ -133,7 +132,9 @@ class Factorization {
                 --m_stats.factorizations;
                 return;
             }
-            const std::uint64_t fingerprint = pattern_fingerprint(a);
+            // A version identifies a pattern (SparseSystem's are unique in the process); a
+            // caller that does not track patterns passes 0, and the fingerprint tells.
+            const std::uint64_t fingerprint = pattern_version == 0 ? pattern_fingerprint(a) : 0;
             if (!m_analyzed || pattern_version != m_version || fingerprint != m_fingerprint) {
                 if (m_analyzed) {
                     ++m_stats.new_patterns;

@@ -97,6 +97,7 @@ class SymmetricPatternLu {
         column_counts();
         find_supernodes();
         value_targets(a);
+        m_a = a; // the pattern of the refinement's residuals; factorize() copies the values
         m_d.resize(n);
         m_analyzed = true;
         m_info = Eigen::Success;
@@ -110,8 +111,14 @@ class SymmetricPatternLu {
             m_info = Eigen::InvalidInput;
             return;
         }
-        m_a = a;
-        m_a.makeCompressed();
+        if (!a.isCompressed()) {
+            SparseMatrix compressed = a;
+            compressed.makeCompressed();
+            factorize(compressed);
+            return;
+        }
+        // The analysed pattern is kept (analyzePattern()): only the values are copied.
+        std::copy(a.valuePtr(), a.valuePtr() + a.nonZeros(), m_a.valuePtr());
         m_info = factorize_without_exchanges(m_a) ? Eigen::Success : Eigen::NumericalIssue;
     }
 
