@@ -5,6 +5,7 @@ option(TANGLE_BUILD_TESTS "Build the doctest suites" ${PROJECT_IS_TOP_LEVEL})
 option(TANGLE_BUILD_BENCH "Build the Google Benchmark suite" OFF)
 option(TANGLE_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
 option(TANGLE_INSTALL "Generate the install target" ${PROJECT_IS_TOP_LEVEL})
+option(TANGLE_WITH_OPENMP "Run the assembly's loops on OpenMP threads where the compiler has it" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -17,6 +18,19 @@ add_library(tangle INTERFACE)
 add_library(tangle::tangle ALIAS tangle)
 target_compile_features(tangle INTERFACE cxx_std_20)
 target_link_libraries(tangle INTERFACE Eigen3::Eigen)
+
+# Threads (tangle/core/parallel.hpp): optional; without OpenMP every loop runs serially, with the
+# same results.
+set(TANGLE_OPENMP_FOUND OFF)
+if(TANGLE_WITH_OPENMP)
+  find_package(OpenMP COMPONENTS CXX)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(tangle INTERFACE OpenMP::OpenMP_CXX)
+    set(TANGLE_OPENMP_FOUND ON)
+  else()
+    message(STATUS "tangle: OpenMP not found, the library's loops run on one thread")
+  endif()
+endif()
 target_sources(tangle INTERFACE
   FILE_SET HEADERS BASE_DIRS "${PROJECT_SOURCE_DIR}/include" FILES ${tangle_headers})
 

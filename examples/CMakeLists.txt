@@ -8,3 +8,37 @@ add_executable(compress_sample compress_sample.cpp)
 target_link_libraries(compress_sample PRIVATE tangle::tangle tangle_warnings)
 target_compile_definitions(
     compress_sample PRIVATE TANGLE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_compression.py")
+
+# The application's command line: bad input refused before any work, naming the value; a run
+# never replaces an earlier one unasked.
+if(TANGLE_BUILD_TESTS)
+  set(cli "${CMAKE_CURRENT_BINARY_DIR}/cli")
+  set(quick --box 0.5 --compression 0.005 --no-plots --quiet)
+  add_test(NAME "compress_sample: a seed of 3e9 runs (seeds are 64-bit)"
+           COMMAND compress_sample --seed 3000000000 ${quick} --out "${cli}/seed" --overwrite)
+  set_tests_properties("compress_sample: a seed of 3e9 runs (seeds are 64-bit)"
+                       PROPERTIES FIXTURES_SETUP cli_run)
+  add_test(NAME "compress_sample: a folder holding a run is refused without --overwrite"
+           COMMAND compress_sample --seed 3000000000 ${quick} --out "${cli}/seed")
+  set_tests_properties("compress_sample: a folder holding a run is refused without --overwrite"
+                       PROPERTIES FIXTURES_REQUIRED cli_run)
+  add_test(NAME "compress_sample: --resume refuses physics options"
+           COMMAND compress_sample --resume "${cli}/seed" --friction 0.3 --no-plots)
+  add_test(NAME "compress_sample: an empty --out is refused"
+           COMMAND compress_sample --out "" ${quick})
+  add_test(NAME "compress_sample: a negative seed is refused"
+           COMMAND compress_sample --seed -1 ${quick} --out "${cli}/negative")
+  add_test(NAME "compress_sample: steps are checked as given"
+           COMMAND compress_sample --min-step 0.1 --max-step 0.01 ${quick} --out "${cli}/steps")
+  set_tests_properties(
+    "compress_sample: a folder holding a run is refused without --overwrite"
+    PROPERTIES PASS_REGULAR_EXPRESSION "holds an earlier run \\(settings.txt\\)")
+  set_tests_properties("compress_sample: --resume refuses physics options" PROPERTIES
+    FIXTURES_REQUIRED cli_run PASS_REGULAR_EXPRESSION "option --friction with --resume")
+  set_tests_properties("compress_sample: an empty --out is refused" PROPERTIES
+    PASS_REGULAR_EXPRESSION "--out: an empty folder name")
+  set_tests_properties("compress_sample: a negative seed is refused" PROPERTIES
+    PASS_REGULAR_EXPRESSION "'-1': expected an integer from 0 to 18446744073709551615")
+  set_tests_properties("compress_sample: steps are checked as given" PROPERTIES
+    PASS_REGULAR_EXPRESSION "largest step = 0.01: expected at least the smallest step, 0.1")
+endif()

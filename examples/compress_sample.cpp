@@ -7,15 +7,20 @@
 // Usage: compress_sample [options]; --help lists them with their defaults.
 #include <tangle/tangle.hpp>
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #if defined(__GLIBC__)
@@ -37,7 +42,43 @@ struct Options {
     std::filesystem::path resume;
     bool plots = true;
     bool quiet = false;
+    bool overwrite = false;
+    std::vector<std::string> given; ///< the options of the command line, in order
 };
+
+/// The files a run writes into its folder: a folder holding one of these holds a run.
+bool is_run_file(const std::filesystem::path& p) {
+    const std::string name = p.filename().string();
+    for (const char* f :
+         {"settings.txt", "summary.json", "curves.csv", "checkpoint.txt", "fibres.pvd",
+          "contacts.pvd", "load.png", "contacts.png"}) {
+        if (name == f) {
+            return true;
+        }
+    }
+    // ParaView frames: fibres_NNNNNN.vtp, contacts_NNNNNN.vtp.
+    for (const std::string stem : {"fibres_", "contacts_"}) {
+        if (name.size() == stem.size() + 10 && name.starts_with(stem) && name.ends_with(".vtp")
+            && name.find_first_not_of("0123456789", stem.size()) == stem.size() + 6) {
+            return true;
+        }
+    }
+    return false;
+}
+
+std::vector<std::filesystem::path> run_files(const std::filesystem::path& folder) {
+    std::vector<std::filesystem::path> out;
+    std::error_code error;
+    if (!std::filesystem::is_directory(folder, error)) {
+        return out;
+    }
+    for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+        if (entry.is_regular_file() && is_run_file(entry.path())) {
+            out.push_back(entry.path());
+        }
+    }
+    return out;
+}
 
 double number(const std::string& flag, const std::string& text) {
     std::size_t used = 0;
@@ -55,10 +96,28 @@ double number(const std::string& flag, const std::string& text) {
 
 int integer(const std::string& flag, const std::string& text) {
     const double v = number(flag, text);
-    if (v != static_cast<int>(v)) {
+    if (v != std::floor(v)) {
         throw InvalidArgument("option " + flag + ": '" + text + "' is not an integer");
     }
+    if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max())) {
+        throw InvalidArgument(tangle::detail::concat(
+            "option ", flag, ": '", text, "' is out of range: expected an integer from ",
+            std::numeric_limits<int>::min(), " to ", std::numeric_limits<int>::max()));
+    }
     return static_cast<int>(v);
+}
+
+/// A seed: any integer from 0 to 2^64 - 1, in decimal digits.
+std::uint64_t seed_value(const std::string& flag, const std::string& text) {
+    std::uint64_t v = 0;
+    const char* end = text.data() + text.size();
+    const auto [ptr, error] = std::from_chars(text.data(), end, v);
+    if (text.empty() || ptr != end || error != std::errc{}) {
+        throw InvalidArgument(tangle::detail::concat(
+            "option ", flag, ": '", text, "': expected an integer from 0 to ",
+            std::numeric_limits<std::uint64_t>::max()));
+    }
+    return v;
 }
 
 struct Flag {
@@ -147,11 +206,7 @@ std::map<std::string, Flag> flags(Options& o) {
     add("--min-step", "smallest compression increment before giving up", s.min_step);
     m["--seed"] = {
         "seed of the first sample (samples use seed, seed + 1, ...)",
-        [&s](const std::string& v) {
-            const int k = integer("--seed", v);
-            require(k >= 0, "--seed", k, ">= 0");
-            s.sample.seed = static_cast<std::uint64_t>(k);
-        },
+        [&s](const std::string& v) { s.sample.seed = seed_value("--seed", v); },
         [&s] { return std::to_string(s.sample.seed); }};
     add_int(
         "--samples", "number of samples (successive seeds); several go to OUT/sample-SEED/",
@@ -166,11 +221,27 @@ std::map<std::string, Flag> flags(Options& o) {
         [&s](const std::string& v) { s.solver_verbose = integer("--verbose-solver", v) != 0; },
         [&s] { return std::to_string(s.solver_verbose ? 1 : 0); }};
     m["--out"] = {
-        "results folder", [&s](const std::string& v) { s.output = v; },
+        "results folder",
+        [&s](const std::string& v) {
+            if (v.empty()) {
+                throw InvalidArgument(
+                    "option --out: an empty folder name: expected the results folder (leave "
+                    "--out out for the default)");
+            }
+            s.output = v;
+        },
         [&s] { return s.output.string(); }};
     m["--resume"] = {
         "continue the run in this folder from its checkpoint (its settings.txt decides)",
-        [&o](const std::string& v) { o.resume = v; }, [] { return std::string("-"); }};
+        [&o](const std::string& v) {
+            if (v.empty()) {
+                throw InvalidArgument(
+                    "option --resume: an empty folder name: expected the folder of the run to "
+                    "continue");
+            }
+            o.resume = v;
+        },
+        [] { return std::string("-"); }};
     return m;
 }
 
@@ -182,9 +253,12 @@ void usage(Options& o) {
     for (auto& [name, f] : flags(o)) {
         std::printf("  %-20s %s (default %s)\n", name.c_str(), f.help, f.show().c_str());
     }
-    std::cout << "  --no-plots           do not call scripts/plot_compression.py at the end\n"
+    std::cout << "  --overwrite          replace the run already in the results folder\n"
+                 "  --no-plots           do not call scripts/plot_compression.py at the end\n"
                  "  --quiet              no progress lines\n"
-                 "  --help               this list\n";
+                 "  --help               this list\n"
+                 "Exit status: 0 when every sample reached its target, 1 when one stopped early\n"
+                 "(its files kept), 2 on bad input or an error.\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -207,6 +281,10 @@ Options parse(int argc, char** argv) {
             o.quiet = true;
             continue;
         }
+        if (a == "--overwrite") {
+            o.overwrite = true;
+            continue;
+        }
         const auto it = table.find(a);
         if (it == table.end()) {
             throw InvalidArgument("unknown option " + a + ": see --help for the list");
@@ -215,8 +293,24 @@ Options parse(int argc, char** argv) {
             throw InvalidArgument("option " + a + ": expected a value after it");
         }
         it->second.set(argv[++i]);
+        o.given.push_back(a);
     }
     require(o.samples >= 1, "--samples", o.samples, ">= 1");
+    if (!o.resume.empty()) {
+        // The run's settings.txt decides everything but the run control.
+        for (const auto& a : o.given) {
+            if (a != "--resume" && a != "--stop-after" && a != "--verbose-solver") {
+                throw InvalidArgument(
+                    "option " + a
+                    + " with --resume: expected only --stop-after, --verbose-solver, "
+                      "--no-plots or --quiet (the run's settings.txt decides the rest)");
+            }
+        }
+        if (o.overwrite) {
+            throw InvalidArgument(
+                "option --overwrite with --resume: a resumed run keeps its files");
+        }
+    }
     return o;
 }
 
@@ -235,6 +329,7 @@ int main(int argc, char** argv) {
         Options o = parse(argc, argv);
         std::ostream* progress = o.quiet ? nullptr : &std::cout;
         std::vector<std::filesystem::path> folders;
+        bool early = false; // a sample that stopped before its target: exit status 1
         if (!o.resume.empty()) {
             std::ifstream in(o.resume / "settings.txt");
             require(
@@ -245,22 +340,40 @@ int main(int argc, char** argv) {
             // Run control, not physics: taken from this command line.
             s.stop_after = o.settings.stop_after;
             s.solver_verbose = o.settings.solver_verbose;
-            ex::run_compression(s, progress, true);
+            early = !ex::run_compression(s, progress, true).completed;
             folders.push_back(o.resume);
         } else {
-            // Every value checked before any sample is generated.
+            // Every value and every folder checked before any sample is generated.
             o.settings.check();
+            std::vector<ex::CompressionSettings> runs;
             for (int k = 0; k < o.samples; ++k) {
                 ex::CompressionSettings s = o.settings;
                 s.sample.seed = o.settings.sample.seed + static_cast<std::uint64_t>(k);
                 if (o.samples > 1) {
                     s.output = o.settings.output / ("sample-" + std::to_string(s.sample.seed));
                 }
+                const auto earlier = run_files(s.output);
+                if (!earlier.empty() && !o.overwrite) {
+                    throw InvalidArgument(
+                        "results folder " + s.output.string() + " holds an earlier run ("
+                        + earlier.front().filename().string()
+                        + "): expected a new folder (--out), --resume " + s.output.string()
+                        + " to continue it, or --overwrite to replace it");
+                }
+                runs.push_back(s);
+            }
+            for (const auto& s : runs) {
+                for (const auto& f : run_files(s.output)) {
+                    std::filesystem::remove(f); // --overwrite: no stale frames left
+                }
                 const auto r = ex::run_compression(s, progress);
                 folders.push_back(s.output);
-                if (!r.completed && progress != nullptr) {
-                    *progress << "sample " << s.sample.seed << " ended early: " << r.message
-                              << " (its files are kept)\n";
+                if (!r.completed) {
+                    early = true;
+                    if (progress != nullptr) {
+                        *progress << "sample " << s.sample.seed << " ended early: " << r.message
+                                  << " (its files are kept)\n";
+                    }
                 }
             }
         }
@@ -282,7 +395,7 @@ int main(int argc, char** argv) {
                 }
             }
         }
-        return 0;
+        return early ? 1 : 0;
     } catch (const std::exception& e) {
         std::cerr << "compress_sample: " << e.what() << '\n';
         return 2;

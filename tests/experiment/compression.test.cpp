@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -316,6 +317,42 @@ TEST_SUITE("experiment") {
         CHECK(ex::read_settings(in).normals_in_newton);
     }
 
+    TEST_CASE("Compression: the same curve, bit for bit, on one thread and on two") {
+        if (!parallel::available) {
+            MESSAGE("built without OpenMP: one thread only, nothing to compare");
+            return;
+        }
+        // Compressed to 60 %, for more contact elements.
+        auto s1 = small_sample("compression-one-thread");
+        auto s2 = small_sample("compression-two-threads");
+        s1.compression = s2.compression = 0.6;
+        ex::CompressionResult one;
+        ex::CompressionResult two;
+        {
+            const parallel::ScopedThreads threads(1);
+            one = ex::run_compression(s1);
+        }
+        {
+            const parallel::ScopedThreads threads(2);
+            two = ex::run_compression(s2);
+        }
+        INFO(one.message);
+        INFO(two.message);
+        REQUIRE(one.completed);
+        REQUIRE(two.completed);
+        CHECK(one.phases.threads == 1);
+        CHECK(two.phases.threads == 2);
+        // Large enough for the threaded loops (16 fibre elements, 4 contact elements) to run.
+        MESSAGE(one.nodes, " nodes, ", one.rows.back().active_elements, " loaded contact elements");
+        CHECK(one.nodes >= 33);
+        CHECK(one.rows.back().active_elements >= 4);
+        CHECK(
+            curve_without_time(s2.output / "curves.csv")
+            == curve_without_time(s1.output / "curves.csv"));
+        REQUIRE(one.configuration.size() == two.configuration.size());
+        CHECK(one.configuration == two.configuration);
+    }
+
     TEST_CASE("Compression: a run stopped after a few increments and resumed from its checkpoint "
               "gives the curve of the uninterrupted run") {
         auto whole = small_sample("compression-whole");
@@ -323,6 +360,7 @@ TEST_SUITE("experiment") {
         REQUIRE(a.completed);
         auto sliced = small_sample("compression-sliced");
         sliced.stop_after = 3;
+        sliced.output_every = 2;
         const auto b = ex::run_compression(sliced);
         CHECK_FALSE(b.completed);
         CHECK(b.rows.size() == 3);
@@ -354,6 +392,25 @@ TEST_SUITE("experiment") {
         CHECK(
             curve_without_time(sliced.output / "curves.csv")
             == curve_without_time(whole.output / "curves.csv"));
+        // A finished run resumed again adds nothing: no increment, no second frame of its last
+        // state.
+        const auto frames = [&] {
+            std::ifstream pvd(sliced.output / "fibres.pvd");
+            const std::string text(
+                (std::istreambuf_iterator<char>(pvd)), std::istreambuf_iterator<char>());
+            std::size_t n = 0;
+            for (auto at = text.find("<DataSet"); at != std::string::npos;
+                 at = text.find("<DataSet", at + 1)) {
+                ++n;
+            }
+            return n;
+        };
+        const std::size_t before = frames();
+        CHECK(before >= 2);
+        const auto d = ex::run_compression(back, nullptr, true);
+        REQUIRE(d.completed);
+        CHECK(d.rows.size() == c.rows.size());
+        CHECK(frames() == before);
     }
 
     TEST_CASE("Compression: bad input is refused before any work, naming the value") {

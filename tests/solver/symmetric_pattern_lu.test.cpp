@@ -1,3 +1,4 @@
+#include <tangle/core/parallel.hpp>
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
@@ -127,6 +128,46 @@ TEST_CASE("SymmetricPatternLu: a nearly symmetric network tangent solved as Spar
     const Vector x2 = lu.solve(b);
     CHECK((a2 * x2 - b).norm() <= 1e-12 * b.norm());
     CHECK(lu.perturbed_pivots() == 0);
+}
+
+TEST_CASE("SymmetricPatternLu: independent subtrees on the threads, the same factors on one "
+          "thread and on two") {
+    // Indefinite, for perturbed pivots too.
+    const SparseMatrix a = network(12, 60, 0.01, 3, 7, true);
+    const Vector b = random_vector(a.rows(), 8);
+    solver::SymmetricPatternLu one(1e-3, 0);
+    solver::SymmetricPatternLu two(1e-3, 0);
+    Vector x1;
+    Vector x2;
+    {
+        const parallel::ScopedThreads threads(1);
+        one.compute(a);
+        REQUIRE(one.info() == Eigen::Success);
+        x1 = one.solve(b);
+    }
+    {
+        const parallel::ScopedThreads threads(2);
+        two.compute(a);
+        REQUIRE(two.info() == Eigen::Success);
+        x2 = two.solve(b);
+    }
+    MESSAGE(
+        one.supernodes(), " supernodes, ", one.subtrees(), " subtrees, separators ",
+        one.separator_share(), " of the work, ", one.perturbed_pivots(), " perturbed pivots");
+    CHECK(one.subtrees() >= 4);
+    CHECK(one.separator_share() < 1.0);
+    CHECK(one.perturbed_pivots() == two.perturbed_pivots());
+    CHECK(x1 == x2); // bit for bit
+    // The factors are those of A: with exact pivots, the solve is A's to round-off.
+    solver::SymmetricPatternLu exact(1e-10, 0);
+    const SparseMatrix spd = network(12, 60, 0.01, 0, 7, true);
+    {
+        const parallel::ScopedThreads threads(2);
+        exact.compute(spd);
+    }
+    REQUIRE(exact.info() == Eigen::Success);
+    CHECK(exact.perturbed_pivots() == 0);
+    CHECK((spd * exact.solve(b) - b).norm() <= 1e-12 * b.norm());
 }
 
 TEST_CASE("SymmetricPatternLu: fewer factor entries than SparseLU on a chain network") {

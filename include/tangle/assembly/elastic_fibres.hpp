@@ -9,6 +9,7 @@
 #include <tangle/beam/concepts.hpp>
 #include <tangle/beam/fibre.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/parallel.hpp>
 #include <tangle/core/types.hpp>
 
 #include <algorithm>
@@ -117,30 +118,47 @@ class ElasticFibres {
 
     void declare(SparseSystem& sys) {
         m_blocks.clear();
+        m_items.clear();
         std::array<Index, Element::dofs> d{};
         for (std::size_t f = 0; f < fibres(); ++f) {
             for (int e = 0; e < fibre(f).elements(); ++e) {
                 std::iota(d.begin(), d.end(), dof(f, FibreType::first_node(e), 0));
                 m_blocks.push_back(sys.add_block(d));
+                m_items.push_back({f, e});
             }
         }
     }
 
+    /// Forces (and tangents) of the elements, computed on the threads (parallel::for_each) into
+    /// the term's work space, then added to the system in the elements' order: the same sums
+    /// for any number of threads. One assembly at a time per object (the work space is its own).
     void add_to(const Vector& q, double /*lambda*/, SparseSystem& sys) const {
-        typename Element::NodalVector fe;
-        typename Element::NodalMatrix ke;
-        std::size_t b = 0;
-        for (std::size_t f = 0; f < fibres(); ++f) {
-            for (int e = 0; e < fibre(f).elements(); ++e, ++b) {
-                const auto qe = element_vector(q, f, e);
-                if (sys.wants_matrix()) {
-                    fibre(f).element(e).tangent(qe, fe, ke);
-                    sys.add(m_blocks[b], fe, ke);
-                } else {
-                    fibre(f).element(e).internal_forces(qe, fe);
-                    sys.add_vector(m_blocks[b], fe);
-                }
+        const bool matrix = sys.wants_matrix();
+        const auto n = static_cast<Index>(m_items.size());
+        if (parallel::threads() == 1 || n < parallel_items) {
+            typename Element::NodalVector fe;
+            typename Element::NodalMatrix ke;
+            for (Index b = 0; b < n; ++b) {
+                compute(q, b, matrix, fe, ke);
+                add(sys, b, matrix, fe, ke);
             }
+            return;
+        }
+        m_fe.resize(m_items.size());
+        if (matrix) {
+            m_ke.resize(m_items.size());
+        }
+        typename Element::NodalMatrix unused;
+        parallel::for_each(
+            n,
+            [&](Index b) {
+                const auto ub = static_cast<std::size_t>(b);
+                compute(q, b, matrix, m_fe[ub], matrix ? m_ke[ub] : unused);
+            },
+            parallel_items);
+        for (Index b = 0; b < n; ++b) {
+            const auto ub = static_cast<std::size_t>(b);
+            add(sys, b, matrix, m_fe[ub], matrix ? m_ke[ub] : unused);
         }
     }
 
@@ -180,6 +198,37 @@ class ElasticFibres {
     }
 
   private:
+    /// Elements below which add_to() stays on the calling thread.
+    static constexpr Index parallel_items = 16;
+
+    void compute(
+        const Vector& q,
+        Index b,
+        bool matrix,
+        typename Element::NodalVector& fe,
+        typename Element::NodalMatrix& ke) const {
+        const auto [f, e] = m_items[static_cast<std::size_t>(b)];
+        const auto qe = element_vector(q, f, e);
+        if (matrix) {
+            fibre(f).element(e).tangent(qe, fe, ke);
+        } else {
+            fibre(f).element(e).internal_forces(qe, fe);
+        }
+    }
+
+    void
+    add(SparseSystem& sys,
+        Index b,
+        bool matrix,
+        const typename Element::NodalVector& fe,
+        const typename Element::NodalMatrix& ke) const {
+        if (matrix) {
+            sys.add(m_blocks[static_cast<std::size_t>(b)], fe, ke);
+        } else {
+            sys.add_vector(m_blocks[static_cast<std::size_t>(b)], fe);
+        }
+    }
+
     template<class Nodal>
     static double frame_determinant(const Element& el, const Nodal& qe, double zeta) {
         const Vec3<double> t = el.centreline_derivative(qe, zeta);
@@ -194,6 +243,14 @@ class ElasticFibres {
     };
     std::shared_ptr<const Data> m_data;
     std::vector<BlockId> m_blocks;
+    struct Item {
+        std::size_t fibre;
+        int element;
+    };
+    std::vector<Item> m_items; ///< (fibre, element) of each block, in the blocks' order
+    // Work space of add_to() on threads.
+    mutable std::vector<typename Element::NodalVector> m_fe;
+    mutable std::vector<typename Element::NodalMatrix> m_ke;
 };
 
 } // namespace tangle::assembly

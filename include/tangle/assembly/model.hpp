@@ -6,9 +6,11 @@
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/sparse_system.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/timer.hpp>
 #include <tangle/core/types.hpp>
 
 #include <algorithm>
+#include <array>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -16,6 +18,18 @@
 #include <vector>
 
 namespace tangle::assembly {
+
+/// Where the assemblies of a Model spent their time (wall clock, seconds).
+template<std::size_t N>
+struct AssemblyStats {
+    Index tangents = 0;                   ///< assemblies of the residual and the tangent
+    Index residuals = 0;                  ///< assemblies of the residual alone
+    Index patterns = 0;                   ///< sparsity patterns built
+    double prepare_seconds = 0;           ///< ConfigurationTerm::prepare() (contact points placed)
+    double pattern_seconds = 0;           ///< declare() and SparseSystem::finalize_pattern()
+    double zero_seconds = 0;              ///< SparseSystem::set_zero()
+    std::array<double, N> term_seconds{}; ///< add_to() of each term, in the model's order
+};
 
 /// The reduced static problem r(q, lambda) = 0 of a set of terms (elastic fibres, loads,
 /// contact, ...). The unknowns are the free DOFs of the DOF map; prescribed and tied DOFs are
@@ -71,8 +85,12 @@ class Model {
         m_dofs.expand(q_red, lambda, m_full);
         prepare_terms(lambda);
         ensure_pattern();
-        m_system.set_zero(matrix);
-        std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
+        {
+            const ScopedTimer timer(m_stats.zero_seconds);
+            m_system.set_zero(matrix);
+        }
+        ++(matrix ? m_stats.tangents : m_stats.residuals);
+        add_terms(lambda);
     }
 
     /// Residual r = f_int - f_ext per full DOF at (q_red, lambda), prescribed and tied DOFs
@@ -84,7 +102,8 @@ class Model {
         ensure_pattern();
         m_system.collect_full_residual(true);
         m_system.set_zero(false);
-        std::apply([&](const auto&... t) { (t.add_to(m_full, lambda, m_system), ...); }, m_terms);
+        ++m_stats.residuals;
+        add_terms(lambda);
         m_system.collect_full_residual(false);
         return m_system.full_residual();
     }
@@ -154,6 +173,9 @@ class Model {
     const Vector& residual() const noexcept { return m_system.residual(); }
     const SparseSystem& system() const noexcept { return m_system; }
 
+    /// Counts and wall times of the assemblies since construction.
+    const AssemblyStats<sizeof...(Terms)>& assembly_stats() const noexcept { return m_stats; }
+
     /// Total potential energy (meaningful for conservative terms).
     double energy(const Vector& q_red, double lambda) {
         m_dofs.expand(q_red, lambda, m_full);
@@ -194,8 +216,21 @@ class Model {
     }
 
   private:
+    /// Adds every term's contribution at m_full, timing each.
+    void add_terms(double lambda) {
+        [&]<std::size_t... I>(std::index_sequence<I...>) {
+            (
+                [&] {
+                    const ScopedTimer timer(m_stats.term_seconds[I]);
+                    std::get<I>(m_terms).add_to(m_full, lambda, m_system);
+                }(),
+                ...);
+        }(std::index_sequence_for<Terms...>{});
+    }
+
     /// Lets every ConfigurationTerm place its configuration-dependent state at m_full.
     void prepare_terms(double lambda) {
+        const ScopedTimer timer(m_stats.prepare_seconds);
         std::apply(
             [&](auto&... t) {
                 (
@@ -225,6 +260,8 @@ class Model {
         if (!changed) {
             return;
         }
+        const ScopedTimer timer(m_stats.pattern_seconds);
+        ++m_stats.patterns;
         m_dofs.finalize();
         m_system.reset(m_dofs);
         track_reactions();
@@ -250,6 +287,7 @@ class Model {
     SparseSystem m_system;
     Vector m_full;
     bool m_pattern_stale = true;
+    AssemblyStats<sizeof...(Terms)> m_stats;
 };
 
 } // namespace tangle::assembly

@@ -7,6 +7,7 @@
 #include <tangle/contact/centreline.hpp>
 #include <tangle/contact/element_pieces.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/parallel.hpp>
 #include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
@@ -314,16 +315,41 @@ class ContactDetector {
             return std::tie(x.fl, x.fm, x.shift, x.el, x.em)
                    < std::tie(y.fl, y.fm, y.shift, y.el, y.em);
         });
-        std::size_t g0 = 0;
-        while (g0 < m_groups.size()) {
-            std::size_t g1 = g0;
-            while (g1 < m_groups.size() && m_groups[g1].fl == m_groups[g0].fl
-                   && m_groups[g1].fm == m_groups[g0].fm
-                   && m_groups[g1].shift == m_groups[g0].shift) {
-                ++g1;
+        // The pairs of fibres (and image) are independent: each is processed on the threads
+        // into its own detection, and the zones and elements are gathered in the groups' order
+        // afterwards (the same detection for any number of threads).
+        m_group_start.clear();
+        for (std::size_t g = 0; g < m_groups.size(); ++g) {
+            if (g == 0 || m_groups[g].fl != m_groups[g - 1].fl
+                || m_groups[g].fm != m_groups[g - 1].fm
+                || m_groups[g].shift != m_groups[g - 1].shift) {
+                m_group_start.push_back(g);
             }
-            process_group(fibres, q, cell, g0, g1, out);
-            g0 = g1;
+        }
+        m_group_start.push_back(m_groups.size());
+        const auto groups = static_cast<Index>(m_group_start.size()) - 1;
+        m_group_detection.resize(static_cast<std::size_t>(groups));
+        parallel::for_each(
+            groups,
+            [&](Index k) {
+                const auto uk = static_cast<std::size_t>(k);
+                Detection& d = m_group_detection[uk];
+                d.zones.clear();
+                d.elements.clear();
+                process_group(fibres, q, cell, m_group_start[uk], m_group_start[uk + 1], d);
+            },
+            8);
+        for (const Detection& d : m_group_detection) {
+            const auto zone_offset = static_cast<int>(out.zones.size());
+            const auto element_offset = static_cast<int>(out.elements.size());
+            for (ProximityZone z : d.zones) {
+                z.first_element += element_offset;
+                out.zones.push_back(z);
+            }
+            for (ContactElement e : d.elements) {
+                e.zone += zone_offset;
+                out.elements.push_back(e);
+            }
         }
         if (m_settings.keep_orientation) {
             m_previous = out;
@@ -665,7 +691,7 @@ class ContactDetector {
         const geometry::PeriodicCell& cell,
         std::size_t g0,
         std::size_t g1,
-        Detection& out) {
+        Detection& out) const {
         const GroupEntry& g = m_groups[g0];
         const CentrelineView<Element> vl(fibres, g.fl, q);
         const CentrelineView<Element> vm(fibres, g.fm, q, cell.translation(g.shift));
@@ -1196,6 +1222,8 @@ class ContactDetector {
     std::vector<search::Piece> m_pieces;
     std::vector<std::pair<std::size_t, int>> m_piece_element;
     std::vector<GroupEntry> m_groups;
+    std::vector<std::size_t> m_group_start;   ///< first entry of each group in m_groups
+    std::vector<Detection> m_group_detection; ///< per group: its zones and elements
     std::vector<std::pair<int, double>> m_chains;
     std::vector<std::size_t> m_chain_order;      ///< fibres sorted by (chain, offset)
     std::vector<std::array<bool, 2>> m_junction; ///< per fibre: start, end a periodic junction

@@ -16,7 +16,9 @@
 #include <tangle/contact/laws/penalty.hpp>
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/parallel.hpp>
 #include <tangle/core/serialize.hpp>
+#include <tangle/core/timer.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
 #include <tangle/search/cell_sweep.hpp>
@@ -203,6 +205,8 @@ class FibreContact {
     static constexpr int nodes = Element::order + 1;
     static constexpr int n3 = 3 * nodes;           ///< coefficients per particle
     static constexpr int dofs = 2 * Element::dofs; ///< DOFs of one contact element
+    using ElementVector = Eigen::Matrix<double, dofs, 1>;
+    using ElementMatrix = Eigen::Matrix<double, dofs, dofs>;
 
     /// @param cell the periodic cell as a function of the load factor (its lengths may change
     ///        during loading: each contact element's image translation follows them).
@@ -302,33 +306,45 @@ class FibreContact {
     }
 
     /// Residual and tangent of the elements as placed by the last prepare() (at the same q);
-    /// the term itself is left untouched.
+    /// the term itself is left untouched but for its work space: the elements are computed on
+    /// the threads (parallel::for_each) and added to the system in their order afterwards, the
+    /// same sums for any number of threads. One assembly at a time per object.
     void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
         const geometry::PeriodicCell cell = m_cell(lambda);
         const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
         const bool matrix = sys.wants_matrix();
-        Eigen::Matrix<double, dofs, 1> fe;
-        Eigen::Matrix<double, dofs, dofs> ke;
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            const auto& c = m_elements[i];
-            const auto& [cl, cm] = m_coefficients[i];
-            if (c.motion != PointMotion::fixed) {
-                add_moving(q, cell, cell_n, i, sys, fe, ke);
-                continue;
-            }
-            const KernelResult r = contact_kernel(
-                m_normal, m_friction, c.kc, c.weight, c.normal,
-                relative_position(q, cell, c, cl, cm), c.d_n, c.e_n, matrix);
-            if (!contributes(r, matrix)) {
-                continue;
-            }
-            Eigen::Matrix<double, 2 * n3, 1> coef;
-            coef << cl, -cm;
-            scatter(coef, r, matrix, fe, ke);
+        const auto n = static_cast<Index>(m_elements.size());
+        const auto add = [&](Index i, const ElementVector& fe, const ElementMatrix& ke) {
             if (matrix) {
-                sys.add(m_blocks[i], fe, ke);
+                sys.add(m_blocks[static_cast<std::size_t>(i)], fe, ke);
             } else {
-                sys.add_vector(m_blocks[i], fe);
+                sys.add_vector(m_blocks[static_cast<std::size_t>(i)], fe);
+            }
+        };
+        if (parallel::threads() == 1 || n < parallel_items) {
+            ElementVector fe;
+            ElementMatrix ke;
+            for (Index i = 0; i < n; ++i) {
+                if (element_response(
+                        q, cell, cell_n, static_cast<std::size_t>(i), matrix, fe, ke)) {
+                    add(i, fe, ke);
+                }
+            }
+            return;
+        }
+        m_work.resize(m_elements.size());
+        parallel::for_each(
+            n,
+            [&](Index i) {
+                auto& w = m_work[static_cast<std::size_t>(i)];
+                w.contributes = element_response(
+                    q, cell, cell_n, static_cast<std::size_t>(i), matrix, w.fe, w.ke);
+            },
+            parallel_items);
+        for (Index i = 0; i < n; ++i) {
+            const auto& w = m_work[static_cast<std::size_t>(i)];
+            if (w.contributes) {
+                add(i, w.fe, w.ke);
             }
         }
     }
@@ -502,18 +518,33 @@ class FibreContact {
         m_fresh = true;
     }
 
+    /// Counts and wall times of the contact loop's refreshes since construction.
+    struct Timings {
+        Index element_refreshes = 0;         ///< loop A: detections and new contact elements
+        double refresh_elements_seconds = 0; ///< of which the detector's share is detect_seconds
+        double detect_seconds = 0;
+        Index normal_refreshes = 0; ///< loop B
+        double refresh_normals_seconds = 0;
+    };
+    const Timings& timings() const noexcept { return m_timings; }
+
     // ---- Levels of the solution loop ----
 
     /// Loop A: new proximity zones and contact elements from configuration q. Zones inherit the
     /// penalty of the zones they overlap (same fibres and image, overlapping abscissa ranges),
     /// elements recover the friction history of the nearest committed material pair.
     void refresh_elements(const Vector& q, double lambda) {
+        const ScopedTimer timer(m_timings.refresh_elements_seconds);
+        ++m_timings.element_refreshes;
         if (!m_has_commit) {
             commit(q, lambda);
         }
         const geometry::PeriodicCell cell = m_cell(lambda);
         const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
-        m_detection = m_detector.detect(m_fibres, q, cell);
+        {
+            const ScopedTimer detect_timer(m_timings.detect_seconds);
+            m_detection = m_detector.detect(m_fibres, q, cell);
+        }
         std::vector<ZoneState> zones;
         zones.reserve(m_detection.zones.size());
         for (const auto& z : m_detection.zones) {
@@ -606,11 +637,14 @@ class FibreContact {
                 c.rule = k->rule;
             }
             if (c.motion != PointMotion::fixed) {
-                move_point(c, q, cell.translation(c.shift));
+                bool moved = move_point(c, q, cell.translation(c.shift));
                 if (k == nullptr) {
                     // A new element: its normal where its point has moved to.
                     set_normal(c, q, cell);
-                    move_point(c, q, cell.translation(c.shift));
+                    moved = move_point(c, q, cell.translation(c.shift)) || moved;
+                }
+                if (moved) {
+                    m_pattern_dirty = true;
                 }
             }
             const auto& [cl, cm] = m_coefficients.emplace_back(
@@ -657,6 +691,8 @@ class FibreContact {
     /// crossing / centre rule of the detection on the section directors, sign kept). Returns the
     /// largest change of direction, in radians.
     double refresh_normals(const Vector& q, double lambda) {
+        const ScopedTimer timer(m_timings.refresh_normals_seconds);
+        ++m_timings.normal_refreshes;
         const geometry::PeriodicCell cell = m_cell(lambda);
         const double sin_switch =
             std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180);
@@ -693,13 +729,23 @@ class FibreContact {
             return;
         }
         const geometry::PeriodicCell cell = m_cell(lambda);
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
-            if (c.motion == PointMotion::fixed) {
-                continue;
-            }
-            move_point(c, q, cell.translation(c.shift));
-            m_coefficients[i] = {coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m)};
+        // On the threads, each element its own; whether any moved into another element after.
+        m_moved.assign(m_elements.size(), 0);
+        parallel::for_each(
+            static_cast<Index>(m_elements.size()),
+            [&](Index k) {
+                const auto i = static_cast<std::size_t>(k);
+                auto& c = m_elements[i];
+                if (c.motion == PointMotion::fixed) {
+                    return;
+                }
+                m_moved[i] = move_point(c, q, cell.translation(c.shift)) ? 1 : 0;
+                m_coefficients[i] = {
+                    coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m)};
+            },
+            parallel_items);
+        if (std::find(m_moved.begin(), m_moved.end(), 1) != m_moved.end()) {
+            m_pattern_dirty = true;
         }
     }
 
@@ -877,6 +923,8 @@ class FibreContact {
 
   private:
     using Coefficients = typename Particle<Element>::Coefficients;
+    /// Elements below which add_to() stays on the calling thread.
+    static constexpr Index parallel_items = 4;
 
     /// The normal of an element at q for its sections (the detection's rule on the section
     /// directors), oriented like its present normal.
@@ -1125,8 +1173,10 @@ class FibreContact {
 
     /// The contact point of a moving element at q (solve_contact_point from its last place),
     /// its abscissae and the support points along its normal. A crossing whose centre lines
-    /// have turned parallel is placed as a projection for this configuration.
-    void move_point(ContactElementState& c, const Vector& q, const Vec3<double>& translation) {
+    /// have turned parallel is placed as a projection for this configuration. Returns whether
+    /// a particle moved into another element (the pattern changes).
+    bool
+    move_point(ContactElementState& c, const Vector& q, const Vec3<double>& translation) const {
         auto jet_l = [&](int e, double z) {
             return SectionJet<Element>(m_fibres.element_vector(q, c.fibre_l, e), z);
         };
@@ -1146,9 +1196,7 @@ class FibreContact {
             move_l = false;
             solve_contact_point<Element>(l, m, false, true, nl, nm, jet_l, jet_m, translation);
         }
-        if (l.element != c.element_l || m.element != c.element_m) {
-            m_pattern_dirty = true;
-        }
+        const bool moved = l.element != c.element_l || m.element != c.element_m;
         c.element_l = l.element;
         c.zeta_l = l.zeta;
         c.element_m = m.element;
@@ -1176,6 +1224,34 @@ class FibreContact {
         const double soft = m_settings.support_softening;
         c.xi_l = support_point(a, m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0, soft);
         c.xi_m = support_point(b, m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0, soft);
+        return moved;
+    }
+
+    /// Residual fe (and tangent ke when @p matrix) of element i at q; false when it
+    /// contributes nothing.
+    bool element_response(
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        const geometry::PeriodicCell& cell_n,
+        std::size_t i,
+        bool matrix,
+        ElementVector& fe,
+        ElementMatrix& ke) const {
+        const auto& c = m_elements[i];
+        if (c.motion != PointMotion::fixed) {
+            return moving_response(q, cell, cell_n, i, matrix, fe, ke);
+        }
+        const auto& [cl, cm] = m_coefficients[i];
+        const KernelResult r = contact_kernel(
+            m_normal, m_friction, c.kc, c.weight, c.normal, relative_position(q, cell, c, cl, cm),
+            c.d_n, c.e_n, matrix);
+        if (!contributes(r, matrix)) {
+            return false;
+        }
+        Eigen::Matrix<double, 2 * n3, 1> coef;
+        coef << cl, -cm;
+        scatter(coef, r, matrix, fe, ke);
+        return true;
     }
 
     /// Residual and tangent of a moving element: the force C(p)^T f3 on the particles now in
@@ -1183,34 +1259,32 @@ class FibreContact {
     /// the last commit, and the tangent C^T k3 C + C^T (k3 D - k3_slip D_n) P + H P, with P the
     /// derivatives of the contact point and support points in the DOFs (point_sensitivity), D,
     /// D_n those of d and d_n in the parameters, H those of the coefficients.
-    void add_moving(
+    bool moving_response(
         const Vector& q,
         const geometry::PeriodicCell& cell,
         const geometry::PeriodicCell& cell_n,
         std::size_t i,
-        assembly::SparseSystem& sys,
-        Eigen::Matrix<double, dofs, 1>& fe,
-        Eigen::Matrix<double, dofs, dofs>& ke) const {
+        bool matrix,
+        ElementVector& fe,
+        ElementMatrix& ke) const {
         const auto& c = m_elements[i];
         if (c.beyond) {
-            return;
+            return false;
         }
-        const bool matrix = sys.wants_matrix();
         const MovingJets j = moving_jets(q, cell, cell_n, c);
         const auto& [a, b, an, bn, d, d_n] = j;
         const Vec3<double> translation = cell.translation(c.shift);
         const KernelResult r =
             contact_kernel(m_normal, m_friction, c.kc, c.weight, c.normal, d, d_n, c.e_n, matrix);
         if (!contributes(r, matrix)) {
-            return;
+            return false;
         }
         const auto& [cl, cm] = m_coefficients[i];
         Eigen::Matrix<double, 2 * n3, 1> coef;
         coef << cl, -cm;
         scatter(coef, r, matrix, fe, ke);
         if (!matrix) {
-            sys.add_vector(m_blocks[i], fe);
-            return;
+            return true;
         }
         Eigen::Matrix<double, 3, dofs> dn;
         const auto p = point_sensitivity<Element>(
@@ -1225,7 +1299,7 @@ class FibreContact {
             ke.template middleRows<3>(3 * k) += coef[k] * gp;
         }
         ke.noalias() += coefficient_derivative(a, b, c.xi_l, c.xi_m, r.f3) * p;
-        sys.add(m_blocks[i], fe, ke);
+        return true;
     }
 
     /// The sections of a moving element at q and at the last commit, and the relative
@@ -1256,25 +1330,29 @@ class FibreContact {
     void update_responses(const Vector& q, double lambda) {
         const geometry::PeriodicCell cell = m_cell(lambda);
         const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
-            if (c.motion != PointMotion::fixed) {
-                const MovingJets j = moving_jets(q, cell, cell_n, c);
-                c.d = j.d;
-                c.d_n = j.d_n;
-            } else {
-                const auto& [cl, cm] = m_coefficients[i];
-                c.d = relative_position(q, cell, c, cl, cm);
-            }
-            if (c.beyond) {
-                KernelResult none;
-                none.penetration = -c.normal.dot(c.d);
-                c.take(none);
-                continue;
-            }
-            c.take(contact_kernel(
-                m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, false));
-        }
+        parallel::for_each(
+            static_cast<Index>(m_elements.size()),
+            [&](Index k) {
+                const auto i = static_cast<std::size_t>(k);
+                auto& c = m_elements[i];
+                if (c.motion != PointMotion::fixed) {
+                    const MovingJets j = moving_jets(q, cell, cell_n, c);
+                    c.d = j.d;
+                    c.d_n = j.d_n;
+                } else {
+                    const auto& [cl, cm] = m_coefficients[i];
+                    c.d = relative_position(q, cell, c, cl, cm);
+                }
+                if (c.beyond) {
+                    KernelResult none;
+                    none.penetration = -c.normal.dot(c.d);
+                    c.take(none);
+                    return;
+                }
+                c.take(contact_kernel(
+                    m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, false));
+            },
+            parallel_items);
     }
 
     struct HistoryRecord {
@@ -1439,6 +1517,15 @@ class FibreContact {
     bool m_fresh = true;
 
     std::vector<assembly::BlockId> m_blocks;
+    // Work space of add_to() on threads: the response of each element.
+    struct ElementWork {
+        ElementVector fe;
+        ElementMatrix ke;
+        bool contributes = false;
+    };
+    mutable std::vector<ElementWork> m_work;
+    std::vector<char> m_moved; ///< place_points(): per element, moved into another element
+    Timings m_timings;
     bool m_pattern_dirty = true;
 };
 

@@ -4,11 +4,15 @@
 
 #include <tangle/core/eigen.hpp>
 
+#include <array>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <system_error>
+#include <type_traits>
 
 namespace tangle {
 
@@ -27,11 +31,29 @@ class SingularSystem : public std::runtime_error {
 
 namespace detail {
 
+/// Writes one part of a message: a floating-point number in the fewest digits that read back
+/// to the same value (0.0025, not 0.0025000000000000001), anything else as its operator<<
+/// writes it (Eigen objects with 10 significant digits).
+template<class Part>
+void write_part(std::ostringstream& os, const Part& part) {
+    if constexpr (std::is_floating_point_v<Part>) {
+        std::array<char, 64> buffer{};
+        const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), part);
+        if (error == std::errc{}) {
+            os.write(buffer.data(), end - buffer.data());
+        } else {
+            os << part;
+        }
+    } else {
+        os << part;
+    }
+}
+
 template<class... Parts>
 std::string concat(const Parts&... parts) {
     std::ostringstream os;
-    os.precision(17);
-    (os << ... << parts);
+    os.precision(10);
+    (write_part(os, parts), ...);
     return os.str();
 }
 

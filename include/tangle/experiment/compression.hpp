@@ -13,6 +13,7 @@
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/parallel.hpp>
 #include <tangle/core/serialize.hpp>
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
@@ -146,9 +147,14 @@ struct CompressionSettings {
             std::isfinite(compression) && compression > 0 && compression < 1,
             "compression: target compression", compression, "in (0, 1)");
         require(
-            std::isfinite(initial_step) && std::isfinite(max_step) && std::isfinite(min_step)
-                && initial_step > 0 && max_step >= min_step && min_step > 0,
-            "compression: steps (initial, max, min)", initial_step, "all > 0, max >= min");
+            std::isfinite(initial_step) && initial_step > 0, "compression: first step",
+            initial_step, "> 0 (a share of the height)");
+        require(
+            std::isfinite(min_step) && min_step > 0, "compression: smallest step", min_step,
+            "> 0 (a share of the height)");
+        require(
+            std::isfinite(max_step) && max_step >= min_step, "compression: largest step", max_step,
+            detail::concat("at least the smallest step, ", min_step));
         require(output_every >= 0, "compression: output period", output_every, ">= 0");
         require(checkpoint_every >= 0, "compression: checkpoint period", checkpoint_every, ">= 0");
         require(stop_after >= 0, "compression: stop after", stop_after, ">= 0");
@@ -256,6 +262,16 @@ struct CompressionResult {
     bool resumed = false;
     /// The linear solver's work in this process (from the start, or from the resume).
     solver::LinearStats linear;
+    /// Where the rest of the time went in this process: the assemblies (wall seconds of each
+    /// term's forces and tangents, of placing the contact points, of building patterns) and the
+    /// contact loop's refreshes (loop A's detections, loop B's normals).
+    struct Phases {
+        Index tangents = 0, residuals = 0, patterns = 0, detections = 0, normal_refreshes = 0;
+        double fibres_seconds = 0, contact_seconds = 0, faces_seconds = 0, viscous_seconds = 0;
+        double prepare_seconds = 0, pattern_seconds = 0, zero_seconds = 0;
+        double detect_seconds = 0, refresh_elements_seconds = 0, refresh_normals_seconds = 0;
+        int threads = 1;
+    } phases;
     /// Full configuration (every node's 9 coordinates) at the last converged increment, and its
     /// compression: what the checks of a finished run need (ties, faces, ParaView).
     Vector configuration;
@@ -516,7 +532,23 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"factorization_seconds\": " << json_number(r.linear.factorization_seconds)
         << ", \"solve_seconds\": " << json_number(r.linear.solve_seconds)
         << ", \"analysed_entries\": " << r.linear.analysed_entries
-        << ", \"matrix_entries\": " << r.linear.matrix_entries << "},\n  \"fits\": {\n";
+        << ", \"matrix_entries\": " << r.linear.matrix_entries << "}";
+    const auto& ph = r.phases;
+    out << ",\n  \"phases\": {\"threads\": " << ph.threads << ", \"tangents\": " << ph.tangents
+        << ", \"residuals\": " << ph.residuals << ", \"patterns\": " << ph.patterns
+        << ", \"detections\": " << ph.detections
+        << ", \"normal_refreshes\": " << ph.normal_refreshes
+        << ", \"fibres_seconds\": " << json_number(ph.fibres_seconds)
+        << ", \"contact_seconds\": " << json_number(ph.contact_seconds)
+        << ", \"faces_seconds\": " << json_number(ph.faces_seconds)
+        << ", \"viscous_seconds\": " << json_number(ph.viscous_seconds)
+        << ", \"prepare_seconds\": " << json_number(ph.prepare_seconds)
+        << ", \"pattern_seconds\": " << json_number(ph.pattern_seconds)
+        << ", \"zero_seconds\": " << json_number(ph.zero_seconds)
+        << ", \"detect_seconds\": " << json_number(ph.detect_seconds)
+        << ", \"refresh_elements_seconds\": " << json_number(ph.refresh_elements_seconds)
+        << ", \"refresh_normals_seconds\": " << json_number(ph.refresh_normals_seconds)
+        << "},\n  \"fits\": {\n";
     detail::write_power_law(out, "load_5_15", r.load_mid);
     out << ",\n";
     detail::write_power_law(out, "load_above_15", r.load_high);
@@ -692,6 +724,25 @@ CompressionResult run_compression(
         res.fit();
         res.seconds = std::chrono::duration<double>(clock::now() - t0).count();
         res.linear = lin.stats();
+        const auto& as = model.assembly_stats();
+        const auto& ct = model.template term<Fibres>().timings();
+        res.phases = {
+            as.tangents,
+            as.residuals,
+            as.patterns,
+            ct.element_refreshes,
+            ct.normal_refreshes,
+            as.term_seconds[0],
+            as.term_seconds[1],
+            as.term_seconds[2],
+            as.term_seconds[3],
+            as.prepare_seconds,
+            as.pattern_seconds,
+            as.zero_seconds,
+            ct.detect_seconds,
+            ct.refresh_elements_seconds,
+            ct.refresh_normals_seconds,
+            parallel::threads()};
         if (!files) {
             return;
         }
@@ -1068,7 +1119,10 @@ CompressionResult run_compression(
         },
         state);
     const bool stopped = s.stop_after > 0 && this_run >= s.stop_after && !rep.completed;
-    if (s.output_every > 0 && !stopped && !res.rows.empty()
+    // The last state's frame, unless it has one (a frame period that divides the last
+    // increment, or a finished run resumed: its last frame is already this state).
+    const bool last_framed = !frame_times.empty() && frame_times.back() == c * rep.lambda;
+    if (s.output_every > 0 && !stopped && !res.rows.empty() && !last_framed
         && res.rows.back().increment % s.output_every != 0) {
         frame(q, rep.lambda);
         frame_times.push_back(c * rep.lambda);
@@ -1081,6 +1135,13 @@ CompressionResult run_compression(
     } else if (stopped) {
         res.message = tangle::detail::concat(
             "stopped after ", this_run, " increments as asked; --resume continues");
+    } else if (!rep.failed_reason.empty()) {
+        // In the user's terms: compression (1 - h/h0) rather than the load factor.
+        res.message = tangle::detail::concat(
+            "the increment to compression ", c * rep.failed_target, " failed (", rep.failed_reason,
+            ") with a step of ", c * rep.failed_step,
+            "; a smaller step would be below the smallest, ", s.min_step);
+        res.failure = rep.failure;
     } else {
         res.message = rep.message;
         res.failure = rep.failure;
@@ -1100,6 +1161,14 @@ CompressionResult run_compression(
                   << " symbolic analyses (" << ls.analysis_seconds << " s; " << ls.embedded
                   << " of " << ls.new_patterns << " new patterns on an analysed superset), "
                   << ls.solves << " solves (" << ls.solve_seconds << " s)" << std::endl;
+        const auto& ph = res.phases;
+        *progress << "sample " << s.sample.seed << ": assembly on " << ph.threads
+                  << " thread(s): " << ph.tangents << " tangents and " << ph.residuals
+                  << " residuals (fibres " << ph.fibres_seconds << " s, contact "
+                  << ph.contact_seconds << " s, points " << ph.prepare_seconds << " s, patterns "
+                  << ph.pattern_seconds << " s); " << ph.detections << " detections ("
+                  << ph.detect_seconds << " s of " << ph.refresh_elements_seconds << " s)"
+                  << std::endl;
     }
     return res;
 }

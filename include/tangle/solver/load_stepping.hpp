@@ -87,6 +87,11 @@ struct SteppingReport {
     /// stopped at max_increments).
     Failure failure = Failure::none;
     std::string message;
+    /// The increment that ended the run (not completed, not stopped): its target lambda, its
+    /// last step, and why its last attempt failed (the solver's words).
+    double failed_target = 0;
+    double failed_step = 0;
+    std::string failed_reason;
 };
 
 /// Where an incremental run stands between two increments: enough to continue it exactly
@@ -234,6 +239,9 @@ SteppingReport solve_incremental_with(
             step = h * opt.cut;
             if (opt.final_failure(h)) {
                 rep.failure = nr.failure;
+                rep.failed_target = target;
+                rep.failed_step = h;
+                rep.failed_reason = why;
                 rep.message = tangle::detail::concat(
                     "increment to lambda = ", target, " failed (", why, ") with step ", h,
                     " and the next step would be below the minimum ", opt.min_step);

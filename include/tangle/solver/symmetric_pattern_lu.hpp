@@ -3,6 +3,7 @@
 /// @brief Sparse LU factorisation without row exchanges on the symmetric pattern of A + A^T,
 /// for the nearly symmetric tangents of fibre networks with friction.
 
+#include <tangle/core/parallel.hpp>
 #include <tangle/solver/concepts.hpp>
 
 #include <Eigen/OrderingMethods>
@@ -96,6 +97,7 @@ class SymmetricPatternLu {
         elimination_tree();
         column_counts();
         find_supernodes();
+        schedule_subtrees();
         value_targets(a);
         m_a = a; // the pattern of the refinement's residuals; factorize() copies the values
         m_d.resize(n);
@@ -194,6 +196,12 @@ class SymmetricPatternLu {
     /// Pivots of the last factorisation replaced by +-pivot_tolerance x their row and column's
     /// largest entry.
     int perturbed_pivots() const noexcept { return m_perturbed; }
+
+    /// Independent subtrees of the analysed elimination tree, factorised on the threads.
+    Index subtrees() const noexcept { return static_cast<Index>(m_subtree_root.size()); }
+    /// Share of the factorisation's work (by its flop estimate) in the separators above the
+    /// subtrees, factorised on one thread.
+    double separator_share() const noexcept { return m_separator_share; }
 
   private:
     using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>;
@@ -442,10 +450,111 @@ class SymmetricPatternLu {
         }
     }
 
+    /// The supernodal elimination tree cut into independent subtrees (factorised on the threads)
+    /// and the separators above them (factorised after, in postorder): the heaviest subtree is
+    /// replaced by its children, its root becoming a separator, until none holds more than a
+    /// 1/subtree_share of the work (the updates a supernode sends, m^2 w, and its own
+    /// factorisation, w^3). The cut depends on the pattern alone, not on the threads: so do the
+    /// order of the updates and the factors.
+    void schedule_subtrees() {
+        constexpr double subtree_share = 24;
+        const std::size_t ns = m_first.size() - 1;
+        std::vector<int> parent(ns, -1);
+        std::vector<double> cost(ns, 0.0);
+        for (std::size_t s = 0; s < ns; ++s) {
+            const int w = m_first[s + 1] - m_first[s];
+            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+            cost[s] = static_cast<double>(m) * m * w + static_cast<double>(w) * w * w;
+            if (m > w) {
+                parent[s] = m_super[at(m_rows[at(m_row_ptr[s] + w)])];
+            }
+        }
+        // Subtree costs and first supernodes (children come before their parent).
+        std::vector<double> subtree(cost);
+        std::vector<int> first(ns);
+        for (std::size_t s = 0; s < ns; ++s) {
+            first[s] = static_cast<int>(s);
+        }
+        for (std::size_t s = 0; s < ns; ++s) {
+            if (parent[s] != -1) {
+                const auto t = at(parent[s]);
+                subtree[t] += subtree[s];
+                first[t] = std::min(first[t], first[s]);
+            }
+        }
+        std::vector<int> child_head(ns, -1), child_next(ns, -1);
+        double total = 0;
+        std::vector<int> open; // the subtrees still to cut, as a max-heap on their cost
+        for (std::size_t s = ns; s-- > 0;) {
+            if (parent[s] == -1) {
+                open.push_back(static_cast<int>(s));
+                total += subtree[s];
+            } else {
+                child_next[s] = child_head[at(parent[s])];
+                child_head[at(parent[s])] = static_cast<int>(s);
+            }
+        }
+        auto lighter = [&](int x, int y) {
+            return subtree[at(x)] < subtree[at(y)] || (subtree[at(x)] == subtree[at(y)] && x < y);
+        };
+        std::make_heap(open.begin(), open.end(), lighter);
+        std::vector<char> separator(ns, 0);
+        std::vector<int> roots;
+        while (!open.empty() && subtree[at(open.front())] > total / subtree_share) {
+            std::pop_heap(open.begin(), open.end(), lighter);
+            const int s = open.back();
+            open.pop_back();
+            if (child_head[at(s)] == -1) {
+                roots.push_back(s); // a heavy leaf stays whole
+                continue;
+            }
+            separator[at(s)] = 1;
+            for (int c = child_head[at(s)]; c != -1; c = child_next[at(c)]) {
+                open.push_back(c);
+                std::push_heap(open.begin(), open.end(), lighter);
+            }
+        }
+        roots.insert(roots.end(), open.begin(), open.end());
+        std::sort(roots.begin(), roots.end());
+        m_subtree_root = roots;
+        m_subtree_first.resize(roots.size());
+        for (std::size_t k = 0; k < roots.size(); ++k) {
+            m_subtree_first[k] = first[at(roots[k])];
+        }
+        // The heaviest first on the threads.
+        m_subtree_order.resize(roots.size());
+        for (std::size_t k = 0; k < roots.size(); ++k) {
+            m_subtree_order[k] = static_cast<int>(k);
+        }
+        std::stable_sort(m_subtree_order.begin(), m_subtree_order.end(), [&](int x, int y) {
+            return subtree[at(roots[at(x)])] > subtree[at(roots[at(y)])];
+        });
+        m_separators.clear();
+        double top = 0;
+        for (std::size_t s = 0; s < ns; ++s) {
+            if (separator[s] != 0) {
+                m_separators.push_back(static_cast<int>(s));
+                top += cost[s];
+            }
+        }
+        m_separator_share = total > 0 ? top / total : 0.0;
+    }
+
+    /// Work space of one thread of the factorisation.
+    struct Workspace {
+        std::vector<int> map;      ///< row -> position in the supernode being factorised
+        std::vector<int> relative; ///< positions of an update's rows
+        Matrix scaled, product;
+        int perturbed = 0;
+    };
+
     /// Left-looking supernodal factorisation: each supernode gathers the updates of the
     /// supernodes below it that reach its columns (linked lists as in CHOLMOD: Y. Chen,
     /// T. A. Davis, W. W. Hager and S. Rajamanickam, ACM TOMS 35(3), 2008), as dense products,
-    /// then factorises its diagonal block and solves for its off-diagonal blocks.
+    /// then factorises its diagonal block and solves for its off-diagonal blocks. The subtrees
+    /// of schedule_subtrees() go on the threads (parallel::for_each), each with lists of its
+    /// own; the separators follow on the calling thread, with the subtrees' pending updates
+    /// joined in the subtrees' order.
     bool factorize_without_exchanges(const SparseMatrix& a) {
         const auto nn = static_cast<std::size_t>(m_n);
         const std::size_t ns = m_first.size() - 1;
@@ -473,116 +582,173 @@ class SymmetricPatternLu {
         for (std::size_t r = 0; r < nn; ++r) {
             m_scale[at(m_new_of_old[r])] = m_work[r];
         }
+        const std::size_t subtrees = m_subtree_root.size();
+        m_next.assign(ns, -1);
+        m_next_row.assign(ns, 0);
+        m_heads.assign((subtrees + 1) * ns, -1); // one list head per supernode and subtree
+        m_workspaces.resize(static_cast<std::size_t>(std::max(1, parallel::threads())));
+        for (auto& w : m_workspaces) {
+            w.map.resize(nn);
+            w.perturbed = 0;
+        }
+        m_subtree_ok.assign(subtrees, 1);
+        parallel::for_each(
+            static_cast<Index>(subtrees),
+            [&](Index k) {
+                const auto i = at(m_subtree_order[static_cast<std::size_t>(k)]);
+                Workspace& w = m_workspaces[static_cast<std::size_t>(parallel::thread_index())];
+                int* head = m_heads.data() + (i + 1) * ns;
+                for (int s = m_subtree_first[i]; s <= m_subtree_root[i]; ++s) {
+                    if (!factorize_supernode(ax, at(s), head, w)) {
+                        m_subtree_ok[i] = 0;
+                        return;
+                    }
+                }
+            },
+            2);
+        bool ok = std::find(m_subtree_ok.begin(), m_subtree_ok.end(), 0) == m_subtree_ok.end();
+        // The separators' lists: the updates pending from each subtree, in the subtrees' order.
+        int* head = m_heads.data();
+        m_tail.assign(ns, -1);
+        for (std::size_t i = 0; ok && i < subtrees; ++i) {
+            const int* own = m_heads.data() + (i + 1) * ns;
+            for (const int t : m_separators) {
+                const int h = own[at(t)];
+                if (h == -1) {
+                    continue;
+                }
+                if (head[at(t)] == -1) {
+                    head[at(t)] = h;
+                } else {
+                    m_next[at(m_tail[at(t)])] = h;
+                }
+                int last = h;
+                while (m_next[at(last)] != -1) {
+                    last = m_next[at(last)];
+                }
+                m_tail[at(t)] = last;
+            }
+        }
+        for (std::size_t k = 0; ok && k < m_separators.size(); ++k) {
+            ok = factorize_supernode(ax, at(m_separators[k]), head, m_workspaces.front());
+        }
+        for (const auto& w : m_workspaces) {
+            m_perturbed += w.perturbed;
+        }
+        return ok;
+    }
+
+    /// Supernode s: A's entries, the updates of the supernodes on its list (head[s]), then its
+    /// diagonal block factorised and its off-diagonal blocks solved for; it then joins the list
+    /// of the supernode its next rows fall in. False when a pivot is not finite or a row and
+    /// column are empty.
+    bool factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws) {
         const std::size_t u_base = m_l_offset.back();
-        std::vector<int> head(ns, -1), next(ns, -1), next_row(ns, 0);
-        m_map.resize(nn);
-        for (std::size_t s = 0; s < ns; ++s) {
-            const int f = m_first[s];
-            const int w = m_first[s + 1] - f;
-            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
-            const int* rows = m_rows.data() + m_row_ptr[s];
-            for (int i = 0; i < m; ++i) {
-                m_map[at(rows[i])] = i;
+        const int f = m_first[s];
+        const int w = m_first[s + 1] - f;
+        const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+        const int* rows = m_rows.data() + m_row_ptr[s];
+        for (int i = 0; i < m; ++i) {
+            ws.map[at(rows[i])] = i;
+        }
+        Block ls(m_values.data() + m_l_offset[s], m, w);
+        Block us(m_values.data() + u_base + m_l_offset[s], m, w);
+        ls.setZero();
+        us.setZero();
+        for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
+            m_values[m_entry_target[p]] += ax[m_entry_source[p]];
+        }
+        // Updates from the supernodes whose next rows fall in this one's columns.
+        int d = head[s];
+        head[s] = -1;
+        while (d != -1) {
+            const auto dd = at(d);
+            const int d_next = m_next[dd];
+            const int fd = m_first[dd];
+            const int wd = m_first[dd + 1] - fd;
+            const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+            const int* rows_d = m_rows.data() + m_row_ptr[dd];
+            const int p1 = m_next_row[dd];
+            int p2 = p1;
+            while (p2 < md && rows_d[p2] < f + w) {
+                ++p2;
             }
-            Block ls(m_values.data() + m_l_offset[s], m, w);
-            Block us(m_values.data() + u_base + m_l_offset[s], m, w);
-            ls.setZero();
-            us.setZero();
-            for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
-                m_values[m_entry_target[p]] += ax[m_entry_source[p]];
+            const int k = p2 - p1;
+            const int r = md - p1;
+            ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
+            ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
+            const auto dv = m_d.segment(fd, wd);
+            // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
+            ws.scaled = ud.middleRows(p1, k) * dv.asDiagonal();
+            ws.product.noalias() = ld.bottomRows(r) * ws.scaled.transpose();
+            ws.relative.resize(at(r));
+            for (int i = 0; i < r; ++i) {
+                ws.relative[at(i)] = ws.map[at(rows_d[p1 + i])];
             }
-            // Updates from the supernodes whose next rows fall in this one's columns.
-            int d = head[s];
-            head[s] = -1;
-            while (d != -1) {
-                const auto dd = at(d);
-                const int d_next = next[dd];
-                const int fd = m_first[dd];
-                const int wd = m_first[dd + 1] - fd;
-                const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
-                const int* rows_d = m_rows.data() + m_row_ptr[dd];
-                const int p1 = next_row[dd];
-                int p2 = p1;
-                while (p2 < md && rows_d[p2] < f + w) {
-                    ++p2;
-                }
-                const int k = p2 - p1;
-                const int r = md - p1;
-                ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
-                ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
-                const auto dv = m_d.segment(fd, wd);
-                // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
-                m_scaled = ud.middleRows(p1, k) * dv.asDiagonal();
-                m_product.noalias() = ld.bottomRows(r) * m_scaled.transpose();
-                m_relative.resize(at(r));
+            const int* relative = ws.relative.data();
+            for (int c = 0; c < k; ++c) {
+                double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+                const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * r;
                 for (int i = 0; i < r; ++i) {
-                    m_relative[at(i)] = m_map[at(rows_d[p1 + i])];
+                    column[relative[i]] -= update[i];
                 }
-                const int* relative = m_relative.data();
+            }
+            if (p2 < md) {
+                // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
+                ws.scaled = ld.middleRows(p1, k) * dv.asDiagonal();
+                ws.product.noalias() = ud.bottomRows(md - p2) * ws.scaled.transpose();
+                const int below = md - p2;
                 for (int c = 0; c < k; ++c) {
-                    double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                    const double* update = m_product.data() + static_cast<std::ptrdiff_t>(c) * r;
-                    for (int i = 0; i < r; ++i) {
-                        column[relative[i]] -= update[i];
+                    double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+                    const double* update =
+                        ws.product.data() + static_cast<std::ptrdiff_t>(c) * below;
+                    for (int i = 0; i < below; ++i) {
+                        column[relative[k + i]] -= update[i];
                     }
                 }
-                if (p2 < md) {
-                    // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
-                    m_scaled = ld.middleRows(p1, k) * dv.asDiagonal();
-                    m_product.noalias() = ud.bottomRows(md - p2) * m_scaled.transpose();
-                    const int below = md - p2;
-                    for (int c = 0; c < k; ++c) {
-                        double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                        const double* update =
-                            m_product.data() + static_cast<std::ptrdiff_t>(c) * below;
-                        for (int i = 0; i < below; ++i) {
-                            column[relative[k + i]] -= update[i];
-                        }
-                    }
-                    next_row[dd] = p2;
-                    const auto t = at(m_super[at(rows_d[p2])]);
-                    next[dd] = head[t];
-                    head[t] = d;
-                }
-                d = d_next;
+                m_next_row[dd] = p2;
+                const auto t = at(m_super[at(rows_d[p2])]);
+                m_next[dd] = head[t];
+                head[t] = d;
             }
-            // The diagonal block: L11 D U11 in place, without exchanges.
-            auto diag = ls.topRows(w);
-            for (int j = 0; j < w; ++j) {
-                double dj = diag(j, j);
-                const double floor = m_pivot_tolerance * m_scale[at(f + j)];
-                if (!std::isfinite(dj) || !(floor > 0)) {
-                    // A non-finite entry, or an empty row and column: singular.
-                    return false;
-                }
-                if (!(std::abs(dj) > floor)) {
-                    dj = dj < 0 ? -floor : floor;
-                    ++m_perturbed;
-                }
-                m_d[f + j] = dj;
-                const int rest = w - j - 1;
-                if (rest > 0) {
-                    diag.col(j).tail(rest) /= dj;
-                    // diag(j, j+1..) is U's row times dj: the update uses it before scaling.
-                    diag.bottomRightCorner(rest, rest).noalias() -=
-                        diag.col(j).tail(rest) * diag.row(j).tail(rest);
-                    diag.row(j).tail(rest) /= dj;
-                }
+            d = d_next;
+        }
+        // The diagonal block: L11 D U11 in place, without exchanges.
+        auto diag = ls.topRows(w);
+        for (int j = 0; j < w; ++j) {
+            double dj = diag(j, j);
+            const double floor = m_pivot_tolerance * m_scale[at(f + j)];
+            if (!std::isfinite(dj) || !(floor > 0)) {
+                // A non-finite entry, or an empty row and column: singular.
+                return false;
             }
-            if (m > w) {
-                const Vector inverse = m_d.segment(f, w).cwiseInverse();
-                auto l21 = ls.bottomRows(m - w);
-                diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
-                l21 = l21 * inverse.asDiagonal();
-                auto u21 = us.bottomRows(m - w);
-                diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(
-                    u21);
-                u21 = u21 * inverse.asDiagonal();
-                next_row[s] = w;
-                const auto t = at(m_super[at(rows[w])]);
-                next[s] = head[t];
-                head[t] = static_cast<int>(s);
+            if (!(std::abs(dj) > floor)) {
+                dj = dj < 0 ? -floor : floor;
+                ++ws.perturbed;
             }
+            m_d[f + j] = dj;
+            const int rest = w - j - 1;
+            if (rest > 0) {
+                diag.col(j).tail(rest) /= dj;
+                // diag(j, j+1..) is U's row times dj: the update uses it before scaling.
+                diag.bottomRightCorner(rest, rest).noalias() -=
+                    diag.col(j).tail(rest) * diag.row(j).tail(rest);
+                diag.row(j).tail(rest) /= dj;
+            }
+        }
+        if (m > w) {
+            const Vector inverse = m_d.segment(f, w).cwiseInverse();
+            auto l21 = ls.bottomRows(m - w);
+            diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
+            l21 = l21 * inverse.asDiagonal();
+            auto u21 = us.bottomRows(m - w);
+            diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(
+                u21);
+            u21 = u21 * inverse.asDiagonal();
+            m_next_row[s] = w;
+            const auto t = at(m_super[at(rows[w])]);
+            m_next[s] = head[t];
+            head[t] = static_cast<int>(s);
         }
         return true;
     }
@@ -649,12 +815,16 @@ class SymmetricPatternLu {
     SparseMatrix m_a;
     std::vector<int> m_new_of_old;
     std::vector<int> m_up_ptr, m_up_index, m_lo_ptr, m_lo_index;
-    std::vector<int> m_parent, m_count, m_super, m_first, m_row_ptr, m_rows, m_map;
+    std::vector<int> m_parent, m_count, m_super, m_first, m_row_ptr, m_rows;
     std::vector<std::size_t> m_l_offset, m_entry_ptr, m_entry_target, m_entry_source;
-    std::vector<int> m_relative;
     std::vector<double> m_values, m_scale, m_work;
     Vector m_d;
-    Matrix m_scaled, m_product;
+    // The factorisation's schedule (schedule_subtrees()) and work space.
+    std::vector<int> m_subtree_root, m_subtree_first, m_subtree_order, m_separators;
+    double m_separator_share = 0;
+    std::vector<int> m_heads, m_next, m_next_row, m_tail;
+    std::vector<char> m_subtree_ok;
+    std::vector<Workspace> m_workspaces;
 };
 
 static_assert(LinearSolver<SymmetricPatternLu>);

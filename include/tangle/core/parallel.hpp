@@ -1,0 +1,108 @@
+#pragma once
+/// @file
+/// @brief Optional shared-memory threads: loops over independent items run on OpenMP's threads
+/// when the translation unit is compiled with OpenMP (-fopenmp; the CMake option
+/// TANGLE_WITH_OPENMP), and serially otherwise, with the same results.
+///
+/// The library's threaded loops compute independent items (an element's forces and tangent, a
+/// contact element's response) into storage of their own, and everything that sums over items
+/// (the scatter into the global system, a total) runs afterwards in the items' order. The
+/// results are therefore the same bit for bit for any number of threads.
+
+#include <tangle/core/types.hpp>
+
+#include <exception>
+#include <mutex>
+
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
+
+namespace tangle::parallel {
+
+/// Whether this translation unit was compiled with OpenMP.
+inline constexpr bool available =
+#if defined(_OPENMP)
+    true;
+#else
+    false;
+#endif
+
+/// Threads a parallel loop started now would use (1 without OpenMP).
+inline int threads() noexcept {
+#if defined(_OPENMP)
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+}
+
+/// Index of the calling thread in the parallel loop it runs (0 outside any).
+inline int thread_index() noexcept {
+#if defined(_OPENMP)
+    return omp_get_thread_num();
+#else
+    return 0;
+#endif
+}
+
+/// Sets the threads of the following parallel loops of the calling thread (ignored without
+/// OpenMP); returns the previous value.
+inline int set_threads(int n) noexcept {
+#if defined(_OPENMP)
+    const int before = omp_get_max_threads();
+    omp_set_num_threads(n > 0 ? n : 1);
+    return before;
+#else
+    static_cast<void>(n);
+    return 1;
+#endif
+}
+
+/// Sets the thread count for the lifetime of the object, then restores it.
+class ScopedThreads {
+  public:
+    explicit ScopedThreads(int n) noexcept : m_before(set_threads(n)) {}
+    ~ScopedThreads() { set_threads(m_before); }
+    ScopedThreads(const ScopedThreads&) = delete;
+    ScopedThreads& operator=(const ScopedThreads&) = delete;
+
+  private:
+    int m_before;
+};
+
+/// Calls f(i) for every i in [0, n), on the threads when there are at least @p min_items of
+/// them (a parallel region costs a microsecond or two, an element's tangent a few), in chunks
+/// of 4 handed out as threads come free. Iterations must be independent: each writes only its
+/// own items. An exception thrown by f is rethrown on the calling thread after the loop (the
+/// first one caught, when several threads throw).
+template<class F>
+void for_each(Index n, F&& f, Index min_items = 16) {
+#if defined(_OPENMP)
+    if (n >= min_items && omp_get_max_threads() > 1 && omp_in_parallel() == 0) {
+        std::exception_ptr error;
+        std::mutex error_mutex;
+        _Pragma("omp parallel for schedule(dynamic, 4)") for (Index i = 0; i < n; ++i) {
+            try {
+                f(i);
+            } catch (...) {
+                const std::lock_guard<std::mutex> lock(error_mutex);
+                if (!error) {
+                    error = std::current_exception();
+                }
+            }
+        }
+        if (error) {
+            std::rethrow_exception(error);
+        }
+        return;
+    }
+#else
+    static_cast<void>(min_items);
+#endif
+    for (Index i = 0; i < n; ++i) {
+        f(i);
+    }
+}
+
+} // namespace tangle::parallel
