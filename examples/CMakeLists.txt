@@ -15,14 +15,14 @@ if(TANGLE_BUILD_TESTS)
   set(cli "${CMAKE_CURRENT_BINARY_DIR}/cli")
   set(quick --box 0.5 --compression 0.005 --no-plots --quiet)
   add_test(NAME "compress_sample: a seed of 3e9 runs (seeds are 64-bit)"
-           COMMAND compress_sample --seed 3000000000 ${quick} --out "${cli}/seed" --overwrite)
+           COMMAND compress_sample --seed 3000000000 ${quick} --out "${cli}/seed" --force)
   set_tests_properties("compress_sample: a seed of 3e9 runs (seeds are 64-bit)"
                        PROPERTIES FIXTURES_SETUP cli_run)
-  add_test(NAME "compress_sample: a folder holding a run is refused without --overwrite"
+  add_test(NAME "compress_sample: a folder holding a run is refused without --force"
            COMMAND compress_sample --seed 3000000000 ${quick} --out "${cli}/seed")
-  set_tests_properties("compress_sample: a folder holding a run is refused without --overwrite"
+  set_tests_properties("compress_sample: a folder holding a run is refused without --force"
                        PROPERTIES FIXTURES_REQUIRED cli_run)
-  add_test(NAME "compress_sample: --resume refuses physics options"
+  add_test(NAME "compress_sample: --resume refuses options that contradict the run's settings"
            COMMAND compress_sample --resume "${cli}/seed" --friction 0.3 --no-plots)
   add_test(NAME "compress_sample: an empty --out is refused"
            COMMAND compress_sample --out "" ${quick})
@@ -31,10 +31,12 @@ if(TANGLE_BUILD_TESTS)
   add_test(NAME "compress_sample: steps are checked as given"
            COMMAND compress_sample --min-step 0.1 --max-step 0.01 ${quick} --out "${cli}/steps")
   set_tests_properties(
-    "compress_sample: a folder holding a run is refused without --overwrite"
+    "compress_sample: a folder holding a run is refused without --force"
     PROPERTIES PASS_REGULAR_EXPRESSION "holds an earlier run \\(settings.txt\\)")
-  set_tests_properties("compress_sample: --resume refuses physics options" PROPERTIES
-    FIXTURES_REQUIRED cli_run PASS_REGULAR_EXPRESSION "option --friction with --resume")
+  set_tests_properties(
+    "compress_sample: --resume refuses options that contradict the run's settings" PROPERTIES
+    FIXTURES_REQUIRED cli_run
+    PASS_REGULAR_EXPRESSION "option --friction 0.3 with --resume: the run in .* has 0.2")
   set_tests_properties("compress_sample: an empty --out is refused" PROPERTIES
     PASS_REGULAR_EXPRESSION "--out: an empty folder name")
   set_tests_properties("compress_sample: a negative seed is refused" PROPERTIES

@@ -42,7 +42,7 @@ struct Options {
     std::filesystem::path resume;
     bool plots = true;
     bool quiet = false;
-    bool overwrite = false;
+    bool force = false;
     std::vector<std::string> given; ///< the options of the command line, in order
 };
 
@@ -253,11 +253,11 @@ void usage(Options& o) {
     for (auto& [name, f] : flags(o)) {
         std::printf("  %-20s %s (default %s)\n", name.c_str(), f.help, f.show().c_str());
     }
-    std::cout << "  --overwrite          replace the run already in the results folder\n"
+    std::cout << "  --force              replace the run already in the results folder\n"
                  "  --no-plots           do not call scripts/plot_compression.py at the end\n"
                  "  --quiet              no progress lines\n"
                  "  --help               this list\n"
-                 "Exit status: 0 when every sample reached its target, 1 when one stopped early\n"
+                 "Exit status: 0 when every sample reached its target, 3 when one stopped early\n"
                  "(its files kept), 2 on bad input or an error.\n";
 }
 
@@ -281,8 +281,8 @@ Options parse(int argc, char** argv) {
             o.quiet = true;
             continue;
         }
-        if (a == "--overwrite") {
-            o.overwrite = true;
+        if (a == "--force") {
+            o.force = true;
             continue;
         }
         const auto it = table.find(a);
@@ -296,22 +296,36 @@ Options parse(int argc, char** argv) {
         o.given.push_back(a);
     }
     require(o.samples >= 1, "--samples", o.samples, ">= 1");
-    if (!o.resume.empty()) {
-        // The run's settings.txt decides everything but the run control.
-        for (const auto& a : o.given) {
-            if (a != "--resume" && a != "--stop-after" && a != "--verbose-solver") {
-                throw InvalidArgument(
-                    "option " + a
-                    + " with --resume: expected only --stop-after, --verbose-solver, "
-                      "--no-plots or --quiet (the run's settings.txt decides the rest)");
-            }
-        }
-        if (o.overwrite) {
-            throw InvalidArgument(
-                "option --overwrite with --resume: a resumed run keeps its files");
-        }
+    if (o.force && !o.resume.empty()) {
+        throw InvalidArgument("option --force with --resume: a resumed run keeps its files");
     }
     return o;
+}
+
+/// With --resume the run's settings.txt decides: an option given with it must say what the run
+/// has (run control aside: --stop-after, --verbose-solver).
+void check_resume_options(const Options& o, const ex::CompressionSettings& stored) {
+    Options run;
+    run.settings = stored;
+    run.settings.output = o.resume;
+    Options given = o;
+    auto table = flags(given);
+    auto stored_table = flags(run);
+    for (const auto& a : o.given) {
+        if (a == "--resume" || a == "--stop-after" || a == "--verbose-solver") {
+            continue;
+        }
+        if (a == "--samples") {
+            throw InvalidArgument("option --samples with --resume: a resume continues one run");
+        }
+        const std::string have = stored_table.at(a).show();
+        const std::string want = table.at(a).show();
+        if (have != want) {
+            throw InvalidArgument(
+                "option " + a + " " + want + " with --resume: the run in " + o.resume.string()
+                + " has " + have + " (its settings.txt decides; start a new run to change it)");
+        }
+    }
 }
 
 } // namespace
@@ -329,13 +343,14 @@ int main(int argc, char** argv) {
         Options o = parse(argc, argv);
         std::ostream* progress = o.quiet ? nullptr : &std::cout;
         std::vector<std::filesystem::path> folders;
-        bool early = false; // a sample that stopped before its target: exit status 1
+        bool early = false; // a sample that stopped before its target: exit status 3
         if (!o.resume.empty()) {
             std::ifstream in(o.resume / "settings.txt");
             require(
                 static_cast<bool>(in), "--resume: settings", (o.resume / "settings.txt").string(),
                 "the settings.txt of an earlier run");
             ex::CompressionSettings s = ex::read_settings(in);
+            check_resume_options(o, s);
             s.output = o.resume;
             // Run control, not physics: taken from this command line.
             s.stop_after = o.settings.stop_after;
@@ -353,18 +368,18 @@ int main(int argc, char** argv) {
                     s.output = o.settings.output / ("sample-" + std::to_string(s.sample.seed));
                 }
                 const auto earlier = run_files(s.output);
-                if (!earlier.empty() && !o.overwrite) {
+                if (!earlier.empty() && !o.force) {
                     throw InvalidArgument(
                         "results folder " + s.output.string() + " holds an earlier run ("
                         + earlier.front().filename().string()
                         + "): expected a new folder (--out), --resume " + s.output.string()
-                        + " to continue it, or --overwrite to replace it");
+                        + " to continue it, or --force to replace it");
                 }
                 runs.push_back(s);
             }
             for (const auto& s : runs) {
                 for (const auto& f : run_files(s.output)) {
-                    std::filesystem::remove(f); // --overwrite: no stale frames left
+                    std::filesystem::remove(f); // --force: no stale frames left
                 }
                 const auto r = ex::run_compression(s, progress);
                 folders.push_back(s.output);
@@ -395,7 +410,7 @@ int main(int argc, char** argv) {
                 }
             }
         }
-        return early ? 1 : 0;
+        return early ? 3 : 0;
     } catch (const std::exception& e) {
         std::cerr << "compress_sample: " << e.what() << '\n';
         return 2;

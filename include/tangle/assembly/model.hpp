@@ -84,7 +84,7 @@ class Model {
     void assemble(const Vector& q_red, double lambda, bool matrix) {
         m_dofs.expand(q_red, lambda, m_full);
         prepare_terms(lambda);
-        ensure_pattern();
+        ensure_pattern(matrix);
         {
             const ScopedTimer timer(m_stats.zero_seconds);
             m_system.set_zero(matrix);
@@ -99,7 +99,7 @@ class Model {
     const Vector& full_residual(const Vector& q_red, double lambda) {
         m_dofs.expand(q_red, lambda, m_full);
         prepare_terms(lambda);
-        ensure_pattern();
+        ensure_pattern(false);
         m_system.collect_full_residual(true);
         m_system.set_zero(false);
         ++m_stats.residuals;
@@ -113,7 +113,7 @@ class Model {
     const Vector& term_residual(const Vector& q_red, double lambda) {
         m_dofs.expand(q_red, lambda, m_full);
         prepare_terms(lambda);
-        ensure_pattern();
+        ensure_pattern(false);
         m_system.collect_full_residual(true);
         m_system.set_zero(false);
         std::get<T>(m_terms).add_to(m_full, lambda, m_system);
@@ -244,7 +244,11 @@ class Model {
             m_terms);
     }
 
-    void ensure_pattern() {
+    /// The blocks of every term registered anew when a term's pattern changed, and the sparsity
+    /// pattern built from them for an assembly of the tangent (@p matrix) only: a residual
+    /// needs the blocks alone, so the trial states of a line search, whose contact points may
+    /// move into other elements and back, build no pattern.
+    void ensure_pattern(bool matrix) {
         bool changed = m_pattern_stale;
         std::apply(
             [&](const auto&... t) {
@@ -257,17 +261,19 @@ class Model {
                     ...);
             },
             m_terms);
-        if (!changed) {
-            return;
+        if (changed) {
+            const ScopedTimer timer(m_stats.pattern_seconds);
+            m_dofs.finalize();
+            m_system.reset(m_dofs);
+            track_reactions();
+            std::apply([&](auto&... t) { (t.declare(m_system), ...); }, m_terms);
+            m_pattern_stale = false;
         }
-        const ScopedTimer timer(m_stats.pattern_seconds);
-        ++m_stats.patterns;
-        m_dofs.finalize();
-        m_system.reset(m_dofs);
-        track_reactions();
-        std::apply([&](auto&... t) { (t.declare(m_system), ...); }, m_terms);
-        m_system.finalize_pattern();
-        m_pattern_stale = false;
+        if (matrix && !m_system.pattern_ready()) {
+            const ScopedTimer timer(m_stats.pattern_seconds);
+            ++m_stats.patterns;
+            m_system.finalize_pattern();
+        }
     }
 
     /// Every prescribed DOF: force_scale() counts its reaction.

@@ -185,6 +185,8 @@ class SparseSystem {
     /// when it changes.
     std::size_t pattern_version() const noexcept { return m_pattern_version; }
 
+    /// Whether the blocks registered since reset() have their pattern (finalize_pattern()).
+    bool pattern_ready() const noexcept { return m_pattern_ready; }
     Index blocks() const noexcept { return static_cast<Index>(m_block_start.size()) - 1; }
     Index nonzeros() const noexcept { return m_matrix.nonZeros(); }
 

@@ -31,16 +31,22 @@ class SingularSystem : public std::runtime_error {
 
 namespace detail {
 
-/// Writes one part of a message: a floating-point number in the fewest digits that read back
-/// to the same value (0.0025, not 0.0025000000000000001), anything else as its operator<<
-/// writes it (Eigen objects with 10 significant digits).
+/// Writes one part of a message: a floating-point number as typed when it reads back from a few
+/// digits (0.0025, not 0.0025000000000000001; 1e-05), a computed one to 6 significant digits
+/// (0.861402, 1.3616e-05); anything else as its operator<< writes it (Eigen objects with 6
+/// digits).
 template<class Part>
 void write_part(std::ostringstream& os, const Part& part) {
     if constexpr (std::is_floating_point_v<Part>) {
         std::array<char, 64> buffer{};
-        const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), part);
-        if (error == std::errc{}) {
-            os.write(buffer.data(), end - buffer.data());
+        char* const begin = buffer.data();
+        char* const end = begin + buffer.size();
+        std::to_chars_result r = std::to_chars(begin, end, part);
+        if (r.ec == std::errc{} && r.ptr - begin > 9) {
+            r = std::to_chars(begin, end, part, std::chars_format::general, 6);
+        }
+        if (r.ec == std::errc{}) {
+            os.write(begin, r.ptr - begin);
         } else {
             os << part;
         }
@@ -52,7 +58,7 @@ void write_part(std::ostringstream& os, const Part& part) {
 template<class... Parts>
 std::string concat(const Parts&... parts) {
     std::ostringstream os;
-    os.precision(10);
+    os.precision(6);
     (write_part(os, parts), ...);
     return os.str();
 }

@@ -150,7 +150,11 @@ class Factorization {
                         SparseMatrix u = pattern_union(a, m_super);
                         const bool fits = static_cast<double>(u.nonZeros())
                                           <= (1 + m_slack) * static_cast<double>(a.nonZeros());
-                        m_super = fits ? std::move(u) : pattern_union(a, SparseMatrix());
+                        if (fits) {
+                            m_super = std::move(u);
+                        } else {
+                            m_super = pattern_union(a, SparseMatrix());
+                        }
                     } else {
                         m_super = pattern_union(a, SparseMatrix());
                     }
