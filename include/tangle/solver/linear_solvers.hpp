@@ -151,7 +151,7 @@ class Factorization {
                         const bool fits = static_cast<double>(u.nonZeros())
                                           <= (1 + m_slack) * static_cast<double>(a.nonZeros());
                         if (fits) {
-                            m_super = std::move(u);
+                            m_super.swap(u); // Eigen's SparseMatrix has no move assignment
                         } else {
                             m_super = pattern_union(a, SparseMatrix());
                         }

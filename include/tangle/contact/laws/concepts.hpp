@@ -20,7 +20,9 @@ struct NormalResponse {
 /// tests/contact/laws.test.cpp for the library's laws): phi(p) = 0 for p <= 0, phi increasing,
 /// phi' = d phi / dp and energy' = phi (the reaction derives from a potential); kc enters
 /// linearly, which the per-zone adaptation relies on (kc' = kc phi(p_max) / phi(p_goal) keeps the
-/// zone's largest reaction and brings its largest penetration to p_goal).
+/// zone's largest reaction and brings its largest penetration to p_goal). The contact terms call
+/// a law from several threads at once (tangle/core/parallel.hpp): its const member functions
+/// must not modify shared state.
 template<class L>
 concept NormalLaw = requires(const L& law, double p) {
     { law.shape(p) } -> std::same_as<NormalResponse>;
@@ -40,7 +42,7 @@ struct FrictionResponse {
 
 /// A friction law: response(e_trial, R_N) with the trial elastic slip and the normal reaction.
 /// `symmetric` says whether the contact tangent stays symmetric (no friction), so that a
-/// symmetric solver (LDLT) may be used.
+/// symmetric solver (LDLT) may be used. Called from several threads at once, like a normal law.
 template<class F>
 concept FrictionLaw = requires(const F& law, const Vec3<double>& e, double rn) {
     { law.response(e, rn) } -> std::same_as<FrictionResponse>;
