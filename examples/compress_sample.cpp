@@ -107,6 +107,15 @@ int integer(const std::string& flag, const std::string& text) {
     return static_cast<int>(v);
 }
 
+/// A folder name: anything but empty.
+std::filesystem::path
+folder(const std::string& flag, const std::string& text, const std::string& expected) {
+    if (text.empty()) {
+        throw InvalidArgument("option " + flag + ": an empty folder name: expected " + expected);
+    }
+    return text;
+}
+
 /// A seed: any integer from 0 to 2^64 - 1, in decimal digits.
 std::uint64_t seed_value(const std::string& flag, const std::string& text) {
     std::uint64_t v = 0;
@@ -223,23 +232,13 @@ std::map<std::string, Flag> flags(Options& o) {
     m["--out"] = {
         "results folder",
         [&s](const std::string& v) {
-            if (v.empty()) {
-                throw InvalidArgument(
-                    "option --out: an empty folder name: expected the results folder (leave "
-                    "--out out for the default)");
-            }
-            s.output = v;
+            s.output = folder("--out", v, "the results folder (leave --out out for the default)");
         },
         [&s] { return s.output.string(); }};
     m["--resume"] = {
         "continue the run in this folder from its checkpoint (its settings.txt decides)",
         [&o](const std::string& v) {
-            if (v.empty()) {
-                throw InvalidArgument(
-                    "option --resume: an empty folder name: expected the folder of the run to "
-                    "continue");
-            }
-            o.resume = v;
+            o.resume = folder("--resume", v, "the folder of the run to continue");
         },
         [] { return std::string("-"); }};
     return m;

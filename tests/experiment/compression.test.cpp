@@ -317,11 +317,10 @@ TEST_SUITE("experiment") {
         CHECK(ex::read_settings(in).normals_in_newton);
     }
 
-    TEST_CASE("Compression: the same curve, bit for bit, on one thread and on two") {
-        if (!parallel::available) {
-            MESSAGE("built without OpenMP: one thread only, nothing to compare");
-            return;
-        }
+    // Built without OpenMP there is one thread only: skipped.
+    TEST_CASE(
+        "Compression: the same curve, bit for bit, on one thread and on two"
+        * doctest::skip(!parallel::available)) {
         // Compressed to 60 %, for more contact elements.
         auto s1 = small_sample("compression-one-thread");
         auto s2 = small_sample("compression-two-threads");

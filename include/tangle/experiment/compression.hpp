@@ -726,23 +726,23 @@ CompressionResult run_compression(
         res.linear = lin.stats();
         const auto& as = model.assembly_stats();
         const auto& ct = model.template term<Fibres>().timings();
-        res.phases = {
-            as.tangents,
-            as.residuals,
-            as.patterns,
-            ct.element_refreshes,
-            ct.normal_refreshes,
-            as.term_seconds[0],
-            as.term_seconds[1],
-            as.term_seconds[2],
-            as.term_seconds[3],
-            as.prepare_seconds,
-            as.pattern_seconds,
-            as.zero_seconds,
-            ct.detect_seconds,
-            ct.refresh_elements_seconds,
-            ct.refresh_normals_seconds,
-            parallel::threads()};
+        auto& ph = res.phases;
+        ph.tangents = as.tangents;
+        ph.residuals = as.residuals;
+        ph.patterns = as.patterns;
+        ph.detections = ct.element_refreshes;
+        ph.normal_refreshes = ct.normal_refreshes;
+        ph.fibres_seconds = as.term_seconds[0];
+        ph.contact_seconds = as.term_seconds[1];
+        ph.faces_seconds = as.term_seconds[2];
+        ph.viscous_seconds = as.term_seconds[3];
+        ph.prepare_seconds = as.prepare_seconds;
+        ph.pattern_seconds = as.pattern_seconds;
+        ph.zero_seconds = as.zero_seconds;
+        ph.detect_seconds = ct.detect_seconds;
+        ph.refresh_elements_seconds = ct.refresh_elements_seconds;
+        ph.refresh_normals_seconds = ct.refresh_normals_seconds;
+        ph.threads = parallel::threads();
         if (!files) {
             return;
         }
