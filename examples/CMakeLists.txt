@@ -43,4 +43,16 @@ if(TANGLE_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "'-1': expected an integer from 0 to 18446744073709551615")
   set_tests_properties("compress_sample: steps are checked as given" PROPERTIES
     PASS_REGULAR_EXPRESSION "largest step = 0.01: expected at least the smallest step, 0.1")
+  add_test(NAME "compress_sample: --help-all lists every option in its group"
+           COMMAND compress_sample --help-all)
+  set_tests_properties("compress_sample: --help-all lists every option in its group" PROPERTIES
+    PASS_REGULAR_EXPRESSION "numerics \\(--help-all\\):.*--penalty V.*--verbose-solver V")
+  add_test(NAME "compress_sample: --help leaves the numerical options to --help-all"
+           COMMAND compress_sample --help)
+  set_tests_properties("compress_sample: --help leaves the numerical options to --help-all"
+    PROPERTIES PASS_REGULAR_EXPRESSION "loading:.*--compression V"
+    FAIL_REGULAR_EXPRESSION "--penalty V")
+  add_test(NAME "compress_sample: SIGTERM stops at a checkpoint, --resume finishes the run"
+           COMMAND sh "${PROJECT_SOURCE_DIR}/tests/cli/interrupt.sh"
+                   $<TARGET_FILE:compress_sample> "${cli}/interrupt")
 endif()

@@ -7,8 +7,12 @@
 // Usage: compress_sample [options]; --help lists them with their defaults.
 #include <tangle/tangle.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <charconv>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -19,12 +23,16 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <system_error>
 #include <vector>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
+#endif
+#if defined(__unix__)
+#include <unistd.h>
 #endif
 
 #ifndef TANGLE_PLOT_SCRIPT
@@ -45,6 +53,20 @@ struct Options {
     bool force = false;
     std::vector<std::string> given; ///< the options of the command line, in order
 };
+
+/// Set by SIGINT / SIGTERM: the run ends after its next converged increment, with a checkpoint.
+std::atomic<bool> stop_requested{false};
+
+extern "C" void on_stop_signal(int sig) {
+    stop_requested.store(true, std::memory_order_relaxed);
+#if defined(__unix__)
+    static constexpr char msg[] =
+        "\ncompress_sample: stopping after the next converged increment, with a checkpoint "
+        "(once more to quit at once, losing the increment under way)\n";
+    [[maybe_unused]] const auto n = write(STDERR_FILENO, msg, sizeof(msg) - 1);
+#endif
+    std::signal(sig, SIG_DFL); // a second signal ends the process
+}
 
 /// The files a run writes into its folder: a folder holding one of these holds a run.
 bool is_run_file(const std::filesystem::path& p) {
@@ -244,20 +266,89 @@ std::map<std::string, Flag> flags(Options& o) {
     return m;
 }
 
-void usage(Options& o) {
-    std::cout << "compress_sample [options]\n"
-                 "  Compression of random periodic samples of entangled fibres (Durville 2004).\n"
-                 "  Defaults: the paper's sample (unit box, r = 0.0166, R = 0.27, 2 %, mu = 0.2,\n"
-                 "  quadratic elements, compression to 0.9).\n\n";
-    for (auto& [name, f] : flags(o)) {
-        std::printf("  %-20s %s (default %s)\n", name.c_str(), f.help, f.show().c_str());
+/// "  --name VALUE   help (default d)", the help wrapped at 100 columns under itself.
+void print_option(const std::string& name, const std::string& help) {
+    constexpr std::size_t indent = 24;
+    constexpr std::size_t width = 100;
+    std::string line = "  " + name;
+    line.resize(std::max(line.size() + 1, indent), ' ');
+    std::istringstream words(help);
+    std::string w;
+    bool first = true;
+    while (words >> w) {
+        if (!first && line.size() + 1 + w.size() > width) {
+            std::cout << line << '\n';
+            line.assign(indent, ' ');
+            first = true;
+        }
+        line += (first ? "" : " ") + w;
+        first = false;
     }
-    std::cout << "  --force              replace the run already in the results folder\n"
-                 "  --no-plots           do not call scripts/plot_compression.py at the end\n"
-                 "  --quiet              no progress lines\n"
-                 "  --help               this list\n"
-                 "Exit status: 0 when every sample reached its target, 3 when one stopped early\n"
-                 "(its files kept), 2 on bad input or an error.\n";
+    std::cout << line << '\n';
+}
+
+/// --help (the options most runs change) or --help-all (the numerical ones too), in groups.
+void usage(Options& o, bool all) {
+    std::cout << "compress_sample [options]\n\n"
+                 "Compression of random periodic samples of entangled fibres (Durville 2004)\n"
+                 "between two rigid faces, with load and contact counts against the volume\n"
+                 "fraction. Defaults: the paper's sample (unit box, r = 0.0166, R = 0.27, 2 %,\n"
+                 "mu = 0.2, quadratic elements) compressed to 90 %: about 1 to 5 minutes on one\n"
+                 "core with the release build. A quick run (about 20 s):\n"
+                 "  compress_sample --box 0.5 --compression 0.5 --out results/quick\n";
+    struct Group {
+        const char* title;
+        std::vector<std::string> names;
+        bool expert;
+    };
+    const std::vector<Group> groups = {
+        {"sample",
+         {"--seed", "--samples", "--box", "--radius", "--volume-fraction", "--curvature-radius",
+          "--walk-step", "--clearance"},
+         false},
+        {"material", {"--young", "--poisson", "--element-length"}, false},
+        {"contact", {"--friction", "--slip", "--penetration"}, false},
+        {"loading", {"--compression", "--step", "--max-step", "--min-step"}, false},
+        {"output",
+         {"--out", "--resume", "--output-every", "--checkpoint-every", "--stop-after"},
+         false},
+        {"numerics (--help-all)",
+         {"--regularization", "--penalty", "--damping", "--loop-tolerance", "--moving-points",
+          "--normals-in-newton", "--keep-reach", "--keep-angle", "--viscosity", "--verbose-solver"},
+         true},
+    };
+    auto table = flags(o);
+    std::size_t listed = 0;
+    for (const auto& g : groups) {
+        listed += g.names.size();
+        if (g.expert && !all) {
+            continue;
+        }
+        std::cout << '\n' << g.title << ":\n";
+        for (const auto& name : g.names) {
+            const Flag& f = table.at(name);
+            print_option(name + " V", std::string(f.help) + " (default " + f.show() + ")");
+        }
+    }
+    if (listed != table.size()) {
+        throw std::logic_error("compress_sample: an option is in no help group");
+    }
+    if (all) {
+        std::cout << '\n';
+    } else {
+        std::cout << "\n(--help-all also lists the numerical options: penalty, damping, contact "
+                     "loop, viscosity)\n\n";
+    }
+    print_option("--force", "replace the run already in the results folder");
+    print_option("--no-plots", "do not call scripts/plot_compression.py (load.png, contacts.png)");
+    print_option("--quiet", "no progress lines");
+    print_option("--help, --help-all", "this list; with the numerical options");
+    std::cout << "\nProgress: one line per converged increment, with the share of the target and "
+                 "an\nestimate of the time left. Ctrl-C (SIGINT) or SIGTERM ends the run after "
+                 "the next\nconverged increment with a checkpoint (--resume continues it); the "
+                 "plots are\nrefreshed at checkpoints a minute apart or more.\n"
+                 "Exit status: 0 when every sample reached its target, 3 when one ended early or\n"
+                 "was interrupted (its files kept), 2 on bad input or an error.\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -266,10 +357,10 @@ Options parse(int argc, char** argv) {
     auto table = flags(o);
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--help" || a == "-h") {
+        if (a == "--help" || a == "-h" || a == "--help-all") {
             Options d;
             d.settings.output = o.settings.output;
-            usage(d);
+            usage(d, a == "--help-all");
             std::exit(0);
         }
         if (a == "--no-plots") {
@@ -342,6 +433,34 @@ int main(int argc, char** argv) {
         Options o = parse(argc, argv);
         std::ostream* progress = o.quiet ? nullptr : &std::cout;
         std::vector<std::filesystem::path> folders;
+        std::signal(SIGINT, on_stop_signal);
+        std::signal(SIGTERM, on_stop_signal);
+        const std::filesystem::path script = TANGLE_PLOT_SCRIPT;
+        const std::filesystem::path plots_at = o.resume.empty() ? o.settings.output : o.resume;
+        auto plot_command = [&](const std::vector<std::filesystem::path>& runs) {
+            std::string cmd =
+                "/usr/bin/python3 '" + script.string() + "' --out '" + plots_at.string() + "'";
+            for (const auto& f : runs) {
+                cmd += " '" + f.string() + "'";
+            }
+            return cmd;
+        };
+        // The plots refreshed at a checkpoint at least a minute after their last refresh (a
+        // plot costs about two seconds), so that an interrupted or killed run has them too.
+        using clock = std::chrono::steady_clock;
+        auto plotted = clock::now();
+        ex::RunHooks hooks;
+        hooks.stop = &stop_requested;
+        auto refresh_plots = [&](const std::filesystem::path& current) {
+            if (!o.plots || script.empty() || clock::now() - plotted < std::chrono::minutes(1)) {
+                return;
+            }
+            std::vector<std::filesystem::path> runs = folders;
+            runs.push_back(current);
+            const std::string cmd = plot_command(runs) + " > /dev/null 2>&1";
+            [[maybe_unused]] const int rc = std::system(cmd.c_str());
+            plotted = clock::now();
+        };
         bool early = false; // a sample that stopped before its target: exit status 3
         if (!o.resume.empty()) {
             std::ifstream in(o.resume / "settings.txt");
@@ -354,8 +473,11 @@ int main(int argc, char** argv) {
             // Run control, not physics: taken from this command line.
             s.stop_after = o.settings.stop_after;
             s.solver_verbose = o.settings.solver_verbose;
-            early = !ex::run_compression(s, progress, true).completed;
+            hooks.checkpoint = [&] { refresh_plots(o.resume); };
+            const auto r = ex::run_compression(s, progress, true, hooks);
+            early = !r.completed;
             folders.push_back(o.resume);
+
         } else {
             // Every value and every folder checked before any sample is generated.
             o.settings.check();
@@ -380,7 +502,11 @@ int main(int argc, char** argv) {
                 for (const auto& f : run_files(s.output)) {
                     std::filesystem::remove(f); // --force: no stale frames left
                 }
-                const auto r = ex::run_compression(s, progress);
+                if (stop_requested.load()) {
+                    break; // the samples after an interrupted one are not started
+                }
+                hooks.checkpoint = [&] { refresh_plots(s.output); };
+                const auto r = ex::run_compression(s, progress, false, hooks);
                 folders.push_back(s.output);
                 if (!r.completed) {
                     early = true;
@@ -392,16 +518,10 @@ int main(int argc, char** argv) {
             }
         }
         if (o.plots) {
-            const std::filesystem::path script = TANGLE_PLOT_SCRIPT;
-            const std::filesystem::path at = o.resume.empty() ? o.settings.output : o.resume;
             if (script.empty() || !std::filesystem::exists(script)) {
                 std::cout << "plots: scripts/plot_compression.py not found; run it by hand\n";
             } else {
-                std::string cmd =
-                    "/usr/bin/python3 '" + script.string() + "' --out '" + at.string() + "'";
-                for (const auto& f : folders) {
-                    cmd += " '" + f.string() + "'";
-                }
+                const std::string cmd = plot_command(folders);
                 if (std::system(cmd.c_str()) != 0) {
                     std::cout << "plots: " << cmd
                               << " failed (results kept; needs Debian's "

@@ -8,6 +8,7 @@ Usage: /usr/bin/python3 scripts/plot_compression.py --out OUT RUN_FOLDER [RUN_FO
 """
 import argparse
 import csv
+import json
 import os
 import sys
 
@@ -15,6 +16,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker as ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 
@@ -27,34 +29,90 @@ def read_curve(folder):
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
-def slope_guide(ax, x0, x1, y0, exponent, label):
+def read_summary(folder):
+    """summary.json of a run (fits, completed), or None while it has none."""
+    try:
+        with open(os.path.join(folder, "summary.json")) as f:
+            return json.load(f)
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def interpolate_log(x, y, at):
+    """y at x = at on the log-log curve (None outside the data)."""
+    keep = (x > 0) & (y > 0)
+    x, y = x[keep], y[keep]
+    if x.size < 2 or at < x.min() or at > x.max():
+        return None
+    order = np.argsort(x)
+    return float(np.exp(np.interp(np.log(at), np.log(x[order]), np.log(y[order]))))
+
+
+def guide(ax, curves, key, x0, x1, exponent, label):
+    """The line y ~ phi^exponent from x0 to x1 through the median of the curves at x0."""
+    at = [interpolate_log(c["volume_fraction"], c[key], x0) for _, c, _ in curves]
+    at = [v for v in at if v is not None]
+    if not at:
+        return
+    y0 = float(np.median(at)) * 0.6  # below the data, so that it does not hide it
     xs = np.array([x0, x1])
-    ax.plot(xs, y0 * (xs / x0) ** exponent, "k--", lw=0.8)
-    ax.annotate(label, (x1, y0 * (x1 / x0) ** exponent), fontsize=8)
+    ax.plot(xs, y0 * (xs / x0) ** exponent, "k:", lw=1.0)
+    ax.annotate(label, (x1, y0 * (x1 / x0) ** exponent), fontsize=8, va="top")
 
 
-def figure(curves, key, ylabel, path, guides):
-    fig, (lin, log) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for name, c in curves:
+def figure(curves, key, fit_keys, ylabel, path, guides):
+    fig, (lin, log) = plt.subplots(1, 2, figsize=(12, 4.6))
+    for name, c, summary in curves:
         x = c["volume_fraction"]
         y = c[key]
-        lin.plot(x, y, lw=1.2, label=name)
+        label = name
+        stopped = summary is not None and not summary.get("completed", False)
+        if stopped:
+            label += f" (stopped at {100 * summary['final_compression']:.1f} %)"
+        (line,) = lin.plot(x, y, lw=1.2, label=label)
         keep = y > 0
-        log.loglog(x[keep], y[keep], lw=1.2, label=name)
+        fits = summary.get("fits", {}) if summary else {}
+        exponents = [f"{fits[k]['exponent']:.2f}" for k in fit_keys
+                     if k in fits and fits[k].get("points", 0) >= 2]
+        log_label = name + (": " + ", ".join(exponents) if exponents else "")
+        log.loglog(x[keep], y[keep], lw=1.2, color=line.get_color(), label=log_label)
+        if stopped:
+            for ax in (lin, log):
+                ax.plot(x[-1:], y[-1:], "x", color=line.get_color(), ms=8, mew=2)
+        # The fitted power laws over their windows (summary.json), where the data are.
+        for k in fit_keys:
+            f = fits.get(k)
+            if not f or f.get("points", 0) < 2:
+                continue
+            inside = keep & (x >= f["volume_fraction_from"]) & (x <= f["volume_fraction_to"])
+            if inside.sum() < 2:
+                continue
+            xs = np.array([x[inside].min(), x[inside].max()])
+            log.loglog(xs, f["prefactor"] * xs ** f["exponent"], "--", lw=1.0,
+                       color=line.get_color())
+    for x0, x1, b in guides:
+        guide(log, curves, key, x0, x1, b, f"phi^{b:g}")
     for ax in (lin, log):
-        ax.set_xlabel("volume fraction")
+        ax.set_xlabel("volume fraction phi")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
-    positive = [c[key][c[key] > 0] for _, c in curves]
-    positive = [p for p in positive if p.size]
-    if positive:
-        y_ref = float(np.median(np.concatenate(positive)))
-        for x0, x1, b in guides:
-            slope_guide(log, x0, x1, y_ref, b, f"slope {b:g}")
+    ticks = [0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3]
+    lo = min(c["volume_fraction"].min() for _, c, _ in curves)
+    hi = max(c["volume_fraction"].max() for _, c, _ in curves)
+    log.set_xticks([t for t in ticks if lo * 0.9 <= t <= hi * 1.1])
+    log.xaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    log.xaxis.set_minor_formatter(ticker.NullFormatter())
     lin.legend(fontsize=8)
+    log.legend(fontsize=7, title="fitted exponents: 0.05-0.15, above", title_fontsize=7)
+    log.set_title("dashed: the fitted power laws over their windows; dotted: the paper's slopes",
+                  fontsize=8)
     fig.suptitle(f"{ylabel} against volume fraction ({len(curves)} sample(s))")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    # Written beside and renamed, so that a reader (or a refresh killed half-way) never sees
+    # a partial image.
+    tmp = f"{path}.{os.getpid()}.tmp.png"
+    fig.savefig(tmp, dpi=120)
+    os.replace(tmp, path)
     plt.close(fig)
 
 
@@ -73,15 +131,17 @@ def main():
         if c is None:
             print(f"plot_compression: {folder}/curves.csv has no increment yet", file=sys.stderr)
             continue
-        curves.append((os.path.basename(os.path.normpath(folder)), c))
+        curves.append((os.path.basename(os.path.normpath(folder)), c, read_summary(folder)))
     if not curves:
         print("plot_compression: nothing to plot", file=sys.stderr)
         return 1
     os.makedirs(a.out, exist_ok=True)
-    figure(curves, "load", "load on the moving face", os.path.join(a.out, "load.png"),
-           [(0.05, 0.15, 2.0), (0.15, 0.3, 4.0)])
-    figure(curves, "active_contact_elements", "active contact elements",
-           os.path.join(a.out, "contacts.png"), [(0.05, 0.15, 0.5)])
+    hi = max(c["volume_fraction"].max() for _, c, _ in curves)
+    figure(curves, "load", ["load_5_15", "load_above_15"],
+           "load on the moving face / (E length^2)", os.path.join(a.out, "load.png"),
+           [(0.05, 0.15, 2.0), (0.15, max(hi, 0.16), 4.0)])
+    figure(curves, "active_contact_elements", ["contacts_5_15", "contacts_above_15"],
+           "loaded contact elements", os.path.join(a.out, "contacts.png"), [(0.05, 0.15, 0.5)])
     print(f"plots: {os.path.join(a.out, 'load.png')}, {os.path.join(a.out, 'contacts.png')}")
     return 0
 

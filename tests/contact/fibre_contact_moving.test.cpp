@@ -496,7 +496,7 @@ PressRun press_from_afar(double max_travel) {
     solver::NewtonOptions no;
     no.damping = 1e-3;
     no.max_travel = max_travel;
-    no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
+    no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs()), {}};
     PressRun out;
     const auto rep = solver::solve_contact_incremental(
         model, q, 0.0, lin, so, no, solver::ContactLoopOptions{.tolerance = 1e-8},

@@ -412,6 +412,58 @@ TEST_SUITE("experiment") {
         CHECK(frames() == before);
     }
 
+    TEST_CASE("Compression: resumed from every checkpoint of a run with step cuts and contact "
+              "set changes, the curve is the uninterrupted run's, bit for bit") {
+        auto settings = [](const std::string& folder) {
+            ex::CompressionSettings s;
+            s.sample.box = Vec3<double>::Constant(0.5);
+            s.sample.seed = 2;
+            s.compression = 0.6;
+            s.initial_step = 0.05;
+            s.max_step = 0.1;
+            s.output_every = 0;
+            s.checkpoint_every = 1;
+            s.output = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / folder;
+            std::filesystem::remove_all(s.output);
+            return s;
+        };
+        const auto whole = settings("compression-exact-whole");
+        const auto a = ex::run_compression(whole);
+        REQUIRE(a.completed);
+        int cuts = 0;
+        int changes = 0;
+        for (std::size_t i = 0; i < a.rows.size(); ++i) {
+            cuts += a.rows[i].cuts;
+            changes += i > 0 && a.rows[i].active_elements != a.rows[i - 1].active_elements ? 1 : 0;
+        }
+        MESSAGE(
+            a.rows.size(), " increments, ", cuts, " step cuts, ", changes,
+            " changes of the loaded contact elements");
+        REQUIRE(cuts >= 2);
+        REQUIRE(changes >= 5);
+        // One increment per run, each resumed from the checkpoint the last one left.
+        auto sliced = settings("compression-exact-sliced");
+        sliced.stop_after = 1;
+        auto r = ex::run_compression(sliced);
+        int runs = 1;
+        while (!r.completed && runs <= 2 * static_cast<int>(a.rows.size())) {
+            std::ifstream in(sliced.output / "settings.txt");
+            REQUIRE(in);
+            auto back = ex::read_settings(in);
+            back.output = sliced.output;
+            back.stop_after = 1;
+            r = ex::run_compression(back, nullptr, true);
+            ++runs;
+        }
+        REQUIRE(r.completed);
+        CHECK(runs == static_cast<int>(a.rows.size()));
+        CHECK(
+            curve_without_time(sliced.output / "curves.csv")
+            == curve_without_time(whole.output / "curves.csv"));
+        REQUIRE(r.configuration.size() == a.configuration.size());
+        CHECK(r.configuration == a.configuration);
+    }
+
     TEST_CASE("Compression: bad input is refused before any work, naming the value") {
         auto expect = [](ex::CompressionSettings s, const char* what) {
             CAPTURE(what);

@@ -17,6 +17,7 @@
 #include <memory>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tangle::assembly {
@@ -68,6 +69,41 @@ class ElasticFibres {
         }
         std::sort(out.begin(), out.end());
         out.erase(std::unique(out.begin(), out.end()), out.end());
+        return out;
+    }
+
+    /// Travel measure of the fibres' section outlines (solver::NewtonOptions::travel with
+    /// solver::MaxAbsOver): the reduced position DOFs at weight 1 and the section vectors' at
+    /// the fibre's radius, so that a step that turns a section moves the measure as far as it
+    /// moves the section's outline (|d(xi1 g1 + xi2 g2)| <= r (|dg1| + |dg2|) on the disk
+    /// |xi| <= r), where the contact particles are. A tied DOF counts once, at the largest of
+    /// its weights.
+    struct WeightedDofs {
+        std::vector<Index> indices;
+        std::vector<double> weights;
+    };
+    WeightedDofs surface_travel(const DofMap& map) const {
+        std::vector<std::pair<Index, double>> w;
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            const double r = static_cast<double>(fibre(f).radius());
+            for (int n = 0; n < fibre(f).nodes(); ++n) {
+                for (int c = 0; c < 9; ++c) {
+                    if (const Index i = map.reduced(dof(f, n, c)); i >= 0) {
+                        w.emplace_back(i, c < 3 ? 1.0 : r);
+                    }
+                }
+            }
+        }
+        std::sort(w.begin(), w.end(), [](const auto& a, const auto& b) {
+            return a.first < b.first || (a.first == b.first && a.second > b.second);
+        });
+        WeightedDofs out;
+        for (const auto& [i, wi] : w) {
+            if (out.indices.empty() || out.indices.back() != i) {
+                out.indices.push_back(i);
+                out.weights.push_back(wi);
+            }
+        }
         return out;
     }
 

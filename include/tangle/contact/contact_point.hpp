@@ -191,6 +191,32 @@ struct PointState {
     bool pinned = false;
 };
 
+namespace detail {
+
+/// F = (g . t_l, -g . t_m) and the Jacobian used for the Newton step of solve_contact_point at
+/// the sections a, b (without the curvature terms where they spoil it far from the solution).
+template<beam::BeamElement Element>
+void contact_point_system(
+    const SectionJet<Element>& a,
+    const SectionJet<Element>& b,
+    const Vec3<double>& translation,
+    bool both,
+    double f[2],
+    Eigen::Matrix2d& jac) {
+    const Vec3<double> g = a.x0 - b.x0 - translation;
+    const Vec3<double> tl = a.director();
+    const Vec3<double> tm = b.director();
+    f[0] = g.dot(tl);
+    f[1] = -g.dot(tm);
+    jac = closest_approach_jacobian(a, b, translation);
+    if (!(jac(0, 0) > 0) || !(jac(1, 1) > 0) || (both && !(jac.determinant() > 0))) {
+        jac(0, 0) = a.x0z.dot(tl);
+        jac(1, 1) = b.x0z.dot(tm);
+    }
+}
+
+} // namespace detail
+
 /// Newton for the contact point: F(zeta_l, zeta_m) = (g . t_l, -g . t_m) = 0 with g the centre
 /// difference x0_l - x0_m - T and t the section directors g1 x g2 (the centre difference normal
 /// to both fibre directions, Durville's crossing normal; the directors are continuous across
@@ -200,6 +226,16 @@ struct PointState {
 /// neighbour, and is pinned at the boundary where the step from either side points back across
 /// it, or at a fibre end. @p jet_l(e, zeta) and @p jet_m(e, zeta) evaluate the sections;
 /// elements_l, elements_m are the fibres' element counts. Returns whether it converged.
+///
+/// Placing a point again at the configuration it was placed at changes nothing, bit for bit:
+/// the round-off step of a converged point is not taken, a step computed with a coordinate
+/// that then pins is not taken by the other either (the iteration goes on without the pinned
+/// one), and a point that comes in with a coordinate pinned (l.pinned, m.pinned: the last
+/// placement's result) is left where it is when that coordinate is still pushed against its
+/// bound from both sides and the others' steps are round-off. So an assembly repeated at a
+/// converged state (the residual of the accepted state, written out) leaves the contact
+/// elements as the state's checkpoint has them, and a run resumed from it goes on as the
+/// uninterrupted one.
 template<beam::BeamElement Element, class JetL, class JetM>
 bool solve_contact_point(
     PointState& l,
@@ -211,6 +247,49 @@ bool solve_contact_point(
     const JetL& jet_l,
     const JetM& jet_m,
     const Vec3<double>& translation) {
+    constexpr double converged = 1e-14; // a step in zeta below this is round-off
+    if ((move_l && l.pinned) || (move_m && m.pinned)) {
+        // Still where the last placement left it? Each pinned coordinate must be pushed
+        // outward at its bound, and (at a node, not a fibre end) pushed back from the
+        // neighbour's side; the free coordinate's step must be round-off.
+        const SectionJet<Element> a = jet_l(l.element, l.zeta);
+        const SectionJet<Element> b = jet_m(m.element, m.zeta);
+        double f[2];
+        Eigen::Matrix2d jac;
+        const bool fl = move_l && !l.pinned;
+        const bool fm = move_m && !m.pinned;
+        detail::contact_point_system(a, b, translation, false, f, jac);
+        bool still = true;
+        if (fl) {
+            still = std::abs(f[0] / jac(0, 0)) <= converged;
+        } else if (fm) {
+            still = std::abs(f[1] / jac(1, 1)) <= converged;
+        }
+        const PointState* p[2] = {&l, &m};
+        const bool pinned[2] = {move_l && l.pinned, move_m && m.pinned};
+        const int count[2] = {elements_l, elements_m};
+        for (int k = 0; k < 2 && still; ++k) {
+            if (!pinned[k]) {
+                continue;
+            }
+            const PointState& st = *p[k];
+            const double dir = st.zeta >= 0 ? 1.0 : -1.0;
+            still = std::abs(st.zeta) == 1 && -f[k] / jac(k, k) * dir > 0;
+            const int e = st.element + static_cast<int>(dir);
+            if (still && e >= 0 && e < count[k]) {
+                // The neighbour's side of the node: its step must point back across it.
+                const SectionJet<Element> an = k == 0 ? jet_l(e, -dir) : a;
+                const SectionJet<Element> bn = k == 1 ? jet_m(e, -dir) : b;
+                double fn[2];
+                Eigen::Matrix2d jn;
+                detail::contact_point_system(an, bn, translation, false, fn, jn);
+                still = -fn[k] / jn(k, k) * dir < 0;
+            }
+        }
+        if (still) {
+            return true;
+        }
+    }
     l.pinned = false;
     m.pinned = false;
     // Last hop of each coordinate (+1 forward, -1 backward, 0 none): a hop straight back is a
@@ -219,26 +298,18 @@ bool solve_contact_point(
     for (int it = 0; it < 60; ++it) {
         const SectionJet<Element> a = jet_l(l.element, l.zeta);
         const SectionJet<Element> b = jet_m(m.element, m.zeta);
-        const Vec3<double> g = a.x0 - b.x0 - translation;
         const bool fl = move_l && !l.pinned;
         const bool fm = move_m && !m.pinned;
         if (!fl && !fm) {
             return true;
         }
-        const Vec3<double> tl = a.director();
-        const Vec3<double> tm = b.director();
-        const double f[2] = {g.dot(tl), -g.dot(tm)};
-        const Eigen::Matrix2d jac = closest_approach_jacobian(a, b, translation);
-        double all = jac(0, 0);
-        double amm = jac(1, 1);
+        double f[2];
+        Eigen::Matrix2d jac;
+        detail::contact_point_system(a, b, translation, fl && fm, f, jac);
+        const double all = jac(0, 0);
+        const double amm = jac(1, 1);
         const double alm = jac(0, 1);
         const double aml = jac(1, 0);
-        // Far from the solution the curvature terms can spoil the Jacobian: then its part
-        // without them.
-        if (!(all > 0) || !(amm > 0) || (fl && fm && !(all * amm - alm * aml > 0))) {
-            all = a.x0z.dot(tl);
-            amm = b.x0z.dot(tm);
-        }
         double dz[2] = {0, 0};
         if (fl && fm) {
             const double det = all * amm - alm * aml;
@@ -254,52 +325,56 @@ bool solve_contact_point(
         }
         // At most one element length (two in zeta) per step.
         const double big = std::max(std::abs(dz[0]), std::abs(dz[1]));
-        if (!(big > 1e-14)) {
-            // Converged: the round-off step is not taken, so that placing the point again at
-            // the same configuration changes nothing (a run resumed from a checkpoint places
-            // its points fewer times than the uninterrupted run, and must end the same).
+        if (!(big > converged)) {
+            // Converged: the round-off step is not taken.
             return true;
         }
         if (big > 1) {
             dz[0] /= big;
             dz[1] /= big;
         }
-        bool done = true;
         PointState* p[2] = {&l, &m};
         const bool free[2] = {fl, fm};
         const int count[2] = {elements_l, elements_m};
+        // A coordinate that pins: the other's step, computed with it moving, is not taken.
+        bool pinned_now = false;
         for (int k = 0; k < 2; ++k) {
             if (!free[k]) {
                 continue;
             }
-            PointState& s = *p[k];
-            const double next = s.zeta + dz[k];
+            PointState& st = *p[k];
+            const double next = st.zeta + dz[k];
+            if ((next > 1 || next < -1) && std::abs(st.zeta) == 1 && (next > 1) == (st.zeta > 0)) {
+                const int dir = next > 1 ? 1 : -1;
+                const int e = st.element + dir;
+                if (e < 0 || e >= count[k] || hop[k] == -dir) {
+                    st.pinned = true; // a fibre end, or a node pushed against from both sides
+                    pinned_now = true;
+                }
+            }
+        }
+        if (pinned_now) {
+            continue;
+        }
+        for (int k = 0; k < 2; ++k) {
+            if (!free[k]) {
+                continue;
+            }
+            PointState& st = *p[k];
+            const double next = st.zeta + dz[k];
             if (next > 1 || next < -1) {
                 const int dir = next > 1 ? 1 : -1;
                 const double bound = static_cast<double>(dir);
-                if (s.zeta != bound) {
-                    s.zeta = bound; // to the boundary first
-                    done = false;
+                if (st.zeta != bound) {
+                    st.zeta = bound; // to the boundary first
                     continue;
                 }
-                const int e = s.element + dir;
-                if (e < 0 || e >= count[k] || hop[k] == -dir) {
-                    s.pinned = true; // a fibre end, or a node pushed against from both sides
-                    continue;
-                }
-                s.element = e;
-                s.zeta = -bound;
+                st.element += dir;
+                st.zeta = -bound;
                 hop[k] = dir;
-                done = false;
                 continue;
             }
-            if (std::abs(dz[k]) > 1e-14) {
-                done = false;
-            }
-            s.zeta = next;
-        }
-        if (done) {
-            return true;
+            st.zeta = next;
         }
     }
     return false;

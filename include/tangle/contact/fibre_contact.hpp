@@ -1185,8 +1185,9 @@ class FibreContact {
         };
         const int nl = m_fibres.fibre(c.fibre_l).elements();
         const int nm = m_fibres.fibre(c.fibre_m).elements();
-        PointState l{c.element_l, c.zeta_l, false};
-        PointState m{c.element_m, c.zeta_m, false};
+        // The last placement's pins: a point placed again at the same configuration stays.
+        PointState l{c.element_l, c.zeta_l, c.pinned_l && moves_l(c.motion)};
+        PointState m{c.element_m, c.zeta_m, c.pinned_m && moves_m(c.motion)};
         bool move_l = moves_l(c.motion);
         bool move_m = moves_m(c.motion);
         if (!solve_contact_point<Element>(l, m, move_l, move_m, nl, nm, jet_l, jet_m, translation)

@@ -24,11 +24,13 @@
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -247,6 +249,7 @@ fit_power_law(const std::vector<double>& x, const std::vector<double>& y, double
 /// What a run did.
 struct CompressionResult {
     bool completed = false;
+    bool interrupted = false; ///< ended on request (run_compression's stop), checkpoint written
     /// Why the increment that ended an incomplete run failed (none otherwise).
     solver::Failure failure = solver::Failure::none;
     std::string message;
@@ -296,6 +299,43 @@ struct CompressionResult {
 };
 
 namespace detail {
+
+/// "41.2 % of the target, about 6 min left": the share of the target compression reached at
+/// the last row, and the time left at the rate (compression per second of wall time) of the
+/// last quarter of the run's time, over at least its last five increments. The cost of an
+/// increment grows with the compression (the contacts multiply, the steps shorten), so the
+/// estimate is a lower bound early and sharpens as the run goes.
+inline std::string progress_share(const std::vector<IncrementRow>& rows, double target) {
+    if (rows.empty() || !(target > 0)) {
+        return {};
+    }
+    const IncrementRow& last = rows.back();
+    std::ostringstream out;
+    out.setf(std::ios::fixed);
+    out.precision(1);
+    out << 100 * last.compression / target << " % of the target";
+    std::size_t j = rows.size() >= 6 ? rows.size() - 6 : 0;
+    while (j > 0 && rows[j].seconds > 0.75 * last.seconds) {
+        --j;
+    }
+    const double dc = last.compression - rows[j].compression;
+    const double dt = last.seconds - rows[j].seconds;
+    if (rows.size() < 3 || !(dc > 0) || !(dt > 0)) {
+        return out.str();
+    }
+    const double left = std::max(0.0, target - last.compression) / (dc / dt);
+    out << (left < 60 ? ", " : ", about ");
+    if (left < 60) {
+        out << "under 1 min";
+    } else if (left < 3600) {
+        out << static_cast<long>(std::lround(left / 60)) << " min";
+    } else {
+        const long m = std::lround(left / 60);
+        out << m / 60 << " h " << m % 60 << " min";
+    }
+    out << " left";
+    return out.str();
+}
 
 inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
@@ -574,6 +614,17 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false") << "}\n}\n";
 }
 
+/// What the caller of run_compression() can do while it runs.
+struct RunHooks {
+    /// Set (a signal handler, another thread) to end the run after the next converged
+    /// increment, with a checkpoint there (CompressionResult::interrupted). Null: never.
+    const std::atomic<bool>* stop = nullptr;
+    /// Called after each periodic checkpoint (CompressionSettings::checkpoint_every, and the
+    /// end of a --stop-after slice) is written: summary.json and curves.csv then hold the run
+    /// so far (plots refreshed, results copied). Not called at the end of the run.
+    std::function<void()> checkpoint;
+};
+
 /// Runs the compression of one sample. Progress: one line per converged increment on
 /// @p progress (if not null). Files (if settings.output is set), written as the run goes:
 /// settings.txt; curves.csv (one row per increment, flushed); fibres.pvd (fibres with radius and
@@ -596,7 +647,10 @@ template<
     solver::LinearSolver Linear = solver::SymmetricPatternLu,
     search::BroadPhase Broad = search::CellSweep>
 CompressionResult run_compression(
-    const CompressionSettings& s, std::ostream* progress = nullptr, bool resume = false) {
+    const CompressionSettings& s,
+    std::ostream* progress = nullptr,
+    bool resume = false,
+    const RunHooks& hooks = {}) {
     using clock = std::chrono::steady_clock;
     s.check();
     const bool files = !s.output.empty();
@@ -793,9 +847,9 @@ CompressionResult run_compression(
         checkpoint_in >> tag >> version >> seed >> n;
         require(
             static_cast<bool>(checkpoint_in) && tag == "tangle_compression_checkpoint"
-                && version == 13,
+                && version == 14,
             "compression: checkpoint header", tangle::detail::concat(tag, ' ', version),
-            "tangle_compression_checkpoint 13 (older versions: runs of an earlier release, whose "
+            "tangle_compression_checkpoint 14 (older versions: runs of an earlier release, whose "
             "solver differs; start them afresh)");
         require(
             seed == s.sample.seed && n == model.size(), "compression: checkpoint of seed", seed,
@@ -819,6 +873,7 @@ CompressionResult run_compression(
         model.template term<Fibres>().load_state(checkpoint_in);
         model.template term<Faces>().load_state(checkpoint_in);
         model.template term<Fibres>().load_detection_history(checkpoint_in);
+        lin.restore_analysis(checkpoint_in);
         require(
             static_cast<bool>(checkpoint_in) && q.size() == model.size()
                 && state.q_previous.size() == model.size(),
@@ -876,11 +931,16 @@ CompressionResult run_compression(
     no.force_scale = 1e-3 * s.young * r * r;
     no.residual_tolerance = 1e-8;
     no.damping = s.damping;
-    // A Newton solve stops once a fibre point has travelled half the detection's margin (the
-    // contact set is rebuilt there and Newton goes on): two fibres out of the detection's reach
-    // then cannot come into contact unseen within one solve.
+    // A Newton solve stops once a point of a section outline has travelled half the
+    // detection's margin, by the centre line's motion or the section's turn (the contact set is
+    // rebuilt there and Newton goes on): two fibres out of the detection's reach then cannot
+    // come into contact unseen within one solve, and the particles of a contact element stay
+    // near where the detection placed them.
     no.max_travel = ds.margin * r;
-    no.travel = solver::MaxAbsOver{fibres.reduced_position_dofs(model.dofs())};
+    {
+        auto w = fibres.surface_travel(model.dofs());
+        no.travel = solver::MaxAbsOver{std::move(w.indices), std::move(w.weights)};
+    }
     solver::ContactLoopOptions loop;
     // The levels of the loop accept a state whose residual with refreshed contact elements is
     // below loop_tolerance (by default 1e-4) times that force scale, the stepper none out of
@@ -930,7 +990,7 @@ CompressionResult run_compression(
             return;
         }
         detail::write_atomically(s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 13 " << s.sample.seed << ' ' << qr.size() << '\n';
+            o << "tangle_compression_checkpoint 14 " << s.sample.seed << ' ' << qr.size() << '\n';
             o << std::hexfloat << lambda << ' ' << state.step << ' ' << state.lambda_previous
               << '\n';
             o << std::dec << (state.have_previous ? 1 : 0) << ' ' << state.increments << ' '
@@ -949,6 +1009,7 @@ CompressionResult run_compression(
             model.template term<Fibres>().save_state(o);
             model.template term<Faces>().save_state(o);
             model.template term<Fibres>().save_detection_history(o);
+            lin.save_analysis(o);
         });
     };
     if (!resume) {
@@ -958,6 +1019,7 @@ CompressionResult run_compression(
     if (s.stop_after > 0) {
         run_opt.max_increments = s.stop_after;
     }
+    run_opt.stop = hooks.stop;
     // An increment whose converged state has two fibres closer than one radius between their
     // centre lines (the audit's ratio below 1/2: one passed into the other, which no contact
     // element of the set resists) is not an equilibrium of the sample: it is refused, and the
@@ -1100,7 +1162,8 @@ CompressionResult run_compression(
                           << ", volume fraction " << row.volume_fraction << ", load " << row.load
                           << " (bottom " << row.load_bottom << "), contact elements "
                           << row.active_elements << " (zones " << row.active_zones << "), Newton "
-                          << row.iterations << ", " << row.seconds << " s";
+                          << row.iterations << ", " << row.seconds << " s, "
+                          << detail::progress_share(res.rows, s.compression);
                 if (s.viscosity > 0) {
                     *progress << ", viscous work " << row.viscous_work << " (external "
                               << row.external_work << ")";
@@ -1115,10 +1178,14 @@ CompressionResult run_compression(
             if (end_of_slice || (s.checkpoint_every > 0 && rec.index % s.checkpoint_every == 0)) {
                 save_checkpoint(qr, rec.lambda);
                 write_progress_files();
+                if (files && hooks.checkpoint) {
+                    hooks.checkpoint();
+                }
             }
         },
         state);
-    const bool stopped = s.stop_after > 0 && this_run >= s.stop_after && !rep.completed;
+    const bool stopped =
+        (s.stop_after > 0 && this_run >= s.stop_after && !rep.completed) || rep.interrupted;
     // The last state's frame, unless it has one (a frame period that divides the last
     // increment, or a finished run resumed: its last frame is already this state).
     const bool last_framed = !frame_times.empty() && frame_times.back() == c * rep.lambda;
@@ -1132,6 +1199,12 @@ CompressionResult run_compression(
     res.completed = rep.completed;
     if (rep.completed) {
         res.message = "target compression reached";
+    } else if (rep.interrupted) {
+        res.interrupted = true;
+        res.message = tangle::detail::concat(
+            "interrupted after increment ", state.increments,
+            " (a checkpoint written there); "
+            "--resume continues");
     } else if (stopped) {
         res.message = tangle::detail::concat(
             "stopped after ", this_run, " increments as asked; --resume continues");
@@ -1146,7 +1219,7 @@ CompressionResult run_compression(
         res.message = rep.message;
         res.failure = rep.failure;
     }
-    if (!stopped) {
+    if (!stopped || rep.interrupted) {
         save_checkpoint(q, rep.lambda);
     }
     write_progress_files();

@@ -13,6 +13,9 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <istream>
+#include <ostream>
+#include <string>
 #include <vector>
 
 namespace tangle::solver {
@@ -229,6 +232,80 @@ class Factorization {
         ++m_stats.solves;
         if (m_solver.info() != Eigen::Success || !x.allFinite()) {
             throw SingularSystem("linear solve: the solution is not finite (singular tangent)");
+        }
+    }
+
+    /// Writes the analysed pattern (with a pattern slack, the superset the next factorisations
+    /// are embedded in), so that a run continued from a checkpoint factorises its tangents on
+    /// the same analysis, hence to the same bits, as the run that wrote it.
+    void save_analysis(std::ostream& out) const {
+        const bool have = m_analyzed && m_slack > 0 && m_super.nonZeros() > 0;
+        out << "analysis " << (have ? 1 : 0) << '\n';
+        if (!have) {
+            return;
+        }
+        out << m_super.rows() << ' ' << m_super.cols() << ' ' << m_super.nonZeros() << '\n';
+        for (Index j = 0; j <= m_super.cols(); ++j) {
+            out << m_super.outerIndexPtr()[j] << (j == m_super.cols() ? '\n' : ' ');
+        }
+        for (Index k = 0; k < m_super.nonZeros(); ++k) {
+            out << m_super.innerIndexPtr()[k] << (k + 1 == m_super.nonZeros() ? '\n' : ' ');
+        }
+    }
+
+    /// Reads what save_analysis() wrote and analyses that pattern (nothing if it saved none);
+    /// the next matrix is then treated as a new pattern against it. Throws InvalidArgument on a
+    /// malformed record.
+    void restore_analysis(std::istream& in) {
+        std::string tag;
+        int have = -1;
+        in >> tag >> have;
+        require(
+            static_cast<bool>(in) && tag == "analysis" && (have == 0 || have == 1),
+            "Factorization: saved analysis", tag, "'analysis 0' or 'analysis 1'");
+        if (have == 0) {
+            return;
+        }
+        Index rows = -1;
+        Index cols = -1;
+        Index nnz = -1;
+        in >> rows >> cols >> nnz;
+        require(
+            static_cast<bool>(in) && rows > 0 && cols == rows && nnz > 0,
+            "Factorization: saved analysis size",
+            tangle::detail::concat(rows, " x ", cols, ", ", nnz), "a square pattern with entries");
+        SparseMatrix u(rows, cols);
+        u.resizeNonZeros(nnz);
+        for (Index j = 0; j <= cols; ++j) {
+            in >> u.outerIndexPtr()[j];
+        }
+        for (Index k = 0; k < nnz; ++k) {
+            in >> u.innerIndexPtr()[k];
+        }
+        bool ok =
+            static_cast<bool>(in) && u.outerIndexPtr()[0] == 0 && u.outerIndexPtr()[cols] == nnz;
+        for (Index j = 0; ok && j < cols; ++j) {
+            const int b = u.outerIndexPtr()[j];
+            const int e = u.outerIndexPtr()[j + 1];
+            ok = b <= e;
+            for (int k = b; ok && k < e; ++k) {
+                const int r = u.innerIndexPtr()[k];
+                ok = r >= 0 && r < rows && (k == b || u.innerIndexPtr()[k - 1] < r);
+            }
+        }
+        require(ok, "Factorization: saved analysis", "malformed", "sorted row indices per column");
+        std::fill(u.valuePtr(), u.valuePtr() + nnz, 0.0);
+        m_super.swap(u);
+        if constexpr (requires(L& s) { s.analyzePattern(m_super); }) {
+            const auto t0 = std::chrono::steady_clock::now();
+            m_solver.analyzePattern(m_super);
+            m_stats.analysis_seconds +=
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            ++m_stats.analyses;
+            m_stats.analysed_entries = m_super.nonZeros();
+            m_analyzed = true;
+            m_version = 0;
+            m_fingerprint = ~std::uint64_t{0}; // the next matrix is a new pattern
         }
     }
 

@@ -7,6 +7,7 @@
 #include <tangle/solver/newton.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <concepts>
@@ -50,6 +51,10 @@ struct SteppingOptions {
     ///  - the step grows only when both stayed below half their bound.
     double max_slide = 1.0;
     double max_contact_change = 0.25;
+    /// Set (from a signal handler, another thread) to end the run after the next converged
+    /// increment, as after max_increments: the state and SteppingState are those of that
+    /// increment, from which a resumed run continues (SteppingReport::interrupted). Null: never.
+    const std::atomic<bool>* stop = nullptr;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
     /// (solve_incremental_with ends the run there).
@@ -79,6 +84,7 @@ struct IncrementRecord {
 /// Outcome of solve_incremental().
 struct SteppingReport {
     bool completed = false;
+    bool interrupted = false; ///< ended by SteppingOptions::stop after a converged increment
     double lambda = 0;
     int total_iterations = 0;
     double largest_out_of_balance = 0; ///< over the accepted increments
@@ -290,6 +296,12 @@ SteppingReport solve_incremental_with(
         }
         state.step = step;
         on_increment(rec, static_cast<const Vector&>(q));
+        if (opt.stop != nullptr && opt.stop->load(std::memory_order_relaxed)
+            && lambda < opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end))) {
+            rep.interrupted = true;
+            rep.message = "stopped on request";
+            break;
+        }
     }
     rep.lambda = lambda;
     rep.completed = lambda >= opt.lambda_end - 1e-14 * std::max(1.0, std::abs(opt.lambda_end));

@@ -100,14 +100,24 @@ struct NewtonOptions {
     bool verbose = false;
 };
 
-/// Travel measure for NewtonOptions::travel: the largest |dq_i| over a set of unknowns (the
-/// position DOFs of the fibres, assembly::ElasticFibres::reduced_position_dofs).
+/// Travel measure for NewtonOptions::travel: the largest w_i |dq_i| over a set of unknowns,
+/// w_i = weights[i] (all 1 when weights is empty). With the position DOFs of the fibres at
+/// weight 1 and their section vectors at the fibre radius (assembly::ElasticFibres::
+/// surface_travel), it bounds how far a point of a section outline moved, component by
+/// component.
 struct MaxAbsOver {
     std::vector<Index> indices;
+    std::vector<double> weights;
     double operator()(const Vector& dq) const {
         double m = 0;
-        for (const Index i : indices) {
-            m = std::max(m, std::abs(dq[i]));
+        if (weights.empty()) {
+            for (const Index i : indices) {
+                m = std::max(m, std::abs(dq[i]));
+            }
+        } else {
+            for (std::size_t k = 0; k < indices.size(); ++k) {
+                m = std::max(m, weights[k] * std::abs(dq[indices[k]]));
+            }
         }
         return m;
     }
