@@ -29,3 +29,9 @@ target_include_directories(bench_contact_solve PRIVATE "${PROJECT_SOURCE_DIR}/te
 
 add_executable(bench_linear_solve solver/linear_solve.bench.cpp)
 target_link_libraries(bench_linear_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+
+# The compile-time probes of bench/compile_time.sh, built here so that they keep compiling.
+add_executable(probe_beam_solver compile/beam_solver.cpp)
+target_link_libraries(probe_beam_solver PRIVATE tangle::tangle tangle_warnings)
+add_executable(probe_contact_stack compile/contact_stack.cpp)
+target_link_libraries(probe_contact_stack PRIVATE tangle::tangle tangle_warnings)
