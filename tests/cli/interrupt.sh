@@ -7,7 +7,7 @@ bin=$1
 out=$2
 rm -rf "$out" "$out.log"
 mkdir -p "$(dirname "$out")"
-"$bin" --box 0.5 --compression 0.3 --no-plots --out "$out" > "$out.log" 2>&1 &
+"$bin" --box 0.5 --compression 0.5 --no-plots --out "$out" > "$out.log" 2>&1 &
 pid=$!
 n=0
 until grep -q '^increment 2:' "$out.log" 2>/dev/null; do
