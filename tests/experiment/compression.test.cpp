@@ -414,17 +414,13 @@ TEST_SUITE("experiment") {
 
     TEST_CASE("Compression: resumed from every checkpoint of a run with step cuts and contact "
               "set changes, the curve is the uninterrupted run's, bit for bit") {
+        // The small sample with the default elements, compressed further in larger steps.
         auto settings = [](const std::string& folder) {
-            ex::CompressionSettings s;
-            s.sample.box = Vec3<double>::Constant(0.5);
-            s.sample.seed = 2;
+            ex::CompressionSettings s = small_sample(folder);
+            s.element_length = ex::CompressionSettings{}.element_length;
             s.compression = 0.6;
             s.initial_step = 0.05;
             s.max_step = 0.1;
-            s.output_every = 0;
-            s.checkpoint_every = 1;
-            s.output = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / folder;
-            std::filesystem::remove_all(s.output);
             return s;
         };
         const auto whole = settings("compression-exact-whole");
