@@ -5,6 +5,7 @@
 // one figure, natural and log-log) by scripts/plot_compression.py.
 //
 // Usage: compress_sample [options]; --help lists them with their defaults.
+#include <tangle/experiment/compression.hpp>
 #include <tangle/tangle.hpp>
 
 #include <algorithm>

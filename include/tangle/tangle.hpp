@@ -7,7 +7,6 @@
 #include <tangle/beam.hpp>
 #include <tangle/contact.hpp>
 #include <tangle/core.hpp>
-#include <tangle/experiment/compression.hpp>
 #include <tangle/geometry.hpp>
 #include <tangle/io.hpp>
 #include <tangle/sample.hpp>
