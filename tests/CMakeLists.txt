@@ -96,3 +96,17 @@ if(TANGLE_HEADER_CHECK)
   target_compile_options(tangle_header_check PRIVATE
     $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror>)
 endif()
+
+# Terms whose roles are inconsistent do not compile: each file in compile_fail/ instantiates a
+# model on such a term, and its test passes when the compiler refuses it with the roles' message.
+foreach(case IN ITEMS wrong_history_signature undeclared_history)
+  set(name "Roles: a model on a term with ${case} does not compile")
+  string(REPLACE "_" " " name "${name}")
+  add_test(NAME "${name}"
+           COMMAND "${CMAKE_CXX_COMPILER}" -std=c++20 -fsyntax-only
+                   "-I${PROJECT_SOURCE_DIR}/include"
+                   "-I$<JOIN:$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>,;-I>"
+                   "${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/${case}.cpp"
+           COMMAND_EXPAND_LISTS)
+  set_tests_properties("${name}" PROPERTIES PASS_REGULAR_EXPRESSION "declares Role::history")
+endforeach()

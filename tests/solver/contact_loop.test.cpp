@@ -27,6 +27,9 @@ namespace {
 // k-th call (k = 1, 2, ...), the rest position of the k-th contact set.
 class ScriptedSet {
   public:
+    static constexpr assembly::Roles roles =
+        assembly::Role::contact_levels | assembly::Role::force_scale;
+
     explicit ScriptedSet(std::function<double(int)> script) : m_script(std::move(script)) {}
     void declare(assembly::SparseSystem& sys) {
         const std::array<Index, 1> d{0};

@@ -16,7 +16,7 @@ namespace tangle::test {
 
 template<class Term>
 void prepare(Term& t, const Vector& q, double lambda) {
-    if constexpr (assembly::ConfigurationTerm<Term>) {
+    if constexpr (assembly::Declares<Term, assembly::Role::configuration>) {
         t.prepare(q, lambda);
     }
 }

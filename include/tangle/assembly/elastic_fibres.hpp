@@ -28,6 +28,8 @@ namespace tangle::assembly {
 template<beam::BeamElement Element>
 class ElasticFibres {
   public:
+    static constexpr Roles roles = Role::admissibility;
+
     using FibreType = beam::Fibre<Element>;
 
     explicit ElasticFibres(std::vector<FibreType> fibres) {

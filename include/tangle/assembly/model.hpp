@@ -33,9 +33,13 @@ struct AssemblyStats {
 
 /// The reduced static problem r(q, lambda) = 0 of a set of terms (elastic fibres, loads,
 /// contact, ...). The unknowns are the free DOFs of the DOF map; prescribed and tied DOFs are
-/// filled in by the map at load factor lambda. Satisfies solver::StaticProblem.
+/// filled in by the map at load factor lambda. Satisfies solver::StaticProblem. The model calls
+/// the optional functions of a term (commit, prepare, pattern_changed, ...) only for the roles
+/// it declares (Role), and refuses at compile time a term whose roles are inconsistent.
 template<AssemblyTerm... Terms>
 class Model {
+    static_assert((check_model_roles<Terms>() && ...));
+
   public:
     Model(DofMap dofs, Vector reference, Terms... terms)
         : m_dofs(std::move(dofs)), m_reference(std::move(reference)), m_terms(std::move(terms)...) {
@@ -138,7 +142,7 @@ class Model {
             [&](const auto&... t) {
                 (
                     [&](const auto& term) {
-                        if constexpr (ForceScaleTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<std::decay_t<decltype(term)>, Role::force_scale>) {
                             f = std::max(f, static_cast<double>(term.force_scale()));
                         }
                     }(t),
@@ -157,7 +161,7 @@ class Model {
             [&](const auto&... t) {
                 (
                     [&](const auto& term) {
-                        if constexpr (AdmissibilityTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<std::decay_t<decltype(term)>, Role::admissibility>) {
                             if (why.empty()) {
                                 why = term.inadmissibility(m_full);
                             }
@@ -191,7 +195,7 @@ class Model {
             [&](auto&... t) {
                 (
                     [&](auto& term) {
-                        if constexpr (HistoryTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<std::decay_t<decltype(term)>, Role::history>) {
                             term.commit(m_full, lambda);
                         }
                     }(t),
@@ -206,7 +210,7 @@ class Model {
             [&](auto&... t) {
                 (
                     [&](auto& term) {
-                        if constexpr (HistoryTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<std::decay_t<decltype(term)>, Role::history>) {
                             term.revert();
                         }
                     }(t),
@@ -235,7 +239,7 @@ class Model {
             [&](auto&... t) {
                 (
                     [&](auto& term) {
-                        if constexpr (ConfigurationTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<std::decay_t<decltype(term)>, Role::configuration>) {
                             term.prepare(m_full, lambda);
                         }
                     }(t),
@@ -254,7 +258,8 @@ class Model {
             [&](const auto&... t) {
                 (
                     [&](const auto& term) {
-                        if constexpr (DynamicPatternTerm<std::decay_t<decltype(term)>>) {
+                        if constexpr (Declares<
+                                          std::decay_t<decltype(term)>, Role::dynamic_pattern>) {
                             changed = changed || term.pattern_changed();
                         }
                     }(t),

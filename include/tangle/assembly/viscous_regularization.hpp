@@ -41,6 +41,8 @@ namespace tangle::assembly {
 /// prepare() and commit() modify it: one thread at a time, none of them during add_to().
 class ViscousRegularization {
   public:
+    static constexpr Roles roles = Role::history | Role::configuration;
+
     /// qref (full) from the last converged state q_n at lambda_n and the current lambda.
     using ReferenceMotion =
         std::function<void(const Vector& q_n, double lambda_n, double lambda, Vector& q_ref)>;

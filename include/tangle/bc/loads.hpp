@@ -19,6 +19,9 @@ namespace tangle::bc {
 /// set (hold a load while something else moves, unload, cycle). Potential: -a(lambda) f . q.
 class NodalLoads {
   public:
+    static constexpr assembly::Roles roles =
+        assembly::Role::configuration | assembly::Role::force_scale;
+
     NodalLoads() = default;
     /// Loads scaled by path(lambda) instead of lambda.
     explicit NodalLoads(std::function<double(double)> path) : m_path(std::move(path)) {
@@ -86,6 +89,9 @@ class NodalLoads {
 /// -lambda M d2theta/dg2 enters the tangent. Choose g as the section vector normal to e.
 class EndMoment {
   public:
+    static constexpr assembly::Roles roles =
+        assembly::Role::history | assembly::Role::configuration | assembly::Role::force_scale;
+
     /// @param g_dof first of the three full DOFs of the section vector (node DOF + 3 or + 6).
     /// @param axis unit axis e (normalised here).
     /// @param moment magnitude M at lambda = 1 (right-hand rule about e).
@@ -169,5 +175,7 @@ static_assert(assembly::AssemblyTerm<NodalLoads>);
 static_assert(assembly::AssemblyTerm<EndMoment>);
 static_assert(assembly::HistoryTerm<EndMoment>);
 static_assert(assembly::ForceScaleTerm<NodalLoads> && assembly::ForceScaleTerm<EndMoment>);
+static_assert(
+    assembly::check_model_roles<NodalLoads>() && assembly::check_model_roles<EndMoment>());
 
 } // namespace tangle::bc

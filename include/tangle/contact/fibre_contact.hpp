@@ -200,6 +200,11 @@ template<
     search::BroadPhase Broad = search::CellSweep>
 class FibreContact {
   public:
+    static constexpr assembly::Roles roles =
+        assembly::Role::history | assembly::Role::dynamic_pattern | assembly::Role::configuration
+        | assembly::Role::force_scale | assembly::Role::contact_levels
+        | assembly::Role::contact_motion;
+
     using CellFunction = std::function<geometry::PeriodicCell(double)>;
     static constexpr bool symmetric = FL::symmetric;
     static constexpr int nodes = Element::order + 1;

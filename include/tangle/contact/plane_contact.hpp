@@ -3,6 +3,7 @@
 /// @brief Contact-friction of fibres against rigid planes (the faces of a sample, a table),
 /// with the same laws, adaptive penalty and material friction history as between fibres.
 
+#include <tangle/assembly/concepts.hpp>
 #include <tangle/assembly/elastic_fibres.hpp>
 #include <tangle/assembly/sparse_system.hpp>
 #include <tangle/beam/concepts.hpp>
@@ -107,6 +108,10 @@ template<
     FrictionLaw FL = RegularizedCoulomb>
 class PlaneContact {
   public:
+    static constexpr assembly::Roles roles =
+        assembly::Role::history | assembly::Role::dynamic_pattern | assembly::Role::configuration
+        | assembly::Role::force_scale | assembly::Role::contact_levels;
+
     static constexpr bool symmetric = FL::symmetric;
     using P = Particle<Element>;
 

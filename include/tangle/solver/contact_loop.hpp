@@ -3,6 +3,7 @@
 /// @brief The two-level solution loop of Durville (2004) around Newton: contact elements
 /// (loop A) and normal directions (loop B) are fixed while Newton solves the rest.
 
+#include <tangle/assembly/concepts.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/solver/concepts.hpp>
 #include <tangle/solver/load_stepping.hpp>
@@ -82,7 +83,13 @@ namespace detail {
 template<class P, class F>
 void for_each_contact_term(P& problem, F&& f) {
     problem.for_each_term([&](auto& t) {
-        if constexpr (ContactLevels<std::decay_t<decltype(t)>>) {
+        using T = std::decay_t<decltype(t)>;
+        static_assert(
+            assembly::RoleConsistent<T, assembly::Role::contact_levels, ContactLevels<T>>,
+            "a term that declares assembly::Role::contact_levels needs refresh_elements, "
+            "refresh_normals, adapt_penalty and force_scale (ContactLevels); one with them must "
+            "declare it");
+        if constexpr (assembly::Declares<T, assembly::Role::contact_levels>) {
             f(t);
         }
     });
@@ -295,7 +302,13 @@ NewtonReport solve_contact_step(
             total.converged = true;
             total.residual = ra;
             problem.for_each_term([&](const auto& t) {
-                if constexpr (ContactMotionTerm<std::decay_t<decltype(t)>>) {
+                using T = std::decay_t<decltype(t)>;
+                static_assert(
+                    assembly::RoleConsistent<
+                        T, assembly::Role::contact_motion, ContactMotionTerm<T>>,
+                    "a term that declares assembly::Role::contact_motion needs contact_motion() "
+                    "(ContactMotionTerm); one with contact_motion() must declare it");
+                if constexpr (assembly::Declares<T, assembly::Role::contact_motion>) {
                     const auto m = t.contact_motion();
                     total.contact_slide =
                         std::max(total.contact_slide, static_cast<double>(m.slide));

@@ -1,0 +1,140 @@
+// The optional roles of assembly terms are declared, not detected: the model calls a term's
+// commit(), revert() and prepare() only when it declares the role, and a role that is declared
+// with the wrong signature, or whose functions are present but undeclared, is refused at compile
+// time (tests/compile_fail/ shows the model's error on two such terms).
+#include <tangle/assembly/concepts.hpp>
+#include <tangle/assembly/dof_map.hpp>
+#include <tangle/assembly/model.hpp>
+#include <tangle/assembly/sparse_system.hpp>
+
+#include <doctest/doctest.h>
+
+#include <array>
+
+// The unity build puts several test files in one translation unit: each file's names stay in
+// its own namespace.
+namespace TANGLE_TEST_UNIT {
+
+using namespace tangle;
+using assembly::Role;
+
+namespace {
+
+// A spring to the origin on full DOF 0, with no optional role.
+class Spring {
+  public:
+    void declare(assembly::SparseSystem& sys) {
+        const std::array<Index, 1> d{0};
+        m_block = sys.add_block(d);
+    }
+    void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
+        Eigen::Matrix<double, 1, 1> f;
+        Eigen::Matrix<double, 1, 1> k;
+        f[0] = q[0];
+        k(0, 0) = 1;
+        sys.add(m_block, f, k);
+    }
+    double energy(const Vector& q, double /*lambda*/) const { return 0.5 * q[0] * q[0]; }
+
+  private:
+    assembly::BlockId m_block{};
+};
+
+// Declared history with the functions it needs.
+struct Fine {
+    static constexpr assembly::Roles roles = Role::history;
+    void commit(const Vector& /*q*/, double /*lambda*/) {}
+    void revert() {}
+};
+// Declared history, but commit() lacks the load factor.
+struct WrongSignature {
+    static constexpr assembly::Roles roles = Role::history;
+    void commit(const Vector& /*q*/) {}
+    void revert() {}
+};
+// History functions with the right signatures, not declared.
+struct Undeclared {
+    void commit(const Vector& /*q*/, double /*lambda*/) {}
+    void revert() {}
+};
+// A prepare() with a wrong signature, not declared: still named, still refused.
+struct NamedOnly {
+    void prepare(const Vector& /*q*/) {}
+};
+// Nothing optional.
+struct Plain {};
+// Declares contact motion, and has it.
+struct Moving {
+    static constexpr assembly::Roles roles = Role::contact_motion | Role::force_scale;
+    double force_scale() const { return 1; }
+};
+
+template<class T, Role R, bool Fulfils>
+constexpr bool consistent = assembly::RoleConsistent<T, R, Fulfils>;
+
+} // namespace
+
+TEST_CASE("Roles: a declared role must be fulfilled, a named one declared") {
+    static_assert(consistent<Fine, Role::history, assembly::HistoryTerm<Fine>>);
+    static_assert(
+        !consistent<WrongSignature, Role::history, assembly::HistoryTerm<WrongSignature>>);
+    static_assert(!consistent<Undeclared, Role::history, assembly::HistoryTerm<Undeclared>>);
+    static_assert(
+        !consistent<NamedOnly, Role::configuration, assembly::ConfigurationTerm<NamedOnly>>);
+    static_assert(consistent<Plain, Role::history, assembly::HistoryTerm<Plain>>);
+    static_assert(consistent<Plain, Role::configuration, assembly::ConfigurationTerm<Plain>>);
+    static_assert(consistent<Moving, Role::force_scale, assembly::ForceScaleTerm<Moving>>);
+    static_assert(assembly::Declares<Moving, Role::contact_motion>);
+    static_assert(!assembly::Declares<Moving, Role::history>);
+    static_assert(!assembly::Declares<Plain, Role::force_scale>);
+    constexpr assembly::Roles r = Role::history | Role::configuration | Role::admissibility;
+    static_assert(r.has(Role::history) && r.has(Role::admissibility) && !r.has(Role::force_scale));
+    CHECK(r.has(Role::configuration));
+}
+
+namespace {
+
+// A spring whose declared history counts the model's calls.
+class Counting {
+  public:
+    static constexpr assembly::Roles roles = Role::history;
+    explicit Counting(int* commits, int* reverts) : m_commits(commits), m_reverts(reverts) {}
+    void declare(assembly::SparseSystem& sys) {
+        const std::array<Index, 1> d{0};
+        m_block = sys.add_block(d);
+    }
+    void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
+        Eigen::Matrix<double, 1, 1> f;
+        Eigen::Matrix<double, 1, 1> k;
+        f[0] = q[0];
+        k(0, 0) = 1;
+        sys.add(m_block, f, k);
+    }
+    double energy(const Vector& q, double /*lambda*/) const { return 0.5 * q[0] * q[0]; }
+    void commit(const Vector& /*q*/, double /*lambda*/) { ++*m_commits; }
+    void revert() { ++*m_reverts; }
+
+  private:
+    int* m_commits;
+    int* m_reverts;
+    assembly::BlockId m_block{};
+};
+
+} // namespace
+
+TEST_CASE("Roles: the model commits and reverts the terms that declare history") {
+    int commits = 0;
+    int reverts = 0;
+    assembly::DofMap dofs(1);
+    Vector ref = Vector::Zero(1);
+    assembly::Model<Counting, Spring> model(dofs, ref, Counting(&commits, &reverts), Spring{});
+    const Vector q = Vector::Zero(model.size());
+    model.commit(q, 0.0);
+    model.commit(q, 0.5);
+    model.revert();
+    CHECK(commits == 2);
+    CHECK(reverts == 1);
+    static_assert(!assembly::Declares<Spring, Role::history>);
+}
+
+} // namespace TANGLE_TEST_UNIT
