@@ -4,6 +4,7 @@
 
 #include <tangle/contact/centreline.hpp>
 #include <tangle/contact/contact_detector.hpp>
+#include <tangle/contact/detection.hpp>
 #include <tangle/contact/contact_kernel.hpp>
 #include <tangle/contact/element_pieces.hpp>
 #include <tangle/contact/fibre_contact.hpp>

@@ -355,6 +355,84 @@ TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied 
 
 namespace {
 
+// A narrow phase composed into FibreContact by a user: Durville's detector, recording the
+// zones and elements each detection finds.
+class RecordingDetector : public ContactDetector<search::CellSweep> {
+  public:
+    using ContactDetector::ContactDetector;
+    template<class Element>
+    Detection detect(
+        const assembly::ElasticFibres<Element>& fibres,
+        const Vector& q,
+        const geometry::PeriodicCell& cell) {
+        Detection d = ContactDetector::detect(fibres, q, cell);
+        found.emplace_back(d.zones.size(), d.elements.size());
+        return d;
+    }
+    std::vector<std::pair<std::size_t, std::size_t>> found; ///< zones, elements per detection
+};
+
+static_assert(Detector<RecordingDetector, Beam>);
+static_assert(!Detector<search::CellSweep, Beam>);
+
+} // namespace
+
+TEST_CASE("FibreContact with a user's detector: composed at compile time, the same forces, every "
+          "detection seen") {
+    // The crossing beams of the test above, to half the lowering.
+    const int n_el = 8;
+    const double z0 = 2.02 * r;
+    const double delta = 0.52 * r;
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.5, 0, 0}, {0.5, 0, 0}, n_el), straight({0, -0.5, z0}, {0, 0.5, z0}, n_el)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    const int last = fibres.fibre(0).nodes() - 1;
+    for (const int n : {0, last}) {
+        bc::clamp(dofs, fibres, ref, 0, n);
+        bc::clamp(dofs, fibres, ref, 1, n);
+        const Index iz = fibres.dof(1, n, bc::z);
+        dofs.set_fixed_value(iz, ref[iz], -delta);
+    }
+    ContactSettings cs;
+    cs.penalty = 0.002;
+    cs.penetration_target = 0.05;
+    auto solve = [&](auto contact) {
+        using Term = decltype(contact);
+        assembly::Model<assembly::ElasticFibres<Beam>, Term> model(dofs, ref, fibres, contact);
+        Vector q = model.initial_guess();
+        solver::Factorization<solver::Ldlt> lin;
+        solver::SteppingOptions so;
+        so.initial_step = 0.25;
+        const auto rep = solver::solve_contact_incremental(
+            model, q, 0.0, lin, so, solver::NewtonOptions{}, solver::ContactLoopOptions{},
+            [](const auto&, const auto&) {});
+        REQUIRE(rep.completed);
+        const auto& term = model.template term<Term>();
+        Vec3<double> fc = Vec3<double>::Zero();
+        for (const auto& c : term.elements()) {
+            fc += c.force_on_l();
+        }
+        return std::pair{fc, term};
+    };
+    using Recorded =
+        FibreContact<Beam, RegularizedPenalty, Frictionless, search::CellSweep, RecordingDetector>;
+    const auto [f_default, plain] =
+        solve(FrictionlessContact(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs));
+    const auto [f_recorded, recorded] =
+        solve(Recorded(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs));
+    CHECK(-f_default.z() > 0);
+    CHECK(f_recorded == f_default);
+    const auto& found = recorded.detector().found;
+    CHECK(found.size() == static_cast<std::size_t>(recorded.timings().element_refreshes));
+    CHECK(found.size() == static_cast<std::size_t>(plain.timings().element_refreshes));
+    REQUIRE(!found.empty());
+    CHECK(found.back().first == recorded.zones().size());
+    CHECK(found.back().second >= 1);
+}
+
+namespace {
+
 /// A rigid lower fibre along x (every DOF fixed) and a short upper fibre along y pressed on it by
 /// a dead load N, then dragged along x by a prescribed path u(lambda) of all its centres (its
 /// sections held, so it translates). Returns (u, friction force along x) per increment.

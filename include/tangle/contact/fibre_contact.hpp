@@ -193,11 +193,17 @@ struct ZoneState {
 /// concurrent calls on one term (into distinct systems) are safe. prepare(), the levels of the
 /// loop, commit(), revert() and the state I/O modify the term: one thread at a time, none of
 /// them during add_to().
+///
+/// Composed at compile time: the beam element, the normal and friction laws, the broad phase of
+/// the detection and its narrow phase (@p Detect, a Detector: by default Durville's proximity
+/// zones and intermediate geometries, ContactDetector on the broad phase).
 template<
     beam::BeamElement Element,
     NormalLaw NL = RegularizedPenalty,
     FrictionLaw FL = RegularizedCoulomb,
-    search::BroadPhase Broad = search::CellSweep>
+    search::BroadPhase Broad = search::CellSweep,
+    class Detect = ContactDetector<Broad>>
+    requires Detector<Detect, Element>
 class FibreContact {
   public:
     static constexpr assembly::Roles roles =
@@ -379,149 +385,20 @@ class FibreContact {
     /// Stores the converged state: the elastic slip of every loaded element against the material
     /// abscissae of both fibres, the zones' penalties, and the configuration the next increment's
     /// slips are measured from.
-    void commit(const Vector& q, double lambda) {
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        m_history.clear();
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
-            const auto& [cl, cm] = m_coefficients[i];
-            const Vec3<double> d = relative_position(q, cell, c, cl, cm);
-            if (c.motion != PointMotion::fixed && m_has_commit) {
-                c.d_n = relative_position(m_q_n, m_cell(m_lambda_n), c, cl, cm);
-            }
-            const KernelResult r = contact_kernel(
-                m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
-            c.d_n = d;
-            const bool loaded = r.normal_force > 0 && !c.beyond;
-            c.e_n = loaded ? r.slip : Vec3<double>::Zero();
-            if (loaded) {
-                m_history.push_back({c.fibre_l, c.fibre_m, c.shift, c.s_l, c.s_m, c.e_n});
-            }
-        }
-        std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
-            return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
-        });
-        m_q_n = q;
-        m_lambda_n = lambda;
-        m_committed_zones = m_zones;
-        m_committed_elements = m_elements;
-        m_committed_detection = m_detector.history();
-        m_has_commit = true;
-        m_fresh = true;
-    }
+    void commit(const Vector& q, double lambda);
 
     /// Writes the committed history (friction records, zones and their penalties, the committed
     /// configuration) to a checkpoint, every number exact (hexadecimal floating point).
-    void save_state(std::ostream& out) const {
-        require(m_has_commit, "FibreContact::save_state: committed state", "none", "a commit");
-        const auto flags = out.flags();
-        out << std::hexfloat;
-        out << "fibre_contact " << m_history.size() << ' ' << m_committed_zones.size() << ' '
-            << m_lambda_n << '\n';
-        for (const auto& h : m_history) {
-            out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' '
-                << h.shift[2] << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1]
-                << ' ' << h.e[2] << '\n';
-        }
-        for (const auto& z : m_committed_zones) {
-            out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
-                << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
-                << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
-        }
-        write_vector(out, m_q_n);
-        // The committed contact elements: the next refresh keeps their particles (keep_reach).
-        out << "elements " << m_committed_elements.size() << '\n';
-        for (const auto& c : m_committed_elements) {
-            out << c.fibre_l << ' ' << c.fibre_m << ' ' << c.shift[0] << ' ' << c.shift[1] << ' '
-                << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
-                << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion);
-            for (const double v :
-                 {c.zeta_l,  c.zeta_m,  c.s_l,         c.s_m,       c.xi_l[0],   c.xi_l[1],
-                  c.xi_m[0], c.xi_m[1], c.normal[0],   c.normal[1], c.normal[2], c.weight,
-                  c.step,    c.kc,      c.d_n[0],      c.d_n[1],    c.d_n[2],    c.e_n[0],
-                  c.e_n[1],  c.e_n[2],  c.normal_force}) {
-                out << ' ' << v;
-            }
-            out << '\n';
-        }
-        out.flags(flags);
-    }
+    void save_state(std::ostream& out) const;
 
     /// Restores what save_state() wrote: the term is then as right after that commit (its
     /// contact elements are rebuilt by the next refresh_elements()).
-    void load_state(std::istream& in) {
-        std::string tag;
-        std::size_t nh = 0;
-        std::size_t nz = 0;
-        in >> tag >> nh >> nz;
-        m_lambda_n = read_double(in);
-        require(
-            static_cast<bool>(in) && tag == "fibre_contact", "FibreContact::load_state: section",
-            tag, "a fibre_contact section written by save_state()");
-        m_history.resize(nh);
-        for (auto& h : m_history) {
-            in >> h.fl >> h.fm >> h.shift[0] >> h.shift[1] >> h.shift[2];
-            h.s_l = read_double(in);
-            h.s_m = read_double(in);
-            for (int k = 0; k < 3; ++k) {
-                h.e[k] = read_double(in);
-            }
-        }
-        m_committed_zones.resize(nz);
-        for (auto& z : m_committed_zones) {
-            in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
-            for (double* v :
-                 {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
-                *v = read_double(in);
-            }
-        }
-        m_q_n = read_vector(in);
-        std::size_t ne = 0;
-        in >> tag >> ne;
-        require(
-            static_cast<bool>(in) && tag == "elements", "FibreContact::load_state: elements", tag,
-            "the committed contact elements");
-        m_committed_elements.assign(ne, ContactElementState{});
-        for (auto& c : m_committed_elements) {
-            int rule = 0;
-            int motion = 0;
-            in >> c.fibre_l >> c.fibre_m >> c.shift[0] >> c.shift[1] >> c.shift[2] >> c.zone
-                >> c.element_l >> c.element_m >> rule >> motion;
-            c.rule = static_cast<NormalRule>(rule);
-            c.motion = static_cast<PointMotion>(motion);
-            for (double* v :
-                 {&c.zeta_l,  &c.zeta_m,  &c.s_l,         &c.s_m,       &c.xi_l[0],   &c.xi_l[1],
-                  &c.xi_m[0], &c.xi_m[1], &c.normal[0],   &c.normal[1], &c.normal[2], &c.weight,
-                  &c.step,    &c.kc,      &c.d_n[0],      &c.d_n[1],    &c.d_n[2],    &c.e_n[0],
-                  &c.e_n[1],  &c.e_n[2],  &c.normal_force}) {
-                *v = read_double(in);
-            }
-        }
-        require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");
-        revert();
-        // As right after the commit: the committed elements are the ones the next refresh keeps.
-        m_elements = m_committed_elements;
-        for (const auto& c : m_elements) {
-            m_coefficients.emplace_back(
-                coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
-        }
-        m_has_commit = true;
-    }
+    void load_state(std::istream& in);
 
     /// Back to the last commit: the zones' penalties; contact elements are rebuilt by the next
     /// refresh_elements() (after a failed attempt none is kept: keeping the committed ones made
     /// the retries of the frictionless two-ply rope fail again, 1339 increments instead of 53).
-    void revert() {
-        // The detector's memory too: a retry detects from the committed state as a run resumed
-        // from its checkpoint does, not with the grids and normals of the failed attempt (seed
-        // 5 stopped at 88.8 % where its resume from the checkpoint of that increment went on).
-        m_detector.set_history(m_committed_detection);
-        m_zones = m_committed_zones;
-        m_elements.clear();
-        m_coefficients.clear();
-        m_pattern_dirty = true;
-        m_fresh = true;
-    }
+    void revert();
 
     /// Counts and wall times of the contact loop's refreshes since construction.
     struct Timings {
@@ -533,186 +410,20 @@ class FibreContact {
     };
     const Timings& timings() const noexcept { return m_timings; }
 
+    /// The narrow phase, as the last detection left it.
+    const Detect& detector() const noexcept { return m_detector; }
+
     // ---- Levels of the solution loop ----
 
     /// Loop A: new proximity zones and contact elements from configuration q. Zones inherit the
     /// penalty of the zones they overlap (same fibres and image, overlapping abscissa ranges),
     /// elements recover the friction history of the nearest committed material pair.
-    void refresh_elements(const Vector& q, double lambda) {
-        const ScopedTimer timer(m_timings.refresh_elements_seconds);
-        ++m_timings.element_refreshes;
-        if (!m_has_commit) {
-            commit(q, lambda);
-        }
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
-        {
-            const ScopedTimer detect_timer(m_timings.detect_seconds);
-            m_detection = m_detector.detect(m_fibres, q, cell);
-        }
-        std::vector<ZoneState> zones;
-        zones.reserve(m_detection.zones.size());
-        for (const auto& z : m_detection.zones) {
-            ZoneState zs;
-            zs.fibre_l = z.fibre_l;
-            zs.fibre_m = z.fibre_m;
-            zs.shift = z.shift;
-            zs.a_l = z.a_l;
-            zs.b_l = z.b_l;
-            zs.a_m = z.a_m;
-            zs.b_m = z.b_m;
-            zs.target =
-                m_settings.penetration_target
-                * std::min(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
-            zs.kc = inherited_penalty(zs);
-            zones.push_back(zs);
-        }
-        m_zones = std::move(zones);
-        // The previous elements, by fibre pair, image and abscissa on l, for kept_element().
-        m_keep_index.clear();
-        if (m_settings.keep_reach > 0) {
-            m_keep_index.resize(m_elements.size());
-            std::iota(m_keep_index.begin(), m_keep_index.end(), std::size_t{0});
-            std::sort(m_keep_index.begin(), m_keep_index.end(), [&](std::size_t x, std::size_t y) {
-                const auto& a = m_elements[x];
-                const auto& b = m_elements[y];
-                return std::tie(a.fibre_l, a.fibre_m, a.shift, a.s_l)
-                       < std::tie(b.fibre_l, b.fibre_m, b.shift, b.s_l);
-            });
-        }
-        std::vector<ContactElementState> elements;
-        elements.reserve(m_detection.elements.size());
-        const std::vector<ZoneTreatment> treatments = zone_treatments(q, cell);
-        for (const auto& e : m_detection.elements) {
-            const auto& z = m_detection.zones[static_cast<std::size_t>(e.zone)];
-            const ZoneTreatment& t = treatments[static_cast<std::size_t>(e.zone)];
-            const bool moving = t.line != PointMotion::fixed;
-            if (moving && t.point_share < 1
-                && &e == &m_detection.elements[static_cast<std::size_t>(z.first_element)]) {
-                add_line_elements(z, e.zone, t, elements);
-            }
-            if (moving && (t.point_share <= 0 || (!e.anchor && !e.secondary))) {
-                continue; // a crossing's point elements are at its closest approaches
-            }
-            const PointMotion motion = moving ? PointMotion::crossing : PointMotion::fixed;
-            ContactElementState c;
-            c.motion = motion;
-            c.point_share = moving ? t.point_share : 0;
-            c.substeps = t.substeps;
-            c.fibre_l = z.fibre_l;
-            c.fibre_m = z.fibre_m;
-            c.shift = z.shift;
-            c.zone = e.zone;
-            c.element_l = e.element_l;
-            c.element_m = e.element_m;
-            c.zeta_l = e.zeta_l;
-            c.zeta_m = e.zeta_m;
-            c.s_l = e.s_l;
-            c.s_m = e.s_m;
-            c.xi_l = e.xi_l;
-            c.xi_m = e.xi_m;
-            c.normal = e.normal;
-            c.rule = e.rule;
-            // A crossing's element is a point contact: it stands for one contact step of
-            // intermediate geometry (its share of it in the blend band), whatever the zone's
-            // length (which the distance threshold sets, and which changes with the
-            // configuration).
-            c.weight = motion == PointMotion::crossing ? t.point_share * e.step : e.weight;
-            c.step = e.step;
-            c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
-            elements.push_back(c);
-        }
-        const std::vector<std::size_t> kept = kept_elements(elements);
-        m_coefficients.clear();
-        m_coefficients.reserve(elements.size());
-        for (std::size_t i = 0; i < elements.size(); ++i) {
-            auto& c = elements[i];
-            const ContactElementState* k =
-                kept[i] < m_elements.size() ? &m_elements[kept[i]] : nullptr;
-            if (k != nullptr) {
-                c.element_l = k->element_l;
-                c.element_m = k->element_m;
-                c.zeta_l = k->zeta_l;
-                c.zeta_m = k->zeta_m;
-                c.s_l = k->s_l;
-                c.s_m = k->s_m;
-                c.xi_l = k->xi_l;
-                c.xi_m = k->xi_m;
-                c.normal = k->normal;
-                c.rule = k->rule;
-            }
-            if (c.motion != PointMotion::fixed) {
-                bool moved = move_point(c, q, cell.translation(c.shift));
-                if (k == nullptr) {
-                    // A new element: its normal where its point has moved to.
-                    set_normal(c, q, cell);
-                    moved = move_point(c, q, cell.translation(c.shift)) || moved;
-                }
-                if (moved) {
-                    m_pattern_dirty = true;
-                }
-            }
-            const auto& [cl, cm] = m_coefficients.emplace_back(
-                coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
-            c.d_n = relative_position(m_q_n, cell_n, c, cl, cm);
-            c.e_n = k != nullptr ? k->e_n : recovered_slip(c);
-            c.d = relative_position(q, cell, c, cl, cm);
-            c.penetration = -c.normal.dot(c.d);
-        }
-        // Two closest approaches of one crossing zone that moved to the same root are one
-        // contact (its elements are consecutive).
-        for (std::size_t i = 1; i < elements.size();) {
-            bool same = false;
-            const auto& b = elements[i];
-            for (std::size_t j = i; j-- > 0 && elements[j].zone == b.zone;) {
-                const auto& a = elements[j];
-                same = same
-                       || (a.motion == PointMotion::crossing && b.motion == PointMotion::crossing
-                           && std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m) < 0.25 * b.step);
-            }
-            if (same) {
-                elements.erase(elements.begin() + static_cast<std::ptrdiff_t>(i));
-                m_coefficients.erase(m_coefficients.begin() + static_cast<std::ptrdiff_t>(i));
-            } else {
-                ++i;
-            }
-        }
-        const bool same_blocks = elements.size() == m_elements.size()
-                                 && std::equal(
-                                     elements.begin(), elements.end(), m_elements.begin(),
-                                     [](const auto& x, const auto& y) {
-                                         return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
-                                                && x.element_l == y.element_l
-                                                && x.element_m == y.element_m;
-                                     });
-        m_elements = std::move(elements);
-        m_fresh = false;
-        if (!same_blocks) {
-            m_pattern_dirty = true;
-        }
-    }
+    void refresh_elements(const Vector& q, double lambda);
 
     /// Loop B: normal directions recomputed at configuration q for the same particles (the
     /// crossing / centre rule of the detection on the section directors, sign kept). Returns the
     /// largest change of direction, in radians.
-    double refresh_normals(const Vector& q, double lambda) {
-        const ScopedTimer timer(m_timings.refresh_normals_seconds);
-        ++m_timings.normal_refreshes;
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        const double sin_switch =
-            std::sin(m_detector.settings().crossing_angle_deg * std::numbers::pi / 180);
-        double change = 0;
-        for (auto& c : m_elements) {
-            if (c.motion != PointMotion::fixed) {
-                continue; // the normal follows the contact point (prepare())
-            }
-            const Vec3<double> old = c.normal;
-            set_normal(c, q, cell, sin_switch);
-            change = std::max(change, std::acos(std::clamp(old.dot(c.normal), -1.0, 1.0)));
-        }
-        place_points(q, lambda); // the support points of moving elements face the new normals
-        return change;
-    }
+    double refresh_normals(const Vector& q, double lambda);
 
     // ---- ConfigurationTerm ----
 
@@ -729,68 +440,12 @@ class FibreContact {
     /// configuration q: the closest approach of a crossing, the projection of a lattice point of
     /// a contact along a length, the support points along the normals. A point that moves into
     /// another element changes the pattern.
-    void place_points(const Vector& q, double lambda) {
-        if (!m_settings.moving_points) {
-            return;
-        }
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        // On the threads, each element its own; whether any moved into another element after.
-        m_moved.assign(m_elements.size(), 0);
-        parallel::for_each(
-            static_cast<Index>(m_elements.size()),
-            [&](Index k) {
-                const auto i = static_cast<std::size_t>(k);
-                auto& c = m_elements[i];
-                if (c.motion == PointMotion::fixed) {
-                    return;
-                }
-                m_moved[i] = move_point(c, q, cell.translation(c.shift)) ? 1 : 0;
-                m_coefficients[i] = {
-                    coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m)};
-            },
-            parallel_items);
-        if (std::find(m_moved.begin(), m_moved.end(), 1) != m_moved.end()) {
-            m_pattern_dirty = true;
-        }
-    }
+    void place_points(const Vector& q, double lambda);
 
     /// Per-zone adaptation of the penalty: a zone whose largest penetration at q exceeds its
     /// target gets kc' = kc phi(p_max) / phi(goal target), which keeps its largest reaction and
     /// brings its largest penetration to the goal. Returns the number of zones raised.
-    int adapt_penalty(const Vector& q, double lambda) {
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        for (auto& z : m_zones) {
-            z.max_penetration = 0;
-        }
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            auto& c = m_elements[i];
-            const auto& [cl, cm] = m_coefficients[i];
-            c.d = relative_position(q, cell, c, cl, cm);
-            c.penetration = -c.normal.dot(c.d);
-            if (c.beyond) {
-                continue;
-            }
-            auto& z = m_zones[static_cast<std::size_t>(c.zone)];
-            z.max_penetration = std::max(z.max_penetration, c.penetration);
-        }
-        if (!m_settings.adaptive) {
-            return 0;
-        }
-        int raised = 0;
-        const double kc_max = m_settings.penalty * m_settings.max_penalty_factor;
-        for (auto& z : m_zones) {
-            const double kc = raised_penalty(
-                m_normal, z.kc, z.max_penetration, z.target, m_settings.adapt_goal, kc_max);
-            raised += kc != z.kc ? 1 : 0;
-            z.kc = kc;
-        }
-        if (raised > 0) {
-            for (auto& c : m_elements) {
-                c.kc = m_zones[static_cast<std::size_t>(c.zone)].kc;
-            }
-        }
-        return raised;
-    }
+    int adapt_penalty(const Vector& q, double lambda);
 
     /// The detector's memory of its last detection (ContactDetector::save_history), for a
     /// checkpoint beside save_state(): a run resumed from both detects as the uninterrupted
@@ -837,62 +492,7 @@ class FibreContact {
     ///  - changed: the share of the normal contact force carried by the pairs of fibres (with
     ///    their image) that are loaded now and were not at the commit, or were and are not now,
     ///    each counted at the state where it is loaded, over the larger of the two totals.
-    ContactMotion contact_motion() const {
-        ContactMotion m;
-        using Key = std::tuple<std::size_t, std::size_t, int, int, int>;
-        auto key = [](const ContactElementState& c) {
-            return Key{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]};
-        };
-        auto loads = [&](const std::vector<ContactElementState>& elements, double& total) {
-            std::vector<std::pair<Key, double>> out;
-            for (const auto& c : elements) {
-                if (c.normal_force > 0 && !c.beyond) {
-                    out.emplace_back(key(c), c.weight * c.normal_force);
-                    total += c.weight * c.normal_force;
-                }
-            }
-            std::sort(out.begin(), out.end());
-            std::vector<std::pair<Key, double>> merged;
-            for (const auto& [k, f] : out) {
-                if (!merged.empty() && merged.back().first == k) {
-                    merged.back().second += f;
-                } else {
-                    merged.emplace_back(k, f);
-                }
-            }
-            return merged;
-        };
-        for (const auto& c : m_elements) {
-            if (c.normal_force > 0 && !c.beyond && c.step > 0) {
-                const Vec3<double> dd = c.d - c.d_n;
-                const Vec3<double> t = dd - dd.dot(c.normal) * c.normal;
-                m.slide = std::max(m.slide, t.norm() / c.step);
-            }
-        }
-        if (!m_has_commit) {
-            return m;
-        }
-        double now_total = 0;
-        double then_total = 0;
-        const auto now = loads(m_elements, now_total);
-        const auto then = loads(m_committed_elements, then_total);
-        double changed = 0;
-        std::size_t i = 0;
-        std::size_t j = 0;
-        while (i < now.size() || j < then.size()) {
-            if (j == then.size() || (i < now.size() && now[i].first < then[j].first)) {
-                changed += now[i++].second;
-            } else if (i == now.size() || then[j].first < now[i].first) {
-                changed += then[j++].second;
-            } else {
-                ++i;
-                ++j;
-            }
-        }
-        const double total = std::max(now_total, then_total);
-        m.changed = total > 0 ? changed / total : 0.0;
-        return m;
-    }
+    ContactMotion contact_motion() const;
 
     /// Zones with at least one loaded element at the last assembly.
     std::size_t active_zones() const {
@@ -976,113 +576,7 @@ class FibreContact {
     /// an attempt, a zone that overlaps one of the current elements' zones (the same fibres and
     /// image, abscissae on both fibres within a step) keeps its point share.
     std::vector<ZoneTreatment>
-    zone_treatments(const Vector& q, const geometry::PeriodicCell& cell) const {
-        std::vector<ZoneTreatment> out(m_detection.zones.size());
-        if (!m_settings.moving_points) {
-            return out;
-        }
-        const double lo = m_settings.point_angle_deg - m_settings.point_angle_blend_deg;
-        const double width = 2 * m_settings.point_angle_blend_deg;
-        auto share_at = [&](double sin2) {
-            const double deg =
-                std::asin(std::sqrt(std::clamp(sin2, 0.0, 1.0))) * 180 / std::numbers::pi;
-            if (width <= 0) {
-                return deg > lo ? 1.0 : 0.0;
-            }
-            const double t = std::clamp((deg - lo) / width, 0.0, 1.0);
-            return t * t * (3 - 2 * t);
-        };
-        // The current elements' treatments, by fibre pair, image and abscissa on l.
-        using Pair = std::tuple<std::size_t, std::size_t, int, int, int>;
-        struct Kept {
-            Pair pair;
-            double s_l;
-            double s_m;
-            double share;
-            int substeps;
-        };
-        auto before = [](const Kept& x, const Kept& y) {
-            return std::tie(x.pair, x.s_l) < std::tie(y.pair, y.s_l);
-        };
-        std::vector<Kept> kept;
-        if (!m_fresh) {
-            kept.reserve(m_elements.size());
-            for (const auto& c : m_elements) {
-                kept.push_back(
-                    {{c.fibre_l, c.fibre_m, c.shift[0], c.shift[1], c.shift[2]},
-                     c.s_l,
-                     c.s_m,
-                     c.point_share,
-                     c.substeps});
-            }
-            std::sort(kept.begin(), kept.end(), before);
-        }
-        for (std::size_t zi = 0; zi < m_detection.zones.size(); ++zi) {
-            const auto& z = m_detection.zones[zi];
-            if (z.n_elements <= 0) {
-                continue;
-            }
-            // The zone's anchor (a crossing's closest approach), or its middle element.
-            const auto first = m_detection.elements.begin() + z.first_element;
-            const auto last = first + z.n_elements;
-            auto it = std::find_if(first, last, [](const auto& x) { return x.anchor; });
-            const auto& e = it != last ? *it : *(first + z.n_elements / 2);
-            const SectionJet<Element> a(
-                m_fibres.element_vector(q, z.fibre_l, e.element_l), e.zeta_l);
-            const SectionJet<Element> b(
-                m_fibres.element_vector(q, z.fibre_m, e.element_m), e.zeta_m);
-            const Vec3<double> translation = cell.translation(z.shift);
-            auto& t = out[zi];
-            const Pair pair{z.fibre_l, z.fibre_m, z.shift[0], z.shift[1], z.shift[2]};
-            // The current element of the same fibres and image nearest the zone's anchor, among
-            // those within a step of the zone on both fibres: two zones of one pair can overlap
-            // on l (a fibre m that lies along l and comes back across it), and a lookup by l
-            // alone gave the crossing the share of the line contact beside it (the paper
-            // sample, seed 2, 88.8 %: fibres 3 and 8, loop A cycling through the lattice the
-            // crossing wrongly became).
-            const Kept* k = nullptr;
-            {
-                const double m_lo = std::min(z.a_m, z.b_m) - e.step;
-                const double m_hi = std::max(z.a_m, z.b_m) + e.step;
-                double best = std::numeric_limits<double>::infinity();
-                for (auto j = std::lower_bound(
-                         kept.begin(), kept.end(), Kept{pair, z.a_l - e.step, 0, 0, 0}, before);
-                     j != kept.end() && j->pair == pair && j->s_l <= z.b_l + e.step; ++j) {
-                    const double dist = std::abs(j->s_l - e.s_l) + std::abs(j->s_m - e.s_m);
-                    if (j->s_m >= m_lo && j->s_m <= m_hi && dist < best) {
-                        best = dist;
-                        k = &*j;
-                    }
-                }
-            }
-            if (k != nullptr) {
-                t.point_share = k->share;
-                t.substeps = k->substeps;
-            } else {
-                const double c = crossing_conditioning(a, b, translation);
-                if (!z.along) {
-                    t.point_share = share_at(c);
-                }
-                // The gap of straight fibres crossing with conditioning c rises by
-                // c d^2 / (2 (r_l + r_m)) at a distance d along l from the closest approach.
-                const double rl = m_fibres.fibre(z.fibre_l).radius();
-                const double rm = m_fibres.fibre(z.fibre_m).radius();
-                const double rise =
-                    m_settings.line_resolution * m_settings.penetration_target * std::min(rl, rm);
-                if (c > 0 && rise > 0) {
-                    const double spacing = 2 * std::sqrt(2 * (rl + rm) * rise / c);
-                    t.substeps =
-                        static_cast<int>(std::clamp(std::ceil(e.step / spacing), 1.0, 64.0));
-                }
-            }
-            if (z.along || it == last) {
-                t.point_share = 0; // no closest approach to put a point on
-            }
-            const Eigen::Vector2d iso = projection_conditioning(a, b, translation);
-            t.line = iso[1] < 0.5 * iso[0] ? PointMotion::projection_on_l : PointMotion::projection;
-        }
-        return out;
-    }
+    zone_treatments(const Vector& q, const geometry::PeriodicCell& cell) const;
 
     /// The elements of a line contact (a zone whose points move as projections): fixed
     /// material points of the fibre whose points are fixed (l for projection, m for
@@ -1106,69 +600,7 @@ class FibreContact {
         const ProximityZone& z,
         int zone,
         const ZoneTreatment& treatment,
-        std::vector<ContactElementState>& out) const {
-        const PointMotion motion = treatment.line;
-        const bool on_m = motion == PointMotion::projection_on_l;
-        const double a = on_m ? std::min(z.a_m, z.b_m) : z.a_l;
-        const double b = on_m ? std::max(z.a_m, z.b_m) : z.b_l;
-        const auto first = m_detection.elements.begin() + z.first_element;
-        const auto last = first + z.n_elements;
-        const double step = first->step;
-        const double h = step / treatment.substeps;
-        std::vector<double> points{a};
-        for (double j = std::floor(a / h - 0.5) + 1; (j + 0.5) * h < b; ++j) {
-            if ((j + 0.5) * h > a) {
-                points.push_back((j + 0.5) * h);
-            }
-        }
-        if (b > a) {
-            points.push_back(b);
-        }
-        const double span = b - a;
-        const double total = z.at_tip ? std::max(span, 2 * step) : span;
-        const double scale = span > 0 ? total / span : 0;
-        const std::size_t n = points.size();
-        for (std::size_t i = 0; i < n; ++i) {
-            const double s = points[i];
-            // The detection's element nearest this point gives the first normal and outline
-            // points (move_point() replaces them).
-            const auto near = std::min_element(first, last, [&](const auto& x, const auto& y) {
-                return std::abs((on_m ? x.s_m : x.s_l) - s) < std::abs((on_m ? y.s_m : y.s_l) - s);
-            });
-            ContactElementState c;
-            c.motion = motion;
-            c.fibre_l = z.fibre_l;
-            c.fibre_m = z.fibre_m;
-            c.shift = z.shift;
-            c.zone = zone;
-            c.xi_l = near->xi_l;
-            c.xi_m = near->xi_m;
-            c.normal = near->normal;
-            c.rule = near->rule;
-            // The other abscissa starts where the zone pairs this point.
-            double other = 0;
-            if (on_m) {
-                const double dm = z.b_m - z.a_m;
-                const double t = dm != 0 ? (z.reversed ? (z.b_m - s) : (s - z.a_m)) / dm : 0.5;
-                other = z.s_l(std::clamp(t, 0.0, 1.0));
-            } else {
-                const double t = span > 0 ? (s - a) / span : 0.5;
-                other = z.s_m(std::clamp(t, 0.0, 1.0));
-            }
-            c.s_l = on_m ? other : s;
-            c.s_m = on_m ? s : other;
-            locate_abscissa(m_starts[z.fibre_l], c.s_l, c.element_l, c.zeta_l);
-            locate_abscissa(m_starts[z.fibre_m], c.s_m, c.element_m, c.zeta_m);
-            const double lo = i > 0 ? points[i - 1] : s;
-            const double hi = i + 1 < n ? points[i + 1] : s;
-            c.weight = (1 - treatment.point_share) * (n == 1 ? total : scale * 0.5 * (hi - lo));
-            c.point_share = treatment.point_share;
-            c.substeps = treatment.substeps;
-            c.step = step;
-            c.kc = m_zones[static_cast<std::size_t>(zone)].kc;
-            out.push_back(c);
-        }
-    }
+        std::vector<ContactElementState>& out) const;
 
     double abscissa(std::size_t f, int e, double zeta) const {
         const auto& st = m_starts[f];
@@ -1180,58 +612,7 @@ class FibreContact {
     /// its abscissae and the support points along its normal. A crossing whose centre lines
     /// have turned parallel is placed as a projection for this configuration. Returns whether
     /// a particle moved into another element (the pattern changes).
-    bool
-    move_point(ContactElementState& c, const Vector& q, const Vec3<double>& translation) const {
-        auto jet_l = [&](int e, double z) {
-            return SectionJet<Element>(m_fibres.element_vector(q, c.fibre_l, e), z);
-        };
-        auto jet_m = [&](int e, double z) {
-            return SectionJet<Element>(m_fibres.element_vector(q, c.fibre_m, e), z);
-        };
-        const int nl = m_fibres.fibre(c.fibre_l).elements();
-        const int nm = m_fibres.fibre(c.fibre_m).elements();
-        // The last placement's pins: a point placed again at the same configuration stays.
-        PointState l{c.element_l, c.zeta_l, c.pinned_l && moves_l(c.motion)};
-        PointState m{c.element_m, c.zeta_m, c.pinned_m && moves_m(c.motion)};
-        bool move_l = moves_l(c.motion);
-        bool move_m = moves_m(c.motion);
-        if (!solve_contact_point<Element>(l, m, move_l, move_m, nl, nm, jet_l, jet_m, translation)
-            && move_l && move_m) {
-            l = {c.element_l, c.zeta_l, false};
-            m = {c.element_m, c.zeta_m, false};
-            move_l = false;
-            solve_contact_point<Element>(l, m, false, true, nl, nm, jet_l, jet_m, translation);
-        }
-        const bool moved = l.element != c.element_l || m.element != c.element_m;
-        c.element_l = l.element;
-        c.zeta_l = l.zeta;
-        c.element_m = m.element;
-        c.zeta_m = m.zeta;
-        c.pinned_l = !move_l || l.pinned;
-        c.pinned_m = !move_m || m.pinned;
-        auto at_junction = [&](const PointState& p, std::size_t f, int elements) {
-            return p.pinned
-                   && ((p.element == 0 && p.zeta <= -1 && m_detector.periodic_junction(f, false))
-                       || (p.element == elements - 1 && p.zeta >= 1
-                           && m_detector.periodic_junction(f, true)));
-        };
-        c.beyond =
-            (move_l && at_junction(l, c.fibre_l, nl)) || (move_m && at_junction(m, c.fibre_m, nm));
-        c.s_l = abscissa(c.fibre_l, l.element, l.zeta);
-        c.s_m = abscissa(c.fibre_m, m.element, m.zeta);
-        // The normal along the centre difference at the contact point (normal to both section
-        // directors at a crossing, to m's at a projection), oriented like the present one.
-        const SectionJet<Element> a = jet_l(l.element, l.zeta);
-        const SectionJet<Element> b = jet_m(m.element, m.zeta);
-        const Vec3<double> g = a.x0 - b.x0 - translation;
-        if (g.norm() > 1e-6 * m_fibres.fibre(c.fibre_l).radius()) {
-            c.normal = (g.dot(c.normal) < 0 ? -1.0 : 1.0) * g.normalized();
-        }
-        const double soft = m_settings.support_softening;
-        c.xi_l = support_point(a, m_fibres.fibre(c.fibre_l).radius(), c.normal, 1.0, soft);
-        c.xi_m = support_point(b, m_fibres.fibre(c.fibre_m).radius(), c.normal, -1.0, soft);
-        return moved;
-    }
+    bool move_point(ContactElementState& c, const Vector& q, const Vec3<double>& translation) const;
 
     /// Residual fe (and tangent ke when @p matrix) of element i at q; false when it
     /// contributes nothing.
@@ -1242,23 +623,7 @@ class FibreContact {
         std::size_t i,
         bool matrix,
         ElementVector& fe,
-        ElementMatrix& ke) const {
-        const auto& c = m_elements[i];
-        if (c.motion != PointMotion::fixed) {
-            return moving_response(q, cell, cell_n, i, matrix, fe, ke);
-        }
-        const auto& [cl, cm] = m_coefficients[i];
-        const KernelResult r = contact_kernel(
-            m_normal, m_friction, c.kc, c.weight, c.normal, relative_position(q, cell, c, cl, cm),
-            c.d_n, c.e_n, matrix);
-        if (!contributes(r, matrix)) {
-            return false;
-        }
-        Eigen::Matrix<double, 2 * n3, 1> coef;
-        coef << cl, -cm;
-        scatter(coef, r, matrix, fe, ke);
-        return true;
-    }
+        ElementMatrix& ke) const;
 
     /// Residual and tangent of a moving element: the force C(p)^T f3 on the particles now in
     /// contact, f3 from the kernel with d_n the relative position of the same material points at
@@ -1272,41 +637,7 @@ class FibreContact {
         std::size_t i,
         bool matrix,
         ElementVector& fe,
-        ElementMatrix& ke) const {
-        const auto& c = m_elements[i];
-        if (c.beyond) {
-            return false;
-        }
-        const MovingJets j = moving_jets(q, cell, cell_n, c);
-        const auto& [a, b, an, bn, d, d_n] = j;
-        const Vec3<double> translation = cell.translation(c.shift);
-        const KernelResult r =
-            contact_kernel(m_normal, m_friction, c.kc, c.weight, c.normal, d, d_n, c.e_n, matrix);
-        if (!contributes(r, matrix)) {
-            return false;
-        }
-        const auto& [cl, cm] = m_coefficients[i];
-        Eigen::Matrix<double, 2 * n3, 1> coef;
-        coef << cl, -cm;
-        scatter(coef, r, matrix, fe, ke);
-        if (!matrix) {
-            return true;
-        }
-        Eigen::Matrix<double, 3, dofs> dn;
-        const auto p = point_sensitivity<Element>(
-            a, b, translation, !c.pinned_l, !c.pinned_m, c.normal,
-            m_fibres.fibre(c.fibre_l).radius(), m_fibres.fibre(c.fibre_m).radius(), &dn,
-            m_settings.support_softening);
-        const Eigen::Matrix<double, 3, 6> g3 =
-            r.k3 * particle_derivative(a, b, c.xi_l, c.xi_m)
-            - r.k3_slip * particle_derivative(an, bn, c.xi_l, c.xi_m);
-        const Eigen::Matrix<double, 3, dofs> gp = g3 * p + r.k3_normal * dn;
-        for (int k = 0; k < 2 * n3; ++k) {
-            ke.template middleRows<3>(3 * k) += coef[k] * gp;
-        }
-        ke.noalias() += coefficient_derivative(a, b, c.xi_l, c.xi_m, r.f3) * p;
-        return true;
-    }
+        ElementMatrix& ke) const;
 
     /// The sections of a moving element at q and at the last commit, and the relative
     /// positions d and d_n of its particles there.
@@ -1333,33 +664,7 @@ class FibreContact {
 
     /// The response of every element at q (prepare()): relative positions, and for moving
     /// elements the relative position d_n of the same material points at the last commit.
-    void update_responses(const Vector& q, double lambda) {
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
-        parallel::for_each(
-            static_cast<Index>(m_elements.size()),
-            [&](Index k) {
-                const auto i = static_cast<std::size_t>(k);
-                auto& c = m_elements[i];
-                if (c.motion != PointMotion::fixed) {
-                    const MovingJets j = moving_jets(q, cell, cell_n, c);
-                    c.d = j.d;
-                    c.d_n = j.d_n;
-                } else {
-                    const auto& [cl, cm] = m_coefficients[i];
-                    c.d = relative_position(q, cell, c, cl, cm);
-                }
-                if (c.beyond) {
-                    KernelResult none;
-                    none.penetration = -c.normal.dot(c.d);
-                    c.take(none);
-                    return;
-                }
-                c.take(contact_kernel(
-                    m_normal, m_friction, c.kc, c.weight, c.normal, c.d, c.d_n, c.e_n, false));
-            },
-            parallel_items);
-    }
+    void update_responses(const Vector& q, double lambda);
 
     struct HistoryRecord {
         std::size_t fl, fm;
@@ -1404,105 +709,22 @@ class FibreContact {
     /// The weights tell apart elements that coincide: the end of a zone shorter than a step
     /// and its crossing point a round-off away, one weighing nothing and the other the whole
     /// zone, swapped two particles on round-off (seed 5, 88 %: 1.50e-7 / 1.52e-7).
-    std::vector<std::size_t> kept_elements(const std::vector<ContactElementState>& news) const {
-        const std::size_t none = m_elements.size();
-        std::vector<std::size_t> kept(news.size(), none);
-        if (m_settings.keep_reach <= 0 || m_keep_index.empty()) {
-            return kept;
-        }
-        struct Candidate {
-            double dist;
-            std::size_t fresh;
-            std::size_t old;
-        };
-        std::vector<Candidate> candidates;
-        for (std::size_t i = 0; i < news.size(); ++i) {
-            const auto& c = news[i];
-            const double reach = m_settings.keep_reach * c.step;
-            const double lo_s = c.s_l - reach;
-            auto it = std::lower_bound(
-                m_keep_index.begin(), m_keep_index.end(), 0, [&](std::size_t j, int) {
-                    const auto& o = m_elements[j];
-                    return std::tie(o.fibre_l, o.fibre_m, o.shift, o.s_l)
-                           < std::tie(c.fibre_l, c.fibre_m, c.shift, lo_s);
-                });
-            for (; it != m_keep_index.end(); ++it) {
-                const auto& o = m_elements[*it];
-                if (!(o.fibre_l == c.fibre_l && o.fibre_m == c.fibre_m && o.shift == c.shift)
-                    || o.s_l > c.s_l + reach) {
-                    break;
-                }
-                const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
-                // The outline points of moving elements follow their normals: only their
-                // abscissae tell whether they are the same contact.
-                const bool moving =
-                    o.motion != PointMotion::fixed && c.motion != PointMotion::fixed;
-                if (dist <= reach
-                    && (moving
-                        || (angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
-                            && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle))) {
-                    candidates.push_back({dist + std::abs(o.weight - c.weight), i, *it});
-                }
-            }
-        }
-        std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-            return std::tie(a.dist, a.fresh, a.old) < std::tie(b.dist, b.fresh, b.old);
-        });
-        std::vector<char> taken(m_elements.size(), 0);
-        for (const auto& k : candidates) {
-            if (kept[k.fresh] == none && taken[k.old] == 0) {
-                kept[k.fresh] = k.old;
-                taken[k.old] = 1;
-            }
-        }
-        return kept;
-    }
+    std::vector<std::size_t> kept_elements(const std::vector<ContactElementState>& news) const;
 
     static double angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
         return std::atan2(std::abs(a[0] * b[1] - a[1] * b[0]), a.dot(b));
     }
 
-    double inherited_penalty(const ZoneState& z) const {
-        const double pad =
-            2 * std::max(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
-        double kc = 0;
-        for (const auto& o : m_zones) {
-            if (o.fibre_l == z.fibre_l && o.fibre_m == z.fibre_m && o.shift == z.shift
-                && o.a_l <= z.b_l + pad && z.a_l <= o.b_l + pad && o.a_m <= z.b_m + pad
-                && z.a_m <= o.b_m + pad) {
-                kc = std::max(kc, o.kc);
-            }
-        }
-        return kc > 0 ? kc : m_settings.penalty;
-    }
+    double inherited_penalty(const ZoneState& z) const;
 
-    Vec3<double> recovered_slip(const ContactElementState& c) const {
-        const HistoryRecord lo{c.fibre_l, c.fibre_m, c.shift, -1e300, 0, {}};
-        auto it = std::lower_bound(
-            m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
-                return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
-            });
-        const double reach = m_settings.history_reach * c.step;
-        double best = std::numeric_limits<double>::infinity();
-        Vec3<double> e = Vec3<double>::Zero();
-        for (; it != m_history.end() && it->fl == c.fibre_l && it->fm == c.fibre_m
-               && it->shift == c.shift;
-             ++it) {
-            const double dist = std::abs(it->s_l - c.s_l) + std::abs(it->s_m - c.s_m);
-            if (dist < best) {
-                best = dist;
-                e = it->e;
-            }
-        }
-        return best <= reach ? e : Vec3<double>::Zero();
-    }
+    Vec3<double> recovered_slip(const ContactElementState& c) const;
 
     assembly::ElasticFibres<Element> m_fibres;
     CellFunction m_cell;
     NL m_normal;
     FL m_friction;
     ContactSettings m_settings;
-    ContactDetector<Broad> m_detector;
+    Detect m_detector;
     std::vector<std::vector<double>> m_starts; ///< per fibre, the abscissae of element starts
 
     Detection m_detection;
@@ -1536,3 +758,8 @@ class FibreContact {
 };
 
 } // namespace tangle::contact
+
+// The definitions of the larger member functions.
+#include <tangle/contact/detail/fibre_contact_levels.hpp>
+#include <tangle/contact/detail/fibre_contact_points.hpp>
+#include <tangle/contact/detail/fibre_contact_state.hpp>

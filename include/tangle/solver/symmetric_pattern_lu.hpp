@@ -213,182 +213,23 @@ class SymmetricPatternLu {
     /// The pattern of C + C^T, C = P A P^T, off the diagonal: rows i < k of column k (upper)
     /// and rows i > k of column k (lower), with repetitions where both C(i, k) and C(k, i) are
     /// entries.
-    void symmetric_structure(const SparseMatrix& a) {
-        const auto nn = static_cast<std::size_t>(m_n);
-        m_up_ptr.assign(nn + 1, 0);
-        m_lo_ptr.assign(nn + 1, 0);
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
-            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
-                if (pr != pc) {
-                    ++m_up_ptr[at(std::max(pr, pc)) + 1];
-                    ++m_lo_ptr[at(std::min(pr, pc)) + 1];
-                }
-            }
-        }
-        for (std::size_t k = 0; k < nn; ++k) {
-            m_up_ptr[k + 1] += m_up_ptr[k];
-            m_lo_ptr[k + 1] += m_lo_ptr[k];
-        }
-        m_up_index.resize(at(m_up_ptr[nn]));
-        m_lo_index.resize(at(m_lo_ptr[nn]));
-        std::vector<int> up_next(m_up_ptr.begin(), m_up_ptr.end() - 1);
-        std::vector<int> lo_next(m_lo_ptr.begin(), m_lo_ptr.end() - 1);
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
-            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
-                if (pr != pc) {
-                    const int lo = std::min(pr, pc);
-                    const int hi = std::max(pr, pc);
-                    m_up_index[at(up_next[at(hi)]++)] = lo;
-                    m_lo_index[at(lo_next[at(lo)]++)] = hi;
-                }
-            }
-        }
-    }
+    void symmetric_structure(const SparseMatrix& a);
 
     /// Elimination tree of the symmetric pattern (Liu's algorithm with path compression, as in
     /// T. A. Davis, Direct Methods for Sparse Linear Systems, SIAM 2006, section 4.1).
-    void elimination_tree() {
-        const auto nn = static_cast<std::size_t>(m_n);
-        m_parent.assign(nn, -1);
-        std::vector<int> ancestor(nn, -1);
-        for (int k = 0; k < static_cast<int>(m_n); ++k) {
-            for (int p = m_up_ptr[at(k)]; p < m_up_ptr[at(k) + 1]; ++p) {
-                for (int i = m_up_index[at(p)]; i != -1 && i < k;) {
-                    const int next = ancestor[at(i)];
-                    ancestor[at(i)] = k;
-                    if (next == -1) {
-                        m_parent[at(i)] = k;
-                    }
-                    i = next;
-                }
-            }
-        }
-    }
+    void elimination_tree();
 
     /// post[k]: the column numbered k in a depth-first postorder of the elimination tree.
-    std::vector<int> postorder() const {
-        const auto nn = static_cast<std::size_t>(m_n);
-        std::vector<int> head(nn, -1), next(nn, -1), stack, post;
-        post.reserve(nn);
-        for (std::size_t j = nn; j-- > 0;) {
-            if (m_parent[j] != -1) {
-                next[j] = head[at(m_parent[j])];
-                head[at(m_parent[j])] = static_cast<int>(j);
-            }
-        }
-        for (std::size_t root = 0; root < nn; ++root) {
-            if (m_parent[root] != -1) {
-                continue;
-            }
-            stack.push_back(static_cast<int>(root));
-            while (!stack.empty()) {
-                const int top = stack.back();
-                const int child = head[at(top)];
-                if (child == -1) {
-                    stack.pop_back();
-                    post.push_back(top);
-                } else {
-                    head[at(top)] = next[at(child)];
-                    stack.push_back(child);
-                }
-            }
-        }
-        return post;
-    }
+    std::vector<int> postorder() const;
 
     /// m_count[k]: entries of column k of L below the diagonal, from the row subtrees
     /// (Davis's ldl_symbolic).
-    void column_counts() {
-        const auto nn = static_cast<std::size_t>(m_n);
-        m_count.assign(nn, 0);
-        std::vector<int> flag(nn, -1);
-        for (int k = 0; k < static_cast<int>(m_n); ++k) {
-            flag[at(k)] = k;
-            for (int p = m_up_ptr[at(k)]; p < m_up_ptr[at(k) + 1]; ++p) {
-                for (int i = m_up_index[at(p)]; flag[at(i)] != k; i = m_parent[at(i)]) {
-                    ++m_count[at(i)];
-                    flag[at(i)] = k;
-                }
-            }
-        }
-    }
+    void column_counts();
 
     /// Fundamental supernodes (column j joins j - 1's when it is j - 1's parent and only child
     /// and has its pattern less one row), their rows (the diagonal block's, then those below it,
     /// increasing) and the offsets of their dense blocks.
-    void find_supernodes() {
-        const auto nn = static_cast<std::size_t>(m_n);
-        std::vector<int> children(nn, 0);
-        for (std::size_t j = 0; j < nn; ++j) {
-            if (m_parent[j] != -1) {
-                ++children[at(m_parent[j])];
-            }
-        }
-        m_first.clear();
-        m_super.assign(nn, 0);
-        for (std::size_t j = 0; j < nn; ++j) {
-            const bool joins = j > 0 && m_parent[j - 1] == static_cast<int>(j) && children[j] == 1
-                               && m_count[j - 1] == m_count[j] + 1;
-            if (!joins) {
-                m_first.push_back(static_cast<int>(j));
-            }
-            m_super[j] = static_cast<int>(m_first.size()) - 1;
-        }
-        m_first.push_back(static_cast<int>(nn));
-        const std::size_t ns = m_first.size() - 1;
-        // Rows below each supernode's diagonal block: its columns' own rows and those of its
-        // children supernodes, past its last column (the children come first in a postorder).
-        std::vector<int> child_head(ns, -1), child_next(ns, -1);
-        for (std::size_t s = ns; s-- > 0;) {
-            const int parent = m_parent[at(m_first[s + 1] - 1)];
-            if (parent != -1) {
-                const auto t = at(m_super[at(parent)]);
-                child_next[s] = child_head[t];
-                child_head[t] = static_cast<int>(s);
-            }
-        }
-        m_row_ptr.assign(ns + 1, 0);
-        m_rows.clear();
-        std::vector<int> mark(nn, -1);
-        for (std::size_t s = 0; s < ns; ++s) {
-            const int f = m_first[s];
-            const int l = m_first[s + 1];
-            for (int c = f; c < l; ++c) {
-                m_rows.push_back(c);
-            }
-            const auto below = m_rows.size();
-            auto add = [&](int r) {
-                if (r >= l && mark[at(r)] != static_cast<int>(s)) {
-                    mark[at(r)] = static_cast<int>(s);
-                    m_rows.push_back(r);
-                }
-            };
-            for (int c = f; c < l; ++c) {
-                for (int p = m_lo_ptr[at(c)]; p < m_lo_ptr[at(c) + 1]; ++p) {
-                    add(m_lo_index[at(p)]);
-                }
-            }
-            for (int t = child_head[s]; t != -1; t = child_next[at(t)]) {
-                for (int p = m_row_ptr[at(t)] + m_first[at(t) + 1] - m_first[at(t)];
-                     p < m_row_ptr[at(t) + 1]; ++p) {
-                    add(m_rows[at(p)]);
-                }
-            }
-            std::sort(m_rows.begin() + static_cast<std::ptrdiff_t>(below), m_rows.end());
-            m_row_ptr[s + 1] = static_cast<int>(m_rows.size());
-        }
-        m_l_offset.assign(ns + 1, 0);
-        for (std::size_t s = 0; s < ns; ++s) {
-            const auto w = static_cast<std::size_t>(m_first[s + 1] - m_first[s]);
-            const auto m = static_cast<std::size_t>(m_row_ptr[s + 1] - m_row_ptr[s]);
-            m_l_offset[s + 1] = m_l_offset[s] + m * w;
-        }
-        m_values.resize(2 * m_l_offset[ns]);
-    }
+    void find_supernodes();
 
     /// Position of row r in supernode s's rows.
     int position(std::size_t s, int r) const {
@@ -407,48 +248,7 @@ class SymmetricPatternLu {
     /// both in one supernode, goes to the L block (its column-major m x w array) of c's supernode;
     /// C(r, c) with r < c and c past r's supernode goes to the U^T block of r's supernode, at row
     /// c, column r.
-    void value_targets(const SparseMatrix& a) {
-        const std::size_t ns = m_first.size() - 1;
-        const auto entries = static_cast<std::size_t>(a.nonZeros());
-        const std::size_t u_base = m_l_offset.back();
-        std::vector<std::size_t> target(entries);
-        std::vector<int> owner(entries);
-        m_entry_ptr.assign(ns + 1, 0);
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            const int pc = m_new_of_old[static_cast<std::size_t>(c)];
-            for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
-                const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
-                const auto e = static_cast<std::size_t>(&it.value() - a.valuePtr());
-                const auto sr = at(m_super[at(pr)]);
-                const auto sc = at(m_super[at(pc)]);
-                if (pr >= pc || sr == sc) {
-                    const auto m = static_cast<std::size_t>(m_row_ptr[sc + 1] - m_row_ptr[sc]);
-                    target[e] = m_l_offset[sc] + at(pc - m_first[sc]) * m + at(position(sc, pr));
-                    owner[e] = static_cast<int>(sc);
-                } else {
-                    const auto m = static_cast<std::size_t>(m_row_ptr[sr + 1] - m_row_ptr[sr]);
-                    target[e] =
-                        u_base + m_l_offset[sr] + at(pr - m_first[sr]) * m + at(position(sr, pc));
-                    owner[e] = static_cast<int>(sr);
-                }
-                ++m_entry_ptr[at(owner[e]) + 1];
-            }
-        }
-        for (std::size_t t = 0; t < ns; ++t) {
-            m_entry_ptr[t + 1] += m_entry_ptr[t];
-        }
-        std::vector<std::size_t> next(m_entry_ptr.begin(), m_entry_ptr.end() - 1);
-        std::vector<std::size_t> order(entries);
-        for (std::size_t e = 0; e < entries; ++e) {
-            order[next[at(owner[e])]++] = e;
-        }
-        m_entry_target.resize(entries);
-        m_entry_source.resize(entries);
-        for (std::size_t p = 0; p < entries; ++p) {
-            m_entry_target[p] = target[order[p]];
-            m_entry_source[p] = order[p];
-        }
-    }
+    void value_targets(const SparseMatrix& a);
 
     /// The supernodal elimination tree cut into independent subtrees (factorised on the threads)
     /// and the separators above them (factorised after, in postorder): the heaviest subtree is
@@ -456,89 +256,7 @@ class SymmetricPatternLu {
     /// 1/subtree_share of the work (the updates a supernode sends, m^2 w, and its own
     /// factorisation, w^3). The cut depends on the pattern alone, not on the threads: so do the
     /// order of the updates and the factors.
-    void schedule_subtrees() {
-        constexpr double subtree_share = 24;
-        const std::size_t ns = m_first.size() - 1;
-        std::vector<int> parent(ns, -1);
-        std::vector<double> cost(ns, 0.0);
-        for (std::size_t s = 0; s < ns; ++s) {
-            const int w = m_first[s + 1] - m_first[s];
-            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
-            cost[s] = static_cast<double>(m) * m * w + static_cast<double>(w) * w * w;
-            if (m > w) {
-                parent[s] = m_super[at(m_rows[at(m_row_ptr[s] + w)])];
-            }
-        }
-        // Subtree costs and first supernodes (children come before their parent).
-        std::vector<double> subtree(cost);
-        std::vector<int> first(ns);
-        for (std::size_t s = 0; s < ns; ++s) {
-            first[s] = static_cast<int>(s);
-        }
-        for (std::size_t s = 0; s < ns; ++s) {
-            if (parent[s] != -1) {
-                const auto t = at(parent[s]);
-                subtree[t] += subtree[s];
-                first[t] = std::min(first[t], first[s]);
-            }
-        }
-        std::vector<int> child_head(ns, -1), child_next(ns, -1);
-        double total = 0;
-        std::vector<int> open; // the subtrees still to cut, as a max-heap on their cost
-        for (std::size_t s = ns; s-- > 0;) {
-            if (parent[s] == -1) {
-                open.push_back(static_cast<int>(s));
-                total += subtree[s];
-            } else {
-                child_next[s] = child_head[at(parent[s])];
-                child_head[at(parent[s])] = static_cast<int>(s);
-            }
-        }
-        auto lighter = [&](int x, int y) {
-            return subtree[at(x)] < subtree[at(y)] || (subtree[at(x)] == subtree[at(y)] && x < y);
-        };
-        std::make_heap(open.begin(), open.end(), lighter);
-        std::vector<char> separator(ns, 0);
-        std::vector<int> roots;
-        while (!open.empty() && subtree[at(open.front())] > total / subtree_share) {
-            std::pop_heap(open.begin(), open.end(), lighter);
-            const int s = open.back();
-            open.pop_back();
-            if (child_head[at(s)] == -1) {
-                roots.push_back(s); // a heavy leaf stays whole
-                continue;
-            }
-            separator[at(s)] = 1;
-            for (int c = child_head[at(s)]; c != -1; c = child_next[at(c)]) {
-                open.push_back(c);
-                std::push_heap(open.begin(), open.end(), lighter);
-            }
-        }
-        roots.insert(roots.end(), open.begin(), open.end());
-        std::sort(roots.begin(), roots.end());
-        m_subtree_root = roots;
-        m_subtree_first.resize(roots.size());
-        for (std::size_t k = 0; k < roots.size(); ++k) {
-            m_subtree_first[k] = first[at(roots[k])];
-        }
-        // The heaviest first on the threads.
-        m_subtree_order.resize(roots.size());
-        for (std::size_t k = 0; k < roots.size(); ++k) {
-            m_subtree_order[k] = static_cast<int>(k);
-        }
-        std::stable_sort(m_subtree_order.begin(), m_subtree_order.end(), [&](int x, int y) {
-            return subtree[at(roots[at(x)])] > subtree[at(roots[at(y)])];
-        });
-        m_separators.clear();
-        double top = 0;
-        for (std::size_t s = 0; s < ns; ++s) {
-            if (separator[s] != 0) {
-                m_separators.push_back(static_cast<int>(s));
-                top += cost[s];
-            }
-        }
-        m_separator_share = total > 0 ? top / total : 0.0;
-    }
+    void schedule_subtrees();
 
     /// Work space of one thread of the factorisation.
     struct Workspace {
@@ -555,254 +273,15 @@ class SymmetricPatternLu {
     /// of schedule_subtrees() go on the threads (parallel::for_each), each with lists of its
     /// own; the separators follow on the calling thread, with the subtrees' pending updates
     /// joined in the subtrees' order.
-    bool factorize_without_exchanges(const SparseMatrix& a) {
-        const auto nn = static_cast<std::size_t>(m_n);
-        const std::size_t ns = m_first.size() - 1;
-        const double* ax = a.valuePtr();
-        m_perturbed = 0;
-        // Largest entry of each row and column of A, then of C = P A P^T.
-        m_work.assign(nn, 0.0);
-        const int* outer = a.outerIndexPtr();
-        const int* inner = a.innerIndexPtr();
-        for (Index c = 0; c < a.outerSize(); ++c) {
-            const int begin = outer[c];
-            const int end = outer[c + 1];
-            if (end > begin) {
-                const double column =
-                    Eigen::Map<const Vector>(ax + begin, end - begin).cwiseAbs().maxCoeff();
-                double& own = m_work[static_cast<std::size_t>(c)];
-                own = std::max(own, column);
-            }
-            for (int p = begin; p < end; ++p) {
-                double& row = m_work[at(inner[p])];
-                row = std::max(row, std::abs(ax[p]));
-            }
-        }
-        m_scale.resize(nn);
-        for (std::size_t r = 0; r < nn; ++r) {
-            m_scale[at(m_new_of_old[r])] = m_work[r];
-        }
-        const std::size_t subtrees = m_subtree_root.size();
-        m_next.assign(ns, -1);
-        m_next_row.assign(ns, 0);
-        m_heads.assign((subtrees + 1) * ns, -1); // one list head per supernode and subtree
-        m_workspaces.resize(static_cast<std::size_t>(std::max(1, parallel::threads())));
-        for (auto& w : m_workspaces) {
-            w.map.resize(nn);
-            w.perturbed = 0;
-        }
-        m_subtree_ok.assign(subtrees, 1);
-        parallel::for_each(
-            static_cast<Index>(subtrees),
-            [&](Index k) {
-                const auto i = at(m_subtree_order[static_cast<std::size_t>(k)]);
-                Workspace& w = m_workspaces[static_cast<std::size_t>(parallel::thread_index())];
-                int* head = m_heads.data() + (i + 1) * ns;
-                for (int s = m_subtree_first[i]; s <= m_subtree_root[i]; ++s) {
-                    if (!factorize_supernode(ax, at(s), head, w)) {
-                        m_subtree_ok[i] = 0;
-                        return;
-                    }
-                }
-            },
-            2);
-        bool ok = std::find(m_subtree_ok.begin(), m_subtree_ok.end(), 0) == m_subtree_ok.end();
-        // The separators' lists: the updates pending from each subtree, in the subtrees' order.
-        int* head = m_heads.data();
-        m_tail.assign(ns, -1);
-        for (std::size_t i = 0; ok && i < subtrees; ++i) {
-            const int* own = m_heads.data() + (i + 1) * ns;
-            for (const int t : m_separators) {
-                const int h = own[at(t)];
-                if (h == -1) {
-                    continue;
-                }
-                if (head[at(t)] == -1) {
-                    head[at(t)] = h;
-                } else {
-                    m_next[at(m_tail[at(t)])] = h;
-                }
-                int last = h;
-                while (m_next[at(last)] != -1) {
-                    last = m_next[at(last)];
-                }
-                m_tail[at(t)] = last;
-            }
-        }
-        for (std::size_t k = 0; ok && k < m_separators.size(); ++k) {
-            ok = factorize_supernode(ax, at(m_separators[k]), head, m_workspaces.front());
-        }
-        for (const auto& w : m_workspaces) {
-            m_perturbed += w.perturbed;
-        }
-        return ok;
-    }
+    bool factorize_without_exchanges(const SparseMatrix& a);
 
     /// Supernode s: A's entries, the updates of the supernodes on its list (head[s]), then its
     /// diagonal block factorised and its off-diagonal blocks solved for; it then joins the list
     /// of the supernode its next rows fall in. False when a pivot is not finite or a row and
     /// column are empty.
-    bool factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws) {
-        const std::size_t u_base = m_l_offset.back();
-        const int f = m_first[s];
-        const int w = m_first[s + 1] - f;
-        const int m = m_row_ptr[s + 1] - m_row_ptr[s];
-        const int* rows = m_rows.data() + m_row_ptr[s];
-        for (int i = 0; i < m; ++i) {
-            ws.map[at(rows[i])] = i;
-        }
-        Block ls(m_values.data() + m_l_offset[s], m, w);
-        Block us(m_values.data() + u_base + m_l_offset[s], m, w);
-        ls.setZero();
-        us.setZero();
-        for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
-            m_values[m_entry_target[p]] += ax[m_entry_source[p]];
-        }
-        // Updates from the supernodes whose next rows fall in this one's columns.
-        int d = head[s];
-        head[s] = -1;
-        while (d != -1) {
-            const auto dd = at(d);
-            const int d_next = m_next[dd];
-            const int fd = m_first[dd];
-            const int wd = m_first[dd + 1] - fd;
-            const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
-            const int* rows_d = m_rows.data() + m_row_ptr[dd];
-            const int p1 = m_next_row[dd];
-            int p2 = p1;
-            while (p2 < md && rows_d[p2] < f + w) {
-                ++p2;
-            }
-            const int k = p2 - p1;
-            const int r = md - p1;
-            ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
-            ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
-            const auto dv = m_d.segment(fd, wd);
-            // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
-            ws.scaled = ud.middleRows(p1, k) * dv.asDiagonal();
-            ws.product.noalias() = ld.bottomRows(r) * ws.scaled.transpose();
-            ws.relative.resize(at(r));
-            for (int i = 0; i < r; ++i) {
-                ws.relative[at(i)] = ws.map[at(rows_d[p1 + i])];
-            }
-            const int* relative = ws.relative.data();
-            for (int c = 0; c < k; ++c) {
-                double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * r;
-                for (int i = 0; i < r; ++i) {
-                    column[relative[i]] -= update[i];
-                }
-            }
-            if (p2 < md) {
-                // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
-                ws.scaled = ld.middleRows(p1, k) * dv.asDiagonal();
-                ws.product.noalias() = ud.bottomRows(md - p2) * ws.scaled.transpose();
-                const int below = md - p2;
-                for (int c = 0; c < k; ++c) {
-                    double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                    const double* update =
-                        ws.product.data() + static_cast<std::ptrdiff_t>(c) * below;
-                    for (int i = 0; i < below; ++i) {
-                        column[relative[k + i]] -= update[i];
-                    }
-                }
-                m_next_row[dd] = p2;
-                const auto t = at(m_super[at(rows_d[p2])]);
-                m_next[dd] = head[t];
-                head[t] = d;
-            }
-            d = d_next;
-        }
-        // The diagonal block: L11 D U11 in place, without exchanges.
-        auto diag = ls.topRows(w);
-        for (int j = 0; j < w; ++j) {
-            double dj = diag(j, j);
-            const double floor = m_pivot_tolerance * m_scale[at(f + j)];
-            if (!std::isfinite(dj) || !(floor > 0)) {
-                // A non-finite entry, or an empty row and column: singular.
-                return false;
-            }
-            if (!(std::abs(dj) > floor)) {
-                dj = dj < 0 ? -floor : floor;
-                ++ws.perturbed;
-            }
-            m_d[f + j] = dj;
-            const int rest = w - j - 1;
-            if (rest > 0) {
-                diag.col(j).tail(rest) /= dj;
-                // diag(j, j+1..) is U's row times dj: the update uses it before scaling.
-                diag.bottomRightCorner(rest, rest).noalias() -=
-                    diag.col(j).tail(rest) * diag.row(j).tail(rest);
-                diag.row(j).tail(rest) /= dj;
-            }
-        }
-        if (m > w) {
-            const Vector inverse = m_d.segment(f, w).cwiseInverse();
-            auto l21 = ls.bottomRows(m - w);
-            diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
-            l21 = l21 * inverse.asDiagonal();
-            auto u21 = us.bottomRows(m - w);
-            diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(
-                u21);
-            u21 = u21 * inverse.asDiagonal();
-            m_next_row[s] = w;
-            const auto t = at(m_super[at(rows[w])]);
-            m_next[s] = head[t];
-            head[t] = static_cast<int>(s);
-        }
-        return true;
-    }
+    bool factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws);
 
-    Vector solve_once(const Vector& b) const {
-        const auto nn = static_cast<std::size_t>(m_n);
-        const std::size_t ns = m_first.size() - 1;
-        const std::size_t u_base = m_l_offset.back();
-        Vector w(m_n);
-        for (std::size_t r = 0; r < nn; ++r) {
-            w[m_new_of_old[r]] = b[static_cast<Index>(r)];
-        }
-        Vector t;
-        // L w = y, supernode by supernode.
-        for (std::size_t s = 0; s < ns; ++s) {
-            const int f = m_first[s];
-            const int ws = m_first[s + 1] - f;
-            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
-            ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
-            auto x = w.segment(f, ws);
-            ls.topRows(ws).triangularView<Eigen::UnitLower>().solveInPlace(x);
-            if (m > ws) {
-                t.noalias() = ls.bottomRows(m - ws) * x;
-                const int* rows = m_rows.data() + m_row_ptr[s] + ws;
-                for (int i = 0; i < m - ws; ++i) {
-                    w[rows[i]] -= t[i];
-                }
-            }
-        }
-        w.array() /= m_d.array();
-        // U w = ..., the off-diagonal rows of U being the columns of the U^T blocks.
-        for (std::size_t s = ns; s-- > 0;) {
-            const int f = m_first[s];
-            const int ws = m_first[s + 1] - f;
-            const int m = m_row_ptr[s + 1] - m_row_ptr[s];
-            ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
-            ConstBlock us(m_values.data() + u_base + m_l_offset[s], m, ws);
-            auto x = w.segment(f, ws);
-            if (m > ws) {
-                t.resize(m - ws);
-                const int* rows = m_rows.data() + m_row_ptr[s] + ws;
-                for (int i = 0; i < m - ws; ++i) {
-                    t[i] = w[rows[i]];
-                }
-                x.noalias() -= us.bottomRows(m - ws).transpose() * t;
-            }
-            ls.topRows(ws).triangularView<Eigen::UnitUpper>().solveInPlace(x);
-        }
-        Vector x(m_n);
-        for (std::size_t r = 0; r < nn; ++r) {
-            x[static_cast<Index>(r)] = w[m_new_of_old[r]];
-        }
-        return x;
-    }
+    Vector solve_once(const Vector& b) const;
 
     double m_pivot_tolerance;
     int m_refinement_steps;
@@ -830,3 +309,7 @@ class SymmetricPatternLu {
 static_assert(LinearSolver<SymmetricPatternLu>);
 
 } // namespace tangle::solver
+
+// The definitions of the larger member functions.
+#include <tangle/solver/detail/symmetric_pattern_lu_analysis.hpp>
+#include <tangle/solver/detail/symmetric_pattern_lu_numeric.hpp>

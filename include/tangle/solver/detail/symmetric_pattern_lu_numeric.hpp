@@ -1,0 +1,254 @@
+#pragma once
+/// @file
+/// @brief SymmetricPatternLu: the numeric factorisation (supernode by supernode, independent subtrees
+/// on the threads) and the triangular solves.
+
+#include <tangle/solver/symmetric_pattern_lu.hpp>
+
+namespace tangle::solver {
+
+inline bool SymmetricPatternLu::factorize_without_exchanges(const SparseMatrix& a) {
+    const auto nn = static_cast<std::size_t>(m_n);
+    const std::size_t ns = m_first.size() - 1;
+    const double* ax = a.valuePtr();
+    m_perturbed = 0;
+    // Largest entry of each row and column of A, then of C = P A P^T.
+    m_work.assign(nn, 0.0);
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        const int begin = outer[c];
+        const int end = outer[c + 1];
+        if (end > begin) {
+            const double column =
+                Eigen::Map<const Vector>(ax + begin, end - begin).cwiseAbs().maxCoeff();
+            double& own = m_work[static_cast<std::size_t>(c)];
+            own = std::max(own, column);
+        }
+        for (int p = begin; p < end; ++p) {
+            double& row = m_work[at(inner[p])];
+            row = std::max(row, std::abs(ax[p]));
+        }
+    }
+    m_scale.resize(nn);
+    for (std::size_t r = 0; r < nn; ++r) {
+        m_scale[at(m_new_of_old[r])] = m_work[r];
+    }
+    const std::size_t subtrees = m_subtree_root.size();
+    m_next.assign(ns, -1);
+    m_next_row.assign(ns, 0);
+    m_heads.assign((subtrees + 1) * ns, -1); // one list head per supernode and subtree
+    m_workspaces.resize(static_cast<std::size_t>(std::max(1, parallel::threads())));
+    for (auto& w : m_workspaces) {
+        w.map.resize(nn);
+        w.perturbed = 0;
+    }
+    m_subtree_ok.assign(subtrees, 1);
+    parallel::for_each(
+        static_cast<Index>(subtrees),
+        [&](Index k) {
+            const auto i = at(m_subtree_order[static_cast<std::size_t>(k)]);
+            Workspace& w = m_workspaces[static_cast<std::size_t>(parallel::thread_index())];
+            int* head = m_heads.data() + (i + 1) * ns;
+            for (int s = m_subtree_first[i]; s <= m_subtree_root[i]; ++s) {
+                if (!factorize_supernode(ax, at(s), head, w)) {
+                    m_subtree_ok[i] = 0;
+                    return;
+                }
+            }
+        },
+        2);
+    bool ok = std::find(m_subtree_ok.begin(), m_subtree_ok.end(), 0) == m_subtree_ok.end();
+    // The separators' lists: the updates pending from each subtree, in the subtrees' order.
+    int* head = m_heads.data();
+    m_tail.assign(ns, -1);
+    for (std::size_t i = 0; ok && i < subtrees; ++i) {
+        const int* own = m_heads.data() + (i + 1) * ns;
+        for (const int t : m_separators) {
+            const int h = own[at(t)];
+            if (h == -1) {
+                continue;
+            }
+            if (head[at(t)] == -1) {
+                head[at(t)] = h;
+            } else {
+                m_next[at(m_tail[at(t)])] = h;
+            }
+            int last = h;
+            while (m_next[at(last)] != -1) {
+                last = m_next[at(last)];
+            }
+            m_tail[at(t)] = last;
+        }
+    }
+    for (std::size_t k = 0; ok && k < m_separators.size(); ++k) {
+        ok = factorize_supernode(ax, at(m_separators[k]), head, m_workspaces.front());
+    }
+    for (const auto& w : m_workspaces) {
+        m_perturbed += w.perturbed;
+    }
+    return ok;
+}
+
+inline bool
+SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws) {
+    const std::size_t u_base = m_l_offset.back();
+    const int f = m_first[s];
+    const int w = m_first[s + 1] - f;
+    const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+    const int* rows = m_rows.data() + m_row_ptr[s];
+    for (int i = 0; i < m; ++i) {
+        ws.map[at(rows[i])] = i;
+    }
+    Block ls(m_values.data() + m_l_offset[s], m, w);
+    Block us(m_values.data() + u_base + m_l_offset[s], m, w);
+    ls.setZero();
+    us.setZero();
+    for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
+        m_values[m_entry_target[p]] += ax[m_entry_source[p]];
+    }
+    // Updates from the supernodes whose next rows fall in this one's columns.
+    int d = head[s];
+    head[s] = -1;
+    while (d != -1) {
+        const auto dd = at(d);
+        const int d_next = m_next[dd];
+        const int fd = m_first[dd];
+        const int wd = m_first[dd + 1] - fd;
+        const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+        const int* rows_d = m_rows.data() + m_row_ptr[dd];
+        const int p1 = m_next_row[dd];
+        int p2 = p1;
+        while (p2 < md && rows_d[p2] < f + w) {
+            ++p2;
+        }
+        const int k = p2 - p1;
+        const int r = md - p1;
+        ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
+        ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
+        const auto dv = m_d.segment(fd, wd);
+        // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
+        ws.scaled = ud.middleRows(p1, k) * dv.asDiagonal();
+        ws.product.noalias() = ld.bottomRows(r) * ws.scaled.transpose();
+        ws.relative.resize(at(r));
+        for (int i = 0; i < r; ++i) {
+            ws.relative[at(i)] = ws.map[at(rows_d[p1 + i])];
+        }
+        const int* relative = ws.relative.data();
+        for (int c = 0; c < k; ++c) {
+            double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+            const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * r;
+            for (int i = 0; i < r; ++i) {
+                column[relative[i]] -= update[i];
+            }
+        }
+        if (p2 < md) {
+            // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
+            ws.scaled = ld.middleRows(p1, k) * dv.asDiagonal();
+            ws.product.noalias() = ud.bottomRows(md - p2) * ws.scaled.transpose();
+            const int below = md - p2;
+            for (int c = 0; c < k; ++c) {
+                double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
+                const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * below;
+                for (int i = 0; i < below; ++i) {
+                    column[relative[k + i]] -= update[i];
+                }
+            }
+            m_next_row[dd] = p2;
+            const auto t = at(m_super[at(rows_d[p2])]);
+            m_next[dd] = head[t];
+            head[t] = d;
+        }
+        d = d_next;
+    }
+    // The diagonal block: L11 D U11 in place, without exchanges.
+    auto diag = ls.topRows(w);
+    for (int j = 0; j < w; ++j) {
+        double dj = diag(j, j);
+        const double floor = m_pivot_tolerance * m_scale[at(f + j)];
+        if (!std::isfinite(dj) || !(floor > 0)) {
+            // A non-finite entry, or an empty row and column: singular.
+            return false;
+        }
+        if (!(std::abs(dj) > floor)) {
+            dj = dj < 0 ? -floor : floor;
+            ++ws.perturbed;
+        }
+        m_d[f + j] = dj;
+        const int rest = w - j - 1;
+        if (rest > 0) {
+            diag.col(j).tail(rest) /= dj;
+            // diag(j, j+1..) is U's row times dj: the update uses it before scaling.
+            diag.bottomRightCorner(rest, rest).noalias() -=
+                diag.col(j).tail(rest) * diag.row(j).tail(rest);
+            diag.row(j).tail(rest) /= dj;
+        }
+    }
+    if (m > w) {
+        const Vector inverse = m_d.segment(f, w).cwiseInverse();
+        auto l21 = ls.bottomRows(m - w);
+        diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
+        l21 = l21 * inverse.asDiagonal();
+        auto u21 = us.bottomRows(m - w);
+        diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(u21);
+        u21 = u21 * inverse.asDiagonal();
+        m_next_row[s] = w;
+        const auto t = at(m_super[at(rows[w])]);
+        m_next[s] = head[t];
+        head[t] = static_cast<int>(s);
+    }
+    return true;
+}
+
+inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
+    const auto nn = static_cast<std::size_t>(m_n);
+    const std::size_t ns = m_first.size() - 1;
+    const std::size_t u_base = m_l_offset.back();
+    Vector w(m_n);
+    for (std::size_t r = 0; r < nn; ++r) {
+        w[m_new_of_old[r]] = b[static_cast<Index>(r)];
+    }
+    Vector t;
+    // L w = y, supernode by supernode.
+    for (std::size_t s = 0; s < ns; ++s) {
+        const int f = m_first[s];
+        const int ws = m_first[s + 1] - f;
+        const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+        ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
+        auto x = w.segment(f, ws);
+        ls.topRows(ws).triangularView<Eigen::UnitLower>().solveInPlace(x);
+        if (m > ws) {
+            t.noalias() = ls.bottomRows(m - ws) * x;
+            const int* rows = m_rows.data() + m_row_ptr[s] + ws;
+            for (int i = 0; i < m - ws; ++i) {
+                w[rows[i]] -= t[i];
+            }
+        }
+    }
+    w.array() /= m_d.array();
+    // U w = ..., the off-diagonal rows of U being the columns of the U^T blocks.
+    for (std::size_t s = ns; s-- > 0;) {
+        const int f = m_first[s];
+        const int ws = m_first[s + 1] - f;
+        const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+        ConstBlock ls(m_values.data() + m_l_offset[s], m, ws);
+        ConstBlock us(m_values.data() + u_base + m_l_offset[s], m, ws);
+        auto x = w.segment(f, ws);
+        if (m > ws) {
+            t.resize(m - ws);
+            const int* rows = m_rows.data() + m_row_ptr[s] + ws;
+            for (int i = 0; i < m - ws; ++i) {
+                t[i] = w[rows[i]];
+            }
+            x.noalias() -= us.bottomRows(m - ws).transpose() * t;
+        }
+        ls.topRows(ws).triangularView<Eigen::UnitUpper>().solveInPlace(x);
+    }
+    Vector x(m_n);
+    for (std::size_t r = 0; r < nn; ++r) {
+        x[static_cast<Index>(r)] = w[m_new_of_old[r]];
+    }
+    return x;
+}
+
+} // namespace tangle::solver
