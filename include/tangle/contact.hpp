@@ -4,8 +4,8 @@
 
 #include <tangle/contact/centreline.hpp>
 #include <tangle/contact/contact_detector.hpp>
-#include <tangle/contact/detection.hpp>
 #include <tangle/contact/contact_kernel.hpp>
+#include <tangle/contact/detection.hpp>
 #include <tangle/contact/element_pieces.hpp>
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/laws/concepts.hpp>
