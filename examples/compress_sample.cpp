@@ -139,127 +139,52 @@ folder(const std::string& flag, const std::string& text, const std::string& expe
     return text;
 }
 
-/// A seed: any integer from 0 to 2^64 - 1, in decimal digits.
-std::uint64_t seed_value(const std::string& flag, const std::string& text) {
-    std::uint64_t v = 0;
-    const char* end = text.data() + text.size();
-    const auto [ptr, error] = std::from_chars(text.data(), end, v);
-    if (text.empty() || ptr != end || error != std::errc{}) {
-        throw InvalidArgument(tangle::detail::concat(
-            "option ", flag, ": '", text, "': expected an integer from 0 to ",
-            std::numeric_limits<std::uint64_t>::max()));
-    }
-    return v;
-}
-
 struct Flag {
-    const char* help;
+    std::string help;
+    ex::ParameterGroup group;
     std::function<void(const std::string&)> set;
     std::function<std::string()> show;
 };
 
-std::string str(double v) {
-    std::ostringstream o;
-    o << v;
-    return o.str();
-}
-
+/// The command line: the parameters with a flag (experiment::parameters(), the one table of
+/// keys, ranges and help), and the options of the program itself.
 std::map<std::string, Flag> flags(Options& o) {
+    using G = ex::ParameterGroup;
     auto& s = o.settings;
     std::map<std::string, Flag> m;
-    auto add = [&m](const char* name, const char* help, double& x) {
-        m[name] = {
-            help, [&x, name](const std::string& v) { x = number(name, v); },
-            [&x] { return str(x); }};
-    };
-    auto add_flag = [&m](const char* name, const char* help, bool& x) {
-        m[name] = {
-            help,
-            [&x, name](const std::string& v) {
-                const int k = integer(name, v);
-                require(k == 0 || k == 1, name, k, "0 or 1");
-                x = k == 1;
-            },
-            [&x] { return std::to_string(x ? 1 : 0); }};
-    };
-    auto add_int = [&m](const char* name, const char* help, int& x) {
-        m[name] = {
-            help, [&x, name](const std::string& v) { x = integer(name, v); },
-            [&x] { return std::to_string(x); }};
-    };
-    add("--box", "side of the cubic box (x, y, z alike)", s.sample.box.x());
-    m["--box"].set = [&s](const std::string& v) { s.sample.box.setConstant(number("--box", v)); };
-    add("--radius", "fibre radius", s.sample.radius);
-    add("--curvature-radius", "mean radius of curvature of the random line",
-        s.sample.curvature_radius);
-    add("--volume-fraction", "initial volume fraction of fibres", s.sample.volume_fraction);
-    add("--walk-step", "step of the random walk generating the line", s.sample.walk_step);
-    add("--clearance", "initial gap kept between fibres, fraction of 2r (< 0: no steering)",
-        s.sample.clearance);
-    add("--young", "Young modulus E (loads are in units of E length^2)", s.young);
-    add("--poisson", "Poisson ratio", s.poisson);
-    add("--element-length", "target length of the quadratic beam elements", s.element_length);
-    add("--friction", "Coulomb friction coefficient", s.friction);
-    add("--slip", "reversible slip of the regularised Coulomb law, fraction of r", s.slip);
-    add("--penetration", "largest penetration allowed, fraction of r (adaptive penalty)",
-        s.penetration_target);
-    add("--regularization", "penalty regularisation, fraction of the penetration target",
-        s.regularization);
-    add("--penalty", "initial penalty coefficient kc (0: E)", s.penalty);
-    add("--damping", "Levenberg-Marquardt damping of Newton (0: plain Newton)", s.damping);
-    add("--loop-tolerance",
-        "tolerance of the contact loop's levels, times the contact forces present (at least "
-        "E r^2 / 1000)",
-        s.loop_tolerance);
-    add_flag(
-        "--normals-in-newton",
-        "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
-        "0: once per converged Newton solve (Durville's loop B)",
-        s.normals_in_newton);
-    add_flag(
-        "--moving-points",
-        "1: contact points follow the configuration inside Newton (crossings at the closest "
-        "approach of the centre lines, contacts along a length by projection); 0: Durville's "
-        "fixed particles",
-        s.moving_points);
-    add("--keep-reach",
-        "loop A keeps a contact element's particles while the detection moves them by less than "
-        "this, in contact steps (0: always new particles)",
-        s.keep_reach);
-    add("--keep-angle", "... and turns them by less than this on the outlines (radians)",
-        s.keep_angle);
-    add("--viscosity",
-        "opt-in viscous dashpot, times E: forces viscosity E m (q - q_affine) / dc on the free "
-        "DOFs, m the lumped length (0: none, every increment a static equilibrium)",
-        s.viscosity);
-    add("--compression", "final compression 1 - h/h0", s.compression);
-    add("--step", "first compression increment", s.initial_step);
-    add("--max-step", "largest compression increment", s.max_step);
-    add("--min-step", "smallest compression increment before giving up", s.min_step);
-    m["--seed"] = {
-        "seed of the first sample (samples use seed, seed + 1, ...)",
-        [&s](const std::string& v) { s.sample.seed = seed_value("--seed", v); },
-        [&s] { return std::to_string(s.sample.seed); }};
-    add_int(
-        "--samples", "number of samples (successive seeds); several go to OUT/sample-SEED/",
-        o.samples);
-    add_int("--output-every", "a ParaView frame every k increments (0: none)", s.output_every);
-    add_int("--checkpoint-every", "a checkpoint every k increments (0: none)", s.checkpoint_every);
-    add_int(
-        "--stop-after", "stop cleanly after k increments, leaving a checkpoint (0: never)",
-        s.stop_after);
-    m["--verbose-solver"] = {
-        "1: also print the contact loop's levels and Newton's iterations",
-        [&s](const std::string& v) { s.solver_verbose = integer("--verbose-solver", v) != 0; },
-        [&s] { return std::to_string(s.solver_verbose ? 1 : 0); }};
+    for (const ex::Parameter& p : ex::parameters()) {
+        if (!p.flag.empty()) {
+            m[std::string(p.flag)] = {
+                std::string(p.help), p.group, [&s, &p](const std::string& v) { p.set(s, v); },
+                [&s, &p] { return p.show(s); }};
+        }
+    }
+    m["--box"] = {
+        "side of the cubic box (x, y, z alike)", G::sample,
+        [&s](const std::string& v) {
+            const auto& table = ex::parameters();
+            std::find_if(table.begin(), table.end(), [](const ex::Parameter& p) {
+                return p.key == "box_x";
+            })->set(s, v);
+            s.sample.box.setConstant(s.sample.box.x());
+        },
+        [&s] {
+            std::ostringstream out;
+            out << s.sample.box.x();
+            return out.str();
+        }};
+    m["--samples"] = {
+        "number of samples (successive seeds); several go to OUT/sample-SEED/", G::sample,
+        [&o](const std::string& v) { o.samples = integer("--samples", v); },
+        [&o] { return std::to_string(o.samples); }};
     m["--out"] = {
-        "results folder",
+        "results folder", G::output,
         [&s](const std::string& v) {
             s.output = folder("--out", v, "the results folder (leave --out out for the default)");
         },
         [&s] { return s.output.string(); }};
     m["--resume"] = {
-        "continue the run in this folder from its checkpoint (its settings.txt decides)",
+        "continue the run in this folder from its checkpoint (its settings.txt decides)", G::output,
         [&o](const std::string& v) {
             o.resume = folder("--resume", v, "the folder of the run to continue");
         },
@@ -297,42 +222,28 @@ void usage(Options& o, bool all) {
                  "mu = 0.2, quadratic elements) compressed to 90 %: about 1 to 5 minutes on one\n"
                  "core with the release build. A quick run (about 20 s):\n"
                  "  compress_sample --box 0.5 --compression 0.5 --out results/quick\n";
-    struct Group {
-        const char* title;
-        std::vector<std::string> names;
-        bool expert;
-    };
-    const std::vector<Group> groups = {
-        {"sample",
-         {"--seed", "--samples", "--box", "--radius", "--volume-fraction", "--curvature-radius",
-          "--walk-step", "--clearance"},
-         false},
-        {"material", {"--young", "--poisson", "--element-length"}, false},
-        {"contact", {"--friction", "--slip", "--penetration"}, false},
-        {"loading", {"--compression", "--step", "--max-step", "--min-step"}, false},
-        {"output",
-         {"--out", "--resume", "--output-every", "--checkpoint-every", "--stop-after"},
-         false},
-        {"numerics (--help-all)",
-         {"--regularization", "--penalty", "--damping", "--loop-tolerance", "--moving-points",
-          "--normals-in-newton", "--keep-reach", "--keep-angle", "--viscosity", "--verbose-solver"},
-         true},
-    };
+    // The groups in their order; in each, the program's options, then the parameters in the
+    // order of experiment::parameters().
     auto table = flags(o);
-    std::size_t listed = 0;
-    for (const auto& g : groups) {
-        listed += g.names.size();
-        if (g.expert && !all) {
-            continue;
-        }
-        std::cout << '\n' << g.title << ":\n";
-        for (const auto& name : g.names) {
-            const Flag& f = table.at(name);
-            print_option(name + " V", std::string(f.help) + " (default " + f.show() + ")");
+    std::vector<std::string> order = {"--seed", "--samples", "--box", "--out", "--resume"};
+    for (const ex::Parameter& p : ex::parameters()) {
+        if (!p.flag.empty() && std::find(order.begin(), order.end(), p.flag) == order.end()) {
+            order.emplace_back(p.flag);
         }
     }
-    if (listed != table.size()) {
-        throw std::logic_error("compress_sample: an option is in no help group");
+    using G = ex::ParameterGroup;
+    for (const G g : {G::sample, G::material, G::contact, G::loading, G::output, G::numerics}) {
+        if (g == G::numerics && !all) {
+            continue;
+        }
+        std::cout << '\n'
+                  << ex::group_name(g) << (g == G::numerics ? " (--help-all)" : "") << ":\n";
+        for (const auto& name : order) {
+            const Flag& f = table.at(name);
+            if (f.group == g) {
+                print_option(name + " V", f.help + " (default " + f.show() + ")");
+            }
+        }
     }
     if (all) {
         std::cout << '\n';

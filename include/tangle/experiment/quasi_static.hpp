@@ -212,249 +212,27 @@ class QuasiStaticRun {
     }
 
     /// The stepper's, Newton's and the contact loop's options.
-    void configure() {
-        const double r = m_s.sample.radius;
-        const double target = m_case.target();
-        m_so.initial_step = m_s.initial_step / target;
-        m_so.max_step = m_s.max_step / target;
-        m_so.min_step = m_s.min_step / target;
-        m_so.extrapolate = true; // the sample keeps moving the way it moved
-        // An increment of the contact loop takes one Newton solve per pass of loop B (four to
-        // six passes, two to four iterations each): up to 30 iterations is an easy one.
-        m_so.easy_iterations = 30;
-        m_no.max_iterations = 30;
-        // Equilibrium is measured against the forces present (the fibre-fibre and the plane
-        // contact forces), with a floor of 1e-3 E r^2 (the face loads at 0.5 % compression).
-        m_no.force_scale = 1e-3 * m_s.young * r * r;
-        m_no.residual_tolerance = 1e-8;
-        m_no.damping = m_s.damping;
-        // A Newton solve stops once a point of a section outline has travelled half the
-        // detection's margin, by the centre line's motion or the section's turn (the contact
-        // set is rebuilt there and Newton goes on): two fibres out of the detection's reach
-        // then cannot come into contact unseen within one solve, and the particles of a
-        // contact element stay near where the detection placed them.
-        m_no.max_travel = m_detection.margin * r;
-        {
-            auto w = m_fibres.surface_travel(m_model.dofs());
-            m_no.travel = solver::MaxAbsOver{std::move(w.indices), std::move(w.weights)};
-        }
-        // The levels of the loop accept a state whose residual with refreshed contact elements
-        // is below loop_tolerance (by default 1e-4) times that force scale, the stepper none
-        // out of balance by more than 1e-4 of it.
-        m_loop.tolerance = m_s.loop_tolerance;
-        m_loop.normals_in_newton = m_s.normals_in_newton;
-        m_loop.verbose = m_s.solver_verbose;
-        m_no.verbose = m_s.solver_verbose;
-    }
+    void configure();
 
-    void read_checkpoint() {
-        std::istream& in = m_checkpoint_in;
-        std::string tag;
-        int version = 0;
-        std::uint64_t seed = 0;
-        Index n = 0;
-        in >> tag >> version >> seed >> n;
-        require(
-            static_cast<bool>(in) && tag == "tangle_compression_checkpoint" && version == 14,
-            "compression: checkpoint header", tangle::detail::concat(tag, ' ', version),
-            "tangle_compression_checkpoint 14 (older versions: runs of an earlier release, whose "
-            "solver differs; start them afresh)");
-        require(
-            seed == m_s.sample.seed && n == m_model.size(), "compression: checkpoint of seed", seed,
-            "the seed and size of the sample of these settings");
-        m_lambda0 = read_double(in);
-        m_state.step = read_double(in);
-        m_state.lambda_previous = read_double(in);
-        int have = 0;
-        in >> have >> m_state.increments >> m_res.iterations;
-        m_state.have_previous = have != 0;
-        const double seconds_before = read_double(in);
-        m_q = read_vector(in);
-        m_state.q_previous = read_vector(in);
-        std::size_t rows = 0;
-        in >> rows;
-        for (std::size_t i = 0; i < rows && in; ++i) {
-            m_res.rows.push_back(detail::read_row_exact(in));
-        }
-        const Vector frames = read_vector(in);
-        m_frame_times.assign(frames.begin(), frames.end());
-        m_model.template term<Fibres>().load_state(in);
-        m_model.template term<Faces>().load_state(in);
-        m_model.template term<Fibres>().load_detection_history(in);
-        m_lin.restore_analysis(in);
-        require(
-            static_cast<bool>(in) && m_q.size() == m_model.size()
-                && m_state.q_previous.size() == m_model.size(),
-            "compression: checkpoint", (m_s.output / "checkpoint.txt").string(),
-            "complete (it is truncated or corrupt)");
-        m_state.commit_start = false;
-        m_res.resumed = true;
-        // The viscous term's reference is the checkpoint's state (its only history), and its
-        // work so far the last row's.
-        {
-            Vector qf;
-            m_model.expand(m_q, m_lambda0, qf);
-            auto& v = m_model.template term<Viscous>();
-            v.commit(qf, m_lambda0);
-            v.set_dissipated_work(m_res.rows.empty() ? 0.0 : m_res.rows.back().viscous_work);
-        }
-        m_t0 -= std::chrono::duration_cast<clock::duration>(
-            std::chrono::duration<double>(seconds_before));
-    }
+    void read_checkpoint();
 
-    void save_checkpoint(const Vector& qr, double lambda) {
-        if (!m_files) {
-            return;
-        }
-        detail::write_atomically(m_s.output / "checkpoint.txt", [&](std::ostream& o) {
-            o << "tangle_compression_checkpoint 14 " << m_s.sample.seed << ' ' << qr.size() << '\n';
-            o << std::hexfloat << lambda << ' ' << m_state.step << ' ' << m_state.lambda_previous
-              << '\n';
-            o << std::dec << (m_state.have_previous ? 1 : 0) << ' ' << m_state.increments << ' '
-              << m_res.iterations << '\n';
-            o << std::hexfloat << std::chrono::duration<double>(clock::now() - m_t0).count()
-              << '\n';
-            o << std::dec;
-            write_vector(o, qr);
-            write_vector(o, m_state.have_previous ? m_state.q_previous : qr);
-            o << m_res.rows.size() << '\n';
-            for (const auto& row : m_res.rows) {
-                detail::write_row_exact(o, row);
-            }
-            write_vector(
-                o, Eigen::Map<const Vector>(
-                       m_frame_times.data(), static_cast<Index>(m_frame_times.size())));
-            m_model.template term<Fibres>().save_state(o);
-            m_model.template term<Faces>().save_state(o);
-            m_model.template term<Fibres>().save_detection_history(o);
-            m_lin.save_analysis(o);
-        });
-    }
+    void save_checkpoint(const Vector& qr, double lambda);
 
     /// settings.txt, curves.csv (rewritten up to the checkpoint's rows) and the ParaView series.
-    void open_files() {
-        if (!m_files) {
-            return;
-        }
-        detail::write_atomically(
-            m_s.output / "settings.txt", [&](std::ostream& o) { write_settings(o, m_s); });
-        m_csv.open(m_s.output / "curves.csv", std::ios::out | std::ios::trunc);
-        require(
-            static_cast<bool>(m_csv), "compression: output file",
-            (m_s.output / "curves.csv").string(), "writable");
-        m_csv.precision(12);
-        detail::write_csv_header(m_csv);
-        for (const auto& row : m_res.rows) {
-            detail::write_csv_row(m_csv, row);
-        }
-        m_csv.flush();
-        if (m_s.output_every > 0) {
-            m_fibre_series = std::make_unique<io::PvdSeries>(m_s.output / "fibres.pvd");
-            m_contact_series = std::make_unique<io::PvdSeries>(m_s.output / "contacts.pvd");
-            for (const double t : m_frame_times) {
-                m_fibre_series->adopt(t);
-                m_contact_series->adopt(t);
-            }
-        }
-    }
+    void open_files();
 
     /// Relaxation at lambda = 0: a sample generated without steering starts with
     /// interpenetrating fibres; the contact loop pushes them apart (raising each zone's penalty
     /// until its largest penetration is within the target) before any load. A steered sample
     /// has none and this takes no Newton iteration.
-    bool relax() {
-        solver::NewtonOptions relax = m_no;
-        relax.max_travel = 0;
-        relax.max_iterations = 200;
-        solver::ContactLoopOptions rl = m_loop;
-        rl.max_element_updates = 50;
-        rl.max_normal_updates = 40;
-        const auto rr = solver::solve_contact_step(m_model, m_q, 0.0, m_lin, relax, rl);
-        if (m_progress != nullptr) {
-            *m_progress << "sample " << m_s.sample.seed << ": " << m_res.fibres << " fibres, "
-                        << m_res.nodes << " nodes, " << m_res.dofs << " free DOFs, volume fraction "
-                        << m_sample.volume_fraction << "; initial overlaps relaxed "
-                        << (rr.converged ? "" : "NOT ") << "in " << rr.iterations
-                        << " Newton iterations" << std::endl;
-        }
-        if (!rr.converged) {
-            m_res.message = "relaxation of the initial overlaps failed: " + rr.message;
-            write_progress_files();
-            return false;
-        }
-        m_model.commit(m_q, 0.0);
-        if (m_s.output_every > 0) {
-            frame(m_q, 0.0);
-            m_frame_times.push_back(0.0);
-        }
-        return true;
-    }
+    bool relax();
 
     /// The result's fits, cost and phases so far, and summary.json.
-    void write_progress_files() {
-        m_res.fit();
-        m_res.seconds = std::chrono::duration<double>(clock::now() - m_t0).count();
-        m_res.linear = m_lin.stats();
-        const auto& as = m_model.assembly_stats();
-        const auto& ct = m_model.template term<Fibres>().timings();
-        auto& ph = m_res.phases;
-        ph.tangents = as.tangents;
-        ph.residuals = as.residuals;
-        ph.patterns = as.patterns;
-        ph.detections = ct.element_refreshes;
-        ph.normal_refreshes = ct.normal_refreshes;
-        ph.fibres_seconds = as.term_seconds[0];
-        ph.contact_seconds = as.term_seconds[1];
-        ph.faces_seconds = as.term_seconds[2];
-        ph.viscous_seconds = as.term_seconds[3];
-        ph.prepare_seconds = as.prepare_seconds;
-        ph.pattern_seconds = as.pattern_seconds;
-        ph.zero_seconds = as.zero_seconds;
-        ph.detect_seconds = ct.detect_seconds;
-        ph.refresh_elements_seconds = ct.refresh_elements_seconds;
-        ph.refresh_normals_seconds = ct.refresh_normals_seconds;
-        ph.threads = parallel::threads();
-        if (!m_files) {
-            return;
-        }
-        detail::write_atomically(
-            m_s.output / "summary.json", [&](std::ostream& o) { write_summary(o, m_s, m_res); });
-    }
+    void write_progress_files();
 
     /// A ParaView frame: the fibres, and each loaded contact element as a segment between its
     /// particles with its normal reaction and friction force.
-    void frame(const Vector& qr, double lambda) {
-        if (!m_fibre_series) {
-            return;
-        }
-        const double time = m_case.target() * lambda;
-        Vector qf;
-        m_model.expand(qr, lambda, qf);
-        m_fibre_series->add(time, io::fibres_polydata(m_fibres, qf, m_ref));
-        io::PolyData cd;
-        io::PointArray rn{"normal_reaction", 1, {}};
-        io::PointArray ft{"force_on_l", 3, {}};
-        const auto& t = m_model.template term<Fibres>();
-        for (const auto& e : t.elements()) {
-            if (!(e.normal_force > 0)) {
-                continue;
-            }
-            const auto [xl, xm] = t.particles(e, qf, lambda);
-            const Index a = static_cast<Index>(cd.points.size());
-            cd.points.push_back(xl);
-            cd.points.push_back(xm);
-            cd.lines.push_back({a, a + 1});
-            const Vec3<double> f = e.force_on_l();
-            for (int k = 0; k < 2; ++k) {
-                rn.values.push_back(e.weight * e.normal_force);
-                for (int j = 0; j < 3; ++j) {
-                    ft.values.push_back(k == 0 ? f[j] : -f[j]);
-                }
-            }
-        }
-        cd.point_data = {std::move(rn), std::move(ft)};
-        m_contact_series->add(time, cd);
-    }
+    void frame(const Vector& qr, double lambda);
 
     /// One increment: the contact loop, then the audit of the converged state. A state with two
     /// fibres closer than one radius between their centre lines (the audit's ratio below 1/2:
@@ -487,198 +265,14 @@ class QuasiStaticRun {
     /// keeps every detected one within the target). Said once per episode, with what the
     /// detection holds for that pair (each zone's intervals, penetration and elements);
     /// curves.csv has the value of every increment.
-    void report_missed(const contact::Approach& a) {
-        const bool missed = a.ratio < 1 - m_s.penetration_target;
-        if (missed && !m_overlap_reported && m_progress != nullptr) {
-            std::ostream& out = *m_progress;
-            out << "sample " << m_s.sample.seed << ": warning: fibres " << a.fibre_a
-                << " (s = " << a.s_a << ") and " << a.fibre_b << " (s = " << a.s_b
-                << ") overlap by " << 2 * (1 - a.ratio)
-                << " r, more than twice the penetration target: a contact the detection "
-                   "missed\n";
-            const auto& t = m_model.template term<Fibres>();
-            const auto& zones = t.zones();
-            int listed = 0;
-            for (std::size_t z = 0; z < zones.size(); ++z) {
-                const auto& zs = zones[z];
-                const bool pair = (zs.fibre_l == a.fibre_a && zs.fibre_m == a.fibre_b)
-                                  || (zs.fibre_l == a.fibre_b && zs.fibre_m == a.fibre_a);
-                if (!pair) {
-                    continue;
-                }
-                int count = 0;
-                int loaded = 0;
-                double lo_l = 1e300, hi_l = -1e300, lo_m = 1e300, hi_m = -1e300;
-                for (const auto& e : t.elements()) {
-                    if (e.zone != static_cast<int>(z)) {
-                        continue;
-                    }
-                    ++count;
-                    loaded += e.normal_force > 0 ? 1 : 0;
-                    lo_l = std::min(lo_l, e.s_l);
-                    hi_l = std::max(hi_l, e.s_l);
-                    lo_m = std::min(lo_m, e.s_m);
-                    hi_m = std::max(hi_m, e.s_m);
-                }
-                out << "  zone " << z << ": fibre " << zs.fibre_l << " on [" << zs.a_l << ", "
-                    << zs.b_l << "], fibre " << zs.fibre_m << " on [" << zs.a_m << ", " << zs.b_m
-                    << "], image (" << zs.shift[0] << ", " << zs.shift[1] << ", " << zs.shift[2]
-                    << "), largest penetration " << zs.max_penetration / m_s.sample.radius << " r, "
-                    << count << " elements (" << loaded << " loaded)";
-                if (count > 0) {
-                    out << " at s_l in [" << lo_l << ", " << hi_l << "], s_m in [" << lo_m << ", "
-                        << hi_m << "]";
-                }
-                out << '\n';
-                ++listed;
-            }
-            if (listed == 0) {
-                out << "  no proximity zone holds that pair\n";
-            }
-        }
-        m_overlap_reported = missed;
-    }
+    void report_missed(const contact::Approach& a);
 
     /// The row of a converged increment: the case's loads, the contact counts, the audit, the
     /// work, the solver's figures; then the CSV, the progress line, frames and checkpoints.
-    void record(const solver::IncrementRecord& rec, const Vector& qr) {
-        IncrementRow row;
-        row.increment = rec.index;
-        const IncrementRow before = m_res.rows.empty() ? IncrementRow{} : m_res.rows.back();
-        {
-            LoadProbe probe;
-            probe.lambda = rec.lambda;
-            probe.full_residual = &m_model.full_residual(qr, rec.lambda);
-            const auto& f = m_model.template term<Faces>();
-            for (std::size_t i = 0; i < f.planes().size(); ++i) {
-                probe.plane_forces.push_back(f.force_on_plane(i));
-            }
-            probe.before = &before;
-            probe.initial_volume_fraction = m_sample.volume_fraction;
-            m_case.measure(probe, row);
-        }
-        const auto& t = m_model.template term<Fibres>();
-        row.active_elements = t.active_elements();
-        row.active_zones = t.active_zones();
-        row.max_penetration = t.penetration_ratio() * m_s.penetration_target;
-        row.closest_approach = m_audit.ratio; // of this converged state (contact_step)
-        row.closest_nominal = m_audit.nominal;
-        report_missed(m_audit);
-        const auto& visc = m_model.template term<Viscous>();
-        row.viscous_work = visc.dissipated_work();
-        for (Index i = 2; i < visc.last_forces().size(); i += 9) {
-            row.viscous_force += visc.last_forces()[i];
-        }
-        row.residual = rec.residual;
-        // The forces present at the accepted state (NewtonOptions: the largest of the contact
-        // terms' total force and the floor), and the out-of-balance against them.
-        row.force_scale = rec.force_scale;
-        row.out_of_balance = rec.out_of_balance;
-        row.contact_slide = rec.contact_slide;
-        row.contact_change = rec.contact_change;
-        row.travel_updates = rec.travel_updates;
-        row.iterations = rec.iterations;
-        row.contact_sets = rec.contact_sets;
-        row.cuts = rec.cuts;
-        row.seconds = std::chrono::duration<double>(clock::now() - m_t0).count();
-        m_res.rows.push_back(row);
-        m_res.iterations += rec.iterations;
-        ++m_this_run;
-        if (m_csv.is_open()) {
-            detail::write_csv_row(m_csv, row);
-            m_csv.flush();
-        }
-        if (m_progress != nullptr) {
-            *m_progress << "increment " << row.increment << ": " << m_case.name() << ' '
-                        << row.compression << ", volume fraction " << row.volume_fraction
-                        << ", load " << row.load << " (bottom " << row.load_bottom
-                        << "), contact elements " << row.active_elements << " (zones "
-                        << row.active_zones << "), Newton " << row.iterations << ", " << row.seconds
-                        << " s, " << detail::progress_share(m_res.rows, m_case.target());
-            if (m_s.viscosity > 0) {
-                *m_progress << ", viscous work " << row.viscous_work << " (external "
-                            << row.external_work << ")";
-            }
-            *m_progress << std::endl;
-        }
-        if (m_s.output_every > 0 && rec.index % m_s.output_every == 0) {
-            frame(qr, rec.lambda);
-            m_frame_times.push_back(m_case.target() * rec.lambda);
-        }
-        const bool end_of_slice = m_s.stop_after > 0 && m_this_run >= m_s.stop_after;
-        if (end_of_slice || (m_s.checkpoint_every > 0 && rec.index % m_s.checkpoint_every == 0)) {
-            save_checkpoint(qr, rec.lambda);
-            write_progress_files();
-            if (m_files && m_hooks.checkpoint) {
-                m_hooks.checkpoint();
-            }
-        }
-    }
+    void record(const solver::IncrementRecord& rec, const Vector& qr);
 
     /// The last frame and checkpoint, the result's message, summary.json, the closing lines.
-    void finish(const solver::SteppingReport& rep) {
-        const double target = m_case.target();
-        const bool stopped = (m_s.stop_after > 0 && m_this_run >= m_s.stop_after && !rep.completed)
-                             || rep.interrupted;
-        // The last state's frame, unless it has one (a frame period that divides the last
-        // increment, or a finished run resumed: its last frame is already this state).
-        const bool last_framed =
-            !m_frame_times.empty() && m_frame_times.back() == target * rep.lambda;
-        if (m_s.output_every > 0 && !stopped && !m_res.rows.empty() && !last_framed
-            && m_res.rows.back().increment % m_s.output_every != 0) {
-            frame(m_q, rep.lambda);
-            m_frame_times.push_back(target * rep.lambda);
-        }
-        m_model.expand(m_q, rep.lambda, m_res.configuration);
-        m_res.final_lambda = rep.lambda;
-        m_res.completed = rep.completed;
-        if (rep.completed) {
-            m_res.message = tangle::detail::concat("target ", m_case.name(), " reached");
-        } else if (rep.interrupted) {
-            m_res.interrupted = true;
-            m_res.message = tangle::detail::concat(
-                "interrupted after increment ", m_state.increments,
-                " (a checkpoint written there); --resume continues");
-        } else if (stopped) {
-            m_res.message = tangle::detail::concat(
-                "stopped after ", m_this_run, " increments as asked; --resume continues");
-        } else if (!rep.failed_reason.empty()) {
-            // In the user's terms: the case's quantity rather than the load factor.
-            m_res.message = tangle::detail::concat(
-                "the increment to ", m_case.name(), ' ', target * rep.failed_target, " failed (",
-                rep.failed_reason, ") with a step of ", target * rep.failed_step,
-                "; a smaller step would be below the smallest, ", m_s.min_step);
-            m_res.failure = rep.failure;
-        } else {
-            m_res.message = rep.message;
-            m_res.failure = rep.failure;
-        }
-        if (!stopped || rep.interrupted) {
-            save_checkpoint(m_q, rep.lambda);
-        }
-        write_progress_files();
-        if (m_progress == nullptr) {
-            return;
-        }
-        std::ostream& out = *m_progress;
-        out << "sample " << m_s.sample.seed << ": " << m_res.message << "; " << m_case.name() << ' '
-            << (m_res.rows.empty() ? 0.0 : m_res.rows.back().compression) << " in "
-            << m_res.rows.size() << " increments, " << m_res.iterations << " Newton iterations, "
-            << m_res.seconds << " s" << std::endl;
-        const solver::LinearStats& ls = m_res.linear;
-        out << "sample " << m_s.sample.seed << ": linear solver: " << ls.factorizations
-            << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
-            << " symbolic analyses (" << ls.analysis_seconds << " s; " << ls.embedded << " of "
-            << ls.new_patterns << " new patterns on an analysed superset), " << ls.solves
-            << " solves (" << ls.solve_seconds << " s)" << std::endl;
-        const auto& ph = m_res.phases;
-        out << "sample " << m_s.sample.seed << ": assembly on " << ph.threads
-            << " thread(s): " << ph.tangents << " tangents and " << ph.residuals
-            << " residuals (fibres " << ph.fibres_seconds << " s, contact " << ph.contact_seconds
-            << " s, points " << ph.prepare_seconds << " s, patterns " << ph.pattern_seconds
-            << " s); " << ph.detections << " detections (" << ph.detect_seconds << " s of "
-            << ph.refresh_elements_seconds << " s)" << std::endl;
-    }
+    void finish(const solver::SteppingReport& rep);
 
     // Declared in the order of their construction.
     const CompressionSettings m_s;
@@ -743,3 +337,7 @@ CompressionResult run_quasi_static(
 }
 
 } // namespace tangle::experiment
+
+// The definitions of the larger member functions.
+#include <tangle/experiment/detail/quasi_static_files.hpp>
+#include <tangle/experiment/detail/quasi_static_steps.hpp>

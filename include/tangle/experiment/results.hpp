@@ -20,6 +20,7 @@
 #include <ostream>
 #include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 namespace tangle::experiment {
@@ -368,22 +369,29 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     detail::write_power_law(out, "contacts_5_15", r.contacts_mid);
     out << ",\n";
     detail::write_power_law(out, "contacts_above_15", r.contacts_high);
-    out << "\n  },\n  \"parameters\": {\"box\": [" << json_number(s.sample.box.x()) << ", "
-        << json_number(s.sample.box.y()) << ", " << json_number(s.sample.box.z())
-        << "], \"radius\": " << json_number(s.sample.radius)
-        << ", \"curvature_radius\": " << json_number(s.sample.curvature_radius)
-        << ", \"volume_fraction\": " << json_number(s.sample.volume_fraction)
-        << ", \"young\": " << json_number(s.young) << ", \"poisson\": " << json_number(s.poisson)
-        << ", \"element_length\": " << json_number(s.element_length)
-        << ", \"friction\": " << json_number(s.friction)
-        << ", \"penetration_target\": " << json_number(s.penetration_target)
-        << ", \"damping\": " << json_number(s.damping)
-        << ", \"loop_tolerance\": " << json_number(s.loop_tolerance)
-        << ", \"keep_reach\": " << json_number(s.keep_reach)
-        << ", \"keep_angle\": " << json_number(s.keep_angle)
-        << ", \"moving_points\": " << (s.moving_points ? "true" : "false")
-        << ", \"viscosity\": " << json_number(s.viscosity)
-        << ", \"normals_in_newton\": " << (s.normals_in_newton ? "true" : "false") << "}\n}\n";
+    out << "\n  },\n  \"parameters\": {";
+    const char* sep = "";
+    for (const Parameter& p : parameters()) {
+        if (!p.stored) {
+            continue;
+        }
+        out << sep << '"' << p.key << "\": ";
+        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
+        std::visit(
+            [&](auto f) {
+                using T = std::remove_reference_t<decltype(f(m))>;
+                if constexpr (std::is_same_v<T, double>) {
+                    out << json_number(f(m));
+                } else if constexpr (std::is_same_v<T, bool>) {
+                    out << (f(m) ? "true" : "false");
+                } else {
+                    out << f(m);
+                }
+            },
+            p.value);
+        sep = ", ";
+    }
+    out << "}\n}\n";
 }
 
 } // namespace tangle::experiment

@@ -7,12 +7,22 @@
 #include <tangle/core/serialize.hpp>
 #include <tangle/sample/random_sample.hpp>
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <exception>
 #include <filesystem>
 #include <istream>
-#include <map>
+#include <limits>
 #include <ostream>
+#include <sstream>
 #include <string>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 namespace tangle::experiment {
 
@@ -43,8 +53,7 @@ struct CompressionSettings {
     /// Loop B inside Newton (solver::ContactLoopOptions::normals_in_newton): the normals are
     /// recomputed after every Newton step instead of once per converged solve (Durville's loop
     /// B, false). On the paper sample (seed 5) it reached 80 % in the time the classic loop took
-    /// to 70 %, the load curves within 3 % of each other. A settings file without the key (runs
-    /// started before it existed) reads as false.
+    /// to 70 %, the load curves within 3 % of each other.
     bool normals_in_newton = true;
     /// Contact points that follow the configuration inside Newton
     /// (contact::ContactSettings::moving_points): a crossing is one contact element at the
@@ -54,10 +63,7 @@ struct CompressionSettings {
     bool moving_points = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
-    /// (contact::ContactSettings::keep_reach, keep_angle, whose defaults these are). On the five
-    /// paper samples 0.75 and 0.25 do no better: the same three reach 90 % (seeds 1, 3, 4),
-    /// seed 2 goes to 89.5 % instead of 88.8 %, seed 5 to 89.2 % instead of 89.3 %, the CPU
-    /// time of the five within 5 %.
+    /// (contact::ContactSettings::keep_reach, keep_angle, whose defaults these are).
     double keep_reach = 0.25;
     double keep_angle = 0.1;
     /// Viscous regularisation (assembly::ViscousRegularization), an opt-in dashpot, times E:
@@ -81,88 +87,328 @@ struct CompressionSettings {
     bool solver_verbose = false;
     std::filesystem::path output; ///< results folder (empty: no files)
 
-    /// Throws InvalidArgument naming the first value out of range.
-    void check() const {
-        sample::detail::check(sample);
-        require(std::isfinite(young) && young > 0, "compression: Young modulus", young, "> 0");
-        require(
-            std::isfinite(poisson) && poisson > -1 && poisson < 0.5, "compression: Poisson ratio",
-            poisson, "in (-1, 0.5)");
-        require(
-            std::isfinite(element_length) && element_length > 0, "compression: element length",
-            element_length, "> 0");
-        require(
-            std::isfinite(friction) && friction >= 0, "compression: friction coefficient", friction,
-            ">= 0");
-        require(std::isfinite(slip) && slip > 0, "compression: reversible slip", slip, "> 0");
-        require(
-            std::isfinite(penetration_target) && penetration_target > 0 && penetration_target < 1,
-            "compression: penetration target (fraction of the radius)", penetration_target,
-            "in (0, 1)");
-        require(
-            std::isfinite(regularization) && regularization > 0 && regularization <= 1,
-            "compression: regularisation (fraction of the penetration target)", regularization,
-            "in (0, 1]");
-        require(
-            std::isfinite(penalty) && penalty >= 0, "compression: initial penalty", penalty,
-            ">= 0 (0: the Young modulus)");
-        require(
-            std::isfinite(damping) && damping >= 0, "compression: Newton damping", damping, ">= 0");
-        require(
-            std::isfinite(loop_tolerance) && loop_tolerance > 0 && loop_tolerance < 1,
-            "compression: contact loop tolerance", loop_tolerance, "in (0, 1)");
-        require(
-            std::isfinite(keep_reach) && keep_reach >= 0 && keep_reach <= 2,
-            "compression: keep reach (contact steps)", keep_reach, "in [0, 2]");
-        require(
-            std::isfinite(keep_angle) && keep_angle >= 0 && keep_angle <= 1,
-            "compression: keep angle (radians)", keep_angle, "in [0, 1]");
-        require(
-            std::isfinite(viscosity) && viscosity >= 0, "compression: viscosity", viscosity,
-            ">= 0 (0: none)");
-        require(
-            std::isfinite(compression) && compression > 0 && compression < 1,
-            "compression: target compression", compression, "in (0, 1)");
-        require(
-            std::isfinite(initial_step) && initial_step > 0, "compression: first step",
-            initial_step, "> 0 (a share of the height)");
-        require(
-            std::isfinite(min_step) && min_step > 0, "compression: smallest step", min_step,
-            "> 0 (a share of the height)");
-        require(
-            std::isfinite(max_step) && max_step >= min_step, "compression: largest step", max_step,
-            detail::concat("at least the smallest step, ", min_step));
-        require(output_every >= 0, "compression: output period", output_every, ">= 0");
-        require(checkpoint_every >= 0, "compression: checkpoint period", checkpoint_every, ">= 0");
-        require(stop_after >= 0, "compression: stop after", stop_after, ">= 0");
+    /// Throws InvalidArgument naming the first value out of range (the ranges of parameters()
+    /// and sample::detail::check()).
+    void check() const;
+};
+
+/// The help groups of the parameters (compress_sample --help lists them in this order; the
+/// numerical ones only with --help-all).
+enum class ParameterGroup : unsigned char { sample, material, contact, loading, output, numerics };
+
+constexpr std::string_view group_name(ParameterGroup g) noexcept {
+    switch (g) {
+    case ParameterGroup::sample:
+        return "sample";
+    case ParameterGroup::material:
+        return "material";
+    case ParameterGroup::contact:
+        return "contact";
+    case ParameterGroup::loading:
+        return "loading";
+    case ParameterGroup::output:
+        return "output";
+    case ParameterGroup::numerics:
+        return "numerics";
+    }
+    return "?";
+}
+
+/// One parameter of a run, declared once (parameters()): its key (settings.txt, summary.json),
+/// its command-line flag, its help group and text (unit included), its range and the words of
+/// its error. Its default is CompressionSettings's member initialiser. The checks
+/// (CompressionSettings::check()), the settings file (write_settings(), read_settings()),
+/// summary.json's "parameters" and compress_sample's options are derived from the table.
+struct Parameter {
+    using Real = double& (*)(CompressionSettings&);
+    using Integer = int& (*)(CompressionSettings&);
+    using Flag = bool& (*)(CompressionSettings&);
+    using Seed = std::uint64_t& (*)(CompressionSettings&);
+    using Value = std::variant<Real, Integer, Flag, Seed>;
+
+    Parameter(
+        std::string_view key_,
+        std::string_view flag_,
+        ParameterGroup group_,
+        std::string_view name_,
+        std::string_view help_,
+        Value value_,
+        double lo_ = -std::numeric_limits<double>::infinity(),
+        double hi_ = std::numeric_limits<double>::infinity(),
+        bool closed_lo_ = true,
+        bool closed_hi_ = true,
+        std::string_view expected_ = {},
+        bool stored_ = true)
+        : key(key_), flag(flag_), group(group_), name(name_), help(help_), value(value_), lo(lo_),
+          hi(hi_), closed_lo(closed_lo_), closed_hi(closed_hi_), expected(expected_),
+          stored(stored_) {}
+
+    std::string_view key;
+    std::string_view flag; ///< "--friction"; empty: not on the command line
+    ParameterGroup group = ParameterGroup::numerics;
+    std::string_view name; ///< in messages: "compression: <name>"
+    std::string_view help;
+    Value value;
+    /// The range (finite values only): lo < v (lo <= v when closed_lo), v < hi (v <= hi when
+    /// closed_hi); infinite bounds: none. A parameter of the sample is checked by
+    /// sample::detail::check() instead (no range here).
+    double lo = -std::numeric_limits<double>::infinity();
+    double hi = std::numeric_limits<double>::infinity();
+    bool closed_lo = true;
+    bool closed_hi = true;
+    std::string_view expected; ///< the error's "expected" words
+    bool stored = true;        ///< in settings.txt and summary.json (false: run control)
+
+    /// The value as a double (a flag 0 or 1).
+    double number(const CompressionSettings& s) const {
+        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
+        return std::visit([&](auto f) { return static_cast<double>(f(m)); }, value);
+    }
+
+    /// The value as the user writes it: shortest decimal of doubles, 0 or 1 for flags.
+    std::string show(const CompressionSettings& s) const {
+        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
+        std::ostringstream o;
+        std::visit(
+            [&](auto f) {
+                using T = std::remove_reference_t<decltype(f(m))>;
+                if constexpr (std::is_same_v<T, bool>) {
+                    o << (f(m) ? 1 : 0);
+                } else {
+                    o << f(m);
+                }
+            },
+            value);
+        return o.str();
+    }
+
+    /// Sets the value from the user's text (the command line), checking its form: a number, an
+    /// integer, 0 or 1, a seed from 0 to 2^64 - 1. The range is check()'s.
+    void set(CompressionSettings& s, const std::string& text) const {
+        const std::string who = flag.empty() ? std::string(key) : std::string(flag);
+        std::visit(
+            [&](auto f) {
+                using T = std::remove_reference_t<decltype(f(s))>;
+                if constexpr (std::is_same_v<T, std::uint64_t>) {
+                    std::uint64_t v = 0;
+                    const char* end = text.data() + text.size();
+                    const auto [ptr, error] = std::from_chars(text.data(), end, v);
+                    if (text.empty() || ptr != end || error != std::errc{}) {
+                        throw InvalidArgument(tangle::detail::concat(
+                            "option ", who, ": '", text, "': expected an integer from 0 to ",
+                            std::numeric_limits<std::uint64_t>::max()));
+                    }
+                    f(s) = v;
+                } else {
+                    std::size_t used = 0;
+                    double v = 0;
+                    try {
+                        v = std::stod(text, &used);
+                    } catch (const std::exception&) {
+                        used = 0;
+                    }
+                    if (used != text.size()) {
+                        throw InvalidArgument("option " + who + ": '" + text + "' is not a number");
+                    }
+                    if constexpr (std::is_same_v<T, double>) {
+                        f(s) = v;
+                    } else {
+                        if (v != std::floor(v)) {
+                            throw InvalidArgument(
+                                "option " + who + ": '" + text + "' is not an integer");
+                        }
+                        if (!(v >= std::numeric_limits<int>::min()
+                              && v <= std::numeric_limits<int>::max())) {
+                            throw InvalidArgument(tangle::detail::concat(
+                                "option ", who, ": '", text,
+                                "' is out of range: expected an integer from ",
+                                std::numeric_limits<int>::min(), " to ",
+                                std::numeric_limits<int>::max()));
+                        }
+                        if constexpr (std::is_same_v<T, bool>) {
+                            require(v == 0 || v == 1, "option " + who, text, "0 or 1");
+                            f(s) = v == 1;
+                        } else {
+                            f(s) = static_cast<int>(v);
+                        }
+                    }
+                }
+            },
+            value);
+    }
+
+    /// Whether v is in the range.
+    bool in_range(double v) const noexcept {
+        if (!std::isfinite(v)) {
+            return false;
+        }
+        const bool above = closed_lo ? v >= lo : v > lo;
+        const bool below = closed_hi ? v <= hi : v < hi;
+        return above && below;
     }
 };
 
-/// Writes the settings as "key value" lines (doubles exact), read back by read_settings():
-/// a results folder says how it was made, and --resume needs nothing else.
+/// Every parameter of a run, in the order of the settings file.
+inline const std::vector<Parameter>& parameters() {
+    using G = ParameterGroup;
+    using S = CompressionSettings;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    static const std::vector<Parameter> table = {
+        {"seed", "--seed", G::sample, "seed",
+         "seed of the first sample (samples use seed, seed + 1, ...)",
+         +[](S& s) -> std::uint64_t& { return s.sample.seed; }},
+        {"box_x", "", G::sample, "box length x", "box length along x",
+         +[](S& s) -> double& { return s.sample.box.x(); }},
+        {"box_y", "", G::sample, "box length y", "box length along y",
+         +[](S& s) -> double& { return s.sample.box.y(); }},
+        {"box_z", "", G::sample, "box height", "box height (along z, the compression)",
+         +[](S& s) -> double& { return s.sample.box.z(); }},
+        {"radius", "--radius", G::sample, "fibre radius", "fibre radius r",
+         +[](S& s) -> double& { return s.sample.radius; }},
+        {"curvature_radius", "--curvature-radius", G::sample, "mean radius of curvature",
+         "mean radius of curvature of the random line",
+         +[](S& s) -> double& { return s.sample.curvature_radius; }},
+        {"volume_fraction", "--volume-fraction", G::sample, "volume fraction",
+         "initial volume fraction of fibres",
+         +[](S& s) -> double& { return s.sample.volume_fraction; }},
+        {"torsion_length", "", G::sample, "torsion length",
+         "length over which the random line's binormal decorrelates (0: the radius of "
+         "curvature)",
+         +[](S& s) -> double& { return s.sample.torsion_length; }},
+        {"walk_step", "--walk-step", G::sample, "walk step",
+         "step of the random walk generating the line",
+         +[](S& s) -> double& { return s.sample.walk_step; }},
+        {"clearance", "--clearance", G::sample, "clearance",
+         "initial gap kept between fibres, fraction of 2r (< 0: no steering)",
+         +[](S& s) -> double& { return s.sample.clearance; }},
+        {"look_ahead", "", G::sample, "look-ahead",
+         "steering look-ahead of the walk (0: its default)",
+         +[](S& s) -> double& { return s.sample.look_ahead; }},
+        {"young", "--young", G::material, "Young modulus",
+         "Young modulus E (loads are in units of E length^2)",
+         +[](S& s) -> double& { return s.young; }, 0, inf, false, true, "> 0"},
+        {"poisson", "--poisson", G::material, "Poisson ratio", "Poisson ratio",
+         +[](S& s) -> double& { return s.poisson; }, -1, 0.5, false, false, "in (-1, 0.5)"},
+        {"element_length", "--element-length", G::material, "element length",
+         "target length of the beam elements", +[](S& s) -> double& { return s.element_length; }, 0,
+         inf, false, true, "> 0"},
+        {"friction", "--friction", G::contact, "friction coefficient",
+         "Coulomb friction coefficient", +[](S& s) -> double& { return s.friction; }, 0, inf, true,
+         true, ">= 0"},
+        {"slip", "--slip", G::contact, "reversible slip",
+         "reversible slip of the regularised Coulomb law, fraction of r",
+         +[](S& s) -> double& { return s.slip; }, 0, inf, false, true, "> 0"},
+        {"penetration_target", "--penetration", G::contact,
+         "penetration target (fraction of the radius)",
+         "largest penetration allowed, fraction of r (adaptive penalty)",
+         +[](S& s) -> double& { return s.penetration_target; }, 0, 1, false, false, "in (0, 1)"},
+        {"regularization", "--regularization", G::numerics,
+         "regularisation (fraction of the penetration target)",
+         "penalty regularisation, fraction of the penetration target",
+         +[](S& s) -> double& { return s.regularization; }, 0, 1, false, true, "in (0, 1]"},
+        {"penalty", "--penalty", G::numerics, "initial penalty",
+         "initial penalty coefficient kc (0: E)", +[](S& s) -> double& { return s.penalty; }, 0,
+         inf, true, true, ">= 0 (0: the Young modulus)"},
+        {"damping", "--damping", G::numerics, "Newton damping",
+         "Levenberg-Marquardt damping of Newton (0: plain Newton)",
+         +[](S& s) -> double& { return s.damping; }, 0, inf, true, true, ">= 0"},
+        {"loop_tolerance", "--loop-tolerance", G::numerics, "contact loop tolerance",
+         "tolerance of the contact loop's levels, times the contact forces present (at least E "
+         "r^2 / 1000)",
+         +[](S& s) -> double& { return s.loop_tolerance; }, 0, 1, false, false, "in (0, 1)"},
+        {"keep_reach", "--keep-reach", G::numerics, "keep reach (contact steps)",
+         "loop A keeps a contact element's particles while the detection moves them by less "
+         "than this, in contact steps (0: always new particles)",
+         +[](S& s) -> double& { return s.keep_reach; }, 0, 2, true, true, "in [0, 2]"},
+        {"keep_angle", "--keep-angle", G::numerics, "keep angle (radians)",
+         "... and turns them by less than this on the outlines (radians)",
+         +[](S& s) -> double& { return s.keep_angle; }, 0, 1, true, true, "in [0, 1]"},
+        {"viscosity", "--viscosity", G::numerics, "viscosity",
+         "opt-in viscous dashpot, times E: forces viscosity E m (q - q_affine) / dc on the free "
+         "DOFs, m the lumped length (0: none, every increment a static equilibrium)",
+         +[](S& s) -> double& { return s.viscosity; }, 0, inf, true, true, ">= 0 (0: none)"},
+        {"compression", "--compression", G::loading, "target compression",
+         "final compression 1 - h/h0", +[](S& s) -> double& { return s.compression; }, 0, 1, false,
+         false, "in (0, 1)"},
+        {"initial_step", "--step", G::loading, "first step", "first compression increment",
+         +[](S& s) -> double& { return s.initial_step; }, 0, inf, false, true,
+         "> 0 (a share of the height)"},
+        {"max_step", "--max-step", G::loading, "largest step", "largest compression increment",
+         +[](S& s) -> double& { return s.max_step; }, 0, inf, false, true,
+         "> 0 (a share of the height)"},
+        {"min_step", "--min-step", G::loading, "smallest step",
+         "smallest compression increment before giving up",
+         +[](S& s) -> double& { return s.min_step; }, 0, inf, false, true,
+         "> 0 (a share of the height)"},
+        {"output_every", "--output-every", G::output, "output period",
+         "a ParaView frame every k increments (0: none)",
+         +[](S& s) -> int& { return s.output_every; }, 0, inf, true, true, ">= 0"},
+        {"checkpoint_every", "--checkpoint-every", G::output, "checkpoint period",
+         "a checkpoint every k increments (0: none)",
+         +[](S& s) -> int& { return s.checkpoint_every; }, 0, inf, true, true, ">= 0"},
+        {"normals_in_newton", "--normals-in-newton", G::numerics, "normals in Newton",
+         "1: the contact normals are recomputed after every Newton step (loop B inside Newton); "
+         "0: once per converged Newton solve (Durville's loop B)",
+         +[](S& s) -> bool& { return s.normals_in_newton; }},
+        {"moving_points", "--moving-points", G::numerics, "moving points",
+         "1: contact points follow the configuration inside Newton (crossings at the closest "
+         "approach of the centre lines, contacts along a length by projection); 0: Durville's "
+         "fixed particles",
+         +[](S& s) -> bool& { return s.moving_points; }},
+        {"stop_after", "--stop-after", G::output, "stop after",
+         "stop cleanly after k increments, leaving a checkpoint (0: never)",
+         +[](S& s) -> int& { return s.stop_after; }, 0, inf, true, true, ">= 0", false},
+        {"solver_verbose", "--verbose-solver", G::numerics, "verbose solver",
+         "1: also print the contact loop's levels and Newton's iterations",
+         +[](S& s) -> bool& { return s.solver_verbose; }, -inf, inf, true, true, "", false},
+    };
+    return table;
+}
+
+inline void CompressionSettings::check() const {
+    sample::detail::check(sample);
+    for (const Parameter& p : parameters()) {
+        if (p.expected.empty()) {
+            continue; // a parameter of the sample (checked above) or a flag
+        }
+        const double v = p.number(*this);
+        require(p.in_range(v), tangle::detail::concat("compression: ", p.name), v, p.expected);
+    }
+    require(
+        max_step >= min_step, "compression: largest step", max_step,
+        tangle::detail::concat("at least the smallest step, ", min_step));
+}
+
+/// Writes the stored parameters as "key value" lines (doubles exact), read back by
+/// read_settings(): a results folder says how it was made, and --resume needs nothing else.
 inline void write_settings(std::ostream& out, const CompressionSettings& s) {
     const auto flags = out.flags();
-    out << std::hexfloat;
     out << "tangle_compression_settings 2\n";
-    out << "box_x " << s.sample.box.x() << "\nbox_y " << s.sample.box.y() << "\nbox_z "
-        << s.sample.box.z() << "\nradius " << s.sample.radius << "\ncurvature_radius "
-        << s.sample.curvature_radius << "\nvolume_fraction " << s.sample.volume_fraction
-        << "\ntorsion_length " << s.sample.torsion_length << "\nwalk_step " << s.sample.walk_step
-        << "\nclearance " << s.sample.clearance << "\nlook_ahead " << s.sample.look_ahead
-        << "\nseed " << std::dec << s.sample.seed << std::hexfloat << "\nyoung " << s.young
-        << "\npoisson " << s.poisson << "\nelement_length " << s.element_length << "\nfriction "
-        << s.friction << "\nslip " << s.slip << "\npenetration_target " << s.penetration_target
-        << "\nregularization " << s.regularization << "\npenalty " << s.penalty << "\ndamping "
-        << s.damping << "\nloop_tolerance " << s.loop_tolerance << "\nkeep_reach " << s.keep_reach
-        << "\nkeep_angle " << s.keep_angle << "\nviscosity " << s.viscosity << "\ncompression "
-        << s.compression << "\ninitial_step " << s.initial_step << "\nmax_step " << s.max_step
-        << "\nmin_step " << s.min_step << std::dec << "\noutput_every " << s.output_every
-        << "\ncheckpoint_every " << s.checkpoint_every << "\nnormals_in_newton "
-        << (s.normals_in_newton ? 1 : 0) << "\nmoving_points " << (s.moving_points ? 1 : 0) << '\n';
+    for (const Parameter& p : parameters()) {
+        if (!p.stored) {
+            continue;
+        }
+        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
+        out << p.key << ' ';
+        std::visit(
+            [&](auto f) {
+                using T = std::remove_reference_t<decltype(f(m))>;
+                if constexpr (std::is_same_v<T, double>) {
+                    out << std::hexfloat << f(m) << std::defaultfloat;
+                } else if constexpr (std::is_same_v<T, bool>) {
+                    out << (f(m) ? 1 : 0);
+                } else {
+                    out << f(m);
+                }
+            },
+            p.value);
+        out << '\n';
+    }
     out.flags(flags);
 }
 
-/// Reads what write_settings() wrote (output and stop_after are not stored).
+/// Reads what write_settings() wrote (output and the run control are not stored). Every key
+/// must be a parameter's; a key left out keeps its default.
 inline CompressionSettings read_settings(std::istream& in) {
     CompressionSettings s;
     std::string key;
@@ -173,54 +419,32 @@ inline CompressionSettings read_settings(std::istream& in) {
         "compression: settings file header", tangle::detail::concat(key, ' ', version),
         "tangle_compression_settings 2 (version 1: a run of an earlier release, whose solver "
         "differs; start it afresh)");
-    std::map<std::string, double*> doubles{
-        {"box_x", &s.sample.box.x()},
-        {"box_y", &s.sample.box.y()},
-        {"box_z", &s.sample.box.z()},
-        {"radius", &s.sample.radius},
-        {"curvature_radius", &s.sample.curvature_radius},
-        {"volume_fraction", &s.sample.volume_fraction},
-        {"torsion_length", &s.sample.torsion_length},
-        {"walk_step", &s.sample.walk_step},
-        {"clearance", &s.sample.clearance},
-        {"look_ahead", &s.sample.look_ahead},
-        {"young", &s.young},
-        {"poisson", &s.poisson},
-        {"element_length", &s.element_length},
-        {"friction", &s.friction},
-        {"slip", &s.slip},
-        {"penetration_target", &s.penetration_target},
-        {"regularization", &s.regularization},
-        {"penalty", &s.penalty},
-        {"damping", &s.damping},
-        {"loop_tolerance", &s.loop_tolerance},
-        {"keep_reach", &s.keep_reach},
-        {"keep_angle", &s.keep_angle},
-        {"viscosity", &s.viscosity},
-        {"compression", &s.compression},
-        {"initial_step", &s.initial_step},
-        {"max_step", &s.max_step},
-        {"min_step", &s.min_step}};
     while (in >> key) {
-        if (auto it = doubles.find(key); it != doubles.end()) {
-            *it->second = read_double(in);
-        } else if (key == "seed") {
-            in >> s.sample.seed;
-        } else if (key == "output_every") {
-            in >> s.output_every;
-        } else if (key == "checkpoint_every") {
-            in >> s.checkpoint_every;
-        } else if (key == "normals_in_newton" || key == "moving_points") {
-            int flag = -1;
-            in >> flag;
-            require(
-                !in || flag == 0 || flag == 1, "compression: settings file, " + key, flag,
-                "0 or 1");
-            (key == "normals_in_newton" ? s.normals_in_newton : s.moving_points) = flag == 1;
-        } else {
+        const auto& table = parameters();
+        const auto it = std::find_if(table.begin(), table.end(), [&](const Parameter& p) {
+            return p.stored && p.key == key;
+        });
+        if (it == table.end()) {
             throw InvalidArgument(
                 tangle::detail::concat("compression: settings file: unknown key '", key, "'"));
         }
+        std::visit(
+            [&](auto f) {
+                using T = std::remove_reference_t<decltype(f(s))>;
+                if constexpr (std::is_same_v<T, double>) {
+                    f(s) = read_double(in);
+                } else if constexpr (std::is_same_v<T, bool>) {
+                    int flag = -1;
+                    in >> flag;
+                    require(
+                        !in || flag == 0 || flag == 1, "compression: settings file, " + key, flag,
+                        "0 or 1");
+                    f(s) = flag == 1;
+                } else {
+                    in >> f(s);
+                }
+            },
+            it->value);
         require(static_cast<bool>(in), "compression: settings file, value of", key, "a number");
     }
     s.check();
