@@ -103,33 +103,6 @@ std::vector<std::filesystem::path> run_files(const std::filesystem::path& folder
     return out;
 }
 
-double number(const std::string& flag, const std::string& text) {
-    std::size_t used = 0;
-    double v = 0;
-    try {
-        v = std::stod(text, &used);
-    } catch (const std::exception&) {
-        used = 0;
-    }
-    if (used != text.size()) {
-        throw InvalidArgument("option " + flag + ": '" + text + "' is not a number");
-    }
-    return v;
-}
-
-int integer(const std::string& flag, const std::string& text) {
-    const double v = number(flag, text);
-    if (v != std::floor(v)) {
-        throw InvalidArgument("option " + flag + ": '" + text + "' is not an integer");
-    }
-    if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max())) {
-        throw InvalidArgument(tangle::detail::concat(
-            "option ", flag, ": '", text, "' is out of range: expected an integer from ",
-            std::numeric_limits<int>::min(), " to ", std::numeric_limits<int>::max()));
-    }
-    return static_cast<int>(v);
-}
-
 /// A folder name: anything but empty.
 std::filesystem::path
 folder(const std::string& flag, const std::string& text, const std::string& expected) {
@@ -175,7 +148,7 @@ std::map<std::string, Flag> flags(Options& o) {
         }};
     m["--samples"] = {
         "number of samples (successive seeds); several go to OUT/sample-SEED/", G::sample,
-        [&o](const std::string& v) { o.samples = integer("--samples", v); },
+        [&o](const std::string& v) { o.samples = ex::parse_integer("--samples", v); },
         [&o] { return std::to_string(o.samples); }};
     m["--out"] = {
         "results folder", G::output,

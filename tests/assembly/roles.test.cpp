@@ -95,29 +95,16 @@ TEST_CASE("Roles: a declared role must be fulfilled, a named one declared") {
 namespace {
 
 // A spring whose declared history counts the model's calls.
-class Counting {
+class Counting : public Spring {
   public:
     static constexpr assembly::Roles roles = Role::history;
     explicit Counting(int* commits, int* reverts) : m_commits(commits), m_reverts(reverts) {}
-    void declare(assembly::SparseSystem& sys) {
-        const std::array<Index, 1> d{0};
-        m_block = sys.add_block(d);
-    }
-    void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
-        Eigen::Matrix<double, 1, 1> f;
-        Eigen::Matrix<double, 1, 1> k;
-        f[0] = q[0];
-        k(0, 0) = 1;
-        sys.add(m_block, f, k);
-    }
-    double energy(const Vector& q, double /*lambda*/) const { return 0.5 * q[0] * q[0]; }
     void commit(const Vector& /*q*/, double /*lambda*/) { ++*m_commits; }
     void revert() { ++*m_reverts; }
 
   private:
     int* m_commits;
     int* m_reverts;
-    assembly::BlockId m_block{};
 };
 
 } // namespace

@@ -377,6 +377,41 @@ class ContactDetector {
         return match;
     }
 
+    /// The contact elements of a zone, in the zone parameter t: both ends and inner points one
+    /// step h of intermediate geometry apart (or on the lattice of fibre l), with the grid
+    /// points of a crossing's closest approaches.
+    struct ElementGrid {
+        std::vector<double> ts;     ///< 0, the inner points, 1
+        int anchor = -1;            ///< the grid point of a crossing's closest approach
+        std::vector<int> secondary; ///< those of its other local closest approaches
+
+        double at(int i) const {
+            const int k = static_cast<int>(ts.size()) - 1;
+            return ts[static_cast<std::size_t>(std::clamp(i, 0, k))];
+        }
+    };
+
+    /// The grid of zone pz (its length and whether it is a contact along a length are set on
+    /// it).
+    template<class Element>
+    ElementGrid element_grid(
+        const CentrelineView<Element>& vl,
+        const CentrelineView<Element>& vm,
+        ProximityZone& pz,
+        double h) const;
+
+    /// Contact element i of the grid: the plane cut of the intermediate geometry at g.at(i),
+    /// its weight, the normal and the particles.
+    template<class Element>
+    ContactElement make_element(
+        const CentrelineView<Element>& vl,
+        const CentrelineView<Element>& vm,
+        const ProximityZone& pz,
+        const ElementGrid& g,
+        int i,
+        double h,
+        int zone_index) const;
+
     template<class Element>
     void build_elements(
         const CentrelineView<Element>& vl,

@@ -92,6 +92,36 @@ struct CompressionSettings {
     void check() const;
 };
 
+/// A number written in full by the user (a command-line value): throws InvalidArgument naming
+/// @p who unless all of @p text is one.
+inline double parse_number(const std::string& who, const std::string& text) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+        v = std::stod(text, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used != text.size()) {
+        throw InvalidArgument("option " + who + ": '" + text + "' is not a number");
+    }
+    return v;
+}
+
+/// An int written by the user: a number without fraction, in the range of int.
+inline int parse_integer(const std::string& who, const std::string& text) {
+    const double v = parse_number(who, text);
+    if (v != std::floor(v)) {
+        throw InvalidArgument("option " + who + ": '" + text + "' is not an integer");
+    }
+    if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max())) {
+        throw InvalidArgument(tangle::detail::concat(
+            "option ", who, ": '", text, "' is out of range: expected an integer from ",
+            std::numeric_limits<int>::min(), " to ", std::numeric_limits<int>::max()));
+    }
+    return static_cast<int>(v);
+}
+
 /// The help groups of the parameters (compress_sample --help lists them in this order; the
 /// numerical ones only with --help-all).
 enum class ParameterGroup : unsigned char { sample, material, contact, loading, output, numerics };
@@ -199,39 +229,14 @@ struct Parameter {
                             std::numeric_limits<std::uint64_t>::max()));
                     }
                     f(s) = v;
+                } else if constexpr (std::is_same_v<T, double>) {
+                    f(s) = parse_number(who, text);
+                } else if constexpr (std::is_same_v<T, bool>) {
+                    const int v = parse_integer(who, text);
+                    require(v == 0 || v == 1, "option " + who, text, "0 or 1");
+                    f(s) = v == 1;
                 } else {
-                    std::size_t used = 0;
-                    double v = 0;
-                    try {
-                        v = std::stod(text, &used);
-                    } catch (const std::exception&) {
-                        used = 0;
-                    }
-                    if (used != text.size()) {
-                        throw InvalidArgument("option " + who + ": '" + text + "' is not a number");
-                    }
-                    if constexpr (std::is_same_v<T, double>) {
-                        f(s) = v;
-                    } else {
-                        if (v != std::floor(v)) {
-                            throw InvalidArgument(
-                                "option " + who + ": '" + text + "' is not an integer");
-                        }
-                        if (!(v >= std::numeric_limits<int>::min()
-                              && v <= std::numeric_limits<int>::max())) {
-                            throw InvalidArgument(tangle::detail::concat(
-                                "option ", who, ": '", text,
-                                "' is out of range: expected an integer from ",
-                                std::numeric_limits<int>::min(), " to ",
-                                std::numeric_limits<int>::max()));
-                        }
-                        if constexpr (std::is_same_v<T, bool>) {
-                            require(v == 0 || v == 1, "option " + who, text, "0 or 1");
-                            f(s) = v == 1;
-                        } else {
-                            f(s) = static_cast<int>(v);
-                        }
-                    }
+                    f(s) = parse_integer(who, text);
                 }
             },
             value);

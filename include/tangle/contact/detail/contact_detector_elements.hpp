@@ -107,13 +107,11 @@ std::pair<double, double> ContactDetector<Broad>::crossing_anchor(
 
 template<search::BroadPhase Broad>
 template<class Element>
-void ContactDetector<Broad>::build_elements(
+auto ContactDetector<Broad>::element_grid(
     const CentrelineView<Element>& vl,
     const CentrelineView<Element>& vm,
     ProximityZone& pz,
-    double h,
-    int zone_index,
-    Detection& out) const {
+    double h) const -> ElementGrid {
     auto centre = [&](double t) -> Vec3<double> {
         return 0.5 * (vl.position(pz.s_l(t)) + vm.position(pz.s_m(t)));
     };
@@ -185,7 +183,9 @@ void ContactDetector<Broad>::build_elements(
             t_star = 0.5;
         }
     }
-    std::vector<double> ts{0.0};
+    ElementGrid g;
+    std::vector<double>& ts = g.ts;
+    ts.push_back(0.0);
     if (on_lattice) {
         const double span = pz.b_l - pz.a_l;
         for (double j = std::floor(pz.a_l / h) + 1;; ++j) {
@@ -211,7 +211,7 @@ void ContactDetector<Broad>::build_elements(
         }
         ts.push_back(1.0);
     }
-    const int k = static_cast<int>(ts.size()) - 1;
+    const int k = static_cast<int>(g.ts.size()) - 1;
     // Weights by the midpoint rule: they sum to the zone's length, or to two steps in a zone
     // at a fibre tip shorter than that. Only a zone cut at fibre ends is that short while in
     // contact (a contacting crossing spans more than 4 r of distances under the threshold):
@@ -221,21 +221,19 @@ void ContactDetector<Broad>::build_elements(
     // weights continuous in the length. A zone cut at a periodic junction is continued by
     // the zone of the continuation through the opposite face, which carries the rest of the
     // contact: it keeps its own length (padded, the two would count the contact twice).
-    auto grid = [&](int i) { return ts[static_cast<std::size_t>(std::clamp(i, 0, k))]; };
+    auto grid = [&](int i) { return g.at(i); };
     // The anchor of a crossing zone: the grid point nearest the closest approach.
-    int anchor = -1;
     if (m_settings.anchor_crossings && !pz.along) {
-        anchor = 0;
+        g.anchor = 0;
         for (int i = 1; i <= k; ++i) {
-            if (std::abs(grid(i) - t_star) < std::abs(grid(anchor) - t_star)) {
-                anchor = i;
+            if (std::abs(grid(i) - t_star) < std::abs(grid(g.anchor) - t_star)) {
+                g.anchor = i;
             }
         }
     }
     // The other local closest approaches of a crossing zone, each at its nearest grid
     // point.
-    std::vector<int> secondary;
-    if (anchor >= 0) {
+    if (g.anchor >= 0) {
         for (const double tm : other_minima(samples, t_star)) {
             int best = 0;
             for (int i = 1; i <= k; ++i) {
@@ -243,68 +241,97 @@ void ContactDetector<Broad>::build_elements(
                     best = i;
                 }
             }
-            if (best != anchor
-                && std::find(secondary.begin(), secondary.end(), best) == secondary.end()) {
-                secondary.push_back(best);
+            if (best != g.anchor
+                && std::find(g.secondary.begin(), g.secondary.end(), best) == g.secondary.end()) {
+                g.secondary.push_back(best);
             }
         }
     }
+    return g;
+}
+
+template<search::BroadPhase Broad>
+template<class Element>
+ContactElement ContactDetector<Broad>::make_element(
+    const CentrelineView<Element>& vl,
+    const CentrelineView<Element>& vm,
+    const ProximityZone& pz,
+    const ElementGrid& g,
+    int i,
+    double h,
+    int zone_index) const {
+    const double len = pz.length;
+    const double sin_switch = std::sin(m_settings.crossing_angle_deg * std::numbers::pi / 180);
+    const double t = g.at(i);
+    const double sl0 = pz.s_l(t);
+    const double sm0 = pz.s_m(t);
+    const SectionState l0 = vl.at(sl0);
+    const SectionState m0 = vm.at(sm0);
+    const Vec3<double> xc = 0.5 * (l0.x0 + m0.x0);
+    // Tangent of the intermediate geometry: d x_PZ / dt.
+    const double dsm = pz.reversed ? (pz.a_m - pz.b_m) : (pz.b_m - pz.a_m);
+    Vec3<double> tan = 0.5 * (l0.dx0 * (pz.b_l - pz.a_l) + m0.dx0 * dsm);
+    if (!(tan.norm() > 1e-12 * (l0.dx0.norm() + m0.dx0.norm()) * (1 + len))) {
+        // A point-like zone: the bisector of the two tangents.
+        tan = l0.dx0.normalized() + (pz.reversed ? -1.0 : 1.0) * m0.dx0.normalized();
+    }
+    tan.normalize();
+    ContactElement ce;
+    ce.zone = zone_index;
+    ce.t = t;
+    // The sections where the plane normal to the intermediate geometry cuts the fibres,
+    // kept on the zone's intervals: in a zone shrunk to a point on one fibre (the end
+    // of the other fibre against its side, a T contact), the tangent of the
+    // intermediate geometry is ill-defined and the plane cut that fibre up to a step
+    // outside, on either side of the zone from one detection to the next (loop A
+    // cycled between the two on the paper sample at 82 %).
+    ce.s_l =
+        std::clamp(cut_plane(vl, xc, tan, sl0), std::min(pz.a_l, pz.b_l), std::max(pz.a_l, pz.b_l));
+    ce.s_m =
+        std::clamp(cut_plane(vm, xc, tan, sm0), std::min(pz.a_m, pz.b_m), std::max(pz.a_m, pz.b_m));
+    const SectionState l = vl.at(ce.s_l);
+    const SectionState m = vm.at(ce.s_m);
+    ce.element_l = l.element;
+    ce.zeta_l = l.zeta;
+    ce.element_m = m.element;
+    ce.zeta_m = m.zeta;
+    Vec3<double> d = m.x0 - l.x0;
+    ce.weight = (pz.at_tip ? std::max(len, 2 * h) : len) * 0.5 * (g.at(i + 1) - g.at(i - 1));
+    ce.step = h;
+    ce.anchor = i == g.anchor;
+    ce.secondary = std::find(g.secondary.begin(), g.secondary.end(), i) != g.secondary.end();
+    // Orientation memory: the normal of the nearest element of the previous detection.
+    const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
+    std::tie(ce.normal, ce.rule) =
+        normal_direction(l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
+    // Particles facing each other along the normal's side: when the centres have passed
+    // each other (m on the + side of l), the centre direction is reflected.
+    if (d.dot(ce.normal) > 0) {
+        d -= 2 * d.dot(ce.normal) * ce.normal;
+    }
+    ce.xi_l = outline_point(l, vl.radius(), d, ce.normal);
+    ce.xi_m = outline_point(m, vm.radius(), -d, ce.normal);
+    ce.x_l = l.x0 + ce.xi_l[0] * l.g1 + ce.xi_l[1] * l.g2;
+    ce.x_m = m.x0 + ce.xi_m[0] * m.g1 + ce.xi_m[1] * m.g2;
+    ce.gap = (ce.x_l - ce.x_m).dot(ce.normal);
+    ce.penetration = std::max(0.0, -ce.gap);
+    return ce;
+}
+
+template<search::BroadPhase Broad>
+template<class Element>
+void ContactDetector<Broad>::build_elements(
+    const CentrelineView<Element>& vl,
+    const CentrelineView<Element>& vm,
+    ProximityZone& pz,
+    double h,
+    int zone_index,
+    Detection& out) const {
+    const ElementGrid g = element_grid(vl, vm, pz, h);
+    const int k = static_cast<int>(g.ts.size()) - 1;
     pz.first_element = static_cast<int>(out.elements.size());
     for (int i = 0; i <= k; ++i) {
-        const double t = grid(i);
-        const double sl0 = pz.s_l(t);
-        const double sm0 = pz.s_m(t);
-        const SectionState l0 = vl.at(sl0);
-        const SectionState m0 = vm.at(sm0);
-        const Vec3<double> xc = 0.5 * (l0.x0 + m0.x0);
-        // Tangent of the intermediate geometry: d x_PZ / dt.
-        const double dsm = pz.reversed ? (pz.a_m - pz.b_m) : (pz.b_m - pz.a_m);
-        Vec3<double> tan = 0.5 * (l0.dx0 * (pz.b_l - pz.a_l) + m0.dx0 * dsm);
-        if (!(tan.norm() > 1e-12 * (l0.dx0.norm() + m0.dx0.norm()) * (1 + len))) {
-            // A point-like zone: the bisector of the two tangents.
-            tan = l0.dx0.normalized() + (pz.reversed ? -1.0 : 1.0) * m0.dx0.normalized();
-        }
-        tan.normalize();
-        ContactElement ce;
-        ce.zone = zone_index;
-        ce.t = t;
-        // The sections where the plane normal to the intermediate geometry cuts the fibres,
-        // kept on the zone's intervals: in a zone shrunk to a point on one fibre (the end
-        // of the other fibre against its side, a T contact), the tangent of the
-        // intermediate geometry is ill-defined and the plane cut that fibre up to a step
-        // outside, on either side of the zone from one detection to the next (loop A
-        // cycled between the two on the paper sample at 82 %).
-        ce.s_l = std::clamp(
-            cut_plane(vl, xc, tan, sl0), std::min(pz.a_l, pz.b_l), std::max(pz.a_l, pz.b_l));
-        ce.s_m = std::clamp(
-            cut_plane(vm, xc, tan, sm0), std::min(pz.a_m, pz.b_m), std::max(pz.a_m, pz.b_m));
-        const SectionState l = vl.at(ce.s_l);
-        const SectionState m = vm.at(ce.s_m);
-        ce.element_l = l.element;
-        ce.zeta_l = l.zeta;
-        ce.element_m = m.element;
-        ce.zeta_m = m.zeta;
-        Vec3<double> d = m.x0 - l.x0;
-        ce.weight = (pz.at_tip ? std::max(len, 2 * h) : len) * 0.5 * (grid(i + 1) - grid(i - 1));
-        ce.step = h;
-        ce.anchor = i == anchor;
-        ce.secondary = std::find(secondary.begin(), secondary.end(), i) != secondary.end();
-        // Orientation memory: the normal of the nearest element of the previous detection.
-        const Vec3<double>* prev = previous_normal(pz, ce.s_l, ce.s_m, h);
-        std::tie(ce.normal, ce.rule) =
-            normal_direction(l.x0, l.g1.cross(l.g2), m.x0, m.g1.cross(m.g2), sin_switch, prev);
-        // Particles facing each other along the normal's side: when the centres have passed
-        // each other (m on the + side of l), the centre direction is reflected.
-        if (d.dot(ce.normal) > 0) {
-            d -= 2 * d.dot(ce.normal) * ce.normal;
-        }
-        ce.xi_l = outline_point(l, vl.radius(), d, ce.normal);
-        ce.xi_m = outline_point(m, vm.radius(), -d, ce.normal);
-        ce.x_l = l.x0 + ce.xi_l[0] * l.g1 + ce.xi_l[1] * l.g2;
-        ce.x_m = m.x0 + ce.xi_m[0] * m.g1 + ce.xi_m[1] * m.g2;
-        ce.gap = (ce.x_l - ce.x_m).dot(ce.normal);
-        ce.penetration = std::max(0.0, -ce.gap);
-        out.elements.push_back(ce);
+        out.elements.push_back(make_element(vl, vm, pz, g, i, h, zone_index));
     }
     pz.n_elements = k + 1;
 }
