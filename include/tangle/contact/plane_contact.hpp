@@ -10,6 +10,7 @@
 #include <tangle/contact/contact_detector.hpp>
 #include <tangle/contact/contact_kernel.hpp>
 #include <tangle/contact/contact_point.hpp>
+#include <tangle/contact/contact_term.hpp>
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/contact/particle.hpp>
@@ -106,13 +107,26 @@ template<
     beam::BeamElement Element,
     NormalLaw NL = RegularizedPenalty,
     FrictionLaw FL = RegularizedCoulomb>
-class PlaneContact {
+class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
+    using Base = ContactTerm<Element, NL, FL, PlaneElementState>;
+    using Base::m_blocks;
+    using Base::m_elements;
+    using Base::m_fibres;
+    using Base::m_friction;
+    using Base::m_has_commit;
+    using Base::m_lambda_n;
+    using Base::m_normal;
+    using Base::m_pattern_dirty;
+    using Base::m_q_n;
+    using Base::m_settings;
+
   public:
+    using Base::symmetric;
+
     static constexpr assembly::Roles roles =
         assembly::Role::history | assembly::Role::dynamic_pattern | assembly::Role::configuration
         | assembly::Role::force_scale | assembly::Role::contact_levels;
 
-    static constexpr bool symmetric = FL::symmetric;
     using P = Particle<Element>;
 
     PlaneContact(
@@ -122,17 +136,13 @@ class PlaneContact {
         FL friction_law,
         ContactSettings settings,
         PlaneContactSettings where = {})
-        : m_fibres(std::move(fibres)), m_planes(std::move(planes)), m_normal(std::move(normal_law)),
-          m_friction(std::move(friction_law)), m_settings(settings), m_where(where),
-          m_reference(m_fibres.reference()) {
-        require(
-            std::isfinite(settings.penalty) && settings.penalty > 0, "PlaneContact: penalty kc",
-            settings.penalty, "a finite value > 0");
-        require(
-            std::isfinite(settings.penetration_target) && settings.penetration_target > 0
-                && settings.penetration_target < 1,
-            "PlaneContact: penetration target (fraction of the radius)",
-            settings.penetration_target, "in (0, 1)");
+        : Base(
+            "PlaneContact",
+            std::move(fibres),
+            std::move(normal_law),
+            std::move(friction_law),
+            settings),
+          m_planes(std::move(planes)), m_where(where), m_reference(m_fibres.reference()) {
         require(
             where.points_per_element >= 1, "PlaneContact: points per element",
             where.points_per_element, ">= 1");
@@ -232,8 +242,6 @@ class PlaneContact {
         }
         return e;
     }
-
-    bool pattern_changed() const noexcept { return m_pattern_dirty; }
 
     void commit(const Vector& q, double lambda) {
         m_history.clear();
@@ -408,7 +416,6 @@ class PlaneContact {
         return raised;
     }
 
-    const std::vector<PlaneElementState>& elements() const noexcept { return m_elements; }
     const std::vector<RigidPlane>& planes() const noexcept { return m_planes; }
 
     /// Total force the fibres exert on plane p at the last assembly (the load on a face).
@@ -420,16 +427,6 @@ class PlaneContact {
             }
         }
         return f;
-    }
-
-    /// Total magnitude of the contact forces at the last assembly, sum of w (R_N + |t|).
-    double force_scale() const noexcept { return contact_force_scale(m_elements); }
-
-    std::size_t active_elements() const noexcept {
-        return static_cast<std::size_t>(
-            std::count_if(m_elements.begin(), m_elements.end(), [](const auto& c) {
-                return c.normal_force > 0;
-            }));
     }
 
     /// Largest penetration of the last assembly over its target.
@@ -604,23 +601,13 @@ class PlaneContact {
         return best <= m_settings.history_reach * c.weight ? e : Vec3<double>::Zero();
     }
 
-    assembly::ElasticFibres<Element> m_fibres;
     std::vector<RigidPlane> m_planes;
-    NL m_normal;
-    FL m_friction;
-    ContactSettings m_settings;
     PlaneContactSettings m_where;
     Vector m_reference; ///< reference configuration (initial penetrations)
-    std::vector<PlaneElementState> m_elements;
     std::vector<double> m_zone_kc;
     std::vector<double> m_committed_kc;
     std::vector<double> m_zone_max;
     std::vector<HistoryRecord> m_history;
-    Vector m_q_n;
-    double m_lambda_n = 0;
-    bool m_has_commit = false;
-    std::vector<assembly::BlockId> m_blocks;
-    bool m_pattern_dirty = true;
 };
 
 } // namespace tangle::contact
