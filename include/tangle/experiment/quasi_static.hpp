@@ -174,6 +174,7 @@ class QuasiStaticRun {
     /// All fibres are parts of one line: no contact across the junctions of the line.
     std::vector<std::pair<int, double>> chains() const {
         std::vector<std::pair<int, double>> c;
+        c.reserve(m_sample.fibres.size());
         for (const auto& f : m_sample.fibres) {
             c.emplace_back(0, f.line_offset);
         }
