@@ -92,9 +92,17 @@ class SymmetricPatternLu {
             for (int& p : m_new_of_old) {
                 p = new_of_post[static_cast<std::size_t>(p)];
             }
+            // A postorder is a topological order of the tree: the elimination tree of the
+            // reordered pattern is the tree relabelled.
+            std::vector<int> parent(nn, -1);
+            for (std::size_t k = 0; k < nn; ++k) {
+                if (m_parent[k] != -1) {
+                    parent[at(new_of_post[k])] = new_of_post[at(m_parent[k])];
+                }
+            }
+            m_parent = std::move(parent);
         }
         symmetric_structure(a);
-        elimination_tree();
         column_counts();
         find_supernodes();
         schedule_subtrees();

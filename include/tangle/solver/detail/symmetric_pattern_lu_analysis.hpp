@@ -178,28 +178,32 @@ inline void SymmetricPatternLu::find_supernodes() {
 }
 
 inline void SymmetricPatternLu::value_targets(const SparseMatrix& a) {
+    // Each entry is owned by the supernode whose block receives it; it is placed by its column
+    // offset in that supernode and the position of its other index among the supernode's rows.
+    // The entries are sorted by owner (ascending entry within each), then each supernode's rows
+    // are scattered into a map once and its entries placed through it.
     const std::size_t ns = m_first.size() - 1;
     const auto entries = static_cast<std::size_t>(a.nonZeros());
     const std::size_t u_base = m_l_offset.back();
-    std::vector<std::size_t> target(entries);
     std::vector<int> owner(entries);
+    std::vector<int> other(entries); // the row (L block) or the column (U^T block) in the new order
+    std::vector<int> column(entries); // the column offset in the owner, negative for U^T
     m_entry_ptr.assign(ns + 1, 0);
     for (Index c = 0; c < a.outerSize(); ++c) {
         const int pc = m_new_of_old[static_cast<std::size_t>(c)];
         for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
             const int pr = m_new_of_old[static_cast<std::size_t>(it.row())];
             const auto e = static_cast<std::size_t>(&it.value() - a.valuePtr());
-            const auto sr = at(m_super[at(pr)]);
-            const auto sc = at(m_super[at(pc)]);
+            const int sr = m_super[at(pr)];
+            const int sc = m_super[at(pc)];
             if (pr >= pc || sr == sc) {
-                const auto m = static_cast<std::size_t>(m_row_ptr[sc + 1] - m_row_ptr[sc]);
-                target[e] = m_l_offset[sc] + at(pc - m_first[sc]) * m + at(position(sc, pr));
-                owner[e] = static_cast<int>(sc);
+                owner[e] = sc;
+                other[e] = pr;
+                column[e] = pc - m_first[at(sc)];
             } else {
-                const auto m = static_cast<std::size_t>(m_row_ptr[sr + 1] - m_row_ptr[sr]);
-                target[e] =
-                    u_base + m_l_offset[sr] + at(pr - m_first[sr]) * m + at(position(sr, pc));
-                owner[e] = static_cast<int>(sr);
+                owner[e] = sr;
+                other[e] = pc;
+                column[e] = -1 - (pr - m_first[at(sr)]);
             }
             ++m_entry_ptr[at(owner[e]) + 1];
         }
@@ -207,16 +211,32 @@ inline void SymmetricPatternLu::value_targets(const SparseMatrix& a) {
     for (std::size_t t = 0; t < ns; ++t) {
         m_entry_ptr[t + 1] += m_entry_ptr[t];
     }
-    std::vector<std::size_t> next(m_entry_ptr.begin(), m_entry_ptr.end() - 1);
-    std::vector<std::size_t> order(entries);
-    for (std::size_t e = 0; e < entries; ++e) {
-        order[next[at(owner[e])]++] = e;
+    m_entry_source.resize(entries);
+    {
+        std::vector<std::size_t> next(m_entry_ptr.begin(), m_entry_ptr.end() - 1);
+        for (std::size_t e = 0; e < entries; ++e) {
+            m_entry_source[next[at(owner[e])]++] = e;
+        }
     }
     m_entry_target.resize(entries);
-    m_entry_source.resize(entries);
-    for (std::size_t p = 0; p < entries; ++p) {
-        m_entry_target[p] = target[order[p]];
-        m_entry_source[p] = order[p];
+    std::vector<int> pos(static_cast<std::size_t>(m_n));
+    for (std::size_t s = 0; s < ns; ++s) {
+        const int f = m_first[s];
+        const int l = m_first[s + 1];
+        for (int r = f; r < l; ++r) {
+            pos[at(r)] = r - f;
+        }
+        for (int p = m_row_ptr[s] + (l - f); p < m_row_ptr[s + 1]; ++p) {
+            pos[at(m_rows[at(p)])] = p - m_row_ptr[s];
+        }
+        const auto m = static_cast<std::size_t>(m_row_ptr[s + 1] - m_row_ptr[s]);
+        for (std::size_t k = m_entry_ptr[s]; k < m_entry_ptr[s + 1]; ++k) {
+            const std::size_t e = m_entry_source[k];
+            const int col = column[e];
+            const auto where = at(pos[at(other[e])]);
+            m_entry_target[k] = col >= 0 ? m_l_offset[s] + at(col) * m + where
+                                         : u_base + m_l_offset[s] + at(-1 - col) * m + where;
+        }
     }
 }
 
