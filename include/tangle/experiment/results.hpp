@@ -376,19 +376,16 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
             continue;
         }
         out << sep << '"' << p.key << "\": ";
-        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
-        std::visit(
-            [&](auto f) {
-                using T = std::remove_reference_t<decltype(f(m))>;
-                if constexpr (std::is_same_v<T, double>) {
-                    out << json_number(f(m));
-                } else if constexpr (std::is_same_v<T, bool>) {
-                    out << (f(m) ? "true" : "false");
-                } else {
-                    out << f(m);
-                }
-            },
-            p.value);
+        p.read(s, [&](const auto& v) {
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, double>) {
+                out << json_number(v);
+            } else if constexpr (std::is_same_v<T, bool>) {
+                out << (v ? "true" : "false");
+            } else {
+                out << v;
+            }
+        });
         sep = ", ";
     }
     out << "}\n}\n";

@@ -21,6 +21,7 @@
 #include <string_view>
 #include <system_error>
 #include <type_traits>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -175,40 +176,44 @@ struct Parameter {
 
     std::string_view key;
     std::string_view flag; ///< "--friction"; empty: not on the command line
-    ParameterGroup group = ParameterGroup::numerics;
+    ParameterGroup group;
     std::string_view name; ///< in messages: "compression: <name>"
     std::string_view help;
     Value value;
     /// The range (finite values only): lo < v (lo <= v when closed_lo), v < hi (v <= hi when
     /// closed_hi); infinite bounds: none. A parameter of the sample is checked by
     /// sample::detail::check() instead (no range here).
-    double lo = -std::numeric_limits<double>::infinity();
-    double hi = std::numeric_limits<double>::infinity();
-    bool closed_lo = true;
-    bool closed_hi = true;
+    double lo;
+    double hi;
+    bool closed_lo;
+    bool closed_hi;
     std::string_view expected; ///< the error's "expected" words
-    bool stored = true;        ///< in settings.txt and summary.json (false: run control)
+    bool stored;               ///< in settings.txt and summary.json (false: run control)
+
+    /// Calls f with the value of the parameter in @p s, as its type (double, int, bool,
+    /// std::uint64_t), read only.
+    template<class F>
+    decltype(auto) read(const CompressionSettings& s, F&& f) const {
+        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
+        return std::visit(
+            [&](auto get) -> decltype(auto) { return f(std::as_const(get(m))); }, value);
+    }
 
     /// The value as a double (a flag 0 or 1).
     double number(const CompressionSettings& s) const {
-        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
-        return std::visit([&](auto f) { return static_cast<double>(f(m)); }, value);
+        return read(s, [](const auto& v) { return static_cast<double>(v); });
     }
 
     /// The value as the user writes it: shortest decimal of doubles, 0 or 1 for flags.
     std::string show(const CompressionSettings& s) const {
-        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
         std::ostringstream o;
-        std::visit(
-            [&](auto f) {
-                using T = std::remove_reference_t<decltype(f(m))>;
-                if constexpr (std::is_same_v<T, bool>) {
-                    o << (f(m) ? 1 : 0);
-                } else {
-                    o << f(m);
-                }
-            },
-            value);
+        read(s, [&](const auto& v) {
+            if constexpr (std::is_same_v<std::decay_t<decltype(v)>, bool>) {
+                o << (v ? 1 : 0);
+            } else {
+                o << v;
+            }
+        });
         return o.str();
     }
 
@@ -393,20 +398,17 @@ inline void write_settings(std::ostream& out, const CompressionSettings& s) {
         if (!p.stored) {
             continue;
         }
-        auto& m = const_cast<CompressionSettings&>(s); // the accessors only read here
         out << p.key << ' ';
-        std::visit(
-            [&](auto f) {
-                using T = std::remove_reference_t<decltype(f(m))>;
-                if constexpr (std::is_same_v<T, double>) {
-                    out << std::hexfloat << f(m) << std::defaultfloat;
-                } else if constexpr (std::is_same_v<T, bool>) {
-                    out << (f(m) ? 1 : 0);
-                } else {
-                    out << f(m);
-                }
-            },
-            p.value);
+        p.read(s, [&](const auto& v) {
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, double>) {
+                out << std::hexfloat << v << std::defaultfloat;
+            } else if constexpr (std::is_same_v<T, bool>) {
+                out << (v ? 1 : 0);
+            } else {
+                out << v;
+            }
+        });
         out << '\n';
     }
     out.flags(flags);
