@@ -2,4 +2,5 @@
 /// @file
 /// @brief Umbrella header of the io module.
 
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/io/vtk_writer.hpp>

@@ -853,7 +853,7 @@ TEST_CASE("ContactDetector: a zone near the switch between a crossing grid and a
             CHECK((a.elements[i].normal - b.elements[i].normal).norm() == 0.0);
         }
         std::stringstream bad(
-            "detection_history 1 0\n0 1 0 0 0 0x0p+0 0x1p-3 0x0p+0 0x1p-3 1 0 4\n");
+            "section detection_history\n1 0\n0 1 0 0 0 0x0p+0 0x1p-3 0x0p+0 0x1p-3 1 0 4\n");
         ContactDetector<search::BruteForce> other(ds);
         CHECK_THROWS_WITH_AS(
             other.load_history(bad), doctest::Contains("a range of the saved elements"),

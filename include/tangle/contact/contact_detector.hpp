@@ -9,9 +9,9 @@
 #include <tangle/contact/element_pieces.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/parallel.hpp>
-#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/search/concepts.hpp>
 #include <tangle/search/verlet_list.hpp>
 
@@ -89,8 +89,9 @@ class ContactDetector {
     /// exact, so that a run resumed from a checkpoint detects as the uninterrupted run does.
     void save_history(std::ostream& out) const {
         const auto flags = out.flags();
-        out << std::hexfloat << "detection_history " << m_previous.zones.size() << ' '
-            << m_previous.elements.size() << '\n';
+        io::write_section(out, "detection_history");
+        out << std::hexfloat << m_previous.zones.size() << ' ' << m_previous.elements.size()
+            << '\n';
         for (const auto& z : m_previous.zones) {
             out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
                 << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
@@ -120,21 +121,17 @@ class ContactDetector {
 
     /// Restores what save_history() wrote.
     void load_history(std::istream& in) {
-        std::string tag;
+        io::read_section(in, "detection_history", "ContactDetector::load_history");
         std::size_t nz = 0;
         std::size_t ne = 0;
-        in >> tag >> nz >> ne;
-        require(
-            static_cast<bool>(in) && tag == "detection_history",
-            "ContactDetector::load_history: section", tag,
-            "a detection_history section written by save_history()");
+        in >> nz >> ne;
         Detection d;
         d.zones.resize(nz);
         for (auto& z : d.zones) {
             int along = 0;
             in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
             for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m}) {
-                *v = read_double(in);
+                *v = io::read_double(in);
             }
             in >> along >> z.first_element >> z.n_elements;
             z.along = along != 0;
@@ -149,10 +146,10 @@ class ContactDetector {
         d.elements.resize(ne);
         for (auto& e : d.elements) {
             in >> e.zone;
-            e.s_l = read_double(in);
-            e.s_m = read_double(in);
+            e.s_l = io::read_double(in);
+            e.s_m = io::read_double(in);
             for (int k = 0; k < 3; ++k) {
-                e.normal[k] = read_double(in);
+                e.normal[k] = io::read_double(in);
             }
         }
         require(

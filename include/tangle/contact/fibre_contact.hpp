@@ -18,10 +18,10 @@
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/parallel.hpp>
-#include <tangle/core/serialize.hpp>
 #include <tangle/core/timer.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/search/cell_sweep.hpp>
 
 #include <algorithm>

@@ -15,8 +15,8 @@
 #include <tangle/contact/laws/concepts.hpp>
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
-#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
+#include <tangle/io/checkpoint.hpp>
 
 #include <algorithm>
 #include <array>
@@ -272,8 +272,8 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         require(m_has_commit, "PlaneContact::save_state: committed state", "none", "a commit");
         const auto flags = out.flags();
         out << std::hexfloat;
-        out << "plane_contact " << m_history.size() << ' ' << m_committed_kc.size() << ' '
-            << m_lambda_n << '\n';
+        io::write_section(out, "plane_contact");
+        out << m_history.size() << ' ' << m_committed_kc.size() << ' ' << m_lambda_n << '\n';
         for (const auto& h : m_history) {
             out << h.plane << ' ' << h.fibre << ' ' << h.s << ' ' << h.e[0] << ' ' << h.e[1] << ' '
                 << h.e[2] << '\n';
@@ -281,33 +281,32 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         for (const double kc : m_committed_kc) {
             out << kc << '\n';
         }
-        write_vector(out, m_q_n);
+        io::write_vector(out, m_q_n);
         out.flags(flags);
     }
 
     /// Restores what save_state() wrote.
     void load_state(std::istream& in) {
-        std::string tag;
+        io::read_section(in, "plane_contact", "PlaneContact::load_state");
         std::size_t nh = 0;
         std::size_t nk = 0;
-        in >> tag >> nh >> nk;
-        m_lambda_n = read_double(in);
+        in >> nh >> nk;
+        m_lambda_n = io::read_double(in);
         require(
-            static_cast<bool>(in) && tag == "plane_contact" && nk == m_zone_kc.size(),
-            "PlaneContact::load_state: section", tag,
-            "a plane_contact section of the same planes and fibres written by save_state()");
+            static_cast<bool>(in) && nk == m_zone_kc.size(), "PlaneContact::load_state: zones", nk,
+            tangle::detail::concat(m_zone_kc.size(), " (the same planes and fibres)"));
         m_history.resize(nh);
         for (auto& h : m_history) {
             in >> h.plane >> h.fibre;
-            h.s = read_double(in);
+            h.s = io::read_double(in);
             for (int k = 0; k < 3; ++k) {
-                h.e[k] = read_double(in);
+                h.e[k] = io::read_double(in);
             }
         }
         for (double& kc : m_committed_kc) {
-            kc = read_double(in);
+            kc = io::read_double(in);
         }
-        m_q_n = read_vector(in);
+        m_q_n = io::read_vector(in);
         require(static_cast<bool>(in), "PlaneContact::load_state: data", "truncated", "complete");
         revert();
         m_has_commit = true;

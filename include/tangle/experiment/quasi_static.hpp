@@ -14,10 +14,10 @@
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/parallel.hpp>
-#include <tangle/core/serialize.hpp>
 #include <tangle/experiment/load_case.hpp>
 #include <tangle/experiment/results.hpp>
 #include <tangle/experiment/settings.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/io/vtk_writer.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>

@@ -5,9 +5,9 @@
 /// the rows of a checkpoint).
 
 #include <tangle/core/error.hpp>
-#include <tangle/core/serialize.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/experiment/settings.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/load_stepping.hpp>
 
@@ -233,24 +233,24 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
 inline IncrementRow read_row_exact(std::istream& in) {
     IncrementRow r;
     in >> r.increment;
-    r.compression = read_double(in);
-    r.volume_fraction = read_double(in);
-    r.load = read_double(in);
-    r.load_bottom = read_double(in);
+    r.compression = io::read_double(in);
+    r.volume_fraction = io::read_double(in);
+    r.load = io::read_double(in);
+    r.load_bottom = io::read_double(in);
     in >> r.active_elements >> r.active_zones >> r.iterations >> r.contact_sets >> r.travel_updates
         >> r.cuts;
-    r.max_penetration = read_double(in);
-    r.external_work = read_double(in);
-    r.viscous_work = read_double(in);
-    r.viscous_force = read_double(in);
-    r.residual = read_double(in);
-    r.force_scale = read_double(in);
-    r.out_of_balance = read_double(in);
-    r.contact_slide = read_double(in);
-    r.contact_change = read_double(in);
-    r.seconds = read_double(in);
-    r.closest_approach = read_double(in);
-    r.closest_nominal = read_double(in);
+    r.max_penetration = io::read_double(in);
+    r.external_work = io::read_double(in);
+    r.viscous_work = io::read_double(in);
+    r.viscous_force = io::read_double(in);
+    r.residual = io::read_double(in);
+    r.force_scale = io::read_double(in);
+    r.out_of_balance = io::read_double(in);
+    r.contact_slide = io::read_double(in);
+    r.contact_change = io::read_double(in);
+    r.seconds = io::read_double(in);
+    r.closest_approach = io::read_double(in);
+    r.closest_nominal = io::read_double(in);
     return r;
 }
 

@@ -4,7 +4,7 @@
 /// material, the contact, the stepping, the output), their checks and their settings file.
 
 #include <tangle/core/error.hpp>
-#include <tangle/core/serialize.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/sample/random_sample.hpp>
 
 #include <algorithm>
@@ -439,7 +439,7 @@ inline CompressionSettings read_settings(std::istream& in) {
             [&](auto f) {
                 using T = std::remove_reference_t<decltype(f(s))>;
                 if constexpr (std::is_same_v<T, double>) {
-                    f(s) = read_double(in);
+                    f(s) = io::read_double(in);
                 } else if constexpr (std::is_same_v<T, bool>) {
                     int flag = -1;
                     in >> flag;

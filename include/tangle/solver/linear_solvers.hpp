@@ -3,6 +3,7 @@
 /// @brief Factorisation with singularity checks around any LinearSolver.
 
 #include <tangle/core/error.hpp>
+#include <tangle/io/checkpoint.hpp>
 #include <tangle/solver/concepts.hpp>
 
 #include <Eigen/SparseCholesky>
@@ -240,7 +241,8 @@ class Factorization {
     /// the same analysis, hence to the same bits, as the run that wrote it.
     void save_analysis(std::ostream& out) const {
         const bool have = m_analyzed && m_slack > 0 && m_super.nonZeros() > 0;
-        out << "analysis " << (have ? 1 : 0) << '\n';
+        io::write_section(out, "analysis");
+        out << (have ? 1 : 0) << '\n';
         if (!have) {
             return;
         }
@@ -257,12 +259,12 @@ class Factorization {
     /// the next matrix is then treated as a new pattern against it. Throws InvalidArgument on a
     /// malformed record.
     void restore_analysis(std::istream& in) {
-        std::string tag;
+        io::read_section(in, "analysis", "Factorization::restore_analysis");
         int have = -1;
-        in >> tag >> have;
+        in >> have;
         require(
-            static_cast<bool>(in) && tag == "analysis" && (have == 0 || have == 1),
-            "Factorization: saved analysis", tag, "'analysis 0' or 'analysis 1'");
+            static_cast<bool>(in) && (have == 0 || have == 1), "Factorization: saved analysis",
+            have, "0 (none) or 1");
         if (have == 0) {
             return;
         }

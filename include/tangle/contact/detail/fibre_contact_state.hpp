@@ -74,8 +74,8 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
     require(m_has_commit, "FibreContact::save_state: committed state", "none", "a commit");
     const auto flags = out.flags();
     out << std::hexfloat;
-    out << "fibre_contact " << m_history.size() << ' ' << m_committed_zones.size() << ' '
-        << m_lambda_n << '\n';
+    io::write_section(out, "fibre_contact");
+    out << m_history.size() << ' ' << m_committed_zones.size() << ' ' << m_lambda_n << '\n';
     for (const auto& h : m_history) {
         out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' ' << h.shift[2]
             << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1] << ' ' << h.e[2]
@@ -86,7 +86,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
             << z.shift[2] << ' ' << z.a_l << ' ' << z.b_l << ' ' << z.a_m << ' ' << z.b_m << ' '
             << z.kc << ' ' << z.target << ' ' << z.max_penetration << '\n';
     }
-    write_vector(out, m_q_n);
+    io::write_vector(out, m_q_n);
     // The committed contact elements: the next refresh keeps their particles (keep_reach).
     out << "elements " << m_committed_elements.size() << '\n';
     for (const auto& c : m_committed_elements) {
@@ -113,32 +113,31 @@ template<
     class Detect>
     requires Detector<Detect, Element>
 void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) {
-    std::string tag;
+    io::read_section(in, "fibre_contact", "FibreContact::load_state");
     std::size_t nh = 0;
     std::size_t nz = 0;
-    in >> tag >> nh >> nz;
-    m_lambda_n = read_double(in);
-    require(
-        static_cast<bool>(in) && tag == "fibre_contact", "FibreContact::load_state: section", tag,
-        "a fibre_contact section written by save_state()");
+    in >> nh >> nz;
+    m_lambda_n = io::read_double(in);
+    require(static_cast<bool>(in), "FibreContact::load_state: counts", "unreadable", "two counts");
     m_history.resize(nh);
     for (auto& h : m_history) {
         in >> h.fl >> h.fm >> h.shift[0] >> h.shift[1] >> h.shift[2];
-        h.s_l = read_double(in);
-        h.s_m = read_double(in);
+        h.s_l = io::read_double(in);
+        h.s_m = io::read_double(in);
         for (int k = 0; k < 3; ++k) {
-            h.e[k] = read_double(in);
+            h.e[k] = io::read_double(in);
         }
     }
     m_committed_zones.resize(nz);
     for (auto& z : m_committed_zones) {
         in >> z.fibre_l >> z.fibre_m >> z.shift[0] >> z.shift[1] >> z.shift[2];
         for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
-            *v = read_double(in);
+            *v = io::read_double(in);
         }
     }
-    m_q_n = read_vector(in);
+    m_q_n = io::read_vector(in);
     std::size_t ne = 0;
+    std::string tag;
     in >> tag >> ne;
     require(
         static_cast<bool>(in) && tag == "elements", "FibreContact::load_state: elements", tag,
@@ -156,7 +155,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
               &c.xi_m[0], &c.xi_m[1], &c.normal[0],   &c.normal[1], &c.normal[2], &c.weight,
               &c.step,    &c.kc,      &c.d_n[0],      &c.d_n[1],    &c.d_n[2],    &c.e_n[0],
               &c.e_n[1],  &c.e_n[2],  &c.normal_force}) {
-            *v = read_double(in);
+            *v = io::read_double(in);
         }
     }
     require(static_cast<bool>(in), "FibreContact::load_state: data", "truncated", "complete");

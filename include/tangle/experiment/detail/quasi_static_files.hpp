@@ -17,44 +17,39 @@ template<
     requires LoadCase<Case, Element>
 void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::read_checkpoint() {
     std::istream& in = m_checkpoint_in;
-    std::string tag;
-    int version = 0;
-    std::uint64_t seed = 0;
-    Index n = 0;
-    in >> tag >> version >> seed >> n;
+    const std::string file = (m_s.output / "checkpoint.txt").string();
+    const io::CheckpointHeader h = io::read_header(in, "quasi_static", file);
     require(
-        static_cast<bool>(in) && tag == "tangle_compression_checkpoint" && version == 14,
-        "compression: checkpoint header", tangle::detail::concat(tag, ' ', version),
-        "tangle_compression_checkpoint 14 (older versions: runs of an earlier release, whose "
-        "solver differs; start them afresh)");
-    require(
-        seed == m_s.sample.seed && n == m_model.size(), "compression: checkpoint of seed", seed,
+        h.seed == m_s.sample.seed && h.unknowns == m_model.size(),
+        "compression: checkpoint of seed", h.seed,
         "the seed and size of the sample of these settings");
-    m_lambda0 = read_double(in);
-    m_state.step = read_double(in);
-    m_state.lambda_previous = read_double(in);
+    io::read_section(in, "run", "compression");
+    m_lambda0 = io::read_double(in);
+    m_state.step = io::read_double(in);
+    m_state.lambda_previous = io::read_double(in);
     int have = 0;
     in >> have >> m_state.increments >> m_res.iterations;
     m_state.have_previous = have != 0;
-    const double seconds_before = read_double(in);
-    m_q = read_vector(in);
-    m_state.q_previous = read_vector(in);
+    const double seconds_before = io::read_double(in);
+    m_q = io::read_vector(in);
+    m_state.q_previous = io::read_vector(in);
+    io::read_section(in, "rows", "compression");
     std::size_t rows = 0;
     in >> rows;
     for (std::size_t i = 0; i < rows && in; ++i) {
         m_res.rows.push_back(detail::read_row_exact(in));
     }
-    const Vector frames = read_vector(in);
+    io::read_section(in, "frames", "compression");
+    const Vector frames = io::read_vector(in);
     m_frame_times.assign(frames.begin(), frames.end());
     m_model.template term<Fibres>().load_state(in);
     m_model.template term<Faces>().load_state(in);
     m_model.template term<Fibres>().load_detection_history(in);
     m_lin.restore_analysis(in);
+    io::read_end(in, file);
     require(
-        static_cast<bool>(in) && m_q.size() == m_model.size()
-            && m_state.q_previous.size() == m_model.size(),
-        "compression: checkpoint", (m_s.output / "checkpoint.txt").string(),
-        "complete (it is truncated or corrupt)");
+        m_q.size() == m_model.size() && m_state.q_previous.size() == m_model.size(),
+        "compression: checkpoint", file, "complete (it is truncated or corrupt)");
     m_state.commit_start = false;
     m_res.resumed = true;
     // The viscous term's reference is the checkpoint's state (its only history), and its
@@ -84,26 +79,30 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::save_checkp
         return;
     }
     detail::write_atomically(m_s.output / "checkpoint.txt", [&](std::ostream& o) {
-        o << "tangle_compression_checkpoint 14 " << m_s.sample.seed << ' ' << qr.size() << '\n';
+        io::write_header(o, {"quasi_static", m_s.sample.seed, qr.size()});
+        io::write_section(o, "run");
         o << std::hexfloat << lambda << ' ' << m_state.step << ' ' << m_state.lambda_previous
           << '\n';
         o << std::dec << (m_state.have_previous ? 1 : 0) << ' ' << m_state.increments << ' '
           << m_res.iterations << '\n';
         o << std::hexfloat << std::chrono::duration<double>(clock::now() - m_t0).count() << '\n';
         o << std::dec;
-        write_vector(o, qr);
-        write_vector(o, m_state.have_previous ? m_state.q_previous : qr);
+        io::write_vector(o, qr);
+        io::write_vector(o, m_state.have_previous ? m_state.q_previous : qr);
+        io::write_section(o, "rows");
         o << m_res.rows.size() << '\n';
         for (const auto& row : m_res.rows) {
             detail::write_row_exact(o, row);
         }
-        write_vector(
+        io::write_section(o, "frames");
+        io::write_vector(
             o, Eigen::Map<const Vector>(
                    m_frame_times.data(), static_cast<Index>(m_frame_times.size())));
         m_model.template term<Fibres>().save_state(o);
         m_model.template term<Faces>().save_state(o);
         m_model.template term<Fibres>().save_detection_history(o);
         m_lin.save_analysis(o);
+        io::write_end(o);
     });
 }
 
