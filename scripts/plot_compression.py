@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Plots of compression runs (tangle's examples/compress_sample): load on the moving face and
 active contact elements against the volume fraction, natural and log-log, every sample on one
-figure. Writes OUT/load.png and OUT/contacts.png.
+figure. Writes OUT/load.png and OUT/contacts.png, and for runs with loading cycles
+OUT/cycles.png (the loops of load and contacts, each cycle in its colour, and the energy
+balance along the path).
 
 Usage: /usr/bin/python3 scripts/plot_compression.py --out OUT RUN_FOLDER [RUN_FOLDER ...]
 (each RUN_FOLDER holds a curves.csv). Needs Debian's python3-matplotlib and python3-numpy.
@@ -116,6 +118,66 @@ def figure(curves, key, fit_keys, ylabel, path, guides):
     plt.close(fig)
 
 
+def cycles_figure(curves, path):
+    """Per run with cycles: load and loaded contact elements against the volume fraction, each
+    cycle in its colour (loading solid, unloading dashed), and the energies along the path."""
+    runs = [(n, c, s) for n, c, s in curves if "unloading" in c and c["unloading"].max() > 0]
+    if not runs:
+        return False
+    fig, axes = plt.subplots(len(runs), 3, figsize=(15, 4.2 * len(runs)), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (name, c, summary), (ax_load, ax_contacts, ax_energy) in zip(runs, axes):
+        x = c["volume_fraction"]
+        cycle = c["cycle"].astype(int)
+        down = c["unloading"] > 0
+        for k in np.unique(cycle):
+            colour = colours[(k - 1) % len(colours)]
+            for branch, style in ((~down, "-"), (down, "--")):
+                sel = (cycle == k) & branch
+                # Each branch from the row before it, so that the loop is closed.
+                idx = np.flatnonzero(sel)
+                if idx.size == 0:
+                    continue
+                if idx[0] > 0:
+                    idx = np.concatenate(([idx[0] - 1], idx))
+                label = f"cycle {k}" if style == "-" else None
+                ax_load.plot(x[idx], c["load"][idx], style, color=colour, lw=1.2, label=label)
+                ax_contacts.plot(x[idx], c["active_contact_elements"][idx], style,
+                                 color=colour, lw=1.2, label=label)
+        for cyc in (summary or {}).get("cycles", []):
+            res = cyc.get("residual_compression")
+            if res is not None:
+                phi = c["volume_fraction"][0] * (1 - c["compression"][0]) / (1 - res)
+                ax_load.plot([phi], [0.0], "o", color=colours[(cyc["cycle"] - 1) % len(colours)],
+                             ms=5)
+        ax_load.axhline(0.0, color="k", lw=0.6)
+        ax_load.set_ylabel("load on the moving face / (E length^2)")
+        ax_contacts.set_ylabel("loaded contact elements")
+        for ax in (ax_load, ax_contacts):
+            ax.set_xlabel("volume fraction phi")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+        ax_load.set_title(f"{name}: solid loading, dashed unloading; dots: residual compression",
+                          fontsize=9)
+        inc = c["increment"]
+        ax_energy.plot(inc, c["external_work"], label="external work", lw=1.4)
+        ax_energy.plot(inc, c["elastic_energy"] + c["contact_energy"],
+                       label="stored (fibres + penalty)", lw=1.2)
+        ax_energy.plot(inc, c["friction_dissipation"], label="friction dissipation", lw=1.2)
+        ax_energy.plot(inc, c["energy_balance"], label="balance (what is left)", lw=1.0)
+        ax_energy.set_xlabel("increment")
+        ax_energy.set_ylabel("energy / (E length^3)")
+        ax_energy.grid(True, alpha=0.3)
+        ax_energy.legend(fontsize=8)
+        ax_energy.set_title("energy balance", fontsize=9)
+    fig.tight_layout()
+    tmp = f"{path}.{os.getpid()}.tmp.png"
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+    plt.close(fig)
+    return True
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="folder for load.png and contacts.png")
@@ -142,7 +204,10 @@ def main():
            [(0.05, 0.15, 2.0), (0.15, max(hi, 0.16), 4.0)])
     figure(curves, "active_contact_elements", ["contacts_5_15", "contacts_above_15"],
            "loaded contact elements", os.path.join(a.out, "contacts.png"), [(0.05, 0.15, 0.5)])
-    print(f"plots: {os.path.join(a.out, 'load.png')}, {os.path.join(a.out, 'contacts.png')}")
+    written = [os.path.join(a.out, "load.png"), os.path.join(a.out, "contacts.png")]
+    if cycles_figure(curves, os.path.join(a.out, "cycles.png")):
+        written.append(os.path.join(a.out, "cycles.png"))
+    print("plots: " + ", ".join(written))
     return 0
 
 

@@ -4,3 +4,4 @@
 
 #include <tangle/geometry/aabb.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/geometry/piecewise_linear.hpp>

@@ -128,6 +128,16 @@ class ContactTerm {
     /// dynamic_pattern).
     bool pattern_changed() const noexcept { return m_pattern_dirty; }
 
+    /// The work the friction forces have taken from the fibres over the committed increments:
+    /// at each commit, sum over the loaded elements of w (t_n + t) / 2 . P_N (d - d_n), the
+    /// tractions at the two commits against the relative tangential motion of the points in
+    /// contact between them (the trapezoidal rule; t_n travels with the reversible slip on the
+    /// material). It is what the regularised Coulomb law dissipates, up to what its reversible
+    /// slip holds at the last commit (at most w mu R_N slip / 2 per element, and nothing once
+    /// the contacts open): the law's tangential spring, whose stiffness mu R_N / slip follows
+    /// the normal force, is not a potential.
+    double friction_dissipation() const noexcept { return m_friction_dissipation; }
+
   protected:
     /// Checks the settings shared by the terms; @p who names the term in the messages.
     ContactTerm(
@@ -159,6 +169,25 @@ class ContactTerm {
     double m_lambda_n = 0;                   ///< and its load factor
     bool m_has_commit = false;
     bool m_pattern_dirty = true;
+    double m_friction_dissipation = 0; ///< since the first commit (friction_dissipation())
+
+    /// Adds one element's share of a commit to friction_dissipation(): @p r its kernel result
+    /// at the committed configuration, @p t_n its traction at the last commit, computed with
+    /// the relative positions @p d (now) and @p d_n (at the last commit) along @p normal.
+    void account_friction(
+        const KernelResult& r,
+        const Vec3<double>& t_n,
+        double weight,
+        const Vec3<double>& normal,
+        const Vec3<double>& d,
+        const Vec3<double>& d_n) noexcept {
+        if (!(r.normal_force > 0)) {
+            return; // an element that opened: its traction fell to zero during the increment
+        }
+        const Vec3<double> ds = d - d_n;
+        m_friction_dissipation +=
+            0.5 * weight * (t_n + r.traction).dot(ds - normal * normal.dot(ds));
+    }
 };
 
 } // namespace tangle::contact

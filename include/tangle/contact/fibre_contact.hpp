@@ -72,6 +72,7 @@ struct ContactElementState {
     double kc = 0;
     Vec3<double> d_n = Vec3<double>::Zero();
     Vec3<double> e_n = Vec3<double>::Zero();
+    Vec3<double> t_n = Vec3<double>::Zero(); ///< friction traction at the last commit
     // Response at the last assembly.
     Vec3<double> d = Vec3<double>::Zero();
     double penetration = 0;
@@ -132,10 +133,12 @@ template<
     requires Detector<Detect, Element>
 class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
     using Base = ContactTerm<Element, NL, FL, ContactElementState>;
+    using Base::account_friction;
     using Base::m_blocks;
     using Base::m_elements;
     using Base::m_fibres;
     using Base::m_friction;
+    using Base::m_friction_dissipation;
     using Base::m_has_commit;
     using Base::m_lambda_n;
     using Base::m_normal;
@@ -592,6 +595,7 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
         geometry::Shift shift;
         double s_l, s_m;
         Vec3<double> e;
+        Vec3<double> t; ///< the traction there
     };
 
     static Coefficients coefficients(double zeta, const Eigen::Vector2d& xi) {
@@ -638,7 +642,9 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
 
     double inherited_penalty(const ZoneState& z) const;
 
-    Vec3<double> recovered_slip(const ContactElementState& c) const;
+    /// The reversible slip and the traction of the history record nearest to c's material
+    /// points within history_reach contact steps (zero beyond).
+    std::pair<Vec3<double>, Vec3<double>> recovered_slip(const ContactElementState& c) const;
 
     CellFunction m_cell;
     Detect m_detector;

@@ -16,6 +16,7 @@
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
+#include <tangle/geometry/piecewise_linear.hpp>
 #include <tangle/io/checkpoint.hpp>
 
 #include <algorithm>
@@ -27,18 +28,30 @@
 #include <ostream>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 namespace tangle::contact {
 
-/// A rigid plane through origin + lambda velocity with unit normal `normal` pointing to the
-/// side the fibres must stay on (a face of a sample moving with the load factor).
+/// A rigid plane through origin + travel(lambda) velocity with unit normal `normal` pointing
+/// to the side the fibres must stay on (a face of a sample moving with the load factor).
+/// travel is the identity by default (the plane moves at a constant rate); a piecewise-linear
+/// travel makes it go and come back (loading cycles).
 struct RigidPlane {
     Vec3<double> origin = Vec3<double>::Zero();
     Vec3<double> normal = Vec3<double>::UnitZ();
     Vec3<double> velocity = Vec3<double>::Zero();
+    geometry::PiecewiseLinear travel;
 
-    Vec3<double> point(double lambda) const { return origin + lambda * velocity; }
+    RigidPlane() = default;
+    RigidPlane(
+        const Vec3<double>& origin_,
+        const Vec3<double>& normal_,
+        const Vec3<double>& velocity_ = Vec3<double>::Zero(),
+        geometry::PiecewiseLinear travel_ = {})
+        : origin(origin_), normal(normal_), velocity(velocity_), travel(std::move(travel_)) {}
+
+    Vec3<double> point(double lambda) const { return origin + travel(lambda) * velocity; }
 };
 
 /// Where the fibre-plane contact elements sit.
@@ -49,11 +62,13 @@ struct PlaneContactSettings {
     /// A point becomes a contact element when its centre is closer to the plane than
     /// r (1 + margin).
     double margin = 0.5;
-    /// A particle that already penetrates a plane in the reference configuration (the ends of
+    /// A section that already penetrates a plane in the reference configuration (the ends of
     /// fibres held on a face, and the parts near them) is in contact only beyond that initial
-    /// penetration: the gap is measured from where it started (a stress-free initial
-    /// interference), so it can neither be pushed out nor go further in. Off: every
-    /// penetration is resisted.
+    /// penetration: the gap is measured from the depth its outline reached in the reference (a
+    /// stress-free initial interference, the depth of the reference section's point facing the
+    /// plane), so it can neither be pushed out nor go further in. That depth is a constant of
+    /// the section, whichever point of its outline faces the plane later, so the face's forces
+    /// derive from a potential (energy()). Off: every penetration is resisted.
     bool initial_penetration_free = false;
     /// The particle of each contact element is the point of the deformed outline facing the
     /// plane (the one that minimises the gap) at every configuration, not only when loop A
@@ -82,6 +97,7 @@ struct PlaneElementState {
     double offset = 0; ///< initial penetration left unresisted (initial_penetration_free)
     Vec3<double> d_n = Vec3<double>::Zero();
     Vec3<double> e_n = Vec3<double>::Zero();
+    Vec3<double> t_n = Vec3<double>::Zero(); ///< friction traction at the last commit
     double penetration = 0;
     double normal_force = 0;
     Vec3<double> traction = Vec3<double>::Zero();
@@ -109,10 +125,12 @@ template<
     FrictionLaw FL = RegularizedCoulomb>
 class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     using Base = ContactTerm<Element, NL, FL, PlaneElementState>;
+    using Base::account_friction;
     using Base::m_blocks;
     using Base::m_elements;
     using Base::m_fibres;
     using Base::m_friction;
+    using Base::m_friction_dissipation;
     using Base::m_has_commit;
     using Base::m_lambda_n;
     using Base::m_normal;
@@ -248,13 +266,15 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         for (auto& c : m_elements) {
             const auto co = P::coefficients(c.zeta, c.xi);
             const Vec3<double> d = relative_position(q, lambda, c, co);
+            const Vec3<double>& normal = m_planes[c.plane].normal;
             const KernelResult r = contact_kernel(
-                m_normal, m_friction, c.kc, c.weight, m_planes[c.plane].normal, d, c.d_n, c.e_n,
-                false);
+                m_normal, m_friction, c.kc, c.weight, normal, d, c.d_n, c.e_n, false);
+            account_friction(r, c.t_n, c.weight, normal, d, c.d_n);
             c.d_n = d;
             c.e_n = r.normal_force > 0 ? r.slip : Vec3<double>::Zero();
+            c.t_n = r.normal_force > 0 ? r.traction : Vec3<double>::Zero();
             if (r.normal_force > 0) {
-                m_history.push_back({c.plane, c.fibre, c.s, c.e_n});
+                m_history.push_back({c.plane, c.fibre, c.s, c.e_n, c.t_n});
             }
         }
         std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
@@ -273,10 +293,11 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         const auto flags = out.flags();
         out << std::hexfloat;
         io::write_section(out, "plane_contact");
-        out << m_history.size() << ' ' << m_committed_kc.size() << ' ' << m_lambda_n << '\n';
+        out << m_history.size() << ' ' << m_committed_kc.size() << ' ' << m_lambda_n << ' '
+            << m_friction_dissipation << '\n';
         for (const auto& h : m_history) {
             out << h.plane << ' ' << h.fibre << ' ' << h.s << ' ' << h.e[0] << ' ' << h.e[1] << ' '
-                << h.e[2] << '\n';
+                << h.e[2] << ' ' << h.t[0] << ' ' << h.t[1] << ' ' << h.t[2] << '\n';
         }
         for (const double kc : m_committed_kc) {
             out << kc << '\n';
@@ -292,6 +313,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         std::size_t nk = 0;
         in >> nh >> nk;
         m_lambda_n = io::read_double(in);
+        m_friction_dissipation = io::read_double(in);
         require(
             static_cast<bool>(in) && nk == m_zone_kc.size(), "PlaneContact::load_state: zones", nk,
             tangle::detail::concat(m_zone_kc.size(), " (the same planes and fibres)"));
@@ -301,6 +323,9 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
             h.s = io::read_double(in);
             for (int k = 0; k < 3; ++k) {
                 h.e[k] = io::read_double(in);
+            }
+            for (int k = 0; k < 3; ++k) {
+                h.t[k] = io::read_double(in);
             }
         }
         for (double& kc : m_committed_kc) {
@@ -366,7 +391,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
                         c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
                         const auto co = P::coefficients(c.zeta, c.xi);
                         set_offset_and_start(c, co);
-                        c.e_n = recovered_slip(c);
+                        std::tie(c.e_n, c.t_n) = recovered_slip(c);
                         c.penetration = -pl.normal.dot(relative_position(q, lambda, c, co));
                         next.push_back(c);
                     }
@@ -450,6 +475,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         std::size_t plane, fibre;
         double s;
         Vec3<double> e;
+        Vec3<double> t; ///< the traction there
     };
 
     bool excluded(std::size_t p, std::size_t f, double s) const {
@@ -508,13 +534,19 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         return true;
     }
 
-    /// The initial penetration left free and the particle's position at the last commit, for
-    /// the particle c.xi.
+    /// The initial penetration left free (the depth of the reference section's point facing
+    /// the plane, the particle c.xi where the reference section has none) and the particle's
+    /// position at the last commit, for the particle c.xi.
     void set_offset_and_start(PlaneElementState& c, const typename P::Coefficients& co) const {
         if (m_where.initial_penetration_free) {
             const auto& pl = m_planes[c.plane];
-            const Vec3<double> x_ref =
-                P::position(m_fibres.element_vector(m_reference, c.fibre, c.element), co);
+            const auto& el = m_fibres.fibre(c.fibre).element(c.element);
+            const auto qr = m_fibres.element_vector(m_reference, c.fibre, c.element);
+            Eigen::Vector2d xi = c.xi;
+            facing_point(
+                el.section_vector(qr, c.zeta, 1), el.section_vector(qr, c.zeta, 2),
+                m_fibres.fibre(c.fibre).radius(), pl.normal, xi);
+            const Vec3<double> x_ref = P::position(qr, P::coefficients(c.zeta, xi));
             c.offset = std::max(0.0, -pl.normal.dot(x_ref - pl.point(0.0)));
         }
         c.d_n = relative_position(m_q_n, m_lambda_n, c, co);
@@ -535,9 +567,8 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     /// Adds to ke the part of the tangent through the facing particle's motion. With
     /// u = G^T n, xi = -r u / |u| moves as d xi = -r / |u| (I - uh uh^T) dG^T n (softened:
     /// support_scale() in place of |u|); that changes
-    /// the relative position by G d xi (+ n d offset: the initial penetration left free is
-    /// measured at the particle, offset = -n . (x_ref - plane), d offset = -n . G_ref d xi), the
-    /// reference position d_n by G_n d xi (+ n d offset), and the particle's coefficients,
+    /// the relative position by G d xi, the reference position d_n by G_n d xi (the initial
+    /// penetration left free is a constant of the section), and the particle's coefficients,
     /// whose derivative carries f3 to the section vectors. Unsoftened, n . G d xi = 0 (the gap
     /// is stationary along the outline at the facing point).
     void add_particle_derivative(
@@ -565,13 +596,6 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         dd << s.g1, s.g2;
         Eigen::Matrix<double, 3, 2> dd_n;
         dd_n << sn.g1, sn.g2;
-        if (c.offset > 0) {
-            const SectionJet<Element> sr(
-                m_fibres.element_vector(m_reference, c.fibre, c.element), c.zeta);
-            const Eigen::RowVector2d doff(-normal.dot(sr.g1), -normal.dot(sr.g2));
-            dd += normal * doff;
-            dd_n += normal * doff;
-        }
         const Eigen::Matrix<double, 3, n> gp = (r.k3 * dd - r.k3_slip * dd_n) * dxi;
         for (int j = 0; j < n / 3; ++j) {
             ke.template middleRows<3>(3 * j) += co[j] * gp;
@@ -582,22 +606,25 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         }
     }
 
-    Vec3<double> recovered_slip(const PlaneElementState& c) const {
-        const HistoryRecord lo{c.plane, c.fibre, -1e300, {}};
+    std::pair<Vec3<double>, Vec3<double>> recovered_slip(const PlaneElementState& c) const {
+        const HistoryRecord lo{c.plane, c.fibre, -1e300, {}, {}};
         auto it = std::lower_bound(
             m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
                 return std::tie(x.plane, x.fibre, x.s) < std::tie(y.plane, y.fibre, y.s);
             });
         double best = std::numeric_limits<double>::infinity();
-        Vec3<double> e = Vec3<double>::Zero();
+        const HistoryRecord* nearest = nullptr;
         for (; it != m_history.end() && it->plane == c.plane && it->fibre == c.fibre; ++it) {
             const double dist = std::abs(it->s - c.s);
             if (dist < best) {
                 best = dist;
-                e = it->e;
+                nearest = &*it;
             }
         }
-        return best <= m_settings.history_reach * c.weight ? e : Vec3<double>::Zero();
+        if (nearest == nullptr || !(best <= m_settings.history_reach * c.weight)) {
+            return {Vec3<double>::Zero(), Vec3<double>::Zero()};
+        }
+        return {nearest->e, nearest->t};
     }
 
     std::vector<RigidPlane> m_planes;

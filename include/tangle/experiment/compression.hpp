@@ -17,60 +17,133 @@
 #include <tangle/experiment/results.hpp>
 #include <tangle/experiment/settings.hpp>
 #include <tangle/geometry/periodic_cell.hpp>
+#include <tangle/geometry/piecewise_linear.hpp>
 #include <tangle/sample/periodic_sample.hpp>
 #include <tangle/sample/random_sample.hpp>
 #include <tangle/search/cell_sweep.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <ostream>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace tangle::experiment {
 
-/// The top face z = h0 lowered to h0 (1 - c lambda), c the target compression; the bottom
-/// face z = 0 fixed; the cell periodic in x and y with the box's lengths, its height the top
-/// face's. Loads: the forces of the fibres on the top face (upwards) and on the bottom face
-/// (downwards), through fibre-face contact and through the fibre ends held on the faces.
-/// The affine motion scales every z by the height's ratio.
+/// The top face z = h0 lowered to h0 (1 - c(lambda)); the bottom face z = 0 fixed; the cell
+/// periodic in x and y with the box's lengths, its height the top face's. Loads: the forces
+/// of the fibres on the top face (upwards) and on the bottom face (downwards), through
+/// fibre-face contact and through the fibre ends held on the faces. The affine motion scales
+/// every z by the height's ratio.
+///
+/// The path c(lambda) of the compression is either monotonic, c lambda to the target c, or a
+/// sequence of cycles: down to each peak compression and back up until the face returns to
+/// its start (the held ends with it), lambda then the distance the face has travelled over
+/// the whole path (target() the path's length, in compression). Each turn is a breakpoint of
+/// the stepper (breakpoints()). The load vanishes on the way back up before the face has
+/// returned when friction holds the fibres where the compression took them: that compression
+/// is the cycle's residual compression (cycle_summaries()); above it the held ends pull the
+/// sample up and the load turns negative.
 class Compression {
   public:
     Compression(const Vec3<double>& box, double compression)
         : m_box(box), m_compression(compression) {
-        require(
-            box.allFinite() && box.minCoeff() > 0, "Compression: box", box.transpose(),
-            "three lengths > 0");
+        check_box(box);
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
             "Compression: target compression", compression, "in (0, 1)");
     }
 
+    /// Cycles to the compressions @p peaks, each followed by the face's return to its start.
+    Compression(const Vec3<double>& box, const std::vector<double>& peaks) : m_box(box) {
+        check_box(box);
+        require(!peaks.empty(), "Compression: cycles", peaks.size(), "at least one peak");
+        std::vector<double> x{0.0};
+        std::vector<double> y{0.0};
+        double travel = 0;
+        for (const double p : peaks) {
+            require(
+                std::isfinite(p) && p > 0 && p < 1, "Compression: peak compression", p,
+                "in (0, 1)");
+            m_compression = std::max(m_compression, p);
+            for (const double c : {p, 0.0}) {
+                travel += std::abs(c - y.back());
+                x.push_back(travel);
+                y.push_back(c);
+            }
+        }
+        for (double& v : x) {
+            v /= travel;
+        }
+        x.back() = 1.0;
+        m_travel = travel;
+        m_path = geometry::PiecewiseLinear(std::move(x), std::move(y));
+    }
+
     static constexpr std::string_view name() noexcept { return "compression"; }
-    double target() const noexcept { return m_compression; }
+    /// The target compression (monotonic), or the length of the path of the cycles (the sum
+    /// of twice their peaks): what the stepping settings' lengths are measured against.
+    double target() const noexcept { return cycling() ? m_travel : m_compression; }
+    bool cycling() const noexcept { return !m_path.identity(); }
+
+    /// c(lambda).
+    double compression(double lambda) const noexcept {
+        return cycling() ? m_path(lambda) : m_compression * lambda;
+    }
+
+    /// The cycle lambda is in (1, 2, ...; 1 for a monotonic path) and whether the face is on
+    /// its way back up there.
+    std::pair<int, bool> branch(double lambda) const noexcept {
+        if (!cycling()) {
+            return {1, false};
+        }
+        const auto& x = m_path.knots();
+        std::size_t k = 1;
+        while (k + 1 < x.size() && lambda > x[k] + 1e-12) {
+            ++k;
+        }
+        return {static_cast<int>((k + 1) / 2), k % 2 == 0};
+    }
+
+    /// The turns of the path (cycles), where the stepper lands exactly.
+    std::vector<double> breakpoints() const {
+        if (!cycling()) {
+            return {};
+        }
+        const auto& x = m_path.knots();
+        return {x.begin() + 1, x.end() - 1};
+    }
 
     geometry::PeriodicCell cell(double lambda) const {
         Vec3<double> l = m_box;
-        l.z() = m_box.z() * (1 - m_compression * lambda);
+        l.z() = m_box.z() * (1 - compression(lambda));
         return geometry::PeriodicCell(l, {true, true, false});
     }
 
     std::vector<contact::RigidPlane> planes() const {
         const double h0 = m_box.z();
-        return {
-            contact::RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}},
-            contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -m_compression * h0}}};
+        contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
+        if (!cycling()) {
+            return {
+                bottom, contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -m_compression * h0}}};
+        }
+        return {bottom, contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -h0}, m_path}};
     }
 
-    /// The periodic ties and the face conditions (sample::apply_sample_conditions()); keeps
-    /// the z DOFs of the fibre ends held on the bottom and top faces, whose reactions are the
-    /// part of the face loads that does not go through fibre-face contact.
+    /// The periodic ties and the face conditions (sample::apply_sample_conditions()), the ends
+    /// on the top face following its path; keeps the z DOFs of the fibre ends held on the
+    /// bottom and top faces, whose reactions are the part of the face loads that does not go
+    /// through fibre-face contact.
     template<class Element>
     void prescribe(
         assembly::DofMap& dofs,
         const assembly::ElasticFibres<Element>& fibres,
         const Vector& reference,
         const sample::RandomSample& smp) {
-        sample::apply_sample_conditions(dofs, fibres, reference, smp, m_compression);
+        sample::apply_sample_conditions(
+            dofs, fibres, reference, smp, cycling() ? 0.0 : m_compression);
         m_bottom_ends.clear();
         m_top_ends.clear();
         for (std::size_t f = 0; f < smp.fibres.size(); ++f) {
@@ -83,22 +156,33 @@ class Compression {
                 }
             }
         }
+        if (cycling()) {
+            for (const Index i : m_top_ends) {
+                dofs.fix_motion(i, [z0 = reference[i], h = m_box.z(), c = m_path](double l) {
+                    return z0 - h * c(l);
+                });
+            }
+        }
     }
 
     /// The state at ln carried to l: every z scaled by the ratio of the heights.
     void affine(const Vector& qn, double ln, double l, Vector& qref) const {
         qref = qn;
-        const double ratio = (1 - m_compression * l) / (1 - m_compression * ln);
+        const double ratio = (1 - compression(l)) / (1 - compression(ln));
         for (Index i = 2; i < qref.size(); i += 9) {
             qref[i] *= ratio;
         }
     }
 
-    /// Compression and volume fraction; the loads on the top (plane 1) and bottom (plane 0)
-    /// faces, contact plus held ends; the work of the top face, trapezoidal in its descent.
+    /// Compression and volume fraction, the cycle and branch; the loads on the top (plane 1)
+    /// and bottom (plane 0) faces, contact plus held ends; the work of the top face,
+    /// trapezoidal in its travel.
     void measure(const LoadProbe& p, IncrementRow& row) const {
-        row.compression = m_compression * p.lambda;
+        row.compression = compression(p.lambda);
         row.volume_fraction = p.initial_volume_fraction / (1 - row.compression);
+        const auto [cycle, unloading] = branch(p.lambda);
+        row.cycle = cycle;
+        row.unloading = unloading;
         const Vector& rf = *p.full_residual;
         row.load = p.plane_forces[1].z();
         row.load_bottom = -p.plane_forces[0].z();
@@ -115,8 +199,16 @@ class Compression {
     }
 
   private:
+    static void check_box(const Vec3<double>& box) {
+        require(
+            box.allFinite() && box.minCoeff() > 0, "Compression: box", box.transpose(),
+            "three lengths > 0");
+    }
+
     Vec3<double> m_box;
-    double m_compression;
+    double m_compression = 0;         ///< the target (monotonic), the largest peak (cycles)
+    double m_travel = 0;              ///< the path's length in compression (cycles)
+    geometry::PiecewiseLinear m_path; ///< c(lambda) of the cycles; empty: monotonic
     std::vector<Index> m_bottom_ends;
     std::vector<Index> m_top_ends;
 };
@@ -145,7 +237,9 @@ CompressionResult run_compression(
     const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
     return run_quasi_static<
         Element, contact::RegularizedPenalty, contact::RegularizedCoulomb, Broad, Linear>(
-        Compression(s.sample.box, s.compression), law, coulomb, s, progress, resume, hooks);
+        s.cycles > 0 ? Compression(s.sample.box, s.peaks())
+                     : Compression(s.sample.box, s.compression),
+        law, coulomb, s, progress, resume, hooks);
 }
 
 } // namespace tangle::experiment

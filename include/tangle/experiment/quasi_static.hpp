@@ -275,6 +275,18 @@ class QuasiStaticRun {
     /// The last frame and checkpoint, the result's message, summary.json, the closing lines.
     void finish(const solver::SteppingReport& rep);
 
+    /// The energies of the committed state @p qr at @p lambda (IncrementRow's balance).
+    EnergyState energies(const Vector& qr, double lambda);
+
+    /// Whether the case's path turns (Compression with cycles).
+    bool cycling() const {
+        if constexpr (requires { m_case.cycling(); }) {
+            return m_case.cycling();
+        } else {
+            return false;
+        }
+    }
+
     // Declared in the order of their construction.
     const CompressionSettings m_s;
     std::ostream* m_progress;

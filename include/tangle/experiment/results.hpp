@@ -28,6 +28,7 @@ namespace tangle::experiment {
 /// One converged increment.
 struct IncrementRow {
     int increment = 0;
+    double lambda = 0; ///< the load factor (0 to 1 over the whole path)
     double compression = 0;
     double volume_fraction = 0;
     double load = 0;        ///< force of the fibres on the top face (upwards), ends + contact
@@ -65,8 +66,84 @@ struct IncrementRow {
     /// The same over the sum of the nominal radii (the sections as undeformed disks): below
     /// closest_approach by the flattening of the sections where fibres press on one another.
     double closest_nominal = 1;
-    double seconds = 0; ///< wall time since the start of the run
+    double seconds = 0;     ///< wall time since the start of the run
+    int cycle = 1;          ///< the loading cycle (1 for a monotonic path)
+    bool unloading = false; ///< on the way back of its cycle
+    /// The energy balance since the start (the relaxed sample): the changes of the strain
+    /// energy of the fibres and of the penalty potentials (fibre-fibre and fibre-face
+    /// contact), the work the friction forces took (contact::ContactTerm::
+    /// friction_dissipation(), fibre-fibre and fibre-face), and what is left of the external
+    /// work, external_work - elastic_energy - contact_energy - friction_dissipation -
+    /// viscous_work: the error of integrating the works over the increments (trapezoidal for
+    /// the faces, backward Euler for the friction), and the work of the contact forces that
+    /// derive from no potential (docs/compression.md, "Energy balance").
+    double elastic_energy = 0;
+    double contact_energy = 0;
+    double friction_dissipation = 0;
+    double energy_balance = 0;
 };
+
+/// The energies of a state, the reference of the balance (IncrementRow::elastic_energy, ...).
+struct EnergyState {
+    double elastic = 0;     ///< strain energy of the fibres
+    double contact = 0;     ///< penalty potentials
+    double dissipation = 0; ///< friction dissipation so far
+};
+
+/// One loading cycle of a run (Compression with cycles), from its rows.
+struct CycleSummary {
+    int cycle = 0;
+    double peak_compression = 0;
+    double peak_load = 0; ///< the load at the turn
+    std::size_t peak_elements = 0, peak_zones = 0;
+    /// Where the load first vanished on the way back up (interpolated between the rows on
+    /// either side), NaN if it stayed positive until the face returned.
+    double residual_compression = std::numeric_limits<double>::quiet_NaN();
+    double dissipation = 0;                      ///< friction dissipation over the cycle
+    double external_work = 0;                    ///< work of the faces over the cycle
+    std::size_t end_elements = 0, end_zones = 0; ///< at the end of the way back
+    bool complete = false;                       ///< the face returned
+};
+
+/// The cycles of @p rows (those that began).
+inline std::vector<CycleSummary> cycle_summaries(const std::vector<IncrementRow>& rows) {
+    std::vector<CycleSummary> out;
+    double d0 = 0;
+    double w0 = 0;
+    const IncrementRow* previous = nullptr;
+    for (const IncrementRow& r : rows) {
+        if (out.empty() || r.cycle != out.back().cycle) {
+            if (previous != nullptr) {
+                d0 = previous->friction_dissipation;
+                w0 = previous->external_work;
+            }
+            out.push_back({});
+            out.back().cycle = r.cycle;
+        }
+        CycleSummary& c = out.back();
+        if (!r.unloading) {
+            c.peak_compression = r.compression;
+            c.peak_load = r.load;
+            c.peak_elements = r.active_elements;
+            c.peak_zones = r.active_zones;
+        } else {
+            const bool first_zero = std::isnan(c.residual_compression) && r.load <= 0
+                                    && previous != nullptr && previous->load > 0;
+            if (first_zero) {
+                const double t = previous->load / (previous->load - r.load);
+                c.residual_compression =
+                    previous->compression + t * (r.compression - previous->compression);
+            }
+            c.complete = r.compression <= 1e-12;
+        }
+        c.dissipation = r.friction_dissipation - d0;
+        c.external_work = r.external_work - w0;
+        c.end_elements = r.active_elements;
+        c.end_zones = r.active_zones;
+        previous = &r;
+    }
+    return out;
+}
 
 /// A power law y = a x^b fitted by least squares on log y against log x.
 struct PowerLaw {
@@ -122,6 +199,7 @@ struct CompressionResult {
     std::size_t links = 0;
     double initial_volume_fraction = 0;
     std::vector<IncrementRow> rows;
+    EnergyState energy_start; ///< the relaxed sample's, the reference of the balance
     int iterations = 0;
     double seconds = 0;
     bool resumed = false;
@@ -149,6 +227,9 @@ struct CompressionResult {
         std::vector<double> load;
         std::vector<double> contacts;
         for (const auto& r : rows) {
+            if (r.cycle != 1 || r.unloading) {
+                break; // the first loading only
+            }
             vf.push_back(r.volume_fraction);
             load.push_back(r.load);
             contacts.push_back(static_cast<double>(r.active_elements));
@@ -162,30 +243,31 @@ struct CompressionResult {
 
 namespace detail {
 
-/// "41.2 % of the target, about 6 min left": the share of the target compression reached at
-/// the last row, and the time left at the rate (compression per second of wall time) of the
-/// last quarter of the run's time, over at least its last five increments. The cost of an
-/// increment grows with the compression (the contacts multiply, the steps shorten), so the
-/// estimate is a lower bound early and sharpens as the run goes.
-inline std::string progress_share(const std::vector<IncrementRow>& rows, double target) {
-    if (rows.empty() || !(target > 0)) {
+/// "41.2 % of the target, about 6 min left": the share of the load path (the load factor)
+/// reached at the last row ("of the path" for @p cycles), and the time left at the rate (load
+/// factor per second of wall time) of the last quarter of the run's time, over at least its
+/// last five increments. The cost of an increment grows with the compression (the contacts
+/// multiply, the steps shorten), so the estimate is a lower bound early and sharpens as the
+/// run goes.
+inline std::string progress_share(const std::vector<IncrementRow>& rows, bool cycles = false) {
+    if (rows.empty()) {
         return {};
     }
     const IncrementRow& last = rows.back();
     std::ostringstream out;
     out.setf(std::ios::fixed);
     out.precision(1);
-    out << 100 * last.compression / target << " % of the target";
+    out << 100 * last.lambda << " % of the " << (cycles ? "path" : "target");
     std::size_t j = rows.size() >= 6 ? rows.size() - 6 : 0;
     while (j > 0 && rows[j].seconds > 0.75 * last.seconds) {
         --j;
     }
-    const double dc = last.compression - rows[j].compression;
+    const double dl = last.lambda - rows[j].lambda;
     const double dt = last.seconds - rows[j].seconds;
-    if (rows.size() < 3 || !(dc > 0) || !(dt > 0)) {
+    if (rows.size() < 3 || !(dl > 0) || !(dt > 0)) {
         return out.str();
     }
-    const double left = std::max(0.0, target - last.compression) / (dc / dt);
+    const double left = std::max(0.0, 1 - last.lambda) / (dl / dt);
     out << (left < 60 ? ", " : ", about ");
     if (left < 60) {
         out << "under 1 min";
@@ -203,7 +285,9 @@ inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
            "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
-           "contact_slide,contact_change,closest_approach,closest_approach_nominal,wall_seconds\n";
+           "contact_slide,contact_change,closest_approach,closest_approach_nominal,cycle,"
+           "unloading,elastic_energy,contact_energy,friction_dissipation,energy_balance,"
+           "wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -213,7 +297,9 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.max_penetration << ',' << r.external_work << ',' << r.viscous_work << ','
         << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
         << ',' << r.contact_slide << ',' << r.contact_change << ',' << r.closest_approach << ','
-        << r.closest_nominal << ',' << r.seconds << '\n';
+        << r.closest_nominal << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ','
+        << r.elastic_energy << ',' << r.contact_energy << ',' << r.friction_dissipation << ','
+        << r.energy_balance << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -226,7 +312,9 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.max_penetration << ' ' << r.external_work << ' ' << r.viscous_work << ' '
         << r.viscous_force << ' ' << r.residual << ' ' << r.force_scale << ' ' << r.out_of_balance
         << ' ' << r.contact_slide << ' ' << r.contact_change << ' ' << r.seconds << ' '
-        << r.closest_approach << ' ' << r.closest_nominal << '\n';
+        << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
+        << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
+        << r.energy_balance << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -251,6 +339,14 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.seconds = io::read_double(in);
     r.closest_approach = io::read_double(in);
     r.closest_nominal = io::read_double(in);
+    r.lambda = io::read_double(in);
+    r.elastic_energy = io::read_double(in);
+    r.contact_energy = io::read_double(in);
+    r.friction_dissipation = io::read_double(in);
+    r.energy_balance = io::read_double(in);
+    int unloading = 0;
+    in >> r.cycle >> unloading;
+    r.unloading = unloading != 0;
     return r;
 }
 
@@ -332,6 +428,10 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)
+        << ",\n  \"elastic_energy\": " << json_number(last.elastic_energy)
+        << ",\n  \"contact_energy\": " << json_number(last.contact_energy)
+        << ",\n  \"friction_dissipation\": " << json_number(last.friction_dissipation)
+        << ",\n  \"energy_balance\": " << json_number(last.energy_balance)
         << ",\n  \"largest_out_of_balance\": " << json_number(worst_balance)
         << ",\n  \"travel_updates\": " << travel_updates
         << ",\n  \"newton_iterations\": " << r.iterations
@@ -369,7 +469,23 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     detail::write_power_law(out, "contacts_5_15", r.contacts_mid);
     out << ",\n";
     detail::write_power_law(out, "contacts_above_15", r.contacts_high);
-    out << "\n  },\n  \"parameters\": {";
+    out << "\n  },\n  \"cycles\": [";
+    const char* csep = "";
+    for (const CycleSummary& c : cycle_summaries(r.rows)) {
+        out << csep << "\n    {\"cycle\": " << c.cycle
+            << ", \"peak_compression\": " << json_number(c.peak_compression)
+            << ", \"peak_load\": " << json_number(c.peak_load)
+            << ", \"peak_contact_elements\": " << c.peak_elements
+            << ", \"peak_contact_zones\": " << c.peak_zones
+            << ", \"residual_compression\": " << json_number(c.residual_compression)
+            << ", \"friction_dissipation\": " << json_number(c.dissipation)
+            << ", \"external_work\": " << json_number(c.external_work)
+            << ", \"end_contact_elements\": " << c.end_elements
+            << ", \"end_contact_zones\": " << c.end_zones
+            << ", \"complete\": " << (c.complete ? "true" : "false") << "}";
+        csep = ",";
+    }
+    out << "\n  ],\n  \"parameters\": {";
     const char* sep = "";
     for (const Parameter& p : parameters()) {
         if (!p.stored) {

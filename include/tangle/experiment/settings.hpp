@@ -75,7 +75,12 @@ struct CompressionSettings {
     /// equilibrium; Newton follows the snaps of the sample itself (solver::NewtonOptions::
     /// damping and max_travel).
     double viscosity = 0;
-    double compression = 0.9;     ///< final 1 - height / initial height
+    double compression = 0.9; ///< final 1 - height / initial height
+    /// Compression-unloading cycles (0: one monotonic compression to `compression`): the top
+    /// face down to each peak and back up to its start, the peaks evenly spaced from
+    /// first_peak to compression (one cycle: to compression).
+    int cycles = 0;
+    double first_peak = 0.5;
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
     double min_step = 1e-5;
@@ -91,6 +96,17 @@ struct CompressionSettings {
     /// Throws InvalidArgument naming the first value out of range (the ranges of parameters()
     /// and sample::detail::check()).
     void check() const;
+
+    /// The peak compressions of the cycles (empty: monotonic).
+    std::vector<double> peaks() const {
+        std::vector<double> p;
+        for (int k = 0; k < cycles; ++k) {
+            p.push_back(
+                cycles == 1 ? compression
+                            : first_peak + (compression - first_peak) * k / (cycles - 1));
+        }
+        return p;
+    }
 };
 
 /// A number written in full by the user (a command-line value): throws InvalidArgument naming
@@ -340,6 +356,13 @@ inline const std::vector<Parameter>& parameters() {
         {"compression", "--compression", G::loading, "target compression",
          "final compression 1 - h/h0", +[](S& s) -> double& { return s.compression; }, 0, 1, false,
          false, "in (0, 1)"},
+        {"cycles", "--cycles", G::loading, "cycles",
+         "compression-unloading cycles (0: one compression): the top face down to each peak and "
+         "back to its start, the peaks evenly spaced from --first-peak to --compression",
+         +[](S& s) -> int& { return s.cycles; }, 0, 1000, true, true, "from 0 to 1000"},
+        {"first_peak", "--first-peak", G::loading, "first peak compression",
+         "compression of the first of several cycles",
+         +[](S& s) -> double& { return s.first_peak; }, 0, 1, false, false, "in (0, 1)"},
         {"initial_step", "--step", G::loading, "first step", "first compression increment",
          +[](S& s) -> double& { return s.initial_step; }, 0, inf, false, true,
          "> 0 (a share of the height)"},
@@ -387,6 +410,9 @@ inline void CompressionSettings::check() const {
     require(
         max_step >= min_step, "compression: largest step", max_step,
         tangle::detail::concat("at least the smallest step, ", min_step));
+    require(
+        cycles < 2 || first_peak <= compression, "compression: first peak compression", first_peak,
+        tangle::detail::concat("at most the target compression, ", compression));
 }
 
 /// Writes the stored parameters as "key value" lines (doubles exact), read back by

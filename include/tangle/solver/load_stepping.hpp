@@ -55,6 +55,10 @@ struct SteppingOptions {
     /// increment, as after max_increments: the state and SteppingState are those of that
     /// increment, from which a resumed run continues (SteppingReport::interrupted). Null: never.
     const std::atomic<bool>* stop = nullptr;
+    /// Load factors where the path of the loading turns (a face that stops and comes back):
+    /// no increment steps over one (the step is shortened to land on it), and the increment
+    /// that leaves one starts from the converged state, not from the secant through the turn.
+    std::vector<double> breakpoints;
 
     /// A failure of an increment of size h is final: the cut step would be below min_step
     /// (solve_incremental_with ends the run there).
@@ -172,10 +176,19 @@ SteppingReport solve_incremental_with(
             rep.message = "maximum number of increments reached";
             break;
         }
-        const double h = std::min(step, opt.lambda_end - lambda);
+        const double planned = std::min(step, opt.lambda_end - lambda);
+        double h = planned;
+        const double at = 1e-12 * std::max(1.0, std::abs(opt.lambda_end));
+        bool at_turn = false;
+        for (const double b : opt.breakpoints) {
+            if (b > lambda + at && b < lambda + h) {
+                h = b - lambda;
+            }
+            at_turn = at_turn || std::abs(b - lambda) <= at;
+        }
         const double target = lambda + h;
         trial = q;
-        if (opt.extrapolate && have_prev && lambda > lambda_prev) {
+        if (opt.extrapolate && have_prev && lambda > lambda_prev && !at_turn) {
             trial += (q - q_prev) * (h / (lambda - lambda_prev));
             // A predictor that inverts an element predicts nothing (the path turned, or stopped
             // at the boundary of admissibility, where a secant through the last two states
@@ -293,6 +306,9 @@ SteppingReport solve_incremental_with(
             step = std::min(h * opt.growth, opt.max_step);
         } else {
             step = h;
+        }
+        if (h < planned && step >= h) {
+            step = std::max(step, planned); // shortened to land on a turn, not for its difficulty
         }
         state.step = step;
         on_increment(rec, static_cast<const Vector&>(q));

@@ -130,7 +130,12 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         const auto& [cl, cm] = m_coefficients.emplace_back(
             coefficients(c.zeta_l, c.xi_l), coefficients(c.zeta_m, c.xi_m));
         c.d_n = relative_position(m_q_n, cell_n, c, cl, cm);
-        c.e_n = k != nullptr ? k->e_n : recovered_slip(c);
+        if (k != nullptr) {
+            c.e_n = k->e_n;
+            c.t_n = k->t_n;
+        } else {
+            std::tie(c.e_n, c.t_n) = recovered_slip(c);
+        }
         c.d = relative_position(q, cell, c, cl, cm);
         c.penetration = -c.normal.dot(c.d);
     }

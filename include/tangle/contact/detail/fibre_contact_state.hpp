@@ -25,11 +25,15 @@ void FibreContact<Element, NL, FL, Broad, Detect>::commit(const Vector& q, doubl
         }
         const KernelResult r =
             contact_kernel(m_normal, m_friction, c.kc, c.weight, c.normal, d, c.d_n, c.e_n, false);
-        c.d_n = d;
         const bool loaded = r.normal_force > 0 && !c.beyond;
-        c.e_n = loaded ? r.slip : Vec3<double>::Zero();
         if (loaded) {
-            m_history.push_back({c.fibre_l, c.fibre_m, c.shift, c.s_l, c.s_m, c.e_n});
+            account_friction(r, c.t_n, c.weight, c.normal, d, c.d_n);
+        }
+        c.d_n = d;
+        c.e_n = loaded ? r.slip : Vec3<double>::Zero();
+        c.t_n = loaded ? r.traction : Vec3<double>::Zero();
+        if (loaded) {
+            m_history.push_back({c.fibre_l, c.fibre_m, c.shift, c.s_l, c.s_m, c.e_n, c.t_n});
         }
     }
     std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
@@ -75,11 +79,12 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
     const auto flags = out.flags();
     out << std::hexfloat;
     io::write_section(out, "fibre_contact");
-    out << m_history.size() << ' ' << m_committed_zones.size() << ' ' << m_lambda_n << '\n';
+    out << m_history.size() << ' ' << m_committed_zones.size() << ' ' << m_lambda_n << ' '
+        << m_friction_dissipation << '\n';
     for (const auto& h : m_history) {
         out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' ' << h.shift[2]
             << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1] << ' ' << h.e[2]
-            << '\n';
+            << ' ' << h.t[0] << ' ' << h.t[1] << ' ' << h.t[2] << '\n';
     }
     for (const auto& z : m_committed_zones) {
         out << z.fibre_l << ' ' << z.fibre_m << ' ' << z.shift[0] << ' ' << z.shift[1] << ' '
@@ -94,10 +99,10 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
             << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
             << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion);
         for (const double v :
-             {c.zeta_l,  c.zeta_m,  c.s_l,         c.s_m,       c.xi_l[0],   c.xi_l[1],
-              c.xi_m[0], c.xi_m[1], c.normal[0],   c.normal[1], c.normal[2], c.weight,
-              c.step,    c.kc,      c.d_n[0],      c.d_n[1],    c.d_n[2],    c.e_n[0],
-              c.e_n[1],  c.e_n[2],  c.normal_force}) {
+             {c.zeta_l,  c.zeta_m,  c.s_l,       c.s_m,       c.xi_l[0],   c.xi_l[1],
+              c.xi_m[0], c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,
+              c.step,    c.kc,      c.d_n[0],    c.d_n[1],    c.d_n[2],    c.e_n[0],
+              c.e_n[1],  c.e_n[2],  c.t_n[0],    c.t_n[1],    c.t_n[2],    c.normal_force}) {
             out << ' ' << v;
         }
         out << '\n';
@@ -118,6 +123,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
     std::size_t nz = 0;
     in >> nh >> nz;
     m_lambda_n = io::read_double(in);
+    m_friction_dissipation = io::read_double(in);
     require(static_cast<bool>(in), "FibreContact::load_state: counts", "unreadable", "two counts");
     m_history.resize(nh);
     for (auto& h : m_history) {
@@ -126,6 +132,9 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
         h.s_m = io::read_double(in);
         for (int k = 0; k < 3; ++k) {
             h.e[k] = io::read_double(in);
+        }
+        for (int k = 0; k < 3; ++k) {
+            h.t[k] = io::read_double(in);
         }
     }
     m_committed_zones.resize(nz);
@@ -151,10 +160,10 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
         c.rule = static_cast<NormalRule>(rule);
         c.motion = static_cast<PointMotion>(motion);
         for (double* v :
-             {&c.zeta_l,  &c.zeta_m,  &c.s_l,         &c.s_m,       &c.xi_l[0],   &c.xi_l[1],
-              &c.xi_m[0], &c.xi_m[1], &c.normal[0],   &c.normal[1], &c.normal[2], &c.weight,
-              &c.step,    &c.kc,      &c.d_n[0],      &c.d_n[1],    &c.d_n[2],    &c.e_n[0],
-              &c.e_n[1],  &c.e_n[2],  &c.normal_force}) {
+             {&c.zeta_l,  &c.zeta_m,  &c.s_l,       &c.s_m,       &c.xi_l[0],   &c.xi_l[1],
+              &c.xi_m[0], &c.xi_m[1], &c.normal[0], &c.normal[1], &c.normal[2], &c.weight,
+              &c.step,    &c.kc,      &c.d_n[0],    &c.d_n[1],    &c.d_n[2],    &c.e_n[0],
+              &c.e_n[1],  &c.e_n[2],  &c.t_n[0],    &c.t_n[1],    &c.t_n[2],    &c.normal_force}) {
             *v = io::read_double(in);
         }
     }
@@ -175,26 +184,29 @@ template<
     search::BroadPhase Broad,
     class Detect>
     requires Detector<Detect, Element>
-Vec3<double>
+std::pair<Vec3<double>, Vec3<double>>
 FibreContact<Element, NL, FL, Broad, Detect>::recovered_slip(const ContactElementState& c) const {
-    const HistoryRecord lo{c.fibre_l, c.fibre_m, c.shift, -1e300, 0, {}};
+    const HistoryRecord lo{c.fibre_l, c.fibre_m, c.shift, -1e300, 0, {}, {}};
     auto it =
         std::lower_bound(m_history.begin(), m_history.end(), lo, [](const auto& x, const auto& y) {
             return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
         });
     const double reach = m_settings.history_reach * c.step;
     double best = std::numeric_limits<double>::infinity();
-    Vec3<double> e = Vec3<double>::Zero();
+    const HistoryRecord* nearest = nullptr;
     for (; it != m_history.end() && it->fl == c.fibre_l && it->fm == c.fibre_m
            && it->shift == c.shift;
          ++it) {
         const double dist = std::abs(it->s_l - c.s_l) + std::abs(it->s_m - c.s_m);
         if (dist < best) {
             best = dist;
-            e = it->e;
+            nearest = &*it;
         }
     }
-    return best <= reach ? e : Vec3<double>::Zero();
+    if (nearest == nullptr || !(best <= reach)) {
+        return {Vec3<double>::Zero(), Vec3<double>::Zero()};
+    }
+    return {nearest->e, nearest->t};
 }
 
 template<

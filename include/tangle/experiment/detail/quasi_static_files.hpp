@@ -31,6 +31,9 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::read_checkp
     in >> have >> m_state.increments >> m_res.iterations;
     m_state.have_previous = have != 0;
     const double seconds_before = io::read_double(in);
+    m_res.energy_start.elastic = io::read_double(in);
+    m_res.energy_start.contact = io::read_double(in);
+    m_res.energy_start.dissipation = io::read_double(in);
     m_q = io::read_vector(in);
     m_state.q_previous = io::read_vector(in);
     io::read_section(in, "rows", "compression");
@@ -85,7 +88,9 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::save_checkp
           << '\n';
         o << std::dec << (m_state.have_previous ? 1 : 0) << ' ' << m_state.increments << ' '
           << m_res.iterations << '\n';
-        o << std::hexfloat << std::chrono::duration<double>(clock::now() - m_t0).count() << '\n';
+        o << std::hexfloat << std::chrono::duration<double>(clock::now() - m_t0).count() << ' '
+          << m_res.energy_start.elastic << ' ' << m_res.energy_start.contact << ' '
+          << m_res.energy_start.dissipation << '\n';
         o << std::dec;
         io::write_vector(o, qr);
         io::write_vector(o, m_state.have_previous ? m_state.q_previous : qr);

@@ -22,6 +22,9 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::configure()
     m_so.max_step = m_s.max_step / target;
     m_so.min_step = m_s.min_step / target;
     m_so.extrapolate = true; // the sample keeps moving the way it moved
+    if constexpr (requires { m_case.breakpoints(); }) {
+        m_so.breakpoints = m_case.breakpoints();
+    }
     // An increment of the contact loop takes one Newton solve per pass of loop B (four to
     // six passes, two to four iterations each): up to 30 iterations is an easy one.
     m_so.easy_iterations = 30;
@@ -79,6 +82,7 @@ bool QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::relax() {
         return false;
     }
     m_model.commit(m_q, 0.0);
+    m_res.energy_start = energies(m_q, 0.0);
     if (m_s.output_every > 0) {
         frame(m_q, 0.0);
         m_frame_times.push_back(0.0);
@@ -159,6 +163,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
     const solver::IncrementRecord& rec, const Vector& qr) {
     IncrementRow row;
     row.increment = rec.index;
+    row.lambda = rec.lambda;
     const IncrementRow before = m_res.rows.empty() ? IncrementRow{} : m_res.rows.back();
     {
         LoadProbe probe;
@@ -183,6 +188,15 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
     row.viscous_work = visc.dissipated_work();
     for (Index i = 2; i < visc.last_forces().size(); i += 9) {
         row.viscous_force += visc.last_forces()[i];
+    }
+    {
+        const EnergyState e = energies(qr, rec.lambda);
+        const EnergyState& e0 = m_res.energy_start;
+        row.elastic_energy = e.elastic - e0.elastic;
+        row.contact_energy = e.contact - e0.contact;
+        row.friction_dissipation = e.dissipation - e0.dissipation;
+        row.energy_balance = row.external_work - row.elastic_energy - row.contact_energy
+                             - row.friction_dissipation - row.viscous_work;
     }
     row.residual = rec.residual;
     // The forces present at the accepted state (NewtonOptions: the largest of the contact
@@ -209,7 +223,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
                     << row.load << " (bottom " << row.load_bottom << "), contact elements "
                     << row.active_elements << " (zones " << row.active_zones << "), Newton "
                     << row.iterations << ", " << row.seconds << " s, "
-                    << detail::progress_share(m_res.rows, m_case.target());
+                    << detail::progress_share(m_res.rows, cycling());
         if (m_s.viscosity > 0) {
             *m_progress << ", viscous work " << row.viscous_work << " (external "
                         << row.external_work << ")";
@@ -228,6 +242,28 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
             m_hooks.checkpoint();
         }
     }
+}
+
+template<
+    class Case,
+    beam::BeamElement Element,
+    contact::NormalLaw Normal,
+    contact::FrictionLaw Friction,
+    search::BroadPhase Broad,
+    solver::LinearSolver Linear>
+    requires LoadCase<Case, Element>
+EnergyState QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::energies(
+    const Vector& qr, double lambda) {
+    Vector qf;
+    m_model.expand(qr, lambda, qf);
+    const auto& fibres = m_model.template term<assembly::ElasticFibres<Element>>();
+    const auto& contact = m_model.template term<Fibres>();
+    const auto& faces = m_model.template term<Faces>();
+    EnergyState e;
+    e.elastic = fibres.energy(qf, lambda);
+    e.contact = contact.energy(qf, lambda) + faces.energy(qf, lambda);
+    e.dissipation = contact.friction_dissipation() + faces.friction_dissipation();
+    return e;
 }
 
 template<
