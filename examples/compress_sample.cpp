@@ -6,6 +6,7 @@
 //
 // Usage: compress_sample [options]; --help lists them with their defaults.
 #include <tangle/experiment/compression.hpp>
+#include <tangle/experiment/shear.hpp>
 #include <tangle/tangle.hpp>
 
 #include <algorithm>
@@ -359,7 +360,8 @@ int main(int argc, char** argv) {
             s.stop_after = o.settings.stop_after;
             s.solver_verbose = o.settings.solver_verbose;
             hooks.checkpoint = [&] { refresh_plots(o.resume); };
-            const auto r = ex::run_compression(s, progress, true, hooks);
+            const auto r = s.shear > 0 ? ex::run_shear(s, progress, true, hooks)
+                                       : ex::run_compression(s, progress, true, hooks);
             early = !r.completed;
             folders.push_back(o.resume);
 
@@ -391,7 +393,8 @@ int main(int argc, char** argv) {
                     break; // the samples after an interrupted one are not started
                 }
                 hooks.checkpoint = [&] { refresh_plots(s.output); };
-                const auto r = ex::run_compression(s, progress, false, hooks);
+                const auto r = s.shear > 0 ? ex::run_shear(s, progress, false, hooks)
+                                           : ex::run_compression(s, progress, false, hooks);
                 folders.push_back(s.output);
                 if (!r.completed) {
                     early = true;

@@ -16,12 +16,12 @@
 #include <tangle/contact/particle.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
-#include <tangle/geometry/piecewise_linear.hpp>
 #include <tangle/io/checkpoint.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <istream>
 #include <limits>
 #include <numeric>
@@ -33,25 +33,28 @@
 
 namespace tangle::contact {
 
-/// A rigid plane through origin + travel(lambda) velocity with unit normal `normal` pointing
-/// to the side the fibres must stay on (a face of a sample moving with the load factor).
-/// travel is the identity by default (the plane moves at a constant rate); a piecewise-linear
-/// travel makes it go and come back (loading cycles).
+/// A rigid plane with unit normal `normal` pointing to the side the fibres must stay on (a face
+/// of a sample moving with the load factor), through origin + lambda velocity, or through
+/// origin + motion(lambda) when a motion is given (a face that goes and comes back, or turns
+/// from one direction to another: loading cycles, a compression followed by a shear).
 struct RigidPlane {
     Vec3<double> origin = Vec3<double>::Zero();
     Vec3<double> normal = Vec3<double>::UnitZ();
     Vec3<double> velocity = Vec3<double>::Zero();
-    geometry::PiecewiseLinear travel;
+    std::function<Vec3<double>(double)> motion;
 
     RigidPlane() = default;
     RigidPlane(
         const Vec3<double>& origin_,
         const Vec3<double>& normal_,
         const Vec3<double>& velocity_ = Vec3<double>::Zero(),
-        geometry::PiecewiseLinear travel_ = {})
-        : origin(origin_), normal(normal_), velocity(velocity_), travel(std::move(travel_)) {}
+        std::function<Vec3<double>(double)> motion_ = {})
+        : origin(origin_), normal(normal_), velocity(velocity_), motion(std::move(motion_)) {}
 
-    Vec3<double> point(double lambda) const { return origin + travel(lambda) * velocity; }
+    Vec3<double> point(double lambda) const {
+        return motion ? Vec3<double>(origin + motion(lambda))
+                      : Vec3<double>(origin + lambda * velocity);
+    }
 };
 
 /// Where the fibre-plane contact elements sit.
@@ -168,6 +171,10 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         for (auto& p : m_planes) {
             require_all_finite("PlaneContact: plane origin", p.origin);
             require_all_finite("PlaneContact: plane velocity", p.velocity);
+            if (p.motion) {
+                require_all_finite("PlaneContact: plane motion at lambda = 0", p.motion(0.0));
+                require_all_finite("PlaneContact: plane motion at lambda = 1", p.motion(1.0));
+            }
             require(
                 p.normal.norm() > 0 && std::isfinite(p.normal.norm()),
                 "PlaneContact: |plane normal|", p.normal.norm(), "a finite length > 0");

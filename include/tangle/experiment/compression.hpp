@@ -129,7 +129,11 @@ class Compression {
             return {
                 bottom, contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -m_compression * h0}}};
         }
-        return {bottom, contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -h0}, m_path}};
+        return {
+            bottom,
+            contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, 0}, [h0, c = m_path](double l) {
+                                    return Vec3<double>(0, 0, -h0 * c(l));
+                                }}};
     }
 
     /// The periodic ties and the face conditions (sample::apply_sample_conditions()), the ends

@@ -66,7 +66,13 @@ struct IncrementRow {
     /// The same over the sum of the nominal radii (the sections as undeformed disks): below
     /// closest_approach by the flattening of the sections where fibres press on one another.
     double closest_nominal = 1;
-    double seconds = 0;     ///< wall time since the start of the run
+    double seconds = 0; ///< wall time since the start of the run
+    /// Shear (Shear): the top face's displacement along x over the sample's height, and the
+    /// forces along x of the top face on the fibres and of the fibres on the bottom face
+    /// (they balance at equilibrium); 0 for the compression.
+    double shear = 0;
+    double shear_load = 0;
+    double shear_load_bottom = 0;
     int cycle = 1;          ///< the loading cycle (1 for a monotonic path)
     bool unloading = false; ///< on the way back of its cycle
     /// The energy balance since the start (the relaxed sample): the changes of the strain
@@ -285,9 +291,9 @@ inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
            "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
-           "contact_slide,contact_change,closest_approach,closest_approach_nominal,cycle,"
-           "unloading,elastic_energy,contact_energy,friction_dissipation,energy_balance,"
-           "wall_seconds\n";
+           "contact_slide,contact_change,closest_approach,closest_approach_nominal,shear,"
+           "shear_load,shear_load_bottom,cycle,unloading,elastic_energy,contact_energy,"
+           "friction_dissipation,energy_balance,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -297,9 +303,10 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.max_penetration << ',' << r.external_work << ',' << r.viscous_work << ','
         << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
         << ',' << r.contact_slide << ',' << r.contact_change << ',' << r.closest_approach << ','
-        << r.closest_nominal << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ','
-        << r.elastic_energy << ',' << r.contact_energy << ',' << r.friction_dissipation << ','
-        << r.energy_balance << ',' << r.seconds << '\n';
+        << r.closest_nominal << ',' << r.shear << ',' << r.shear_load << ',' << r.shear_load_bottom
+        << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ',' << r.elastic_energy << ','
+        << r.contact_energy << ',' << r.friction_dissipation << ',' << r.energy_balance << ','
+        << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -314,7 +321,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << ' ' << r.contact_slide << ' ' << r.contact_change << ' ' << r.seconds << ' '
         << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
         << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
-        << r.energy_balance << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
+        << r.energy_balance << ' ' << r.shear << ' ' << r.shear_load << ' ' << r.shear_load_bottom
+        << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -344,6 +352,9 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.contact_energy = io::read_double(in);
     r.friction_dissipation = io::read_double(in);
     r.energy_balance = io::read_double(in);
+    r.shear = io::read_double(in);
+    r.shear_load = io::read_double(in);
+    r.shear_load_bottom = io::read_double(in);
     int unloading = 0;
     in >> r.cycle >> unloading;
     r.unloading = unloading != 0;

@@ -81,6 +81,9 @@ struct CompressionSettings {
     /// first_peak to compression (one cycle: to compression).
     int cycles = 0;
     double first_peak = 0.5;
+    /// Simple shear after the compression (0: none; experiment::Shear): the top face, held at
+    /// the compression reached, moved along x by shear x its height.
+    double shear = 0;
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
     double min_step = 1e-5;
@@ -363,6 +366,10 @@ inline const std::vector<Parameter>& parameters() {
         {"first_peak", "--first-peak", G::loading, "first peak compression",
          "compression of the first of several cycles",
          +[](S& s) -> double& { return s.first_peak; }, 0, 1, false, false, "in (0, 1)"},
+        {"shear", "--shear", G::loading, "shear",
+         "simple shear after the compression (0: none): the top face moved along x by this "
+         "times the sample's height, the fibre ends held on both faces",
+         +[](S& s) -> double& { return s.shear; }, 0, 10, true, true, "in [0, 10]"},
         {"initial_step", "--step", G::loading, "first step", "first compression increment",
          +[](S& s) -> double& { return s.initial_step; }, 0, inf, false, true,
          "> 0 (a share of the height)"},
@@ -410,6 +417,9 @@ inline void CompressionSettings::check() const {
     require(
         max_step >= min_step, "compression: largest step", max_step,
         tangle::detail::concat("at least the smallest step, ", min_step));
+    require(
+        shear == 0 || cycles == 0, "compression: shear", shear,
+        "0 with cycles (cycles and shear are two load cases)");
     require(
         cycles < 2 || first_peak <= compression, "compression: first peak compression", first_peak,
         tangle::detail::concat("at most the target compression, ", compression));

@@ -218,9 +218,12 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
         m_csv.flush();
     }
     if (m_progress != nullptr) {
-        *m_progress << "increment " << row.increment << ": " << m_case.name() << ' '
-                    << row.compression << ", volume fraction " << row.volume_fraction << ", load "
-                    << row.load << " (bottom " << row.load_bottom << "), contact elements "
+        *m_progress << "increment " << row.increment << ": compression " << row.compression;
+        if (row.shear != 0) {
+            *m_progress << ", shear " << row.shear << " (load " << row.shear_load << ")";
+        }
+        *m_progress << ", volume fraction " << row.volume_fraction << ", load " << row.load
+                    << " (bottom " << row.load_bottom << "), contact elements "
                     << row.active_elements << " (zones " << row.active_zones << "), Newton "
                     << row.iterations << ", " << row.seconds << " s, "
                     << detail::progress_share(m_res.rows, cycling());
@@ -319,10 +322,14 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
         return;
     }
     std::ostream& out = *m_progress;
-    out << "sample " << m_s.sample.seed << ": " << m_res.message << "; " << m_case.name() << ' '
-        << (m_res.rows.empty() ? 0.0 : m_res.rows.back().compression) << " in " << m_res.rows.size()
-        << " increments, " << m_res.iterations << " Newton iterations, " << m_res.seconds << " s"
-        << std::endl;
+    const IncrementRow last = m_res.rows.empty() ? IncrementRow{} : m_res.rows.back();
+    out << "sample " << m_s.sample.seed << ": " << m_res.message << "; compression "
+        << last.compression;
+    if (last.shear != 0) {
+        out << ", shear " << last.shear;
+    }
+    out << " in " << m_res.rows.size() << " increments, " << m_res.iterations
+        << " Newton iterations, " << m_res.seconds << " s" << std::endl;
     const solver::LinearStats& ls = m_res.linear;
     out << "sample " << m_s.sample.seed << ": linear solver: " << ls.factorizations
         << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
