@@ -103,6 +103,7 @@ struct CompressionSettings {
     /// The peak compressions of the cycles (empty: monotonic).
     std::vector<double> peaks() const {
         std::vector<double> p;
+        p.reserve(static_cast<std::size_t>(std::max(cycles, 0)));
         for (int k = 0; k < cycles; ++k) {
             p.push_back(
                 cycles == 1 ? compression
