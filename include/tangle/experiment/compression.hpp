@@ -150,16 +150,11 @@ class Compression {
             dofs, fibres, reference, smp, cycling() ? 0.0 : m_compression);
         m_bottom_ends.clear();
         m_top_ends.clear();
-        for (std::size_t f = 0; f < smp.fibres.size(); ++f) {
-            const auto& path = smp.fibres[f];
-            const int last = fibres.fibre(f).nodes() - 1;
-            for (const auto& [face, node] :
-                 {std::pair{path.start_face, 0}, std::pair{path.end_face, last}}) {
-                if (face.axis == 2) {
-                    (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(fibres.dof(f, node, 2));
-                }
+        for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
+            if (face.axis == 2) {
+                (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(fibres.dof(f, node, 2));
             }
-        }
+        });
         if (cycling()) {
             for (const Index i : m_top_ends) {
                 dofs.fix_motion(i, [z0 = reference[i], h = m_box.z(), c = m_path](double l) {
@@ -235,15 +230,11 @@ CompressionResult run_compression(
     std::ostream* progress = nullptr,
     bool resume = false,
     const RunHooks& hooks = {}) {
-    s.check();
-    const double r = s.sample.radius;
-    const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
-    const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
-    return run_quasi_static<
-        Element, contact::RegularizedPenalty, contact::RegularizedCoulomb, Broad, Linear>(
+    s.check(); // before the case is built from it
+    return run_with_durville_laws<Element, Linear, Broad>(
         s.cycles > 0 ? Compression(s.sample.box, s.peaks())
                      : Compression(s.sample.box, s.compression),
-        law, coulomb, s, progress, resume, hooks);
+        s, progress, resume, hooks);
 }
 
 } // namespace tangle::experiment

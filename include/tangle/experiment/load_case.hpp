@@ -33,6 +33,17 @@ struct LoadProbe {
     double initial_volume_fraction = 0; ///< of the generated sample
 };
 
+/// Calls f(fibre, node, face) for both ends of every fibre of @p smp (node 0 and its last),
+/// with the face of the box the end lies on: what the load cases' prescribe() hold.
+template<class Element, class F>
+void for_each_end(
+    const assembly::ElasticFibres<Element>& fibres, const sample::RandomSample& smp, F&& f) {
+    for (std::size_t k = 0; k < smp.fibres.size(); ++k) {
+        f(k, 0, smp.fibres[k].start_face);
+        f(k, fibres.fibre(k).nodes() - 1, smp.fibres[k].end_face);
+    }
+}
+
 /// A loading of a random periodic sample, driven by the load factor lambda from 0 to 1.
 /// - name(): the quantity that lambda drives, as the messages call it ("compression");
 /// - target(): that quantity at lambda = 1; the stepping settings (first, largest, smallest

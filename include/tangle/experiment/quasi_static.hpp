@@ -11,6 +11,8 @@
 #include <tangle/beam/two_law_kirchhoff.hpp>
 #include <tangle/contact/closest_approach.hpp>
 #include <tangle/contact/fibre_contact.hpp>
+#include <tangle/contact/laws/coulomb.hpp>
+#include <tangle/contact/laws/penalty.hpp>
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/parallel.hpp>
@@ -347,6 +349,31 @@ CompressionResult run_quasi_static(
     QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear> run(
         std::move(load_case), normal, friction, s, progress, resume, hooks);
     return run.run();
+}
+
+/// Runs @p load_case with Durville's laws of @p s (run_quasi_static()): the regularised
+/// penalty with the regularisation s.regularization x s.penetration_target x r, the
+/// regularised Coulomb friction with s.friction and the reversible slip s.slip x r. What
+/// run_compression(), run_shear() and run_tension() share.
+template<
+    beam::BeamElement Element,
+    solver::LinearSolver Linear,
+    search::BroadPhase Broad,
+    class Case>
+    requires LoadCase<Case, Element>
+CompressionResult run_with_durville_laws(
+    Case load_case,
+    const CompressionSettings& s,
+    std::ostream* progress,
+    bool resume,
+    const RunHooks& hooks) {
+    s.check();
+    const double r = s.sample.radius;
+    const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
+    const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
+    return run_quasi_static<
+        Element, contact::RegularizedPenalty, contact::RegularizedCoulomb, Broad, Linear>(
+        std::move(load_case), law, coulomb, s, progress, resume, hooks);
 }
 
 } // namespace tangle::experiment

@@ -73,6 +73,9 @@ struct IncrementRow {
     double shear = 0;
     double shear_load = 0;
     double shear_load_bottom = 0;
+    /// Tension (Tension): the stretch of the cell along x (its length over the initial one,
+    /// minus 1); 0 otherwise.
+    double stretch = 0;
     int cycle = 1;          ///< the loading cycle (1 for a monotonic path)
     bool unloading = false; ///< on the way back of its cycle
     /// The energy balance since the start (the relaxed sample): the changes of the strain
@@ -292,7 +295,7 @@ inline void write_csv_header(std::ostream& out) {
            "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
            "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
            "contact_slide,contact_change,closest_approach,closest_approach_nominal,shear,"
-           "shear_load,shear_load_bottom,cycle,unloading,elastic_energy,contact_energy,"
+           "shear_load,shear_load_bottom,stretch,cycle,unloading,elastic_energy,contact_energy,"
            "friction_dissipation,energy_balance,wall_seconds\n";
 }
 
@@ -304,9 +307,9 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
         << ',' << r.contact_slide << ',' << r.contact_change << ',' << r.closest_approach << ','
         << r.closest_nominal << ',' << r.shear << ',' << r.shear_load << ',' << r.shear_load_bottom
-        << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ',' << r.elastic_energy << ','
-        << r.contact_energy << ',' << r.friction_dissipation << ',' << r.energy_balance << ','
-        << r.seconds << '\n';
+        << ',' << r.stretch << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ','
+        << r.elastic_energy << ',' << r.contact_energy << ',' << r.friction_dissipation << ','
+        << r.energy_balance << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -322,7 +325,7 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
         << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
         << r.energy_balance << ' ' << r.shear << ' ' << r.shear_load << ' ' << r.shear_load_bottom
-        << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
+        << ' ' << r.stretch << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -355,6 +358,7 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.shear = io::read_double(in);
     r.shear_load = io::read_double(in);
     r.shear_load_bottom = io::read_double(in);
+    r.stretch = io::read_double(in);
     int unloading = 0;
     in >> r.cycle >> unloading;
     r.unloading = unloading != 0;

@@ -112,35 +112,29 @@ class Shear {
             v->clear();
         }
         const double h0 = m_box.z();
-        for (std::size_t f = 0; f < smp.fibres.size(); ++f) {
-            const auto& path = smp.fibres[f];
-            const int last = fibres.fibre(f).nodes() - 1;
-            for (const auto& [face, node] :
-                 {std::pair{path.start_face, 0}, std::pair{path.end_face, last}}) {
-                const Index a = fibres.dof(f, node, face.axis);
-                if (face.axis != 2) {
-                    continue; // a periodic face: tied to the continuation below
-                }
-                const Index x = fibres.dof(f, node, 0);
-                const Index y = fibres.dof(f, node, 1);
-                dofs.fix(y, reference[y]);
-                if (face.side == 0) {
-                    dofs.fix(x, reference[x]);
-                    dofs.fix(a, reference[a]);
-                    m_bottom_x.push_back(x);
-                    m_bottom_z.push_back(a);
-                } else {
-                    dofs.fix_motion(x, [x0 = reference[x], s = *this](double l) {
-                        return x0 + s.displacement(l);
-                    });
-                    dofs.fix_motion(a, [z0 = reference[a], h0, s = *this](double l) {
-                        return z0 - h0 * s.compression(l);
-                    });
-                    m_top_x.push_back(x);
-                    m_top_z.push_back(a);
-                }
+        for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
+            if (face.axis != 2) {
+                return; // a periodic face: tied to the continuation below
             }
-        }
+            const Index x = fibres.dof(f, node, 0);
+            const Index y = fibres.dof(f, node, 1);
+            const Index z = fibres.dof(f, node, 2);
+            dofs.fix(y, reference[y]);
+            if (face.side == 0) {
+                dofs.fix(x, reference[x]);
+                dofs.fix(z, reference[z]);
+                m_bottom_x.push_back(x);
+                m_bottom_z.push_back(z);
+            } else {
+                dofs.fix_motion(
+                    x, [x0 = reference[x], s = *this](double l) { return x0 + s.displacement(l); });
+                dofs.fix_motion(z, [z0 = reference[z], h0, s = *this](double l) {
+                    return z0 - h0 * s.compression(l);
+                });
+                m_top_x.push_back(x);
+                m_top_z.push_back(z);
+            }
+        });
         for (const auto& link : smp.links) {
             const int last = fibres.fibre(link.previous).nodes() - 1;
             for (int c = 0; c < 9; ++c) {
@@ -220,12 +214,8 @@ CompressionResult run_shear(
     const RunHooks& hooks = {}) {
     s.check();
     require(s.shear > 0, "run_shear: shear", s.shear, "> 0");
-    const double r = s.sample.radius;
-    const contact::RegularizedPenalty law(s.regularization * s.penetration_target * r);
-    const contact::RegularizedCoulomb coulomb(s.friction, s.slip * r);
-    return run_quasi_static<
-        Element, contact::RegularizedPenalty, contact::RegularizedCoulomb, Broad, Linear>(
-        Shear(s.sample.box, s.compression, s.shear), law, coulomb, s, progress, resume, hooks);
+    return run_with_durville_laws<Element, Linear, Broad>(
+        Shear(s.sample.box, s.compression, s.shear), s, progress, resume, hooks);
 }
 
 } // namespace tangle::experiment
