@@ -12,6 +12,7 @@
 #include <iterator>
 #include <sstream>
 #include <string>
+#include <support/curves.hpp>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -22,6 +23,7 @@ namespace {
 
 using namespace tangle;
 namespace ex = tangle::experiment;
+using test::curve_without_time;
 
 ex::CompressionSettings small_sample(const std::string& folder) {
     ex::CompressionSettings s;
@@ -39,18 +41,6 @@ ex::CompressionSettings small_sample(const std::string& folder) {
         std::filesystem::remove_all(s.output);
     }
     return s;
-}
-
-// The CSV without its wall-time column (the only one that may differ between two runs).
-std::string curve_without_time(const std::filesystem::path& csv) {
-    std::ifstream in(csv);
-    REQUIRE(in);
-    std::ostringstream out;
-    std::string line;
-    while (std::getline(in, line)) {
-        out << line.substr(0, line.rfind(',')) << '\n';
-    }
-    return out.str();
 }
 
 } // namespace

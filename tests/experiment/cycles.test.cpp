@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <support/curves.hpp>
 #include <vector>
 
 namespace TANGLE_TEST_UNIT {
@@ -21,6 +22,7 @@ namespace {
 
 using namespace tangle;
 namespace ex = tangle::experiment;
+using test::curve_without_time;
 
 ex::CompressionSettings cycle_sample(const std::string& folder, double friction) {
     ex::CompressionSettings s;
@@ -40,18 +42,6 @@ ex::CompressionSettings cycle_sample(const std::string& folder, double friction)
         std::filesystem::remove_all(s.output);
     }
     return s;
-}
-
-// The CSV without its wall-time column.
-std::string curve_without_time(const std::filesystem::path& csv) {
-    std::ifstream in(csv);
-    REQUIRE(in);
-    std::ostringstream out;
-    std::string line;
-    while (std::getline(in, line)) {
-        out << line.substr(0, line.rfind(',')) << '\n';
-    }
-    return out.str();
 }
 
 // A quantity of the loading branch at compression c, linear between its rows.
