@@ -92,6 +92,22 @@ BENCHMARK(BM_factorize<solver::SymmetricPatternLu>)
     ->ArgsProduct({{15, 45}, {100, 400}})
     ->Unit(benchmark::kMillisecond);
 
+/// The symbolic analysis alone (ordering, elimination tree, supernodes, value targets), as
+/// redone when the contact set leaves the analysed pattern.
+void BM_analyze(benchmark::State& state) {
+    const auto a = network(42, static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+    solver::SymmetricPatternLu lu;
+    for (auto _ : state) {
+        lu.analyzePattern(a);
+        benchmark::DoNotOptimize(lu.supernodes());
+    }
+    state.counters["dofs"] = static_cast<double>(a.rows());
+    state.counters["entries"] = static_cast<double>(a.nonZeros());
+    state.counters["groups"] = static_cast<double>(lu.groups());
+    state.counters["supernodes"] = static_cast<double>(lu.supernodes());
+}
+BENCHMARK(BM_analyze)->ArgsProduct({{15, 45}, {100, 400}})->Unit(benchmark::kMillisecond);
+
 /// The small test sample compressed to 30 %: the whole solver with each linear solver.
 template<class Linear>
 void BM_compression_small(benchmark::State& state) {

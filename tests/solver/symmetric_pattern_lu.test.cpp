@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -277,6 +278,101 @@ TEST_CASE("SymmetricPatternLu: supernodes of node blocks, and small patterns aga
         CHECK(small.supernodes() >= 1);
         CHECK(small.supernodes() <= n);
     }
+}
+
+TEST_CASE("SymmetricPatternLu: the analysis on the compressed graph of node blocks: groups "
+          "split where a block is partial, nodes of fewer unknowns, unsorted rows") {
+    const SparseMatrix a = network(6, 40, 0.01, 0, 21, true);
+    const Index nodes = a.rows() / 9;
+    const Vector b = random_vector(a.rows(), 22);
+    auto solved = [](const SparseMatrix& m, const Vector& rhs, solver::SymmetricPatternLu& lu) {
+        lu.compute(m);
+        REQUIRE(lu.info() == Eigen::Success);
+        return (m * lu.solve(rhs) - rhs).norm() / rhs.norm();
+    };
+    solver::SymmetricPatternLu whole;
+    CHECK(solved(a, b, whole) <= 1e-12);
+    CHECK(whole.groups() == nodes); // a group per node
+    // The same pattern analysed column by column (the scalar graph of A + A^T) fills as much:
+    // the factor entries are those of the LDL^T of the symmetric pattern in the order found.
+    Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+    ldlt.compute(SparseMatrix(0.5 * (a + SparseMatrix(a.transpose()))));
+    REQUIRE(ldlt.info() == Eigen::Success);
+    const auto scalar = static_cast<double>(2 * ldlt.matrixL().nestedExpression().nonZeros());
+    MESSAGE(
+        "factor entries: ", whole.nonZeros(), " on the groups, ",
+        scalar + static_cast<double>(a.rows()), " with AMD on the unknowns");
+    CHECK(static_cast<double>(whole.nonZeros()) <= 1.05 * (scalar + static_cast<double>(a.rows())));
+
+    // One entry gone from the block of two neighbour nodes p (rows) and q (columns): q's
+    // columns split around it (three groups), p's rows are partly in that column (p split into
+    // its nine unknowns).
+    const int p = 10;
+    const int q = 11;
+    const int row = 9 * p + 4;
+    const int col = 9 * q + 4;
+    std::vector<Triplet> t;
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+            if (it.row() != row || c != col) {
+                t.emplace_back(static_cast<int>(it.row()), static_cast<int>(c), it.value());
+            }
+        }
+    }
+    SparseMatrix partial(a.rows(), a.cols());
+    partial.setFromTriplets(t.begin(), t.end());
+    partial.makeCompressed();
+    REQUIRE(partial.nonZeros() == a.nonZeros() - 1);
+    solver::SymmetricPatternLu split;
+    CHECK(solved(partial, b, split) <= 1e-12);
+    CHECK(split.groups() == nodes - 2 + 3 + 9);
+
+    // Nodes of six unknowns (the last three of every fifth node removed, as constraints remove
+    // unknowns): a group per node still.
+    std::vector<int> keep;
+    for (int k = 0; k < static_cast<int>(a.rows()); ++k) {
+        if ((k / 9) % 5 != 0 || k % 9 < 6) {
+            keep.push_back(k);
+        }
+    }
+    std::vector<int> new_index(static_cast<std::size_t>(a.rows()), -1);
+    for (std::size_t k = 0; k < keep.size(); ++k) {
+        new_index[static_cast<std::size_t>(keep[k])] = static_cast<int>(k);
+    }
+    t.clear();
+    for (Index c = 0; c < a.outerSize(); ++c) {
+        for (SparseMatrix::InnerIterator it(a, c); it; ++it) {
+            const int r = new_index[static_cast<std::size_t>(it.row())];
+            const int k = new_index[static_cast<std::size_t>(c)];
+            if (r >= 0 && k >= 0) {
+                t.emplace_back(r, k, it.value());
+            }
+        }
+    }
+    const auto kept = static_cast<Index>(keep.size());
+    SparseMatrix reduced(kept, kept);
+    reduced.setFromTriplets(t.begin(), t.end());
+    reduced.makeCompressed();
+    const Vector br = random_vector(kept, 23);
+    solver::SymmetricPatternLu smaller;
+    CHECK(solved(reduced, br, smaller) <= 1e-12);
+    CHECK(smaller.groups() == nodes);
+
+    // The rows of every column in decreasing order: the same groups and factors, the values
+    // found through each entry.
+    SparseMatrix reversed = a;
+    for (Index c = 0; c < reversed.outerSize(); ++c) {
+        const int begin = reversed.outerIndexPtr()[c];
+        const int end = reversed.outerIndexPtr()[c + 1];
+        std::reverse(reversed.innerIndexPtr() + begin, reversed.innerIndexPtr() + end);
+        std::reverse(reversed.valuePtr() + begin, reversed.valuePtr() + end);
+    }
+    solver::SymmetricPatternLu unsorted;
+    unsorted.compute(reversed);
+    REQUIRE(unsorted.info() == Eigen::Success);
+    CHECK(unsorted.groups() == nodes);
+    CHECK(unsorted.nonZeros() == whole.nonZeros());
+    CHECK((unsorted.solve(b) - whole.solve(b)).norm() <= 1e-13 * whole.solve(b).norm());
 }
 
 TEST_CASE("SymmetricPatternLu: a zero pivot is perturbed and the solve refined to A's") {

@@ -27,6 +27,14 @@ namespace tangle::solver {
 /// which on the paper sample at 85 % compression (16634 unknowns, 1.4e6 entries) gives factors
 /// of 6.4e6 entries where this one has 2 x 1.3e6.
 ///
+/// The symbolic analysis runs on the compressed graph of A + A^T: consecutive columns with the
+/// same pattern (the unknowns of a beam node) are one vertex, every block between two of them
+/// full or empty (C. Ashcraft, SIAM J. Sci. Comput. 16(6), 1995); the ordering, the elimination
+/// tree, the column counts and the supernodes come from that graph, nine times smaller than
+/// A's, and only the placement of A's entries in the factors sees every entry. On network
+/// tangents of 17010 unknowns and 0.5e6 entries (bench_linear_solve) it takes 1.8-2.6 ms
+/// where the same analysis on the unknowns took 12-15 ms, with the same fill.
+///
 /// The factorisation is supernodal and left-looking: consecutive columns of L with nested
 /// patterns (fundamental supernodes: the 9 unknowns of a beam node and their runs along a
 /// fibre) are stored as dense blocks, an L block and a U^T block with the same rows, and each
@@ -70,39 +78,14 @@ class SymmetricPatternLu {
             m_info = Eigen::InvalidInput;
             return;
         }
-        const auto nn = static_cast<std::size_t>(n);
-        // Ordering on the pattern of A + A^T (Eigen's AMD symmetrises it), then the postorder
-        // of its elimination tree, which keeps the fill and makes every supernode a range of
-        // consecutive columns.
-        Eigen::AMDOrdering<int> amd;
-        Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> old_of_new;
-        amd(a, old_of_new);
-        m_new_of_old.assign(nn, 0);
-        for (Index k = 0; k < n; ++k) {
-            m_new_of_old[static_cast<std::size_t>(old_of_new.indices()[k])] = static_cast<int>(k);
-        }
-        symmetric_structure(a);
-        elimination_tree();
-        {
-            const std::vector<int> post = postorder();
-            std::vector<int> new_of_post(nn);
-            for (std::size_t k = 0; k < nn; ++k) {
-                new_of_post[static_cast<std::size_t>(post[k])] = static_cast<int>(k);
-            }
-            for (int& p : m_new_of_old) {
-                p = new_of_post[static_cast<std::size_t>(p)];
-            }
-            // A postorder is a topological order of the tree: the elimination tree of the
-            // reordered pattern is the tree relabelled.
-            std::vector<int> parent(nn, -1);
-            for (std::size_t k = 0; k < nn; ++k) {
-                if (m_parent[k] != -1) {
-                    parent[at(new_of_post[k])] = new_of_post[at(m_parent[k])];
-                }
-            }
-            m_parent = std::move(parent);
-        }
-        symmetric_structure(a);
+        // The analysis runs on the compressed graph: consecutive columns with the same pattern
+        // (the unknowns of a beam node) are one vertex, and A's pattern is the blocks between
+        // them (C. Ashcraft, SIAM J. Sci. Comput. 16(6), 1995). Ordering, elimination tree,
+        // column counts and supernodes come from that graph; only the value targets see every
+        // entry.
+        find_groups(a);
+        group_graph(a);
+        order_groups();
         column_counts();
         find_supernodes();
         schedule_subtrees();
@@ -195,6 +178,11 @@ class SymmetricPatternLu {
         return 2 * entries + m_n;
     }
 
+    /// Vertices of the compressed graph the last analysis ran on: groups of consecutive columns
+    /// of A with the same pattern (a beam node's unknowns), every block between two groups
+    /// full or empty.
+    Index groups() const noexcept { return m_groups; }
+
     /// Supernodes: ranges of consecutive columns of L with the same pattern below their
     /// diagonal block, factorised as dense blocks.
     Index supernodes() const noexcept {
@@ -218,38 +206,42 @@ class SymmetricPatternLu {
 
     static std::size_t at(int i) noexcept { return static_cast<std::size_t>(i); }
 
-    /// The pattern of C + C^T, C = P A P^T, off the diagonal: rows i < k of column k (upper)
-    /// and rows i > k of column k (lower), with repetitions where both C(i, k) and C(k, i) are
-    /// entries.
-    void symmetric_structure(const SparseMatrix& a);
+    /// Groups of consecutive columns of A with the same rows, holding their own diagonal block,
+    /// whose rows also have the same pattern (every block of A between two groups full or
+    /// empty): m_group_first (first column of each group, then n) and m_group_of (the group of
+    /// each column). A group whose rows differ is split into single columns.
+    void find_groups(const SparseMatrix& a);
 
-    /// Elimination tree of the symmetric pattern (Liu's algorithm with path compression, as in
-    /// T. A. Davis, Direct Methods for Sparse Linear Systems, SIAM 2006, section 4.1).
+    /// The pattern of B + B^T off the diagonal, B the pattern of A's blocks between groups
+    /// (m_graph_ptr, m_graph_index: sorted neighbours of each group).
+    void group_graph(const SparseMatrix& a);
+
+    /// The groups' order: approximate minimum degree on the graph, then the postorder of its
+    /// elimination tree (m_label: the position of each group; m_size, m_offset: the groups'
+    /// sizes and first columns in that order; m_parent, and m_up / m_lo: the neighbours before
+    /// and after each group, in that order; m_new_of_old for the columns).
+    void order_groups();
+
+    /// m_up / m_lo from the graph and m_label.
+    void group_structure();
+
+    /// Elimination tree of the graph in m_label's order (Liu's algorithm with path
+    /// compression, as in T. A. Davis, Direct Methods for Sparse Linear Systems, SIAM 2006,
+    /// section 4.1).
     void elimination_tree();
 
-    /// post[k]: the column numbered k in a depth-first postorder of the elimination tree.
+    /// post[k]: the group numbered k in a depth-first postorder of the elimination tree.
     std::vector<int> postorder() const;
 
-    /// m_count[k]: entries of column k of L below the diagonal, from the row subtrees
-    /// (Davis's ldl_symbolic).
+    /// m_count[k]: the unknowns of the groups below group k in the factor's pattern (row
+    /// subtrees, as Davis's ldl_symbolic, weighted by the groups' sizes).
     void column_counts();
 
-    /// Fundamental supernodes (column j joins j - 1's when it is j - 1's parent and only child
-    /// and has its pattern less one row), their rows (the diagonal block's, then those below it,
-    /// increasing) and the offsets of their dense blocks.
+    /// Fundamental supernodes (group k joins k - 1's when it is k - 1's parent and only child
+    /// and has its pattern less its own unknowns; a group's own columns always form one), their
+    /// rows (the diagonal block's, then those below it, increasing) and the offsets of their
+    /// dense blocks.
     void find_supernodes();
-
-    /// Position of row r in supernode s's rows.
-    int position(std::size_t s, int r) const {
-        const int f = m_first[s];
-        const int l = m_first[s + 1];
-        if (r < l) {
-            return r - f;
-        }
-        const auto begin = m_rows.begin() + m_row_ptr[s] + (l - f);
-        const auto end = m_rows.begin() + m_row_ptr[s + 1];
-        return (l - f) + static_cast<int>(std::lower_bound(begin, end, r) - begin);
-    }
 
     /// Where the entries of A go in the blocks, supernode by supernode (each supernode's blocks
     /// are filled just before it is factorised, while they are in cache). Entry C(r, c), r >= c or
@@ -257,6 +249,10 @@ class SymmetricPatternLu {
     /// C(r, c) with r < c and c past r's supernode goes to the U^T block of r's supernode, at row
     /// c, column r.
     void value_targets(const SparseMatrix& a);
+
+    /// Position of the first unknown of group h (new order) among supernode s's rows (h among
+    /// them).
+    int group_position(int h, std::size_t s) const;
 
     /// The supernodal elimination tree cut into independent subtrees (factorised on the threads)
     /// and the separators above them (factorised after, in postorder): the heaviest subtree is
@@ -301,8 +297,17 @@ class SymmetricPatternLu {
     Eigen::ComputationInfo m_info = Eigen::InvalidInput;
     SparseMatrix m_a;
     std::vector<int> m_new_of_old;
-    std::vector<int> m_up_ptr, m_up_index, m_lo_ptr, m_lo_index;
-    std::vector<int> m_parent, m_count, m_super, m_first, m_row_ptr, m_rows;
+    // The compressed graph (group level; m_groups groups).
+    int m_groups = 0;
+    bool m_sorted = true; ///< rows increasing in every column of the analysed pattern
+    std::vector<int> m_group_first, m_group_of, m_graph_ptr, m_graph_index, m_label, m_size,
+        m_offset;
+    std::vector<int> m_up_ptr, m_up_index, m_lo_ptr, m_lo_index, m_parent, m_count;
+    // The supernodes: of each group, and the groups below each supernode's own (m_below, from
+    // m_below_ptr) with the positions of their first unknowns among its rows.
+    std::vector<int> m_group_super, m_below_ptr, m_below, m_below_position;
+    // The supernodes at the level of the columns.
+    std::vector<int> m_super, m_first, m_row_ptr, m_rows;
     std::vector<std::size_t> m_l_offset, m_entry_ptr, m_entry_target, m_entry_source;
     std::vector<double> m_values, m_scale, m_work;
     Vector m_d;
