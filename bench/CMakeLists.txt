@@ -29,9 +29,21 @@ target_include_directories(bench_contact_solve PRIVATE "${PROJECT_SOURCE_DIR}/te
 
 add_executable(bench_linear_solve solver/linear_solve.bench.cpp)
 target_link_libraries(bench_linear_solve PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+if(TANGLE_MUMPS_FOUND)
+  target_link_libraries(bench_linear_solve PRIVATE tangle_mumps)
+endif()
 
 # The compile-time probes of bench/compile_time.sh, built here so that they keep compiling.
 add_executable(probe_beam_solver compile/beam_solver.cpp)
 target_link_libraries(probe_beam_solver PRIVATE tangle::tangle tangle_warnings)
 add_executable(probe_contact_stack compile/contact_stack.cpp)
 target_link_libraries(probe_contact_stack PRIVATE tangle::tangle tangle_warnings)
+
+# Tangents of a real run (record_tangents) and the solvers on them (bench_stored_tangents).
+add_executable(record_tangents solver/record_tangents.cpp)
+target_link_libraries(record_tangents PRIVATE tangle::tangle tangle_warnings)
+add_executable(bench_stored_tangents solver/stored_tangents.bench.cpp)
+target_link_libraries(bench_stored_tangents PRIVATE tangle::tangle tangle_warnings benchmark::benchmark)
+if(TANGLE_MUMPS_FOUND)
+  target_link_libraries(bench_stored_tangents PRIVATE tangle_mumps)
+endif()

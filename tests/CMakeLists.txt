@@ -8,7 +8,15 @@ target_include_directories(tangle_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(tangle_tests PRIVATE
   TANGLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TANGLE_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
+if(TANGLE_MUMPS_FOUND)
+  target_link_libraries(tangle_tests PRIVATE tangle_mumps) # tests/solver/mumps.test.cpp
+endif()
 doctest_discover_tests(tangle_tests)
+# doctest_discover_tests() keeps test names in CMake lists: a ';' in a name splits it into two
+# ctest entries that select no test case and pass without running one; none may have one.
+add_test(NAME "every test case runs under ctest: no semicolon in a test name"
+         COMMAND "${CMAKE_COMMAND}" -DTESTS=$<TARGET_FILE:tangle_tests>
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.cmake")
 
 # Unity build of the suite, in groups of test files that instantiate the same templates (the
 # beam elements, the model, Newton, the contact): each group compiles them once instead of once
@@ -85,6 +93,9 @@ if(TANGLE_HEADER_CHECK)
   file(GLOB_RECURSE tangle_public_headers CONFIGURE_DEPENDS RELATIVE "${PROJECT_SOURCE_DIR}/include"
        "${PROJECT_SOURCE_DIR}/include/tangle/*.hpp")
   set(tangle_header_units)
+  if(NOT TANGLE_MUMPS_FOUND)
+    list(REMOVE_ITEM tangle_public_headers "tangle/solver/mumps.hpp")
+  endif()
   foreach(header IN LISTS tangle_public_headers)
     string(REGEX REPLACE "\\.hpp$" ".cpp" unit "${header}")
     set(unit "${CMAKE_CURRENT_BINARY_DIR}/header_check/${unit}")
@@ -93,6 +104,9 @@ if(TANGLE_HEADER_CHECK)
   endforeach()
   add_library(tangle_header_check OBJECT ${tangle_header_units})
   target_link_libraries(tangle_header_check PRIVATE tangle::tangle)
+  if(TANGLE_MUMPS_FOUND)
+    target_link_libraries(tangle_header_check PRIVATE tangle_mumps)
+  endif()
   target_compile_options(tangle_header_check PRIVATE
     $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror>)
 endif()

@@ -10,6 +10,10 @@
 #include <tangle/experiment/compression.hpp>
 #include <tangle/tangle.hpp>
 
+#ifdef TANGLE_HAVE_MUMPS
+#include <tangle/solver/mumps.hpp>
+#endif
+
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -80,6 +84,8 @@ void BM_factorize(benchmark::State& state) {
     if constexpr (requires { lin.solver().nnzL(); }) {
         state.counters["factor_entries"] =
             static_cast<double>(lin.solver().nnzL() + lin.solver().nnzU());
+    } else if constexpr (requires { lin.solver().factor_entries(); }) {
+        state.counters["factor_entries"] = lin.solver().factor_entries();
     } else {
         state.counters["factor_entries"] = static_cast<double>(lin.solver().nonZeros());
         state.counters["supernodes"] = static_cast<double>(lin.solver().supernodes());
@@ -91,6 +97,11 @@ BENCHMARK(BM_factorize<solver::Lu>)
 BENCHMARK(BM_factorize<solver::SymmetricPatternLu>)
     ->ArgsProduct({{15, 45}, {100, 400}})
     ->Unit(benchmark::kMillisecond);
+#ifdef TANGLE_HAVE_MUMPS
+BENCHMARK(BM_factorize<solver::Mumps>)
+    ->ArgsProduct({{15, 45}, {100, 400}})
+    ->Unit(benchmark::kMillisecond);
+#endif
 
 /// The symbolic analysis alone (ordering, elimination tree, supernodes, value targets), as
 /// redone when the contact set leaves the analysed pattern.

@@ -132,7 +132,7 @@ TEST_CASE("ViscousRegularization: springs with dashpots follow the backward-Eule
 }
 
 TEST_CASE("ViscousRegularization: resists the motion relative to its reference motion, not "
-          "that of a prescribed DOF; its tangent is the derivative of its forces") {
+          "that of a prescribed DOF, its tangent is the derivative of its forces") {
     assembly::DofMap dofs(4);
     dofs.fix(3, 0.0, 1.0); // q3 = lambda, damped if it were free
     Vector mass(4);

@@ -988,7 +988,7 @@ TEST_CASE("PlaneContact: a fibre pressed on a rigid plane carries the load, slid
 }
 
 TEST_CASE("Fibres that are parts of one periodic line: no contact across their junction, "
-          "contact with the rest kept; plane contact skips fibre ends held on the plane") {
+          "contact with the rest kept, plane contact skips fibre ends held on the plane") {
     // A line along x cut at the face x = 1 of a periodic unit box: fibre 0 ends where fibre 1
     // starts, through the image (-1, 0, 0); they touch there. A third fibre crosses fibre 0.
     const geometry::PeriodicCell cell(Vec3<double>(1, 1, 1), {true, true, true});

@@ -394,7 +394,7 @@ SlideRun slide_crossing(double mu, double travel, int steps) {
 
 TEST_CASE("Moving contact points: a crossing dragged along a rigid fibre over five element "
           "lengths keeps its normal force, Newton converges in a few iterations and loop A "
-          "never changes the contact set; with friction the drag force is mu N") {
+          "never changes the contact set, with friction the drag force is mu N") {
     const double travel = 0.25; // five elements of the rigid fibre
     for (const double mu : {0.0, 0.2}) {
         CAPTURE(mu);
@@ -519,7 +519,7 @@ PressRun press_from_afar(double max_travel) {
 } // namespace
 
 TEST_CASE("Contact loop with max_travel: a fibre pressed from out of the detection's reach onto "
-          "another in one increment stays on its side and bears on it; Newton's unbounded step "
+          "another in one increment stays on its side and bears on it, Newton's unbounded step "
           "passes it through") {
     constexpr double r = 0.01;
     const PressRun bounded = press_from_afar(0.5 * r);
@@ -633,7 +633,7 @@ TEST_CASE("Moving contact points: between 15 and 25 degrees a crossing is both a
 }
 
 TEST_CASE("Moving contact points: within an attempt a zone keeps the point share its first "
-          "refresh gave it through the refreshes of loop A; it changes at the next increment") {
+          "refresh gave it through the refreshes of loop A, it changes at the next increment") {
     const auto within = treatments({35, 14, 20}, false);
     CHECK(within[0].share == 1);
     CHECK(within[1].share == 1);

@@ -241,7 +241,15 @@ TEST_SUITE("experiment") {
     TEST_CASE("Compression: the curve does not depend on the linear solver (SymmetricPatternLu "
               "against SparseLU with row exchanges)") {
         auto s = small_sample("");
-        const auto a = ex::run_compression(s);
+        // The increment hook sees every row, with the tangent of its last Newton step.
+        std::vector<int> seen;
+        solver::SparseMatrix last;
+        ex::RunHooks hooks;
+        hooks.increment = [&](const ex::IncrementRow& row, const solver::SparseMatrix& k) {
+            seen.push_back(row.increment);
+            last = k;
+        };
+        const auto a = ex::run_compression(s, nullptr, false, hooks);
         const auto b = ex::run_compression<beam::QuadraticBeam, solver::Lu>(s);
         INFO(a.message);
         INFO(b.message);
@@ -259,6 +267,13 @@ TEST_SUITE("experiment") {
         const double final_load = std::abs(b.rows.back().load);
         MESSAGE("largest load difference ", worst, " (final load ", final_load, ")");
         CHECK(worst <= 1e-8 * final_load);
+        REQUIRE(seen.size() == a.rows.size());
+        for (std::size_t i = 0; i < seen.size(); ++i) {
+            CHECK(seen[i] == a.rows[i].increment);
+        }
+        CHECK(last.rows() == a.dofs);
+        CHECK(last.cols() == a.dofs);
+        CHECK(last.nonZeros() > last.rows()); // the fibres' blocks, not a diagonal
     }
 
     TEST_CASE("Compression with loop B inside Newton: the faces balance, and the load curve is "

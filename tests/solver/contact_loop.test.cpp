@@ -93,7 +93,7 @@ double alternating(int k) { return k % 2 == 0 ? 1.0 : 0.0; }
 TEST_SUITE_BEGIN("solver");
 
 TEST_CASE("Contact loop A: settling contact sets converge when the residual with new elements is "
-          "within the tolerance; a cycle of two sets spends the budget and fails, named") {
+          "within the tolerance, a cycle of two sets spends the budget and fails, named") {
     const LoopRun settle = run_loop(converging);
     REQUIRE(settle.report.converged);
     CHECK(settle.report.failure == solver::Failure::none);

@@ -209,7 +209,7 @@ double worst_error(const CrossingRun& run, const CrossingRun& ref) {
 
 TEST_CASE("Equilibrium against the forces present: a crossing pressed and then dragged with the "
           "default adaptive steps follows a fine fixed-step reference within 1 % of the contact "
-          "force; measured from each solve's start, the same steps accept states far off it") {
+          "force, measured from each solve's start, the same steps accept states far off it") {
     solver::SteppingOptions fine;
     fine.initial_step = fine.max_step = 1.0 / 100;
     fine.growth = 1.0;

@@ -119,7 +119,7 @@ struct WrongTangent {
 
 } // namespace
 
-TEST_CASE("Newton: a damped step along which no length lowers |du . r| is not taken; the "
+TEST_CASE("Newton: a damped step along which no length lowers |du . r| is not taken, and the "
           "damping grows until the step descends") {
     WrongTangent p;
     solver::Factorization<solver::Lu> lin;
@@ -354,7 +354,7 @@ TEST_CASE("Newton with damping follows a mode of negative stiffness to the stabl
 }
 
 TEST_CASE("Newton: max_travel shortens every step and stops the solve once the iterate has "
-          "travelled that far; solves continued from where they stopped reach the equilibrium") {
+          "travelled that far, solves continued from where they stopped reach the equilibrium") {
     solver::Factorization<solver::Lu> lin;
     solver::NewtonOptions no;
     no.max_iterations = 60;

@@ -49,6 +49,11 @@ struct RunHooks {
     /// end of a --stop-after slice) is written: summary.json and curves.csv then hold the run
     /// so far (plots refreshed, results copied). Not called at the end of the run.
     std::function<void()> checkpoint;
+    /// Called after each converged increment with its row (as curves.csv writes it) and the
+    /// tangent of the increment's last Newton step (reduced unknowns, the matrix the linear
+    /// solver factorised): to follow a run live, or to keep tangents for other solvers
+    /// (io::write_matrix_market()). Null: never.
+    std::function<void(const IncrementRow&, const solver::SparseMatrix&)> increment;
 };
 
 /// One quasi-static run of a random periodic sample under the load case @p Case, composed at

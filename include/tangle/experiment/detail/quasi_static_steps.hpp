@@ -217,6 +217,9 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
         detail::write_csv_row(m_csv, row);
         m_csv.flush();
     }
+    if (m_hooks.increment) {
+        m_hooks.increment(row, m_model.matrix());
+    }
     if (m_progress != nullptr) {
         *m_progress << "increment " << row.increment << ": compression " << row.compression;
         if (row.shear != 0) {
