@@ -121,7 +121,15 @@ class CellSweep : detail::SearchInput {
     }
 
   private:
+    /// The columns of the boxes: their width and count (choose_columns()), the copies each
+    /// column holds and the tolerances of the single-precision test (count_copies()), the
+    /// copies translated into the cell (stage_copies()), each column sorted on lower x with its
+    /// sentinels (sort_columns()).
     void build_columns(std::span<const Piece> pieces);
+    void choose_columns(std::span<const Piece> pieces);
+    void count_copies(std::span<const Piece> pieces);
+    void stage_copies(std::span<const Piece> pieces);
+    void sort_columns();
 
   public:
     void find_pairs(std::vector<CandidatePair>& out) const {

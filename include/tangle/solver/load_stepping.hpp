@@ -124,6 +124,134 @@ concept IncrementSolver = requires(S& s, Problem& p, Vector& q, double lambda) {
     { s(p, q, lambda) } -> std::same_as<NewtonReport>;
 };
 
+namespace detail {
+
+inline void check_stepping_options(const SteppingOptions& opt) {
+    require(
+        opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
+        "solve_incremental: steps (initial, min, max)", opt.initial_step,
+        "initial > 0, min > 0, max >= min");
+    require(opt.cut > 0 && opt.cut < 1, "solve_incremental: cut factor", opt.cut, "in (0, 1)");
+    require(
+        opt.equilibrium_tolerance > 0, "solve_incremental: equilibrium tolerance",
+        opt.equilibrium_tolerance, "> 0");
+    require(
+        opt.max_slide > 0 && opt.max_contact_change > 0,
+        "solve_incremental: max_slide, max_contact_change",
+        tangle::detail::concat(opt.max_slide, ", ", opt.max_contact_change), "> 0");
+}
+
+/// The next increment from lambda: its step (the planned one, shortened to land on the next
+/// breakpoint), and whether lambda is on a breakpoint (a turn of the path).
+struct PlannedIncrement {
+    double planned = 0;
+    double h = 0;
+    bool at_turn = false;
+};
+
+inline PlannedIncrement plan_increment(const SteppingOptions& opt, double lambda, double step) {
+    PlannedIncrement p;
+    p.planned = std::min(step, opt.lambda_end - lambda);
+    p.h = p.planned;
+    const double at = 1e-12 * std::max(1.0, std::abs(opt.lambda_end));
+    for (const double b : opt.breakpoints) {
+        if (b > lambda + at && b < lambda + p.h) {
+            p.h = b - lambda;
+        }
+        p.at_turn = p.at_turn || std::abs(b - lambda) <= at;
+    }
+    return p;
+}
+
+/// The step after a converged increment of step h: cut after a large change of the contact
+/// force, grown after an easy one, kept otherwise; a step shortened only to land on a turn
+/// goes back to the planned one.
+inline double
+next_step(const SteppingOptions& opt, const NewtonReport& nr, double h, double planned) {
+    double step = h;
+    if (nr.contact_change > opt.max_contact_change) {
+        step = std::max(h * opt.cut, opt.min_step);
+    } else if (
+        nr.iterations <= opt.easy_iterations && nr.contact_slide <= 0.5 * opt.max_slide
+        && nr.contact_change <= 0.5 * opt.max_contact_change) {
+        step = std::min(h * opt.growth, opt.max_step);
+    }
+    if (h < planned && step >= h) {
+        step = std::max(step, planned); // shortened to land on a turn, not for its difficulty
+    }
+    return step;
+}
+
+/// The record of a converged increment.
+inline IncrementRecord increment_record(
+    int index,
+    double lambda,
+    double h,
+    int cuts,
+    const NewtonReport& nr,
+    double scale,
+    double balance) {
+    IncrementRecord rec;
+    rec.index = index;
+    rec.lambda = lambda;
+    rec.step = h;
+    rec.iterations = nr.iterations;
+    rec.cuts = cuts;
+    rec.residual = nr.residual;
+    rec.contact_sets = nr.contact_sets;
+    rec.normal_updates = nr.normal_updates;
+    rec.penalty_updates = nr.penalty_updates;
+    rec.newton_solves = nr.newton_solves;
+    rec.travel_updates = nr.travel_updates;
+    rec.force_scale = scale;
+    rec.out_of_balance = balance;
+    rec.contact_slide = nr.contact_slide;
+    rec.contact_change = nr.contact_change;
+    return rec;
+}
+
+/// Whether a converged solve is acceptable: the state assembled afresh, in balance against
+/// the forces present there (scale, balance: the force scale and |r| / scale), no element
+/// inverted. On refusal nr.failure and why say what failed.
+template<StaticProblem Problem>
+bool acceptable(
+    Problem& problem,
+    const Vector& trial,
+    double target,
+    const SteppingOptions& opt,
+    NewtonReport& nr,
+    std::string& why,
+    double& scale,
+    double& balance) {
+    problem.assemble(trial, target, false);
+    const double res = problem.residual().norm();
+    scale = nr.force_scale;
+    if constexpr (ForceScaledProblem<Problem>) {
+        scale = std::max(scale, static_cast<double>(problem.force_scale()));
+    }
+    if (!(scale > 0)) {
+        scale = std::max(res, 1e-300);
+    }
+    balance = res / scale;
+    if (!(res <= std::max(opt.equilibrium_tolerance * scale, nr.roundoff))) {
+        nr.failure = Failure::out_of_balance;
+        why = tangle::detail::concat(
+            "out of balance: |r| = ", res, " > ", opt.equilibrium_tolerance, " x the force scale ",
+            scale);
+        return false;
+    }
+    if constexpr (AdmissibleProblem<Problem>) {
+        if (std::string bad = problem.inadmissibility(trial, target); !bad.empty()) {
+            nr.failure = Failure::inverted;
+            why = tangle::detail::concat("inverted element: ", bad);
+            return false;
+        }
+    }
+    return true;
+}
+
+} // namespace detail
+
 /// Drives lambda from its current value to opt.lambda_end, each increment solved by @p step
 /// (Newton, or the contact loop around it). After each converged increment the problem's
 /// history is committed and on_increment(record, q) is called (progress lines, output written as
@@ -140,18 +268,7 @@ SteppingReport solve_incremental_with(
     Step&& solve_step,
     OnIncrement&& on_increment,
     SteppingState& state) {
-    require(
-        opt.initial_step > 0 && opt.min_step > 0 && opt.max_step >= opt.min_step,
-        "solve_incremental: steps (initial, min, max)", opt.initial_step,
-        "initial > 0, min > 0, max >= min");
-    require(opt.cut > 0 && opt.cut < 1, "solve_incremental: cut factor", opt.cut, "in (0, 1)");
-    require(
-        opt.equilibrium_tolerance > 0, "solve_incremental: equilibrium tolerance",
-        opt.equilibrium_tolerance, "> 0");
-    require(
-        opt.max_slide > 0 && opt.max_contact_change > 0,
-        "solve_incremental: max_slide, max_contact_change",
-        tangle::detail::concat(opt.max_slide, ", ", opt.max_contact_change), "> 0");
+    detail::check_stepping_options(opt);
     using clock = std::chrono::steady_clock;
     SteppingReport rep;
     double lambda = lambda0;
@@ -176,19 +293,11 @@ SteppingReport solve_incremental_with(
             rep.message = "maximum number of increments reached";
             break;
         }
-        const double planned = std::min(step, opt.lambda_end - lambda);
-        double h = planned;
-        const double at = 1e-12 * std::max(1.0, std::abs(opt.lambda_end));
-        bool at_turn = false;
-        for (const double b : opt.breakpoints) {
-            if (b > lambda + at && b < lambda + h) {
-                h = b - lambda;
-            }
-            at_turn = at_turn || std::abs(b - lambda) <= at;
-        }
+        const detail::PlannedIncrement plan = detail::plan_increment(opt, lambda, step);
+        const double h = plan.h;
         const double target = lambda + h;
         trial = q;
-        if (opt.extrapolate && have_prev && lambda > lambda_prev && !at_turn) {
+        if (opt.extrapolate && have_prev && lambda > lambda_prev && !plan.at_turn) {
             trial += (q - q_prev) * (h / (lambda - lambda_prev));
             // A predictor that inverts an element predicts nothing (the path turned, or stopped
             // at the boundary of admissibility, where a secant through the last two states
@@ -216,30 +325,7 @@ SteppingReport solve_incremental_with(
         if (ok) {
             // The state as the stepper accepts it: assembled afresh, measured against the
             // forces present there, no element inverted.
-            problem.assemble(trial, target, false);
-            const double res = problem.residual().norm();
-            scale = nr.force_scale;
-            if constexpr (ForceScaledProblem<Problem>) {
-                scale = std::max(scale, static_cast<double>(problem.force_scale()));
-            }
-            if (!(scale > 0)) {
-                scale = std::max(res, 1e-300);
-            }
-            balance = res / scale;
-            if (!(res <= std::max(opt.equilibrium_tolerance * scale, nr.roundoff))) {
-                ok = false;
-                nr.failure = Failure::out_of_balance;
-                why = tangle::detail::concat(
-                    "out of balance: |r| = ", res, " > ", opt.equilibrium_tolerance,
-                    " x the force scale ", scale);
-            }
-            if constexpr (AdmissibleProblem<Problem>) {
-                if (std::string bad = problem.inadmissibility(trial, target); ok && !bad.empty()) {
-                    ok = false;
-                    nr.failure = Failure::inverted;
-                    why = tangle::detail::concat("inverted element: ", bad);
-                }
-            }
+            ok = detail::acceptable(problem, trial, target, opt, nr, why, scale, balance);
             // A slide beyond the bound that a shorter step would shorten: not a failure, the
             // increment is redone shorter. One that did not shrink with the last cut (to
             // 3/4 of it or less) is a snap, whose slide no step resolves: accepted.
@@ -274,22 +360,8 @@ SteppingReport solve_incremental_with(
         q = trial;
         lambda = target;
         problem.commit(q, lambda);
-        IncrementRecord rec;
-        rec.index = ++state.increments;
-        rec.lambda = lambda;
-        rec.step = h;
-        rec.iterations = nr.iterations;
-        rec.cuts = cuts;
-        rec.residual = nr.residual;
-        rec.contact_sets = nr.contact_sets;
-        rec.normal_updates = nr.normal_updates;
-        rec.penalty_updates = nr.penalty_updates;
-        rec.newton_solves = nr.newton_solves;
-        rec.travel_updates = nr.travel_updates;
-        rec.force_scale = scale;
-        rec.out_of_balance = balance;
-        rec.contact_slide = nr.contact_slide;
-        rec.contact_change = nr.contact_change;
+        IncrementRecord rec =
+            detail::increment_record(++state.increments, lambda, h, cuts, nr, scale, balance);
         rep.largest_out_of_balance = std::max(rep.largest_out_of_balance, balance);
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();
@@ -298,18 +370,7 @@ SteppingReport solve_incremental_with(
         rep.increments.push_back(rec);
         cuts = 0;
         slide_redone = 0;
-        if (nr.contact_change > opt.max_contact_change) {
-            step = std::max(h * opt.cut, opt.min_step);
-        } else if (
-            nr.iterations <= opt.easy_iterations && nr.contact_slide <= 0.5 * opt.max_slide
-            && nr.contact_change <= 0.5 * opt.max_contact_change) {
-            step = std::min(h * opt.growth, opt.max_step);
-        } else {
-            step = h;
-        }
-        if (h < planned && step >= h) {
-            step = std::max(step, planned); // shortened to land on a turn, not for its difficulty
-        }
+        step = detail::next_step(opt, nr, h, plan.planned);
         state.step = step;
         on_increment(rec, static_cast<const Vector&>(q));
         if (opt.stop != nullptr && opt.stop->load(std::memory_order_relaxed)

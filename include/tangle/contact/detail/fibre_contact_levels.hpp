@@ -26,6 +26,33 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         const ScopedTimer detect_timer(m_timings.detect_seconds);
         m_detection = m_detector.detect(m_fibres, q, cell);
     }
+    refresh_zones();
+    index_previous_elements();
+    std::vector<ContactElementState> elements = detected_elements(q, cell);
+    place_elements(elements, q, cell, cell_n);
+    merge_coincident(elements);
+    const bool same_blocks =
+        elements.size() == m_elements.size()
+        && std::equal(
+            elements.begin(), elements.end(), m_elements.begin(), [](const auto& x, const auto& y) {
+                return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
+                       && x.element_l == y.element_l && x.element_m == y.element_m;
+            });
+    m_elements = std::move(elements);
+    m_fresh = false;
+    if (!same_blocks) {
+        m_pattern_dirty = true;
+    }
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::refresh_zones() {
     std::vector<ZoneState> zones;
     zones.reserve(m_detection.zones.size());
     for (const auto& z : m_detection.zones) {
@@ -44,6 +71,16 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         zones.push_back(zs);
     }
     m_zones = std::move(zones);
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::index_previous_elements() {
     // The previous elements, by fibre pair, image and abscissa on l, for kept_element().
     m_keep_index.clear();
     if (m_settings.keep_reach > 0) {
@@ -56,6 +93,17 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
                    < std::tie(b.fibre_l, b.fibre_m, b.shift, b.s_l);
         });
     }
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+auto FibreContact<Element, NL, FL, Broad, Detect>::detected_elements(
+    const Vector& q, const geometry::PeriodicCell& cell) const -> std::vector<ContactElementState> {
     std::vector<ContactElementState> elements;
     elements.reserve(m_detection.elements.size());
     const std::vector<ZoneTreatment> treatments = zone_treatments(q, cell);
@@ -98,6 +146,21 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         c.kc = m_zones[static_cast<std::size_t>(e.zone)].kc;
         elements.push_back(c);
     }
+    return elements;
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::place_elements(
+    std::vector<ContactElementState>& elements,
+    const Vector& q,
+    const geometry::PeriodicCell& cell,
+    const geometry::PeriodicCell& cell_n) {
     const std::vector<std::size_t> kept = kept_elements(elements);
     m_coefficients.clear();
     m_coefficients.reserve(elements.size());
@@ -139,6 +202,17 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         c.d = relative_position(q, cell, c, cl, cm);
         c.penetration = -c.normal.dot(c.d);
     }
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::merge_coincident(
+    std::vector<ContactElementState>& elements) {
     // Two closest approaches of one crossing zone that moved to the same root are one
     // contact (its elements are consecutive).
     for (std::size_t i = 1; i < elements.size();) {
@@ -156,18 +230,6 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
         } else {
             ++i;
         }
-    }
-    const bool same_blocks =
-        elements.size() == m_elements.size()
-        && std::equal(
-            elements.begin(), elements.end(), m_elements.begin(), [](const auto& x, const auto& y) {
-                return x.fibre_l == y.fibre_l && x.fibre_m == y.fibre_m
-                       && x.element_l == y.element_l && x.element_m == y.element_m;
-            });
-    m_elements = std::move(elements);
-    m_fresh = false;
-    if (!same_blocks) {
-        m_pattern_dirty = true;
     }
 }
 

@@ -10,9 +10,15 @@ namespace tangle::search {
 inline namespace TANGLE_CELL_SWEEP_ISA {
 
 inline void CellSweep::build_columns(std::span<const Piece> pieces) {
+    choose_columns(pieces);
+    count_copies(pieces);
+    stage_copies(pieces);
+    sort_columns();
+}
+
+inline void CellSweep::choose_columns(std::span<const Piece> pieces) {
     const std::size_t n = pieces.size();
     const geometry::PeriodicCell& cell = m_cell;
-    const SearchSettings& settings = m_settings;
     // Mean extents (for the column width) on a sample of the boxes, unless y or z is open:
     // then all boxes, for the bounds of the columns. Any width gives the same pairs.
     const bool open_yz = !m_cell.periodic(1) || !m_cell.periodic(2);
@@ -70,9 +76,13 @@ inline void CellSweep::build_columns(std::span<const Piece> pieces) {
         m_dims[ua] = static_cast<int>(std::clamp(std::floor(m_span[a] / h), 1.0, double(1 << 20)));
         m_inv_width[ua] = m_dims[ua] / m_span[a];
     }
+    m_inv_lx = 1.0 / m_span.x();
+}
+
+inline void CellSweep::count_copies(std::span<const Piece> pieces) {
+    const std::size_t n = pieces.size();
     const std::size_t n_columns =
         static_cast<std::size_t>(m_dims[0]) * static_cast<std::size_t>(m_dims[1]);
-    m_inv_lx = 1.0 / m_span.x();
     // Pass 1: the check of every box, column ranges, copies per column, and the largest
     // extent, coordinates and arc lengths (for the tolerances).
     m_ranges.resize(n);
@@ -106,9 +116,9 @@ inline void CellSweep::build_columns(std::span<const Piece> pieces) {
     const double m = 2.0 * (std::max({span_x, m_span.y(), m_span.z()}) + max_extent);
     m_tol = static_cast<float>(0x1p-20 * m + 0x1p-44 * max_abs);
     // Same for the arc-length gap of chain neighbours (three roundings of 2^-24 s).
-    m_exclusion = settings.exclusion_length < 0
+    m_exclusion = m_settings.exclusion_length < 0
                       ? -std::numeric_limits<float>::infinity()
-                      : static_cast<float>(settings.exclusion_length - 0x1p-20 * max_s);
+                      : static_cast<float>(m_settings.exclusion_length - 0x1p-20 * max_s);
     // Column c holds its copies at [m_start[c], m_end[c]), then kPad sentinels (lower x =
     // +inf) that end every scan without a bounds check.
     m_start.resize(n_columns + 1);
@@ -120,6 +130,10 @@ inline void CellSweep::build_columns(std::span<const Piece> pieces) {
     }
     const std::size_t total = m_start[n_columns];
     m_stage.resize(total);
+}
+
+inline void CellSweep::stage_copies(std::span<const Piece> pieces) {
+    const std::size_t n = pieces.size();
     // Pass 2: the copies, relative to the origin, translated into the cell, in column
     // order (unsorted).
     for (std::size_t i = 0; i < n; ++i) {
@@ -148,6 +162,11 @@ inline void CellSweep::build_columns(std::span<const Piece> pieces) {
                 p.s1};
         });
     }
+}
+
+inline void CellSweep::sort_columns() {
+    const std::size_t n_columns = m_end.size();
+    const std::size_t total = m_start[n_columns];
     // Each column sorted on lower x into the arrays the scans read, closed by sentinels.
     for (auto* v : {&m_lox, &m_hix, &m_loy, &m_hiy, &m_loz, &m_hiz}) {
         v->resize(total);
