@@ -7,6 +7,7 @@
 //   TANGLE_TANGENTS=results/bench/tangents ./build/release/bench/bench_stored_tangents
 #include <tangle/core/parallel.hpp>
 #include <tangle/io/matrix_market.hpp>
+#include <tangle/solver/block_jacobi.hpp>
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 #ifdef TANGLE_HAVE_MUMPS
@@ -26,6 +27,21 @@
 using namespace tangle;
 
 namespace {
+
+/// BiCGSTAB with blocks of 32 and of 256 nodes' unknowns (pieces of fibres).
+struct BlockJacobi32 : solver::BlockJacobiBicgstab {
+    BlockJacobi32() : solver::BlockJacobiBicgstab(9 * 32) {}
+};
+struct BlockJacobi256 : solver::BlockJacobiBicgstab {
+    BlockJacobi256() : solver::BlockJacobiBicgstab(9 * 256) {}
+};
+
+template<class Linear>
+void iteration_counters(benchmark::State& state, const Linear& s) {
+    if constexpr (requires { s.iterations(); }) {
+        state.counters["iterations"] = static_cast<double>(s.iterations());
+    }
+}
 
 struct Tangent {
     std::string name;
@@ -55,6 +71,7 @@ void BM_analyse_factorise_solve(benchmark::State& state, const Tangent* t, int t
     state.counters["unknowns"] = static_cast<double>(t->a.rows());
     state.counters["entries"] = static_cast<double>(t->a.nonZeros());
     state.counters["residual"] = (t->a * x - t->b).norm() / t->b.norm();
+    iteration_counters(state, s);
 }
 
 template<class Linear>
@@ -70,6 +87,7 @@ void BM_factorise_solve(benchmark::State& state, const Tangent* t, int threads) 
         benchmark::DoNotOptimize(x.data());
     }
     state.counters["residual"] = (t->a * x - t->b).norm() / t->b.norm();
+    iteration_counters(state, s);
 }
 
 template<class Linear>
@@ -120,6 +138,8 @@ int main(int argc, char** argv) {
     for (const auto& t : tangents) {
         register_solver<solver::SymmetricPatternLu>("SymmetricPatternLu", t.get());
         register_solver<solver::Lu>("SparseLU", t.get());
+        register_solver<BlockJacobi32>("BlockJacobi32-BiCGSTAB", t.get());
+        register_solver<BlockJacobi256>("BlockJacobi256-BiCGSTAB", t.get());
 #ifdef TANGLE_HAVE_MUMPS
         register_solver<solver::Mumps>("MUMPS", t.get());
 #endif
