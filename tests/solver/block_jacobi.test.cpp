@@ -8,6 +8,7 @@
 #include <doctest/doctest.h>
 
 #include <random>
+#include <support/chain_network.hpp>
 #include <vector>
 
 namespace TANGLE_TEST_UNIT {
@@ -16,43 +17,8 @@ using namespace tangle;
 
 namespace {
 
-/// Chains of 9 x 9 node blocks (nodes numbered chain by chain, as a fibre's unknowns are), a
-/// diagonally dominant symmetric part, random couplings between nodes of different chains with
-/// an unsymmetric part.
 solver::SparseMatrix chain_network(int chains, int nodes, unsigned seed) {
-    std::mt19937 gen(seed);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    std::vector<Eigen::Triplet<double>> t;
-    auto block = [&](int a, int b, double scale, double skew) {
-        for (int i = 0; i < 9; ++i) {
-            for (int j = 0; j < 9; ++j) {
-                const double v = scale * u(gen);
-                const double w = skew * u(gen);
-                t.emplace_back(9 * a + i, 9 * b + j, v + w);
-                t.emplace_back(9 * b + j, 9 * a + i, v - w);
-            }
-        }
-    };
-    for (int c = 0; c < chains; ++c) {
-        for (int k = 0; k + 1 < nodes; ++k) {
-            block(c * nodes + k, c * nodes + k + 1, 0.1, 0.0);
-        }
-    }
-    for (int k = 0; k < chains * nodes / 4; ++k) {
-        const auto a = static_cast<int>(gen() % static_cast<unsigned>(chains * nodes));
-        const auto b = static_cast<int>(gen() % static_cast<unsigned>(chains * nodes));
-        if (a / nodes != b / nodes) {
-            block(a, b, 0.05, 0.005);
-        }
-    }
-    const int n = 9 * chains * nodes;
-    for (int i = 0; i < n; ++i) {
-        t.emplace_back(i, i, 4.0 + u(gen));
-    }
-    solver::SparseMatrix a(n, n);
-    a.setFromTriplets(t.begin(), t.end());
-    a.makeCompressed();
-    return a;
+    return test::chain_network({chains, nodes, 4, true, 0}, seed);
 }
 
 } // namespace

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <random>
+#include <support/chain_network.hpp>
 #include <vector>
 
 namespace TANGLE_TEST_UNIT {
@@ -21,46 +22,8 @@ using namespace tangle;
 
 namespace {
 
-/// Chains of 9 x 9 node blocks with random couplings between nodes, an unsymmetric part on
-/// the couplings, and `negative` negative diagonal entries (an indefinite symmetric part).
 solver::SparseMatrix chains(int count, int nodes, int negative, unsigned seed) {
-    std::mt19937 gen(seed);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    std::vector<Eigen::Triplet<double>> t;
-    auto block = [&](int a, int b, double scale, double skew) {
-        for (int i = 0; i < 9; ++i) {
-            for (int j = 0; j < 9; ++j) {
-                const double v = scale * u(gen);
-                const double w = skew * u(gen);
-                t.emplace_back(9 * a + i, 9 * b + j, v + w);
-                t.emplace_back(9 * b + j, 9 * a + i, v - w);
-            }
-        }
-    };
-    const int n = 9 * count * nodes;
-    for (int c = 0; c < count; ++c) {
-        for (int k = 0; k + 1 < nodes; ++k) {
-            block(c * nodes + k, c * nodes + k + 1, 0.1, 0.0);
-        }
-    }
-    for (int k = 0; k < count * nodes / 3; ++k) {
-        const auto a = static_cast<int>(gen() % static_cast<unsigned>(count * nodes));
-        const auto b = static_cast<int>(gen() % static_cast<unsigned>(count * nodes));
-        if (a != b) {
-            block(a, b, 0.05, 0.005);
-        }
-    }
-    for (int i = 0; i < n; ++i) {
-        t.emplace_back(i, i, 4.0 + u(gen));
-    }
-    for (int k = 0; k < negative; ++k) {
-        const auto i = static_cast<int>(gen() % static_cast<unsigned>(n));
-        t.emplace_back(i, i, -8.0);
-    }
-    solver::SparseMatrix a(n, n);
-    a.setFromTriplets(t.begin(), t.end());
-    a.makeCompressed();
-    return a;
+    return test::chain_network({count, nodes, 3, false, negative}, seed);
 }
 
 Vector random_vector(Index n, unsigned seed) {

@@ -636,25 +636,16 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
     /// zone, swapped two particles on round-off (seed 5, 88 %: 1.50e-7 / 1.52e-7).
     std::vector<std::size_t> kept_elements(const std::vector<ContactElementState>& news) const;
 
-    // The steps of refresh_elements().
-    /// The zones of the new detection, each with its penetration target and inherited penalty.
+    // The steps of refresh_elements() (their definitions say what each does).
     void refresh_zones();
-    /// The current elements sorted by fibre pair, image and abscissa on l (kept_elements()).
     void index_previous_elements();
-    /// The elements of the new detection: the line elements of the zones whose points move,
-    /// the crossings' closest approaches, the fixed particles of the other zones.
     std::vector<ContactElementState>
     detected_elements(const Vector& q, const geometry::PeriodicCell& cell) const;
-    /// Each element takes the particles of the current element it keeps (or a normal where
-    /// its point moved to, if new), its point is moved, its relative positions and its friction
-    /// history (kept, or recovered from the nearest committed material pair) are set; the
-    /// interpolation coefficients of every element in m_coefficients.
     void place_elements(
         std::vector<ContactElementState>& elements,
         const Vector& q,
         const geometry::PeriodicCell& cell,
         const geometry::PeriodicCell& cell_n);
-    /// Two closest approaches of one crossing zone that moved to the same root become one.
     void merge_coincident(std::vector<ContactElementState>& elements);
 
     static double angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {

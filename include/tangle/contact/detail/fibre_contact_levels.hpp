@@ -45,6 +45,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
     }
 }
 
+/// The zones of the new detection, each with its penetration target and inherited penalty.
 template<
     beam::BeamElement Element,
     NormalLaw NL,
@@ -73,6 +74,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_zones() {
     m_zones = std::move(zones);
 }
 
+/// The current elements sorted by fibre pair, image and abscissa on l (kept_elements()).
 template<
     beam::BeamElement Element,
     NormalLaw NL,
@@ -95,6 +97,8 @@ void FibreContact<Element, NL, FL, Broad, Detect>::index_previous_elements() {
     }
 }
 
+/// The elements of the new detection: the line elements of the zones whose points move, the
+/// crossings' closest approaches, the fixed particles of the other zones.
 template<
     beam::BeamElement Element,
     NormalLaw NL,
@@ -149,6 +153,10 @@ auto FibreContact<Element, NL, FL, Broad, Detect>::detected_elements(
     return elements;
 }
 
+/// Each element takes the particles of the current element it keeps (or a normal where its
+/// point moved to, if new), its point is moved, its relative positions and friction history
+/// (kept, or recovered from the nearest committed material pair) are set, and its
+/// interpolation coefficients go to m_coefficients.
 template<
     beam::BeamElement Element,
     NormalLaw NL,
@@ -204,6 +212,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::place_elements(
     }
 }
 
+/// Two closest approaches of one crossing zone that moved to the same root become one.
 template<
     beam::BeamElement Element,
     NormalLaw NL,
