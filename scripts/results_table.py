@@ -30,19 +30,21 @@ def main():
                "to the stepper's tolerance (out of balance at most 1e-4 of the forces present); "
                "the closest approach is the audit's, independent of the detection (1: no two "
                "fibres touch; 1 - p / 2r for a penetration p), with the sections as deformed "
-               "and, in brackets, as undeformed disks.\n")
+               "and, in brackets, as undeformed disks; after it, the same over the overlaps with "
+               "no loaded contact element within one element length of them on both fibres (a "
+               "contact the detection missed below 1 - penetration target, 0.95).\n")
     out.append("| seed | reached, phi | load (bottom face) | loaded contact elements (zones) | "
                "increments, Newton iterations (most in one) | CPU s | wall s | "
                "largest out-of-balance / force scale | closest approach (nominal) | "
-               "contact sets rebuilt after travel |")
-    out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+               "closest approach beside no loaded element | contact sets rebuilt after travel |")
+    out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     fits = []
     for seed, d in seeds:
         try:
             s = json.load(open(os.path.join(d, "summary.json")))
             rows = list(csv.DictReader(open(os.path.join(d, "curves.csv"))))
         except (FileNotFoundError, json.JSONDecodeError):
-            out.append(f"| {seed} | no results yet | | | | | | | | |")
+            out.append(f"| {seed} | no results yet | | | | | | | | | |")
             continue
         most = max((int(r["iterations"]) for r in rows), default=0)
         cpu = wall = ""
@@ -52,6 +54,8 @@ def main():
             wall = f"{float(t[2]):.0f}"
         except (FileNotFoundError, ValueError, IndexError):
             pass
+        missed = s.get("closest_approach_missed")
+        missed = f"{missed:.3f}" if missed is not None else "not measured"
         reached = f"{100 * s['final_compression']:.2f} %"
         reached = f"**{reached}**" if s["completed"] else f"stopped at {reached}"
         bottom = float(rows[-1]["load_bottom"]) if rows else 0.0
@@ -60,13 +64,13 @@ def main():
             f"({bottom:.3e}) | {s['final_contact_elements']} ({s['final_contact_zones']}) | "
             f"{s['increments']}, {s['newton_iterations']} (max {most}) | {cpu} | {wall} | "
             f"{s['largest_out_of_balance']:.1e} | {s['closest_approach']:.3f} "
-            f"({s['closest_approach_nominal']:.3f}) | {s['travel_updates']} |")
+            f"({s['closest_approach_nominal']:.3f}) | {missed} | {s['travel_updates']} |")
         f = s.get("fits", {})
         fits.append((seed, [f.get(k, {}).get("exponent") for k in
                             ("load_5_15", "load_above_15", "contacts_5_15", "contacts_above_15")]))
         if not s["completed"]:
-            out.append(f"|  | {s['message']} | | | | | | | | |")
-    out.append("| paper | 90-93 % | | about 2000 | | | | | | |\n")
+            out.append(f"|  | {s['message']} | | | | | | | | | |")
+    out.append("| paper | 90-93 % | | about 2000 | | | | | | | |\n")
     out.append("Exponents of least-squares fits of log y on log phi over the increments in each "
                "range (summary.json's `fits`):\n")
     out.append("| seed | load, phi 0.05-0.15 | load, above 0.15 | loaded elements, 0.05-0.15 | "

@@ -52,6 +52,40 @@ TEST_CASE("closest_approach: two straight fibres crossing 1.6 r apart, on a node
     CHECK(b.overlapping_pairs == 0);
 }
 
+TEST_CASE("closest_approach: an overlap beside a loaded contact element is not a missed one") {
+    // The crossing of the first case (elements of 0.05, the overlap within 1.2 r = 0.024 of the
+    // crossing on both fibres): a carrier at the crossing stands beside every overlapping pair;
+    // one two elements away on m, or on another pair of fibres, beside none.
+    assembly::ElasticFibres<Beam> fibres(
+        {straight({-0.2, 0, 0}, {0.2, 0, 0}, 8),
+         straight({0, -0.2, 1.6 * r}, {0, 0.2, 1.6 * r}, 8)});
+    const auto open = geometry::PeriodicCell::open(Vec3<double>::Constant(10));
+    auto audit = [&](std::vector<Carrier> carriers) {
+        return closest_approach(
+            fibres, fibres.reference(), open, {}, 10 * r, 8, std::move(carriers));
+    };
+    const Approach none = audit({});
+    CHECK(none.ratio == doctest::Approx(0.8).epsilon(1e-12));
+    CHECK(none.missed == none.ratio);
+    CHECK(none.missed_fibre_a == none.fibre_a);
+    CHECK(none.missed_s_b == none.s_b);
+    const Approach carried = audit({{0, 1, 0.2, 0.2}});
+    CHECK(carried.ratio == none.ratio);
+    CHECK(carried.missed == 1.0);
+    // The same element seen from the other fibre, and a little off the crossing.
+    CHECK(audit({{1, 0, 0.21, 0.19}}).missed == 1.0);
+    const Approach away = audit({{0, 1, 0.2, 0.3}});
+    CHECK(away.missed == none.ratio);
+    CHECK(away.missed_s_a == doctest::Approx(0.2));
+    CHECK(audit({{1, 1, 0.2, 0.2}}).missed == none.ratio);
+    // A carrier beside only part of the overlap: what it does not stand beside is missed, less
+    // deep than at the crossing (an element of 0.05 from s_m = 0.245: m's samples from 0.195).
+    const Approach part = audit({{0, 1, 0.2, 0.245}});
+    CHECK(part.missed > none.ratio);
+    CHECK(part.missed < 1.0);
+    CHECK(part.missed_s_b < 0.195);
+}
+
 TEST_CASE("closest_approach: deformed sections touch by their deformed outlines") {
     // The crossing of the first case, 1.7 r apart, with the directors of m's sections scaled
     // by (c1, c2): the contact distance along the normal z is r plus the extent of that ellipse

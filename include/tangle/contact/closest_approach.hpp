@@ -29,6 +29,17 @@ struct Approach {
     double s_a = 0, s_b = 0;
     std::size_t overlapping_pairs = 0;
     double nominal = 1;
+    /// The same ratio over the overlaps that no carrier stands beside (a contact the detection
+    /// missed), and where the deepest of them is; ratio itself when no carriers are given.
+    double missed = 1;
+    std::size_t missed_fibre_a = 0, missed_fibre_b = 0;
+    double missed_s_a = 0, missed_s_b = 0;
+};
+
+/// A loaded contact element as closest_approach() sees it: its two fibres and abscissae.
+struct Carrier {
+    std::size_t fibre_l = 0, fibre_m = 0;
+    double s_l = 0, s_m = 0;
 };
 
 /// The closest approach of the centre lines of @p fibres at configuration @p q in @p cell
@@ -55,8 +66,13 @@ struct Approach {
 /// not continue into the next fibre of its line) is not paired with a point beyond the plane
 /// of that end, where the distance of the centre lines says nothing of an overlap.
 ///
-/// With penalised contact the ratio is 1 - p / (r_a + r_b), p the deepest penetration: a
-/// ratio far below 1 - penetration target means a contact the detection missed.
+/// With penalised contact the ratio is 1 - p / (r_a + r_b), p the deepest penetration. An
+/// overlap of two samples within one element length (each on its fibre, the length of the
+/// sample's element) of a carrier of the same two fibres lies where that contact element
+/// pushes them apart: it is the dent a point load leaves beside itself, the sections of
+/// the loaded element flattened while the next ones are not, or the other side of a node
+/// where the tangents of C0 elements jump. Approach::missed is the ratio over the others:
+/// far below 1 - penetration target, a contact the detection missed.
 template<class Element>
 Approach closest_approach(
     const assembly::ElasticFibres<Element>& fibres,
@@ -64,7 +80,8 @@ Approach closest_approach(
     const geometry::PeriodicCell& cell,
     const std::vector<std::pair<int, double>>& chains,
     double exclusion,
-    int samples_per_element = 8) {
+    int samples_per_element = 8,
+    std::vector<Carrier> carriers = {}) {
     require(
         samples_per_element >= 1, "closest_approach: samples per element", samples_per_element,
         ">= 1");
@@ -81,6 +98,7 @@ Approach closest_approach(
         double s;    ///< abscissa on its fibre
         double line; ///< abscissa along its line
         double radius;
+        double h; ///< the length of its element
         Vec3<double> g1;
         Vec3<double> g2;
         double reach; ///< the largest extent of the section: r times G's largest singular value
@@ -135,7 +153,8 @@ Approach closest_approach(
                     0.5 * (a11 + a22 + std::sqrt((a11 - a22) * (a11 - a22) + 4 * a12 * a12));
                 const double reach = r * std::max(1.0, std::sqrt(top));
                 rmax = std::max(rmax, reach);
-                Sample p{st.x0, s, offset + s, r, st.g1, st.g2, reach, f, line_id};
+                Sample p{st.x0, s,     offset + s, r, v.element_length(e),
+                         st.g1, st.g2, reach,      f, line_id};
                 if (free_start && s <= r) {
                     p.tip_point = start.x0;
                     p.tip_out = -start.dx0.normalized();
@@ -199,6 +218,31 @@ Approach closest_approach(
             key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
     }
     std::sort(binned.begin(), binned.end());
+    // The carriers by their pair of fibres, the smaller first.
+    for (auto& c : carriers) {
+        if (c.fibre_m < c.fibre_l) {
+            std::swap(c.fibre_l, c.fibre_m);
+            std::swap(c.s_l, c.s_m);
+        }
+    }
+    auto by_pair = [](const Carrier& x, const Carrier& y) {
+        return std::pair(x.fibre_l, x.fibre_m) < std::pair(y.fibre_l, y.fibre_m);
+    };
+    std::sort(carriers.begin(), carriers.end(), by_pair);
+    auto beside = [&](const Sample& a, const Sample& b) {
+        const Sample& lo = a.fibre <= b.fibre ? a : b;
+        const Sample& hi = a.fibre <= b.fibre ? b : a;
+        const auto [first, last] = std::equal_range(
+            carriers.begin(), carriers.end(), Carrier{lo.fibre, hi.fibre, 0, 0}, by_pair);
+        return std::any_of(first, last, [&](const Carrier& c) {
+            const bool direct = std::abs(c.s_l - lo.s) <= lo.h && std::abs(c.s_m - hi.s) <= hi.h;
+            // A fibre against itself: either abscissa may be either sample's.
+            const bool swapped = lo.fibre == hi.fibre && std::abs(c.s_l - hi.s) <= hi.h
+                                 && std::abs(c.s_m - lo.s) <= lo.h;
+            return direct || swapped;
+        });
+    };
+    double missed = std::numeric_limits<double>::infinity();
     // The section's extent along unit direction u: r |G^T u| / |P u|.
     auto extent = [](const Sample& p, const Vec3<double>& u) {
         const double b1 = p.g1.dot(u);
@@ -277,12 +321,20 @@ Approach closest_approach(
                             out.s_a = a.s;
                             out.s_b = b.s;
                         }
+                        if (d / contact < missed && !beside(a, b)) {
+                            missed = d / contact;
+                            out.missed_fibre_a = a.fibre;
+                            out.missed_fibre_b = b.fibre;
+                            out.missed_s_a = a.s;
+                            out.missed_s_b = b.s;
+                        }
                     }
                 }
             }
         }
     }
     out.ratio = std::min(1.0, best);
+    out.missed = std::min(1.0, missed);
     return out;
 }
 

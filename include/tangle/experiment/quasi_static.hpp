@@ -253,9 +253,15 @@ class QuasiStaticRun {
             Vector full;
             p.expand(x, l, full);
             const auto& t = p.template term<Fibres>();
+            std::vector<contact::Carrier> carriers;
+            for (const auto& e : t.elements()) {
+                if (e.normal_force > 0 && !e.beyond) {
+                    carriers.push_back({e.fibre_l, e.fibre_m, e.s_l, e.s_m});
+                }
+            }
             m_audit = contact::closest_approach(
                 t.fibres(), full, t.cell(l), m_chains,
-                m_detection.self_exclusion_radii * m_s.sample.radius);
+                m_detection.self_exclusion_radii * m_s.sample.radius, 8, std::move(carriers));
             const contact::Approach& a = m_audit;
             if (a.ratio < 0.5) {
                 nr.converged = false;
@@ -269,10 +275,10 @@ class QuasiStaticRun {
         return nr;
     }
 
-    /// Twice the target between two centre lines: a contact the detection missed (the penalty
-    /// keeps every detected one within the target). Said once per episode, with what the
-    /// detection holds for that pair (each zone's intervals, penetration and elements);
-    /// curves.csv has the value of every increment.
+    /// An overlap of twice the target that no loaded contact element stands beside (Approach::
+    /// missed): a contact the detection missed. Said once per episode, with what the detection
+    /// holds for that pair (each zone's intervals, penetration and elements); curves.csv has
+    /// the value of every increment.
     void report_missed(const contact::Approach& a);
 
     /// The row of a converged increment: the case's loads, the contact counts, the audit, the

@@ -66,6 +66,11 @@ struct IncrementRow {
     /// The same over the sum of the nominal radii (the sections as undeformed disks): below
     /// closest_approach by the flattening of the sections where fibres press on one another.
     double closest_nominal = 1;
+    /// closest_approach over the overlaps with no loaded contact element within one element
+    /// length of them on both fibres (contact::Approach::missed): the deeper overlaps beside a
+    /// loaded element are the dent its point load leaves in the sections next to it, or the
+    /// other side of a node of C0 elements; far below 1 - target here, a missed contact.
+    double closest_missed = 1;
     double seconds = 0; ///< wall time since the start of the run
     /// Shear (Shear): the top face's displacement along x over the sample's height, and the
     /// forces along x of the top face on the fibres and of the fibres on the bottom face
@@ -294,7 +299,8 @@ inline void write_csv_header(std::ostream& out) {
     out << "increment,compression,volume_fraction,load,load_bottom,active_contact_elements,"
            "active_zones,iterations,contact_sets,travel_updates,cuts,max_penetration,"
            "external_work,viscous_work,viscous_force,residual,force_scale,out_of_balance,"
-           "contact_slide,contact_change,closest_approach,closest_approach_nominal,shear,"
+           "contact_slide,contact_change,closest_approach,closest_approach_nominal,"
+           "closest_approach_missed,shear,"
            "shear_load,shear_load_bottom,stretch,cycle,unloading,elastic_energy,contact_energy,"
            "friction_dissipation,energy_balance,wall_seconds\n";
 }
@@ -306,10 +312,10 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.max_penetration << ',' << r.external_work << ',' << r.viscous_work << ','
         << r.viscous_force << ',' << r.residual << ',' << r.force_scale << ',' << r.out_of_balance
         << ',' << r.contact_slide << ',' << r.contact_change << ',' << r.closest_approach << ','
-        << r.closest_nominal << ',' << r.shear << ',' << r.shear_load << ',' << r.shear_load_bottom
-        << ',' << r.stretch << ',' << r.cycle << ',' << (r.unloading ? 1 : 0) << ','
-        << r.elastic_energy << ',' << r.contact_energy << ',' << r.friction_dissipation << ','
-        << r.energy_balance << ',' << r.seconds << '\n';
+        << r.closest_nominal << ',' << r.closest_missed << ',' << r.shear << ',' << r.shear_load
+        << ',' << r.shear_load_bottom << ',' << r.stretch << ',' << r.cycle << ','
+        << (r.unloading ? 1 : 0) << ',' << r.elastic_energy << ',' << r.contact_energy << ','
+        << r.friction_dissipation << ',' << r.energy_balance << ',' << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -325,7 +331,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
         << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
         << r.energy_balance << ' ' << r.shear << ' ' << r.shear_load << ' ' << r.shear_load_bottom
-        << ' ' << r.stretch << ' ' << std::dec << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
+        << ' ' << r.stretch << ' ' << r.closest_missed << ' ' << std::dec << r.cycle << ' '
+        << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -359,6 +366,7 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.shear_load = io::read_double(in);
     r.shear_load_bottom = io::read_double(in);
     r.stretch = io::read_double(in);
+    r.closest_missed = io::read_double(in);
     int unloading = 0;
     in >> r.cycle >> unloading;
     r.unloading = unloading != 0;
@@ -408,7 +416,11 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     int travel_updates = 0;
     double closest = 1;
     double nominal = 1;
+    double missed = 1;
     for (const auto& row : r.rows) {
+        if (row.closest_missed < missed) {
+            missed = row.closest_missed;
+        }
         if (row.closest_approach < closest) { // NaN: not measured (rows of old checkpoints)
             closest = row.closest_approach;
         }
@@ -440,6 +452,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"final_contact_zones\": " << last.active_zones
         << ",\n  \"closest_approach\": " << json_number(closest)
         << ",\n  \"closest_approach_nominal\": " << json_number(nominal)
+        << ",\n  \"closest_approach_missed\": " << json_number(missed)
         << ",\n  \"increments\": " << r.rows.size()
         << ",\n  \"external_work\": " << json_number(last.external_work)
         << ",\n  \"viscous_work\": " << json_number(last.viscous_work)

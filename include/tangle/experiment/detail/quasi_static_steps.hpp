@@ -100,21 +100,21 @@ template<
     requires LoadCase<Case, Element>
 void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::report_missed(
     const contact::Approach& a) {
-    const bool missed = a.ratio < 1 - m_s.penetration_target;
+    const bool missed = a.missed < 1 - m_s.penetration_target;
     if (missed && !m_overlap_reported && m_progress != nullptr) {
         std::ostream& out = *m_progress;
-        out << "sample " << m_s.sample.seed << ": warning: fibres " << a.fibre_a
-            << " (s = " << a.s_a << ") and " << a.fibre_b << " (s = " << a.s_b << ") overlap by "
-            << 2 * (1 - a.ratio)
-            << " r, more than twice the penetration target: a contact the detection "
-               "missed\n";
+        out << "sample " << m_s.sample.seed << ": warning: fibres " << a.missed_fibre_a
+            << " (s = " << a.missed_s_a << ") and " << a.missed_fibre_b << " (s = " << a.missed_s_b
+            << ") overlap by " << 2 * (1 - a.missed)
+            << " r, more than twice the penetration target, with no loaded contact element "
+               "within an element of it: a contact the detection missed\n";
         const auto& t = m_model.template term<Fibres>();
         const auto& zones = t.zones();
         int listed = 0;
         for (std::size_t z = 0; z < zones.size(); ++z) {
             const auto& zs = zones[z];
-            const bool pair = (zs.fibre_l == a.fibre_a && zs.fibre_m == a.fibre_b)
-                              || (zs.fibre_l == a.fibre_b && zs.fibre_m == a.fibre_a);
+            const bool pair = (zs.fibre_l == a.missed_fibre_a && zs.fibre_m == a.missed_fibre_b)
+                              || (zs.fibre_l == a.missed_fibre_b && zs.fibre_m == a.missed_fibre_a);
             if (!pair) {
                 continue;
             }
@@ -183,6 +183,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
     row.max_penetration = t.penetration_ratio() * m_s.penetration_target;
     row.closest_approach = m_audit.ratio; // of this converged state (contact_step)
     row.closest_nominal = m_audit.nominal;
+    row.closest_missed = m_audit.missed;
     report_missed(m_audit);
     const auto& visc = m_model.template term<Viscous>();
     row.viscous_work = visc.dissipated_work();
