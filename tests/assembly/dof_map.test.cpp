@@ -4,6 +4,8 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <numeric>
+#include <numeric>
 #include <random>
 #include <utility>
 #include <vector>
@@ -174,6 +176,88 @@ TEST_CASE("SparseSystem: the pattern of random blocks (tied and fixed DOFs, repe
         }
         CHECK((Eigen::MatrixXd(sys.matrix()) - dense).cwiseAbs().maxCoeff() <= 1e-14);
     }
+}
+
+TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern, slots and "
+          "matrix of a build from scratch") {
+    // Kept blocks (a fibre's elements: chains of overlapping blocks) and rounds of later
+    // random blocks (contact elements), some rounds with none, against a system that registers
+    // the same blocks after a reset(): the same compressed pattern and, added in the same
+    // order, the same values to the last bit.
+    const int n = 60;
+    DofMap m(n);
+    for (int i = 0; i < n; i += 11) {
+        m.fix(i, 0.0);
+    }
+    m.tie(20, 17);
+    m.finalize();
+    std::vector<std::vector<Index>> kept;
+    for (int first = 0; first + 6 <= n; first += 4) {
+        std::vector<Index> d(6);
+        std::iota(d.begin(), d.end(), Index{first});
+        kept.push_back(d);
+    }
+    assembly::SparseSystem sys;
+    sys.reset(m);
+    for (const auto& d : kept) {
+        sys.add_block(d);
+    }
+    sys.keep_blocks();
+    CHECK(sys.kept_blocks() == static_cast<Index>(kept.size()));
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> dof(0, n - 1);
+    std::uniform_int_distribution<int> size(1, 8);
+    std::uniform_real_distribution<double> value(-1, 1);
+    for (int round = 0; round < 5; ++round) {
+        sys.drop_unkept_blocks();
+        CHECK(sys.blocks() == static_cast<Index>(kept.size()));
+        assembly::SparseSystem fresh;
+        fresh.reset(m);
+        for (const auto& d : kept) {
+            fresh.add_block(d);
+        }
+        std::vector<std::vector<Index>> later;
+        for (int b = 0; b < (round == 2 ? 0 : 4 + 6 * round); ++b) {
+            std::vector<Index> d(static_cast<std::size_t>(size(rng)));
+            for (auto& i : d) {
+                i = dof(rng);
+            }
+            later.push_back(d);
+            CHECK(sys.add_block(d) == fresh.add_block(d));
+        }
+        sys.finalize_pattern();
+        fresh.finalize_pattern();
+        const auto& a = sys.matrix();
+        const auto& b = fresh.matrix();
+        REQUIRE(a.nonZeros() == b.nonZeros());
+        CHECK(std::equal(
+            a.outerIndexPtr(), a.outerIndexPtr() + a.outerSize() + 1, b.outerIndexPtr()));
+        CHECK(std::equal(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros(), b.innerIndexPtr()));
+        sys.set_zero(true);
+        fresh.set_zero(true);
+        Index id = 0;
+        for (const auto* set : {&kept, &later}) {
+            for (const auto& d : *set) {
+                const auto k = static_cast<Index>(d.size());
+                Eigen::MatrixXd ke(k, k);
+                Eigen::VectorXd fe(k);
+                for (Index j = 0; j < k; ++j) {
+                    fe[j] = value(rng);
+                    for (Index i = 0; i < k; ++i) {
+                        ke(i, j) = value(rng);
+                    }
+                }
+                sys.add(id, fe, ke);
+                fresh.add(id, fe, ke);
+                ++id;
+            }
+        }
+        CHECK(std::equal(a.valuePtr(), a.valuePtr() + a.nonZeros(), b.valuePtr()));
+        CHECK(sys.residual() == fresh.residual());
+    }
+    // reset() forgets the kept blocks.
+    sys.reset(m);
+    CHECK(sys.kept_blocks() == 0);
 }
 
 TEST_SUITE_END();

@@ -248,8 +248,9 @@ class Model {
             m_terms);
     }
 
-    /// The blocks of every term registered anew when a term's pattern changed, and the sparsity
-    /// pattern built from them for an assembly of the tangent (@p matrix) only: a residual
+    /// The blocks of the terms whose pattern changed registered anew (every term's after a
+    /// change of the DOF map, the others kept), and the sparsity pattern built from them for an
+    /// assembly of the tangent (@p matrix) only: a residual
     /// needs the blocks alone, so the trial states of a line search, whose contact points may
     /// move into other elements and back, build no pattern.
     void ensure_pattern(bool matrix) {
@@ -268,10 +269,16 @@ class Model {
             m_terms);
         if (changed) {
             const ScopedTimer timer(m_stats.pattern_seconds);
-            m_dofs.finalize();
-            m_system.reset(m_dofs);
-            track_reactions();
-            std::apply([&](auto&... t) { (t.declare(m_system), ...); }, m_terms);
+            if (m_pattern_stale) {
+                m_dofs.finalize();
+                m_system.reset(m_dofs);
+                track_reactions();
+                declare<false>();
+                m_system.keep_blocks();
+            } else {
+                m_system.drop_unkept_blocks();
+            }
+            declare<true>();
             m_pattern_stale = false;
         }
         if (matrix && !m_system.pattern_ready()) {
@@ -279,6 +286,26 @@ class Model {
             ++m_stats.patterns;
             m_system.finalize_pattern();
         }
+    }
+
+    /// The blocks of the terms whose pattern changes (Role::dynamic_pattern: the contact
+    /// terms) or of the others (the fibres, whose blocks are declared once per DOF map and kept
+    /// by the system across contact sets: SparseSystem::keep_blocks()).
+    template<bool Dynamic>
+    void declare() {
+        std::apply(
+            [&](auto&... t) {
+                (
+                    [&](auto& term) {
+                        if constexpr (
+                            Declares<std::decay_t<decltype(term)>, Role::dynamic_pattern>
+                            == Dynamic) {
+                            term.declare(m_system);
+                        }
+                    }(t),
+                    ...);
+            },
+            m_terms);
     }
 
     /// Every prescribed DOF: force_scale() counts its reaction.

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstddef>
+#include <numeric>
 #include <span>
 #include <vector>
 
@@ -41,6 +42,8 @@ class SparseSystem {
         m_slots.clear();
         m_slot_start.assign(1, 0);
         m_pattern_ready = false;
+        m_kept = 0;
+        m_kept_valid = false;
         m_rhs = Vector::Zero(m_n);
         m_reaction_slot.assign(static_cast<std::size_t>(dofs.full_size()), -1);
         m_reactions.resize(0);
@@ -86,61 +89,18 @@ class SparseSystem {
         return static_cast<BlockId>(m_block_start.size()) - 2;
     }
 
-    /// Builds the compressed pattern and the slot table of every block.
-    ///
-    /// Column by column: the blocks that hold a column (an incidence list built by counting)
-    /// give its rows, gathered with a marker array and sorted; then each block's slots in that
-    /// column are read off a row-to-slot map. Every step is linear in the entries of the blocks
-    /// (no global sort of triplets, no search), and the buffers are members, reused from one
-    /// contact set to the next: the pattern is rebuilt whenever the contact elements change
-    /// their blocks, and a first version that sorted a fresh triplet list took a quarter of the
-    /// run time of the paper sample at 85 % (a tenth of it in page faults).
+    /// Builds the compressed pattern and the slot table of every block (build(); with kept
+    /// blocks, merge_unkept()).
     void finalize_pattern() {
         const Index nb = blocks();
-        const auto n = static_cast<std::size_t>(m_n);
-        // Incidence: for each column, the blocks holding it and the column's position in each.
-        m_col_count.assign(n + 1, 0);
-        for (Index b = 0; b < nb; ++b) {
-            for (const Index j : block(b)) {
-                if (j >= 0) {
-                    ++m_col_count[static_cast<std::size_t>(j) + 1];
-                }
+        if (m_kept == 0) {
+            build(nb, m_outer, m_rows, m_slots);
+        } else {
+            if (!m_kept_valid) {
+                build(m_kept, m_kept_outer, m_kept_rows, m_kept_slots);
+                m_kept_valid = true;
             }
-        }
-        for (std::size_t j = 0; j < n; ++j) {
-            m_col_count[j + 1] += m_col_count[j];
-        }
-        m_col_blocks.resize(m_col_count[n]);
-        m_fill = m_col_count;
-        for (Index b = 0; b < nb; ++b) {
-            const auto d = block(b);
-            for (std::size_t a = 0; a < d.size(); ++a) {
-                if (d[a] >= 0) {
-                    m_col_blocks[m_fill[static_cast<std::size_t>(d[a])]++] = {
-                        static_cast<int>(b), static_cast<int>(a)};
-                }
-            }
-        }
-        // Rows of each column: the union of its blocks' DOFs and the diagonal (kept even for
-        // unknowns no block touches: a solver then reports them as singular instead of reading
-        // out of the pattern).
-        m_marker.assign(n, -1);
-        m_rows.clear();
-        m_outer.assign(n + 1, 0);
-        for (std::size_t j = 0; j < n; ++j) {
-            const auto col_start = m_rows.size();
-            m_marker[j] = static_cast<Index>(j);
-            m_rows.push_back(static_cast<int>(j));
-            for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
-                for (const Index i : block(m_col_blocks[k].block)) {
-                    if (i >= 0 && m_marker[static_cast<std::size_t>(i)] != static_cast<Index>(j)) {
-                        m_marker[static_cast<std::size_t>(i)] = static_cast<Index>(j);
-                        m_rows.push_back(static_cast<int>(i));
-                    }
-                }
-            }
-            std::sort(m_rows.begin() + static_cast<std::ptrdiff_t>(col_start), m_rows.end());
-            m_outer[j + 1] = static_cast<int>(m_rows.size());
+            merge_unkept();
         }
         const auto nnz = static_cast<Index>(m_rows.size());
         m_matrix.resize(m_n, m_n);
@@ -148,36 +108,34 @@ class SparseSystem {
         std::copy(m_outer.begin(), m_outer.end(), m_matrix.outerIndexPtr());
         std::copy(m_rows.begin(), m_rows.end(), m_matrix.innerIndexPtr());
         std::fill_n(m_matrix.valuePtr(), nnz, 0.0);
-        // Slots: entry (i, j) of block b, stored column-major within the block (as add() reads
-        // them), from a map of row to slot for column j.
-        m_slot_start.resize(static_cast<std::size_t>(nb) + 1);
-        m_slot_start[0] = 0;
-        for (Index b = 0; b < nb; ++b) {
-            const auto size = static_cast<Index>(block(b).size());
-            m_slot_start[static_cast<std::size_t>(b) + 1] =
-                m_slot_start[static_cast<std::size_t>(b)] + size * size;
-        }
-        m_slots.assign(static_cast<std::size_t>(m_slot_start.back()), -1);
-        for (std::size_t j = 0; j < n; ++j) {
-            for (int s = m_outer[j]; s < m_outer[j + 1]; ++s) {
-                m_marker[static_cast<std::size_t>(m_rows[static_cast<std::size_t>(s)])] = s;
-            }
-            for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
-                const auto [b, a] = m_col_blocks[k];
-                const auto d = block(b);
-                int* slot =
-                    m_slots.data() + m_slot_start[static_cast<std::size_t>(b)]
-                    + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(d.size());
-                for (std::size_t i = 0; i < d.size(); ++i) {
-                    if (d[i] >= 0) {
-                        slot[i] = static_cast<int>(m_marker[static_cast<std::size_t>(d[i])]);
-                    }
-                }
-            }
-        }
         m_pattern_ready = true;
         m_pattern_version = next_pattern_version();
     }
+
+    /// Makes the blocks registered so far the lasting part of the pattern (the fibres' elements,
+    /// whose blocks never change): drop_unkept_blocks() then removes only the blocks registered
+    /// after this call, and finalize_pattern() builds the kept blocks' rows and slots once and,
+    /// for every later set of blocks, merges the new rows into them: a column no later block
+    /// holds is copied and its kept slots shifted; only the later blocks' columns are sorted
+    /// again. The pattern and the slots are those of a build from scratch.
+    void keep_blocks() {
+        m_kept = blocks();
+        m_kept_valid = false;
+        m_pattern_ready = false;
+    }
+
+    /// Removes the blocks registered after keep_blocks() (their handles become invalid), keeping
+    /// the kept ones and their pattern.
+    void drop_unkept_blocks() {
+        const auto k = static_cast<std::size_t>(m_kept);
+        m_block_dofs.resize(static_cast<std::size_t>(m_block_start[k]));
+        m_block_full.resize(static_cast<std::size_t>(m_block_start[k]));
+        m_block_start.resize(k + 1);
+        m_pattern_ready = false;
+    }
+
+    /// Blocks made lasting by keep_blocks() (0 after reset()).
+    Index kept_blocks() const noexcept { return m_kept; }
 
     /// Identity of the pattern, new at every finalize_pattern() and unique in the process
     /// (0 before the first): equal versions of any two systems mean the same pattern (a copy of
@@ -282,6 +240,167 @@ class SparseSystem {
     const Vector& full_residual() const noexcept { return m_full; }
 
   private:
+    /// The pattern of blocks [0, last): column pointers @p outer, sorted rows @p rows (the
+    /// diagonal in every column, kept even for unknowns no block touches: a solver then reports
+    /// them as singular instead of reading out of the pattern), and the slots of those blocks
+    /// (block b's from m_slot_start[b] in @p slots). Column by column: the
+    /// blocks that hold a column (an incidence list built by counting) give its rows, gathered
+    /// with a marker array and sorted; then each block's slots in that column are read off a
+    /// row-to-slot map. Every step is linear in the entries of the blocks (no global sort of
+    /// triplets, no search), and the buffers are members, reused from one contact set to the
+    /// next: a first version that sorted a fresh triplet list took a quarter of the run time of
+    /// the paper sample at 85 % (a tenth of it in page faults).
+    void
+    build(Index last, std::vector<int>& outer, std::vector<int>& rows, std::vector<int>& slots) {
+        const auto n = static_cast<std::size_t>(m_n);
+        incidence(0, last);
+        m_marker.assign(n, -1);
+        rows.clear();
+        outer.assign(n + 1, 0);
+        for (std::size_t j = 0; j < n; ++j) {
+            const auto col_start = rows.size();
+            m_marker[j] = static_cast<Index>(j);
+            rows.push_back(static_cast<int>(j));
+            gather_rows(j, rows);
+            std::sort(rows.begin() + static_cast<std::ptrdiff_t>(col_start), rows.end());
+            outer[j + 1] = static_cast<int>(rows.size());
+        }
+        slot_layout();
+        slots.assign(static_cast<std::size_t>(m_slot_start[static_cast<std::size_t>(last)]), -1);
+        for (std::size_t j = 0; j < n; ++j) {
+            for (int s = outer[j]; s < outer[j + 1]; ++s) {
+                m_marker[static_cast<std::size_t>(rows[static_cast<std::size_t>(s)])] = s;
+            }
+            fill_slots(j, slots.data());
+        }
+    }
+
+    /// Incidence of the columns in blocks [first, last): for each column, the blocks holding it
+    /// and the column's position in each (m_col_blocks from m_col_count[j] to m_col_count[j+1]).
+    void incidence(Index first, Index last) {
+        const auto n = static_cast<std::size_t>(m_n);
+        m_col_count.assign(n + 1, 0);
+        for (Index b = first; b < last; ++b) {
+            for (const Index j : block(b)) {
+                if (j >= 0) {
+                    ++m_col_count[static_cast<std::size_t>(j) + 1];
+                }
+            }
+        }
+        for (std::size_t j = 0; j < n; ++j) {
+            m_col_count[j + 1] += m_col_count[j];
+        }
+        m_col_blocks.resize(m_col_count[n]);
+        m_fill = m_col_count;
+        for (Index b = first; b < last; ++b) {
+            const auto d = block(b);
+            for (std::size_t a = 0; a < d.size(); ++a) {
+                if (d[a] >= 0) {
+                    m_col_blocks[m_fill[static_cast<std::size_t>(d[a])]++] = {
+                        static_cast<int>(b), static_cast<int>(a)};
+                }
+            }
+        }
+    }
+
+    /// Appends to @p rows the rows of column @p j's blocks (current incidence) not yet marked
+    /// with j in m_marker, marking them.
+    void gather_rows(std::size_t j, std::vector<int>& rows) {
+        for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
+            for (const Index i : block(m_col_blocks[k].block)) {
+                if (i >= 0 && m_marker[static_cast<std::size_t>(i)] != static_cast<Index>(j)) {
+                    m_marker[static_cast<std::size_t>(i)] = static_cast<Index>(j);
+                    rows.push_back(static_cast<int>(i));
+                }
+            }
+        }
+    }
+
+    /// m_slot_start of every block: entry (i, j) of block b, stored column-major within the
+    /// block (as add() reads them), at m_slot_start[b] + j n_b + i.
+    void slot_layout() {
+        const Index nb = blocks();
+        m_slot_start.resize(static_cast<std::size_t>(nb) + 1);
+        m_slot_start[0] = 0;
+        for (Index b = 0; b < nb; ++b) {
+            const auto size = static_cast<Index>(block(b).size());
+            m_slot_start[static_cast<std::size_t>(b) + 1] =
+                m_slot_start[static_cast<std::size_t>(b)] + size * size;
+        }
+    }
+
+    /// The slots in column @p j of the blocks of the current incidence, read off m_marker (row
+    /// to slot for column j), into slots[m_slot_start[b] + ...].
+    void fill_slots(std::size_t j, int* slots) {
+        for (std::size_t k = m_col_count[j]; k < m_col_count[j + 1]; ++k) {
+            const auto [b, a] = m_col_blocks[k];
+            const auto d = block(b);
+            int* slot = slots + m_slot_start[static_cast<std::size_t>(b)]
+                        + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(d.size());
+            for (std::size_t i = 0; i < d.size(); ++i) {
+                if (d[i] >= 0) {
+                    slot[i] = static_cast<int>(m_marker[static_cast<std::size_t>(d[i])]);
+                }
+            }
+        }
+    }
+
+    /// The pattern of every block from the kept blocks' (m_kept_outer, m_kept_rows,
+    /// m_kept_slots) and the blocks registered after them.
+    void merge_unkept() {
+        const auto n = static_cast<std::size_t>(m_n);
+        incidence(m_kept, blocks());
+        m_marker.assign(n, -1);
+        m_rows.clear();
+        m_outer.assign(n + 1, 0);
+        m_kept_position.resize(m_kept_rows.size());
+        for (std::size_t j = 0; j < n; ++j) {
+            const auto col_start = m_rows.size();
+            const auto ks = static_cast<std::size_t>(m_kept_outer[j]);
+            const auto ke = static_cast<std::size_t>(m_kept_outer[j + 1]);
+            if (m_col_count[j] == m_col_count[j + 1]) {
+                const auto from = m_kept_rows.begin() + static_cast<std::ptrdiff_t>(ks);
+                m_rows.insert(m_rows.end(), from, from + static_cast<std::ptrdiff_t>(ke - ks));
+                const auto at = m_kept_position.begin() + static_cast<std::ptrdiff_t>(ks);
+                std::iota(
+                    at, at + static_cast<std::ptrdiff_t>(ke - ks), static_cast<int>(col_start));
+            } else {
+                for (std::size_t s = ks; s < ke; ++s) {
+                    m_marker[static_cast<std::size_t>(m_kept_rows[s])] = static_cast<Index>(j);
+                    m_rows.push_back(m_kept_rows[s]);
+                }
+                gather_rows(j, m_rows);
+                std::sort(m_rows.begin() + static_cast<std::ptrdiff_t>(col_start), m_rows.end());
+                // Both sorted: each kept row's place in the merged column.
+                auto at = col_start;
+                for (std::size_t s = ks; s < ke; ++s) {
+                    while (m_rows[at] != m_kept_rows[s]) {
+                        ++at;
+                    }
+                    m_kept_position[s] = static_cast<int>(at++);
+                }
+            }
+            m_outer[j + 1] = static_cast<int>(m_rows.size());
+        }
+        slot_layout();
+        m_slots.resize(static_cast<std::size_t>(m_slot_start.back()));
+        for (std::size_t t = 0; t < m_kept_slots.size(); ++t) {
+            const int k = m_kept_slots[t];
+            m_slots[t] = k >= 0 ? m_kept_position[static_cast<std::size_t>(k)] : -1;
+        }
+        std::fill(
+            m_slots.begin() + static_cast<std::ptrdiff_t>(m_kept_slots.size()), m_slots.end(), -1);
+        for (std::size_t j = 0; j < n; ++j) {
+            if (m_col_count[j] == m_col_count[j + 1]) {
+                continue;
+            }
+            for (int s = m_outer[j]; s < m_outer[j + 1]; ++s) {
+                m_marker[static_cast<std::size_t>(m_rows[static_cast<std::size_t>(s)])] = s;
+            }
+            fill_slots(j, m_slots.data());
+        }
+    }
+
     /// Entry a of block b, a prescribed DOF: into its reaction, if tracked.
     void react(BlockId b, Index a, double value) {
         const Index full =
@@ -342,6 +461,13 @@ class SparseSystem {
     std::vector<Index> m_marker;
     std::vector<int> m_rows;
     std::vector<int> m_outer;
+    // The kept blocks (keep_blocks()) and their pattern, built once.
+    Index m_kept = 0;
+    bool m_kept_valid = false;
+    std::vector<int> m_kept_outer;
+    std::vector<int> m_kept_rows;
+    std::vector<int> m_kept_slots;
+    std::vector<int> m_kept_position; ///< per kept entry: its place in the merged pattern
 };
 
 } // namespace tangle::assembly
