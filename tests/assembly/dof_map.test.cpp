@@ -5,7 +5,6 @@
 
 #include <array>
 #include <numeric>
-#include <numeric>
 #include <random>
 #include <utility>
 #include <vector>
