@@ -263,10 +263,25 @@ class SymmetricPatternLu {
     void schedule_subtrees();
 
     /// Work space of one thread of the factorisation.
+    /// Storage for dense products that grows to the largest asked and is never freed while
+    /// the factorisation runs: a Matrix resized to every update's shape went back to the
+    /// allocator each time (and, above its mmap threshold, to the kernel, faulting its pages
+    /// in again).
+    struct Buffer {
+        std::vector<double> data;
+        Block view(int rows, int cols) {
+            const auto size = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+            if (data.size() < size) {
+                data.resize(size);
+            }
+            return Block(data.data(), rows, cols);
+        }
+    };
+
     struct Workspace {
         std::vector<int> map;      ///< row -> position in the supernode being factorised
         std::vector<int> relative; ///< positions of an update's rows
-        Matrix scaled, product;
+        Buffer scaled, product;
         int perturbed = 0;
     };
 

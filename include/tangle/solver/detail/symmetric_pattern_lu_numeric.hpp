@@ -128,8 +128,10 @@ SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* he
         ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
         const auto dv = m_d.segment(fd, wd);
         // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
-        ws.scaled = ud.middleRows(p1, k) * dv.asDiagonal();
-        ws.product.noalias() = ld.bottomRows(r) * ws.scaled.transpose();
+        Block scaled = ws.scaled.view(k, wd);
+        scaled.noalias() = ud.middleRows(p1, k) * dv.asDiagonal();
+        Block product = ws.product.view(r, k);
+        product.noalias() = ld.bottomRows(r) * scaled.transpose();
         ws.relative.resize(at(r));
         for (int i = 0; i < r; ++i) {
             ws.relative[at(i)] = ws.map[at(rows_d[p1 + i])];
@@ -137,19 +139,20 @@ SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* he
         const int* relative = ws.relative.data();
         for (int c = 0; c < k; ++c) {
             double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-            const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * r;
+            const double* update = product.data() + static_cast<std::ptrdiff_t>(c) * r;
             for (int i = 0; i < r; ++i) {
                 column[relative[i]] -= update[i];
             }
         }
         if (p2 < md) {
             // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
-            ws.scaled = ld.middleRows(p1, k) * dv.asDiagonal();
-            ws.product.noalias() = ud.bottomRows(md - p2) * ws.scaled.transpose();
             const int below = md - p2;
+            scaled.noalias() = ld.middleRows(p1, k) * dv.asDiagonal();
+            Block product_u = ws.product.view(below, k);
+            product_u.noalias() = ud.bottomRows(below) * scaled.transpose();
             for (int c = 0; c < k; ++c) {
                 double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                const double* update = ws.product.data() + static_cast<std::ptrdiff_t>(c) * below;
+                const double* update = product_u.data() + static_cast<std::ptrdiff_t>(c) * below;
                 for (int i = 0; i < below; ++i) {
                     column[relative[k + i]] -= update[i];
                 }
