@@ -54,11 +54,14 @@ struct BeamIntegration {
 /// \f[ W = \tfrac12\, \delta\gamma^T \mathcal{K}\, \delta\gamma, \quad
 ///     \delta\gamma = \mathrm{vech}(\Gamma - \Gamma_0). \f]
 /// The constant matrix K is integrated once at construction (any quadrature, any curvature of
-/// the reference) and stored as its eigen-factors; the kernels then cost two small dense
-/// products, with no quadrature loop and no heap allocation. Forces are 2 V S with S the
-/// symmetric matrix of dW/dGamma, and the tangent is the material part sum_r s_r b_r b_r^T plus
-/// the geometric part 2 S (x) I3. Using x0 differences makes W exactly translation invariant
-/// and avoids the cancellation of |x0|^2 terms far from the origin.
+/// the reference), its null part (eigenvalues below 1e-13 of the largest) removed, and stored
+/// as the operator C on the Gram entries (C[(a,b)][(c,d)] = dW^2 / dGamma_ab dGamma_cd, the
+/// off-diagonal entries of Gamma counted once each way); the kernels then cost a few small
+/// dense products, with no quadrature loop and no heap allocation. Forces are 2 V S with S =
+/// dW/dGamma = C : (Gamma - Gamma0), and the tangent is the material part
+/// 4 sum_{b,d} v_b v_d^T C[(b,a)][(d,c)] (block a, c) plus the geometric part 2 S (x) I3.
+/// Using x0 differences makes W exactly translation invariant and avoids the cancellation of
+/// |x0|^2 terms far from the origin.
 template<ShapeFunctions Shape, BeamMaterial Material = TwoLawKirchhoff<typename Shape::Scalar>>
 class EnrichedBeam {
   public:
@@ -132,16 +135,14 @@ class EnrichedBeam {
 
     /// Strain energy W(q).
     S energy(const NodalVector& q) const noexcept {
-        const Mat<S, 3, blocks> v = reduce(q);
-        const Vec<S, gram> t = factors_t(v);
-        return S(0.5) * (m_sign.array() * t.array().square()).sum();
+        const Vec<S, gram> dg = gram_change(reduce(q));
+        return S(0.5) * dg.dot(m_operator * dg);
     }
 
     /// Internal forces f = dW/dq.
     void internal_forces(const NodalVector& q, NodalVector& f) const noexcept {
         const Mat<S, 3, blocks> v = reduce(q);
-        const Vec<S, gram> t = factors_t(v);
-        const Mat<S, blocks, blocks> s = stress_matrix(t);
+        const Mat<S, blocks, blocks> s = stress_matrix(v);
         const Mat<S, 3, blocks> fv = S(2) * v * s;
         expand_forces(fv, f);
     }
@@ -149,19 +150,30 @@ class EnrichedBeam {
     /// Internal forces f and consistent tangent k = d f / d q (symmetric).
     void tangent(const NodalVector& q, NodalVector& f, NodalMatrix& k) const noexcept {
         const Mat<S, 3, blocks> v = reduce(q);
-        const Vec<S, gram> t = factors_t(v);
-        const Mat<S, blocks, blocks> s = stress_matrix(t);
+        const Mat<S, blocks, blocks> s = stress_matrix(v);
         const Mat<S, 3, blocks> fv = S(2) * v * s;
         expand_forces(fv, f);
 
-        // Material part: b_r = 2 vec(V U_r); K = sum_r sign_r b_r b_r^T.
-        Mat<S, 3, blocks * gram> b;
-        b.noalias() = S(2) * v * m_factors;
-        const Eigen::Map<const Mat<S, 3 * blocks, gram>> bm(b.data());
-        Mat<S, 3 * blocks, gram> bs = bm;
-        bs.array().rowwise() *= m_sign.transpose().array();
+        // Material part, block (a, c): 4 sum_{b,d} v_b v_d^T C[(b,a)][(d,c)], through
+        // Y_a = sum_b v_b C[(b,a)][.] (3 x gram); the blocks c < a by symmetry.
         Mat<S, 3 * blocks, 3 * blocks> kr;
-        kr.noalias() = bs * bm.transpose();
+        for (int a = 0; a < blocks; ++a) {
+            Mat<S, 3, gram> y;
+            y.noalias() = v.col(0) * m_operator.col(gram_at(0, a)).transpose();
+            for (int b = 1; b < blocks; ++b) {
+                y.noalias() += v.col(b) * m_operator.col(gram_at(b, a)).transpose();
+            }
+            for (int c = a; c < blocks; ++c) {
+                Mat3<S> blk = y.col(gram_at(0, c)) * v.col(0).transpose();
+                for (int d = 1; d < blocks; ++d) {
+                    blk.noalias() += y.col(gram_at(d, c)) * v.col(d).transpose();
+                }
+                kr.template block<3, 3>(3 * a, 3 * c) = S(4) * blk;
+                if (c != a) {
+                    kr.template block<3, 3>(3 * c, 3 * a) = S(4) * blk.transpose();
+                }
+            }
+        }
         // Geometric part: 2 S (x) I3.
         for (int a = 0; a < blocks; ++a) {
             for (int c = 0; c < blocks; ++c) {
@@ -187,7 +199,7 @@ class EnrichedBeam {
     const Material& material() const noexcept { return m_material; }
     /// Reference arc length of the centre line.
     S length() const noexcept { return m_length; }
-    /// Number of non-zero eigen-factors of the Gram operator (<= gram).
+    /// Rank of the Gram operator (<= gram): its eigenvalues above 1e-13 of the largest.
     int rank() const noexcept { return m_rank; }
 
   private:
@@ -274,25 +286,28 @@ class EnrichedBeam {
         }
     }
 
-    /// t_r = <U_r, Gamma - Gamma0>_F for every factor r.
-    Vec<S, gram> factors_t(const Mat<S, 3, blocks>& v) const noexcept {
-        Mat<S, blocks, blocks> dg;
-        dg.noalias() = v.transpose() * v;
-        dg -= m_gram0;
-        const Eigen::Map<const Mat<S, blocks * blocks, gram>> u(m_factors.data());
-        const Eigen::Map<const Vec<S, blocks * blocks>> dgv(dg.data());
-        Vec<S, gram> t;
-        t.noalias() = u.transpose() * dgv;
-        return t;
+    /// The change of the Gram matrix, Gamma - Gamma0, by its entries (a <= c), each
+    /// off-diagonal one counted twice (once for (a, c), once for (c, a)): W = 1/2 dg^T C dg.
+    Vec<S, gram> gram_change(const Mat<S, 3, blocks>& v) const noexcept {
+        Vec<S, gram> dg;
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = a; c < blocks; ++c) {
+                const S entry = v.col(a).dot(v.col(c)) - m_gram0(a, c);
+                dg[gram_at(a, c)] = a == c ? entry : S(2) * entry;
+            }
+        }
+        return dg;
     }
 
-    /// S = dW/dGamma = sum_r sign_r t_r U_r (symmetric).
-    Mat<S, blocks, blocks> stress_matrix(const Vec<S, gram>& t) const noexcept {
-        const Eigen::Map<const Mat<S, blocks * blocks, gram>> u(m_factors.data());
-        const Vec<S, gram> st = m_sign.cwiseProduct(t);
+    /// S = dW/dGamma = C dg (symmetric).
+    Mat<S, blocks, blocks> stress_matrix(const Mat<S, 3, blocks>& v) const noexcept {
+        const Vec<S, gram> sigma = m_operator * gram_change(v);
         Mat<S, blocks, blocks> s;
-        Eigen::Map<Vec<S, blocks * blocks>> sv(s.data());
-        sv.noalias() = u * st;
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = 0; c < blocks; ++c) {
+                s(a, c) = sigma[gram_at(a, c)];
+            }
+        }
         return s;
     }
 
@@ -466,26 +481,26 @@ class EnrichedBeam {
         }
         const Dense kd = S(0.5) * (kk + kk.transpose());
 
-        // Eigen-factors of K, stored as symmetric matrices U_r (off-diagonals halved) so that
-        // t_r = <U_r, dGamma>_F, scaled by sqrt|lambda_r|.
+        // K without its null part (eigenvalues below 1e-13 of the largest: round-off of the
+        // quadrature), and C on the Gram entries: W = 1/2 vech^T K vech = 1/2 dg^T C dg with dg
+        // counting each off-diagonal entry twice, so C = H K H, H halving the off-diagonals.
         const Eigen::SelfAdjointEigenSolver<Dense> eig(kd);
         const Vec<S, gram> lambda = eig.eigenvalues();
         const S lmax = lambda.cwiseAbs().maxCoeff();
-        m_factors.setZero();
-        m_sign.setZero();
+        Vec<S, gram> half;
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = a; c < blocks; ++c) {
+                half[gram_at(a, c)] = a == c ? S(1) : S(0.5);
+            }
+        }
+        m_operator.setZero();
         m_rank = 0;
         for (int r = 0; r < gram; ++r) {
             if (!(std::abs(lambda[r]) > S(1e-13) * lmax)) {
                 continue;
             }
-            const S scale = std::sqrt(std::abs(lambda[r]));
-            for (int a = 0; a < blocks; ++a) {
-                for (int c = 0; c < blocks; ++c) {
-                    const S u = eig.eigenvectors()(gram_at(a, c), r);
-                    m_factors(a, blocks * m_rank + c) = scale * ((a == c) ? u : S(0.5) * u);
-                }
-            }
-            m_sign[m_rank] = lambda[r] > 0 ? S(1) : S(-1);
+            const Vec<S, gram> u = half.cwiseProduct(eig.eigenvectors().col(r));
+            m_operator.noalias() += lambda[r] * u * u.transpose();
             ++m_rank;
         }
     }
@@ -498,9 +513,8 @@ class EnrichedBeam {
     S m_inv_chord = 1;
     int m_rank = 0;
     Mat<S, blocks, blocks> m_gram0;
-    /// [U_0 U_1 ... U_{gram-1}], each blocks x blocks; unused factors are zero.
-    Mat<S, blocks, blocks * gram> m_factors;
-    Vec<S, gram> m_sign;
+    /// C, the second derivative of W in the Gram entries (gram_change()), symmetric.
+    Mat<S, gram, gram> m_operator;
     Mat<S, 3 * nodes, 3 * nodes> m_mass;
 };
 
