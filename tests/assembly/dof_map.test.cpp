@@ -208,7 +208,7 @@ TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern
     std::uniform_int_distribution<int> size(1, 8);
     std::uniform_real_distribution<double> value(-1, 1);
     for (int round = 0; round < 5; ++round) {
-        sys.drop_unkept_blocks();
+        sys.drop_unkept_blocks(m);
         CHECK(sys.blocks() == static_cast<Index>(kept.size()));
         assembly::SparseSystem fresh;
         fresh.reset(m);
@@ -254,7 +254,10 @@ TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern
         CHECK(std::equal(a.valuePtr(), a.valuePtr() + a.nonZeros(), b.valuePtr()));
         CHECK(sys.residual() == fresh.residual());
     }
-    // reset() forgets the kept blocks.
+    // Another DOF map than reset()'s is refused; reset() forgets the kept blocks.
+    DofMap other(n + 1);
+    other.finalize();
+    CHECK_THROWS_AS(sys.drop_unkept_blocks(other), InvalidArgument);
     sys.reset(m);
     CHECK(sys.kept_blocks() == 0);
 }

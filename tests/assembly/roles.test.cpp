@@ -10,6 +10,7 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <memory>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
 // its own namespace.
@@ -69,6 +70,38 @@ struct Moving {
     double force_scale() const { return 1; }
 };
 
+// A unit spring between full DOF 0 and a DOF that can change (a contact element's pair): a
+// term whose pattern changes.
+class Link {
+  public:
+    static constexpr assembly::Roles roles = Role::dynamic_pattern;
+    void declare(assembly::SparseSystem& sys) {
+        const std::array<Index, 2> d{0, m_other};
+        m_block = sys.add_block(d);
+        m_changed = false;
+    }
+    void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
+        const double stretch = q[m_other] - q[0];
+        Eigen::Vector2d f(-stretch, stretch);
+        Eigen::Matrix2d k;
+        k << 1, -1, -1, 1;
+        sys.add(m_block, f, k);
+    }
+    double energy(const Vector& q, double /*lambda*/) const {
+        return 0.5 * (q[m_other] - q[0]) * (q[m_other] - q[0]);
+    }
+    bool pattern_changed() const { return m_changed; }
+    void link_to(Index other) {
+        m_other = other;
+        m_changed = true;
+    }
+
+  private:
+    Index m_other = 1;
+    bool m_changed = true;
+    assembly::BlockId m_block{};
+};
+
 template<class T, Role R, bool Fulfils>
 constexpr bool consistent = assembly::RoleConsistent<T, R, Fulfils>;
 
@@ -122,6 +155,28 @@ TEST_CASE("Roles: the model commits and reverts the terms that declare history")
     CHECK(commits == 2);
     CHECK(reverts == 1);
     static_assert(!assembly::Declares<Spring, Role::history>);
+}
+
+TEST_CASE("Roles: a copied model re-declares its changing terms on its own DOF map") {
+    // The fibres' blocks are kept across contact sets (SparseSystem::keep_blocks()); a copy of
+    // a model whose original is gone still assembles the right matrix when a link moves.
+    assembly::DofMap dofs(4);
+    const Vector ref = Vector::Zero(4);
+    using M = assembly::Model<Spring, Link>;
+    auto original = std::make_unique<M>(dofs, ref, Spring{}, Link{});
+    const Vector q = Vector::LinSpaced(4, 0.0, 0.3);
+    original->assemble(q, 0.0, true);
+    M copy = *original;
+    original.reset();
+    copy.term<Link>().link_to(3);
+    copy.assemble(q, 0.0, true);
+    Eigen::MatrixXd expected = Eigen::MatrixXd::Zero(4, 4);
+    expected(0, 0) = 2;
+    expected(3, 3) = 1;
+    expected(0, 3) = expected(3, 0) = -1;
+    CHECK((Eigen::MatrixXd(copy.system().matrix()) - expected).norm() == 0.0);
+    CHECK(copy.system().residual()[3] == doctest::Approx(0.3));
+    CHECK(copy.system().residual()[0] == doctest::Approx(-0.3));
 }
 
 } // namespace TANGLE_TEST_UNIT

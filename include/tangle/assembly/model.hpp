@@ -276,7 +276,7 @@ class Model {
                 declare<false>();
                 m_system.keep_blocks();
             } else {
-                m_system.drop_unkept_blocks();
+                m_system.drop_unkept_blocks(m_dofs);
             }
             declare<true>();
             m_pattern_stale = false;

@@ -125,8 +125,15 @@ class SparseSystem {
     }
 
     /// Removes the blocks registered after keep_blocks() (their handles become invalid), keeping
-    /// the kept ones and their pattern.
-    void drop_unkept_blocks() {
+    /// the kept ones and their pattern; @p dofs is the DOF map of reset() or a copy of it (a
+    /// copied model's own), kept by reference from now on.
+    void drop_unkept_blocks(const DofMap& dofs) {
+        require(
+            m_dofs != nullptr && dofs.free_size() == m_n
+                && static_cast<std::size_t>(dofs.full_size()) == m_reaction_slot.size(),
+            "SparseSystem::drop_unkept_blocks: free unknowns of the DOF map", dofs.free_size(),
+            "those of reset()'s map (and as many DOFs)");
+        m_dofs = &dofs;
         const auto k = static_cast<std::size_t>(m_kept);
         m_block_dofs.resize(static_cast<std::size_t>(m_block_start[k]));
         m_block_full.resize(static_cast<std::size_t>(m_block_start[k]));
