@@ -27,7 +27,10 @@ using BlockId = Index;
 /// map turns them into reduced ones, dropping prescribed DOFs), finalize_pattern(); then, each
 /// Newton iteration: set_zero(), add() per block, and solve. The matrix is stored in full
 /// (both triangles), compressed column-major, so that symmetric and unsymmetric solvers can
-/// read it; adding a block costs one indexed add per entry (no search, no allocation).
+/// read it; adding a block costs one indexed add per entry (no search, no allocation). Blocks
+/// that never change (the fibres' elements) can be kept: keep_blocks() after registering them,
+/// then for each new set of the others drop_unkept_blocks(), add_block() for each,
+/// finalize_pattern() (which then merges only the new blocks' rows into the kept pattern).
 class SparseSystem {
   public:
     using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
