@@ -243,6 +243,22 @@ TEST_SUITE("experiment") {
             == curve_without_time(s.output / "curves.csv"));
     }
 
+    TEST_CASE("Cycles: messages name the compression the path reaches, on its way back too") {
+        const Vec3<double> box = Vec3<double>::Constant(1.0);
+        // Down to 0.3 and back: the path's length 0.6, lambda 0.75 on the way back at 0.15.
+        const ex::Compression one(box, std::vector<double>{0.3});
+        CHECK(ex::case_value(one, 0.25) == doctest::Approx(0.15));
+        CHECK(ex::case_value(one, 0.75) == doctest::Approx(0.15));
+        CHECK(ex::case_value(one, 1.0) == doctest::Approx(0.0).epsilon(1e-12));
+        // Peaks 0.15 and 0.3 (length 0.9): lambda 0.5 is 0.15 into the second loading.
+        const ex::Compression two(box, std::vector<double>{0.15, 0.3});
+        CHECK(ex::case_value(two, 0.5) == doctest::Approx(0.15));
+        CHECK(ex::case_value(two, 0.9) == doctest::Approx(0.09));
+        // A monotonic compression: the target times lambda.
+        const ex::Compression straight(box, 0.5);
+        CHECK(ex::case_value(straight, 0.4) == doctest::Approx(0.2));
+    }
+
     TEST_CASE("Cycles: bad input is refused before any work, naming the value") {
         auto s = cycle_sample("", 0.2);
         s.cycles = -1;

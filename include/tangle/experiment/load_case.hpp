@@ -79,4 +79,20 @@ concept LoadCase = beam::BeamElement<Element> && std::copy_constructible<C>
                           cc.measure(probe, row);
                       };
 
+/// The quantity that name() calls it at load factor @p lambda: along a path with turns (a
+/// case with cycling() and compression(lambda), cycling) the compression the path reaches
+/// there, otherwise target() x lambda (lambda is then proportional to the quantity).
+template<class C>
+double case_value(const C& c, double lambda) {
+    if constexpr (requires {
+                      c.cycling();
+                      c.compression(lambda);
+                  }) {
+        if (c.cycling()) {
+            return c.compression(lambda);
+        }
+    }
+    return c.target() * lambda;
+}
+
 } // namespace tangle::experiment

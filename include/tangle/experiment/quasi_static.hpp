@@ -125,7 +125,7 @@ class QuasiStaticRun {
         } else if (m_progress != nullptr) {
             *m_progress << "sample " << m_s.sample.seed << ": resumed at increment "
                         << m_state.increments << ", " << m_case.name() << ' '
-                        << m_case.target() * m_lambda0 << std::endl;
+                        << case_value(m_case, m_lambda0) << std::endl;
         }
         if (!m_resume) {
             save_checkpoint(m_q, 0.0);

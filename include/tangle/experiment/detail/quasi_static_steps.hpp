@@ -310,8 +310,8 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
     } else if (!rep.failed_reason.empty()) {
         // In the user's terms: the case's quantity rather than the load factor.
         m_res.message = tangle::detail::concat(
-            "the increment to ", m_case.name(), ' ', target * rep.failed_target, " failed (",
-            rep.failed_reason, ") with a step of ", target * rep.failed_step,
+            "the increment to ", m_case.name(), ' ', case_value(m_case, rep.failed_target),
+            " failed (", rep.failed_reason, ") with a step of ", target * rep.failed_step,
             "; a smaller step would be below the smallest, ", m_s.min_step);
         m_res.failure = rep.failure;
     } else {
