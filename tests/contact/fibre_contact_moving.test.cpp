@@ -993,6 +993,8 @@ TEST_CASE("Moving contact points: a fibre that crosses another twice within one 
         // The closest approach of the centre lines: on l's line, where m crosses it, 1.9 r
         // below m's plane, the sections undeformed.
         CHECK(e.penetration == doctest::Approx(0.1 * r).epsilon(1e-6));
+        // More than a contact step apart, each carries a whole step (share_crossing_steps).
+        CHECK(e.weight == doctest::Approx(e.point_share * e.step).epsilon(1e-12));
         at.push_back(e.s_l);
     }
     std::sort(at.begin(), at.end());
@@ -1007,6 +1009,53 @@ TEST_CASE("Moving contact points: a fibre that crosses another twice within one 
     const double err = tangent_error(term, q, 0.0, 1e-6 * r);
     CHECK(err < 1e-6);
     MESSAGE("two crossings in one zone at s_l = ", at[0], ", ", at[1], "; tangent error ", err);
+}
+
+TEST_CASE("share_crossing_steps: two closest approaches of one zone share the contact step they "
+          "have in common, continuously in their separation") {
+    constexpr double step = 0.01;
+    auto crossing = [&](int zone, double s_l, double s_m, double share) {
+        ContactElementState c;
+        c.zone = zone;
+        c.motion = PointMotion::crossing;
+        c.s_l = s_l;
+        c.s_m = s_m;
+        c.point_share = share;
+        c.step = step;
+        c.weight = share * step;
+        return c;
+    };
+    ContactElementState line;
+    line.zone = 0;
+    line.motion = PointMotion::projection;
+    line.weight = 0.3 * step;
+    const double share = 0.8;
+    double last_total = share * step; // two at one root carry the one step a merge leaves
+    for (int k = 0; k <= 150; ++k) {
+        // Separation d = |ds_l| + |ds_m| from 0 to 1.5 steps, a third of it along m.
+        const double d = k * 0.01 * step;
+        std::vector<ContactElementState> elements{
+            line, crossing(0, 0.5 + 2 * d / 3, 0.2 - d / 3, share), crossing(0, 0.5, 0.2, share),
+            crossing(1, 0.1, 0.9, 1.0)};
+        share_crossing_steps(elements);
+        const double expected = share * step * 0.5 * (1 + std::min(1.0, d / step));
+        CHECK(elements[1].weight == doctest::Approx(expected).epsilon(1e-12));
+        CHECK(elements[2].weight == doctest::Approx(expected).epsilon(1e-12));
+        CHECK(elements[0].weight == 0.3 * step);            // a line element keeps its weight
+        CHECK(elements[3].weight == doctest::Approx(step)); // a lone crossing: one step
+        const double total = elements[1].weight + elements[2].weight;
+        CHECK(std::abs(total - last_total) <= 0.01 * share * step * (1 + 1e-9)); // Lipschitz in d
+        last_total = total;
+    }
+    CHECK(last_total == doctest::Approx(2 * share * step)); // a step apart or more: one each
+    // Three in a zone, given out of order along l: half a step, then two steps apart.
+    std::vector<ContactElementState> three{
+        crossing(0, 0.5 + 2.5 * step, 0.2, 1.0), crossing(0, 0.5, 0.2, 1.0),
+        crossing(0, 0.5 + 0.5 * step, 0.2, 1.0)};
+    share_crossing_steps(three);
+    CHECK(three[0].weight == doctest::Approx(step));
+    CHECK(three[1].weight == doctest::Approx(0.75 * step));
+    CHECK(three[2].weight == doctest::Approx(0.75 * step));
 }
 
 TEST_SUITE_END();

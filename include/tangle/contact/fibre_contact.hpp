@@ -94,6 +94,53 @@ struct ContactElementState {
     Vec3<double> force_on_l() const { return weight * (normal_force * normal - traction); }
 };
 
+/// The weights of the closest approaches of each crossing zone in @p elements (a zone's
+/// elements consecutive): each stands for one contact step about its point, its weight
+/// point_share * step, and two less than a step apart share the part of the steps they have
+/// in common.
+inline void share_crossing_steps(std::vector<ContactElementState>& elements) {
+    // Each weight is point_share * step times the mean over its two sides of the separation
+    // from its neighbour along the zone, in steps, capped at one (a side without a neighbour
+    // counts one): one step for a lone crossing, half a step each for two at one root, and
+    // continuous in the positions between. A zone can hold a second closest approach a
+    // fraction of a step from the first (the point load of one flattens the sections beside
+    // it and opens a second minimum of the distance there); with a full step each, the two
+    // carried that step twice, and their merge when they met made the load jump by a step
+    // (the paper sample, mu = 0.4, on the way back from 90 %: loop A alternating between one
+    // and two elements).
+    std::vector<std::size_t> run;
+    for (std::size_t i = 0; i < elements.size();) {
+        run.clear();
+        std::size_t j = i;
+        for (; j < elements.size() && elements[j].zone == elements[i].zone; ++j) {
+            if (elements[j].motion == PointMotion::crossing) {
+                run.push_back(j);
+            }
+        }
+        i = j;
+        if (run.size() < 2) {
+            for (const std::size_t k : run) {
+                elements[k].weight = elements[k].point_share * elements[k].step;
+            }
+            continue;
+        }
+        std::sort(run.begin(), run.end(), [&](std::size_t x, std::size_t y) {
+            return elements[x].s_l < elements[y].s_l;
+        });
+        auto side = [&](std::size_t x, std::size_t y) {
+            const auto& a = elements[x];
+            const auto& b = elements[y];
+            return std::min(1.0, (std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m)) / a.step);
+        };
+        for (std::size_t k = 0; k < run.size(); ++k) {
+            auto& c = elements[run[k]];
+            const double before = k > 0 ? side(run[k], run[k - 1]) : 1.0;
+            const double after = k + 1 < run.size() ? side(run[k], run[k + 1]) : 1.0;
+            c.weight = c.point_share * c.step * 0.5 * (before + after);
+        }
+    }
+}
+
 /// A proximity zone with the state the term keeps for it.
 struct ZoneState {
     std::size_t fibre_l = 0, fibre_m = 0;
@@ -647,6 +694,8 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
         const geometry::PeriodicCell& cell,
         const geometry::PeriodicCell& cell_n);
     void merge_coincident(std::vector<ContactElementState>& elements);
+    /// Two closest approaches of one zone closer than this many contact steps are one root.
+    static constexpr double coincident_roots = 0.01;
 
     static double angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
         return std::atan2(std::abs(a[0] * b[1] - a[1] * b[0]), a.dot(b));

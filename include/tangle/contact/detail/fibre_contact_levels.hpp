@@ -31,6 +31,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_elements(
     std::vector<ContactElementState> elements = detected_elements(q, cell);
     place_elements(elements, q, cell, cell_n);
     merge_coincident(elements);
+    share_crossing_steps(elements);
     const bool same_blocks =
         elements.size() == m_elements.size()
         && std::equal(
@@ -223,7 +224,8 @@ template<
 void FibreContact<Element, NL, FL, Broad, Detect>::merge_coincident(
     std::vector<ContactElementState>& elements) {
     // Two closest approaches of one crossing zone that moved to the same root are one
-    // contact (its elements are consecutive).
+    // contact (its elements are consecutive); share_crossing_steps() makes the weights
+    // continuous through the merge.
     for (std::size_t i = 1; i < elements.size();) {
         bool same = false;
         const auto& b = elements[i];
@@ -231,7 +233,8 @@ void FibreContact<Element, NL, FL, Broad, Detect>::merge_coincident(
             const auto& a = elements[j];
             same = same
                    || (a.motion == PointMotion::crossing && b.motion == PointMotion::crossing
-                       && std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m) < 0.25 * b.step);
+                       && std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m)
+                              < coincident_roots * b.step);
         }
         if (same) {
             elements.erase(elements.begin() + static_cast<std::ptrdiff_t>(i));
@@ -453,7 +456,19 @@ std::vector<std::size_t> FibreContact<Element, NL, FL, Broad, Detect>::kept_elem
     for (std::size_t i = 0; i < news.size(); ++i) {
         const auto& c = news[i];
         const double reach = m_settings.keep_reach * c.step;
-        const double lo_s = c.s_l - reach;
+        // A crossing continues the crossing of the same zone, wherever the detection's coarse
+        // anchor put it: a crossing can have two roots a few hundredths of an element apart,
+        // and started from the anchor the new element found the other one, with which the
+        // state Newton had converged to was out of balance again (the paper sample, mu = 0.4,
+        // on the way back from 90 %: loop A cycling for ever).
+        const bool crossing = c.motion == PointMotion::crossing;
+        const auto& zone = m_zones[static_cast<std::size_t>(c.zone)];
+        const double lo_s = crossing ? std::min(c.s_l - reach, zone.a_l) : c.s_l - reach;
+        const double hi_s = crossing ? std::max(c.s_l + reach, zone.b_l) : c.s_l + reach;
+        auto in_zone = [&](const ContactElementState& o) {
+            return o.s_l >= zone.a_l && o.s_l <= zone.b_l && o.s_m >= std::min(zone.a_m, zone.b_m)
+                   && o.s_m <= std::max(zone.a_m, zone.b_m);
+        };
         auto it =
             std::lower_bound(m_keep_index.begin(), m_keep_index.end(), 0, [&](std::size_t j, int) {
                 const auto& o = m_elements[j];
@@ -463,14 +478,15 @@ std::vector<std::size_t> FibreContact<Element, NL, FL, Broad, Detect>::kept_elem
         for (; it != m_keep_index.end(); ++it) {
             const auto& o = m_elements[*it];
             if (!(o.fibre_l == c.fibre_l && o.fibre_m == c.fibre_m && o.shift == c.shift)
-                || o.s_l > c.s_l + reach) {
+                || o.s_l > hi_s) {
                 break;
             }
             const double dist = std::abs(o.s_l - c.s_l) + std::abs(o.s_m - c.s_m);
             // The outline points of moving elements follow their normals: only their
             // abscissae tell whether they are the same contact.
             const bool moving = o.motion != PointMotion::fixed && c.motion != PointMotion::fixed;
-            if (dist <= reach
+            const bool same_crossing = crossing && o.motion == PointMotion::crossing && in_zone(o);
+            if ((dist <= reach || same_crossing)
                 && (moving
                     || (angle(o.xi_l, c.xi_l) <= m_settings.keep_angle
                         && angle(o.xi_m, c.xi_m) <= m_settings.keep_angle))) {

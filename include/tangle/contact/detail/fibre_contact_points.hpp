@@ -35,6 +35,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::place_points(const Vector& q,
     if (std::find(m_moved.begin(), m_moved.end(), 1) != m_moved.end()) {
         m_pattern_dirty = true;
     }
+    share_crossing_steps(m_elements);
 }
 
 template<
