@@ -18,6 +18,35 @@ using assembly::DofMap;
 
 TEST_SUITE_BEGIN("assembly");
 
+namespace {
+
+/// A block of 1 to max_size DOFs drawn uniformly among n, repeats allowed.
+std::vector<Index> random_dofs(std::mt19937& rng, int n, int max_size) {
+    std::uniform_int_distribution<int> dof(0, n - 1);
+    std::uniform_int_distribution<int> size(1, max_size);
+    std::vector<Index> d(static_cast<std::size_t>(size(rng)));
+    for (auto& i : d) {
+        i = dof(rng);
+    }
+    return d;
+}
+
+/// A block's force and stiffness with entries uniform in [-1, 1].
+std::pair<Eigen::VectorXd, Eigen::MatrixXd> random_block(std::mt19937& rng, Index k) {
+    std::uniform_real_distribution<double> value(-1, 1);
+    Eigen::MatrixXd ke(k, k);
+    Eigen::VectorXd fe(k);
+    for (Index j = 0; j < k; ++j) {
+        fe[j] = value(rng);
+        for (Index i = 0; i < k; ++i) {
+            ke(i, j) = value(rng);
+        }
+    }
+    return {fe, ke};
+}
+
+} // namespace
+
 TEST_CASE("DofMap: fixed, tied and chained DOFs expand and reduce consistently") {
     DofMap m(6);
     m.fix(0, 1.0, 2.0);        // q0 = 1 + 2 lambda
@@ -120,18 +149,12 @@ TEST_CASE("SparseSystem: the pattern of random blocks (tied and fixed DOFs, repe
     const Index nr = m.free_size();
     assembly::SparseSystem sys;
     std::mt19937 rng(7);
-    std::uniform_int_distribution<int> dof(0, n - 1);
-    std::uniform_int_distribution<int> size(1, 9);
-    std::uniform_real_distribution<double> value(-1, 1);
     for (int round = 0; round < 3; ++round) {
         // A new set of blocks each round (contact elements change between rounds).
         sys.reset(m);
         std::vector<std::vector<Index>> blocks;
         for (int b = 0; b < 25 + 10 * round; ++b) {
-            std::vector<Index> d(static_cast<std::size_t>(size(rng)));
-            for (auto& i : d) {
-                i = dof(rng);
-            }
+            const std::vector<Index> d = random_dofs(rng, n, 9);
             blocks.push_back(d);
             sys.add_block(d);
         }
@@ -145,14 +168,7 @@ TEST_CASE("SparseSystem: the pattern of random blocks (tied and fixed DOFs, repe
         for (std::size_t b = 0; b < blocks.size(); ++b) {
             const auto& d = blocks[b];
             const auto k = static_cast<Index>(d.size());
-            Eigen::MatrixXd ke(k, k);
-            Eigen::VectorXd fe(k);
-            for (Index j = 0; j < k; ++j) {
-                fe[j] = value(rng);
-                for (Index i = 0; i < k; ++i) {
-                    ke(i, j) = value(rng);
-                }
-            }
+            const auto [fe, ke] = random_block(rng, k);
             sys.add(static_cast<assembly::BlockId>(b), fe, ke);
             for (Index j = 0; j < k; ++j) {
                 const Index rj = m.reduced(d[static_cast<std::size_t>(j)]);
@@ -204,9 +220,6 @@ TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern
     sys.keep_blocks();
     CHECK(sys.kept_blocks() == static_cast<Index>(kept.size()));
     std::mt19937 rng(11);
-    std::uniform_int_distribution<int> dof(0, n - 1);
-    std::uniform_int_distribution<int> size(1, 8);
-    std::uniform_real_distribution<double> value(-1, 1);
     for (int round = 0; round < 5; ++round) {
         sys.drop_unkept_blocks(m);
         CHECK(sys.blocks() == static_cast<Index>(kept.size()));
@@ -217,10 +230,7 @@ TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern
         }
         std::vector<std::vector<Index>> later;
         for (int b = 0; b < (round == 2 ? 0 : 4 + 6 * round); ++b) {
-            std::vector<Index> d(static_cast<std::size_t>(size(rng)));
-            for (auto& i : d) {
-                i = dof(rng);
-            }
+            const std::vector<Index> d = random_dofs(rng, n, 8);
             later.push_back(d);
             CHECK(sys.add_block(d) == fresh.add_block(d));
         }
@@ -237,15 +247,7 @@ TEST_CASE("SparseSystem: kept blocks and later ones that change give the pattern
         Index id = 0;
         for (const auto* set : {&kept, &later}) {
             for (const auto& d : *set) {
-                const auto k = static_cast<Index>(d.size());
-                Eigen::MatrixXd ke(k, k);
-                Eigen::VectorXd fe(k);
-                for (Index j = 0; j < k; ++j) {
-                    fe[j] = value(rng);
-                    for (Index i = 0; i < k; ++i) {
-                        ke(i, j) = value(rng);
-                    }
-                }
+                const auto [fe, ke] = random_block(rng, static_cast<Index>(d.size()));
                 sys.add(id, fe, ke);
                 fresh.add(id, fe, ke);
                 ++id;
