@@ -327,64 +327,6 @@ TEST_CASE("Load stepping: where the secant extrapolation of the last two states 
     CHECK(rep.increments.size() == 8);
 }
 
-namespace {
-
-// One unknown x on a path with a snap: r(x, lambda) = e + e^3, e = x - f(lambda), where f
-// follows lambda and jumps by 10 at lambda = 1 (the configuration jumps at constant load).
-class Snap {
-  public:
-    Index size() const { return 1; }
-    void assemble(const Vector& q, double lambda, bool matrix) {
-        const double e = q[0] - (lambda + (lambda >= 1 - 1e-12 ? 10.0 : 0.0));
-        m_r.resize(1);
-        m_r[0] = e + e * e * e;
-        if (matrix) {
-            m_k.resize(1, 1);
-            m_k.insert(0, 0) = 1 + 3 * e * e;
-            m_k.makeCompressed();
-        }
-    }
-    const Vector& residual() const { return m_r; }
-    const solver::SparseMatrix& matrix() const { return m_k; }
-    void commit(const Vector& /*q*/, double /*lambda*/) {}
-    void revert() {}
-
-  private:
-    Vector m_r;
-    solver::SparseMatrix m_k;
-};
-
-} // namespace
-
-TEST_CASE("Load stepping: after a snap the secant predicts the snap again, and the increment "
-          "starts from the converged state, nearer balance") {
-    Snap p;
-    Vector q = Vector::Zero(1);
-    solver::Factorization<solver::Lu> lin;
-    solver::SteppingOptions so;
-    so.lambda_end = 2.0;
-    so.initial_step = 0.25;
-    so.max_step = 0.25;
-    so.min_step = 1e-3;
-    solver::NewtonOptions no;
-    no.force_scale = 1.0;
-    no.max_iterations = 60;
-    const auto rep =
-        solver::solve_incremental(p, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
-    REQUIRE(rep.completed);
-    CHECK(q[0] == doctest::Approx(12.0));
-    // Only the increment after the jump (the secant through it predicts x = 21.25 at lambda =
-    // 1.25, where e = 10; the converged state x = 11 has e = -0.25) starts unpredicted; the
-    // secant through two states after the jump predicts exactly again.
-    CHECK(rep.unpredicted == 1);
-    for (const auto& inc : rep.increments) {
-        MESSAGE("lambda ", inc.lambda, ": ", inc.iterations, " Newton iterations");
-        if (inc.lambda > 1.1) {
-            CHECK(inc.iterations <= 3);
-        }
-    }
-}
-
 TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
           "instead of jumping to the unstable one") {
     solver::Factorization<solver::Lu> lin;

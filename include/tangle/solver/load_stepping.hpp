@@ -92,9 +92,6 @@ struct SteppingReport {
     double lambda = 0;
     int total_iterations = 0;
     double largest_out_of_balance = 0; ///< over the accepted increments
-    /// Attempts started from the converged state because the secant's prediction was farther
-    /// from balance at the target.
-    int unpredicted = 0;
     std::vector<IncrementRecord> increments;
     /// Why the last attempt of the increment that ended the run failed (none when completed or
     /// stopped at max_increments).
@@ -305,25 +302,9 @@ SteppingReport solve_incremental_with(
             // A predictor that inverts an element predicts nothing (the path turned, or stopped
             // at the boundary of admissibility, where a secant through the last two states
             // leaves it at any step): the increment starts from the converged state.
-            bool predicted = true;
             if constexpr (AdmissibleProblem<Problem>) {
                 if (!problem.inadmissibility(trial, target).empty()) {
                     trial = q;
-                    predicted = false;
-                }
-            }
-            // The secant predicts a smooth path: after a snap (a jump of the configuration at
-            // nearly constant load) it predicts the snap again at every step, however short
-            // (the paper sample without friction, on the way back at 46 %: a first residual
-            // 3000 times the load at the smallest step). The increment starts from whichever
-            // of the prediction and the converged state is nearer balance at the target.
-            if (predicted) {
-                problem.assemble(trial, target, false);
-                const double predicted_residual = problem.residual().norm();
-                problem.assemble(q, target, false);
-                if (problem.residual().norm() < predicted_residual) {
-                    trial = q;
-                    ++rep.unpredicted;
                 }
             }
         }

@@ -334,10 +334,6 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
     }
     out << " in " << m_res.rows.size() << " increments, " << m_res.iterations
         << " Newton iterations, " << m_res.seconds << " s" << std::endl;
-    out << "sample " << m_s.sample.seed << ": " << rep.unpredicted
-        << " attempts in this process started from the converged state, the secant's prediction "
-           "farther from balance"
-        << std::endl;
     const solver::LinearStats& ls = m_res.linear;
     out << "sample " << m_s.sample.seed << ": linear solver: " << ls.factorizations
         << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
