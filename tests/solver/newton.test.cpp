@@ -327,6 +327,91 @@ TEST_CASE("Load stepping: where the secant extrapolation of the last two states 
     CHECK(rep.increments.size() == 8);
 }
 
+namespace {
+
+// One unknown x whose equilibrium path jumps at lambda = 1: r(x, lambda) = x - x*(lambda),
+// x*(lambda) = lambda below 1 and lambda + 10 from 1 on (a snap: any increment over lambda = 1
+// moves x by 10, whatever its length). commit() keeps the converged x, from which the step
+// solver below measures the increment's slide.
+class Jump {
+  public:
+    Index size() const { return 1; }
+    void assemble(const Vector& q, double lambda, bool matrix) {
+        m_r.resize(1);
+        m_r[0] = q[0] - (lambda < 1 ? lambda : lambda + 10);
+        if (matrix) {
+            m_k.resize(1, 1);
+            m_k.insert(0, 0) = 1.0;
+            m_k.makeCompressed();
+        }
+    }
+    const Vector& residual() const { return m_r; }
+    const solver::SparseMatrix& matrix() const { return m_k; }
+    void commit(const Vector& q, double /*lambda*/) { committed = q[0]; }
+    void revert() {}
+    double committed = 0;
+
+  private:
+    Vector m_r;
+    solver::SparseMatrix m_k;
+};
+
+} // namespace
+
+TEST_CASE("Load stepping: after a snap (a slide that does not shrink with the step) the next "
+          "increment starts from the converged state, not from the secant through the jump") {
+    Jump p;
+    Vector q = Vector::Zero(1);
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.lambda_end = 2.0;
+    so.initial_step = 0.3;
+    so.max_step = 0.3;
+    so.min_step = 1e-3;
+    so.max_slide = 1.0;
+    solver::NewtonOptions no;
+    no.force_scale = 1.0;
+    std::vector<double> starts; // x at the start of every attempt
+    std::vector<double> from;   // the converged x it starts from
+    const auto step = [&](Jump& pr, Vector& x, double lambda) {
+        starts.push_back(x[0]);
+        from.push_back(pr.committed);
+        solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
+        nr.contact_slide = std::abs(x[0] - pr.committed); // in units of 1
+        return nr;
+    };
+    std::vector<solver::IncrementRecord> recs;
+    const auto rep = solver::solve_incremental_with(
+        p, q, 0.0, so, step, [&](const auto& rec, const auto&) { recs.push_back(rec); });
+    REQUIRE(rep.completed);
+    CHECK(q[0] == doctest::Approx(12.0));
+    REQUIRE(rep.snaps == 1);
+    const auto snap_at =
+        std::find_if(recs.begin(), recs.end(), [](const auto& r) { return r.snap; });
+    REQUIRE(snap_at != recs.end());
+    // 0.9 to 1.2 slides by 10.3, redone with half the step: 1.05, slide 10.15, a snap.
+    CHECK(snap_at->lambda == doctest::Approx(1.05));
+    CHECK(snap_at->cuts == 1);
+    CHECK(rep.discarded_iterations >= 1); // the attempt of a full step, cut and redone
+    // Every attempt after the snap starts from the state after it, the next from the secant of
+    // one smooth increment: x one step ahead, not ten.
+    REQUIRE(starts.size() == from.size());
+    std::size_t after = 0;
+    for (std::size_t i = 0; i < starts.size(); ++i) {
+        if (from[i] > 10 && after == 0) {
+            after = i;
+        }
+    }
+    REQUIRE(after > 0);
+    REQUIRE(after + 1 < starts.size());
+    CHECK(starts[after] == doctest::Approx(from[after]));
+    CHECK(starts[after + 1] - from[after + 1] > 0.1);
+    CHECK(starts[after + 1] - from[after + 1] < 0.3);
+    for (const auto& r : recs) {
+        CHECK(r.cuts <= 1);
+    }
+}
+
 TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
           "instead of jumping to the unstable one") {
     solver::Factorization<solver::Lu> lin;

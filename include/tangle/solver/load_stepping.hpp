@@ -31,7 +31,7 @@ struct SteppingOptions {
     int max_increments = 100000;
     /// Start each increment from the secant extrapolation of the last two converged states
     /// (from the last converged state where that extrapolation inverts an element,
-    /// AdmissibleProblem).
+    /// AdmissibleProblem, and after a snap, max_slide).
     bool extrapolate = true;
     /// A converged increment is accepted only when, assembled afresh, its out-of-balance
     /// ||r|| is at most equilibrium_tolerance x its force scale F (NewtonOptions; the larger of
@@ -45,7 +45,8 @@ struct SteppingOptions {
     ///    history follows the material only within a few contact steps, and the path of the
     ///    friction forces is resolved only by increments that slide less than a contact step.
     ///    A slide that does not shrink with the cut step (a snap: a fibre squeezed out or
-    ///    rolled, as far at any step) is accepted at the second attempt;
+    ///    rolled, as far at any step) is accepted at the second attempt, and the next
+    ///    increment starts from the state after it (IncrementRecord::snap);
     ///  - after an increment in which pairs that carry more than max_contact_change of the
     ///    contact force opened or closed, the step is cut;
     ///  - the step grows only when both stayed below half their bound.
@@ -82,7 +83,10 @@ struct IncrementRecord {
     double out_of_balance = 0; ///< residual / force_scale
     double contact_slide = 0;  ///< NewtonReport::contact_slide
     double contact_change = 0; ///< NewtonReport::contact_change
-    double seconds = 0;        ///< wall time of the increment, failed attempts included
+    /// A snap: a slide beyond max_slide that did not shrink with a cut step, accepted; the next
+    /// increment starts from this state, not from the secant through the jump.
+    bool snap = false;
+    double seconds = 0; ///< wall time of the increment, failed attempts included
 };
 
 /// Outcome of solve_incremental().
@@ -90,7 +94,10 @@ struct SteppingReport {
     bool completed = false;
     bool interrupted = false; ///< ended by SteppingOptions::stop after a converged increment
     double lambda = 0;
-    int total_iterations = 0;
+    int total_iterations = 0; ///< over the accepted attempts
+    /// Newton iterations of the attempts that were cut and redone (not in total_iterations).
+    int discarded_iterations = 0;
+    int snaps = 0; ///< accepted increments that were snaps (IncrementRecord::snap)
     double largest_out_of_balance = 0; ///< over the accepted increments
     std::vector<IncrementRecord> increments;
     /// Why the last attempt of the increment that ended the run failed (none when completed or
@@ -322,6 +329,7 @@ SteppingReport solve_incremental_with(
         }
         double scale = 0;
         double balance = 0;
+        bool snapped = false;
         if (ok) {
             // The state as the stepper accepts it: assembled afresh, measured against the
             // forces present there, no element inverted.
@@ -332,14 +340,17 @@ SteppingReport solve_incremental_with(
             const bool snap = slide_redone > 0 && nr.contact_slide > 0.75 * slide_redone;
             if (ok && nr.contact_slide > opt.max_slide && !snap && !opt.final_failure(h)) {
                 problem.revert();
+                rep.discarded_iterations += nr.iterations;
                 ++cuts;
                 slide_redone = nr.contact_slide;
                 step = h * opt.cut;
                 continue;
             }
+            snapped = ok && snap && nr.contact_slide > opt.max_slide;
         }
         if (!ok) {
             problem.revert();
+            rep.discarded_iterations += nr.iterations;
             ++cuts;
             step = h * opt.cut;
             if (opt.final_failure(h)) {
@@ -359,9 +370,18 @@ SteppingReport solve_incremental_with(
         have_prev = true;
         q = trial;
         lambda = target;
+        if (snapped) {
+            // The path jumped: a secant through the jump is no tangent of the path and would
+            // predict the jump again at the next step. The next increment starts from this
+            // state, as the one that leaves a turn (the checkpoint keeps it, resume is exact).
+            q_prev = q;
+            lambda_prev = lambda;
+        }
         problem.commit(q, lambda);
         IncrementRecord rec =
             detail::increment_record(++state.increments, lambda, h, cuts, nr, scale, balance);
+        rec.snap = snapped;
+        rep.snaps += snapped ? 1 : 0;
         rep.largest_out_of_balance = std::max(rep.largest_out_of_balance, balance);
         const auto now = clock::now();
         rec.seconds = std::chrono::duration<double>(now - t_start).count();

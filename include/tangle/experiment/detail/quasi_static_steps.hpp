@@ -334,6 +334,10 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
     }
     out << " in " << m_res.rows.size() << " increments, " << m_res.iterations
         << " Newton iterations, " << m_res.seconds << " s" << std::endl;
+    out << "sample " << m_s.sample.seed << ": in this process " << rep.discarded_iterations
+        << " Newton iterations in attempts cut and redone (not counted above), " << rep.snaps
+        << " snaps (increments after which the path restarts from the converged state)"
+        << std::endl;
     const solver::LinearStats& ls = m_res.linear;
     out << "sample " << m_s.sample.seed << ": linear solver: " << ls.factorizations
         << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
