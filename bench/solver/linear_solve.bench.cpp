@@ -6,7 +6,7 @@
 //
 // The paper sample's tangent at 85 % compression (16634 unknowns, 1.4e6 entries), for
 // comparison: factors of 6.4e6 entries factorised in 258 ms by SparseLU, 2.7e6 entries in
-// 38 ms by the supernodal SymmetricPatternLu (127 ms column by column; docs/compression.md).
+// 38 ms by the supernodal SymmetricPatternLu (127 ms column by column; docs/solver.md).
 #include <tangle/experiment/compression.hpp>
 #include <tangle/tangle.hpp>
 
