@@ -42,6 +42,194 @@ struct Carrier {
     double s_l = 0, s_m = 0;
 };
 
+namespace detail {
+
+/// A sample of closest_approach(): a point of a centre line with its section.
+struct AuditSample {
+    Vec3<double> x;
+    double s;    ///< abscissa on its fibre
+    double line; ///< abscissa along its line
+    double radius;
+    double h; ///< the length of its element
+    Vec3<double> g1;
+    Vec3<double> g2;
+    double reach; ///< the largest extent of the section: r times G's largest singular value
+    std::size_t fibre;
+    int line_id;
+    /// Within a radius of a free end: the end's centre and outward tangent (else zero).
+    Vec3<double> tip_point = Vec3<double>::Zero();
+    Vec3<double> tip_out = Vec3<double>::Zero();
+};
+
+/// The samples of closest_approach(): samples_per_element points per element of every fibre
+/// plus the nodes, with their sections; rmax is the largest extent of a section.
+template<class Element>
+std::vector<AuditSample> audit_samples(
+    const assembly::ElasticFibres<Element>& fibres,
+    const Vector& q,
+    const std::vector<std::pair<int, double>>& chains,
+    int samples_per_element,
+    double& rmax) {
+    using Sample = AuditSample;
+    // The lengths, and which ends are free (not continued by the next fibre of the line).
+    std::vector<double> length(fibres.fibres());
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        length[f] = CentrelineView<Element>(fibres, f, q).length();
+    }
+    auto continued = [&](std::size_t f, bool at_end) {
+        if (chains.empty()) {
+            return false;
+        }
+        const double at = chains[f].second + (at_end ? length[f] : 0.0);
+        for (std::size_t g = 0; g < fibres.fibres(); ++g) {
+            if (g == f || chains[g].first != chains[f].first) {
+                continue;
+            }
+            const double other = chains[g].second + (at_end ? 0.0 : length[g]);
+            if (std::abs(other - at) <= 1e-9 * (1 + std::abs(at))) {
+                return true;
+            }
+        }
+        return false;
+    };
+    std::vector<Sample> samples;
+    rmax = 0;
+    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
+        const CentrelineView<Element> v(fibres, f, q);
+        const double r = v.radius();
+        rmax = std::max(rmax, r);
+        const int line_id = chains.empty() ? static_cast<int>(f) : chains[f].first;
+        const double offset = chains.empty() ? 0.0 : chains[f].second;
+        const bool free_start = !continued(f, false);
+        const bool free_end = !continued(f, true);
+        const SectionState start = v.at(0.0);
+        const SectionState end = v.at(v.length());
+        for (int e = 0; e < v.elements(); ++e) {
+            const int first = e == 0 ? 0 : 1;
+            for (int k = first; k <= samples_per_element; ++k) {
+                const double s = v.element_start(e) + v.element_length(e) * k / samples_per_element;
+                const SectionState st = v.at(s);
+                const double a11 = st.g1.squaredNorm();
+                const double a12 = st.g1.dot(st.g2);
+                const double a22 = st.g2.squaredNorm();
+                const double top =
+                    0.5 * (a11 + a22 + std::sqrt((a11 - a22) * (a11 - a22) + 4 * a12 * a12));
+                const double reach = r * std::max(1.0, std::sqrt(top));
+                rmax = std::max(rmax, reach);
+                Sample p{st.x0, s,     offset + s, r, v.element_length(e),
+                         st.g1, st.g2, reach,      f, line_id};
+                if (free_start && s <= r) {
+                    p.tip_point = start.x0;
+                    p.tip_out = -start.dx0.normalized();
+                } else if (free_end && s >= v.length() - r) {
+                    p.tip_point = end.x0;
+                    p.tip_out = end.dx0.normalized();
+                }
+                samples.push_back(p);
+            }
+        }
+    }
+    return samples;
+}
+
+/// The extent of a sample's section along unit direction u: r |G^T u| / |P u|.
+inline double section_extent(const AuditSample& p, const Vec3<double>& u) {
+    const double b1 = p.g1.dot(u);
+    const double b2 = p.g2.dot(u);
+    const double a11 = p.g1.squaredNorm();
+    const double a12 = p.g1.dot(p.g2);
+    const double a22 = p.g2.squaredNorm();
+    const double det = a11 * a22 - a12 * a12;
+    // |P u|^2 = b^T (G^T G)^-1 b
+    const double pn2 = (a22 * b1 * b1 - 2 * a12 * b1 * b2 + a11 * b2 * b2) / det;
+    const double gn2 = b1 * b1 + b2 * b2;
+    return pn2 > 1e-24 ? p.radius * std::sqrt(gn2 / pn2) : p.radius;
+}
+
+/// The carriers of closest_approach() by their pair of fibres (the smaller first), and whether
+/// one stands beside two samples: within one element length of each, on its fibre.
+class CarrierIndex {
+  public:
+    explicit CarrierIndex(std::vector<Carrier> carriers) : m_carriers(std::move(carriers)) {
+        for (auto& c : m_carriers) {
+            if (c.fibre_m < c.fibre_l) {
+                std::swap(c.fibre_l, c.fibre_m);
+                std::swap(c.s_l, c.s_m);
+            }
+        }
+        std::sort(m_carriers.begin(), m_carriers.end(), by_pair);
+    }
+
+    bool beside(const AuditSample& a, const AuditSample& b) const {
+        const AuditSample& lo = a.fibre <= b.fibre ? a : b;
+        const AuditSample& hi = a.fibre <= b.fibre ? b : a;
+        const auto [first, last] = std::equal_range(
+            m_carriers.begin(), m_carriers.end(), Carrier{lo.fibre, hi.fibre, 0, 0}, by_pair);
+        return std::any_of(first, last, [&](const Carrier& c) {
+            const bool direct = std::abs(c.s_l - lo.s) <= lo.h && std::abs(c.s_m - hi.s) <= hi.h;
+            // A fibre against itself: either abscissa may be either sample's.
+            const bool swapped = lo.fibre == hi.fibre && std::abs(c.s_l - hi.s) <= hi.h
+                                 && std::abs(c.s_m - lo.s) <= lo.h;
+            return direct || swapped;
+        });
+    }
+
+  private:
+    static bool by_pair(const Carrier& x, const Carrier& y) {
+        return std::pair(x.fibre_l, x.fibre_m) < std::pair(y.fibre_l, y.fibre_m);
+    }
+    std::vector<Carrier> m_carriers;
+};
+
+/// The cells of closest_approach(), no smaller than the largest contact distance: overlapping
+/// pairs lie in the same or neighbouring cells. Along a periodic axis the cells tile the period.
+struct AuditGrid {
+    const geometry::PeriodicCell& cell;
+    std::array<int, 3> n{1, 1, 1};
+    std::array<double, 3> width{};
+    std::array<double, 3> low{0, 0, 0};
+
+    AuditGrid(
+        const geometry::PeriodicCell& cell_, const std::vector<AuditSample>& samples, double size)
+        : cell(cell_), width{size, size, size} {
+        for (int a = 0; a < 3; ++a) {
+            const auto i = static_cast<std::size_t>(a);
+            if (cell.periodic(a)) {
+                n[i] = std::max(1, static_cast<int>(std::floor(cell.lengths()[a] / size)));
+                width[i] = cell.lengths()[a] / n[i];
+                low[i] = cell.origin()[a];
+            } else {
+                double lo = std::numeric_limits<double>::infinity();
+                double hi = -lo;
+                for (const auto& p : samples) {
+                    lo = std::min(lo, p.x[a]);
+                    hi = std::max(hi, p.x[a]);
+                }
+                low[i] = lo;
+                n[i] = std::max(1, static_cast<int>(std::floor((hi - lo) / size)) + 1);
+            }
+        }
+    }
+
+    int index(const Vec3<double>& x, int a) const {
+        const auto i = static_cast<std::size_t>(a);
+        int k = static_cast<int>(std::floor((x[a] - low[i]) / width[i]));
+        if (cell.periodic(a)) {
+            k %= n[i];
+            k += k < 0 ? n[i] : 0;
+        } else {
+            k = std::clamp(k, 0, n[i] - 1);
+        }
+        return k;
+    }
+
+    std::int64_t key(int i, int j, int k) const {
+        return (static_cast<std::int64_t>(i) * n[1] + j) * n[2] + k;
+    }
+};
+
+} // namespace detail
+
 /// The closest approach of the centre lines of @p fibres at configuration @p q in @p cell
 /// (every periodic image), sampled @p samples_per_element times per element plus the nodes,
 /// over the sample pairs that overlap. Parts of one line closer
@@ -93,79 +281,10 @@ Approach closest_approach(
         chains.size(), "none or one per fibre");
     require(
         q.size() == fibres.dofs(), "closest_approach: configuration size", q.size(), "9 x nodes");
-    struct Sample {
-        Vec3<double> x;
-        double s;    ///< abscissa on its fibre
-        double line; ///< abscissa along its line
-        double radius;
-        double h; ///< the length of its element
-        Vec3<double> g1;
-        Vec3<double> g2;
-        double reach; ///< the largest extent of the section: r times G's largest singular value
-        std::size_t fibre;
-        int line_id;
-        /// Within a radius of a free end: the end's centre and outward tangent (else zero).
-        Vec3<double> tip_point = Vec3<double>::Zero();
-        Vec3<double> tip_out = Vec3<double>::Zero();
-    };
-    // The lengths, and which ends are free (not continued by the next fibre of the line).
-    std::vector<double> length(fibres.fibres());
-    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
-        length[f] = CentrelineView<Element>(fibres, f, q).length();
-    }
-    auto continued = [&](std::size_t f, bool at_end) {
-        if (chains.empty()) {
-            return false;
-        }
-        const double at = chains[f].second + (at_end ? length[f] : 0.0);
-        for (std::size_t g = 0; g < fibres.fibres(); ++g) {
-            if (g == f || chains[g].first != chains[f].first) {
-                continue;
-            }
-            const double other = chains[g].second + (at_end ? 0.0 : length[g]);
-            if (std::abs(other - at) <= 1e-9 * (1 + std::abs(at))) {
-                return true;
-            }
-        }
-        return false;
-    };
-    std::vector<Sample> samples;
+    using Sample = detail::AuditSample;
     double rmax = 0;
-    for (std::size_t f = 0; f < fibres.fibres(); ++f) {
-        const CentrelineView<Element> v(fibres, f, q);
-        const double r = v.radius();
-        rmax = std::max(rmax, r);
-        const int line_id = chains.empty() ? static_cast<int>(f) : chains[f].first;
-        const double offset = chains.empty() ? 0.0 : chains[f].second;
-        const bool free_start = !continued(f, false);
-        const bool free_end = !continued(f, true);
-        const SectionState start = v.at(0.0);
-        const SectionState end = v.at(v.length());
-        for (int e = 0; e < v.elements(); ++e) {
-            const int first = e == 0 ? 0 : 1;
-            for (int k = first; k <= samples_per_element; ++k) {
-                const double s = v.element_start(e) + v.element_length(e) * k / samples_per_element;
-                const SectionState st = v.at(s);
-                const double a11 = st.g1.squaredNorm();
-                const double a12 = st.g1.dot(st.g2);
-                const double a22 = st.g2.squaredNorm();
-                const double top =
-                    0.5 * (a11 + a22 + std::sqrt((a11 - a22) * (a11 - a22) + 4 * a12 * a12));
-                const double reach = r * std::max(1.0, std::sqrt(top));
-                rmax = std::max(rmax, reach);
-                Sample p{st.x0, s,     offset + s, r, v.element_length(e),
-                         st.g1, st.g2, reach,      f, line_id};
-                if (free_start && s <= r) {
-                    p.tip_point = start.x0;
-                    p.tip_out = -start.dx0.normalized();
-                } else if (free_end && s >= v.length() - r) {
-                    p.tip_point = end.x0;
-                    p.tip_out = end.dx0.normalized();
-                }
-                samples.push_back(p);
-            }
-        }
-    }
+    const std::vector<Sample> samples =
+        detail::audit_samples(fibres, q, chains, samples_per_element, rmax);
     Approach out;
     if (samples.empty()) {
         return out;
@@ -175,87 +294,18 @@ Approach closest_approach(
             !cell.periodic(a) || cell.lengths()[a] >= 4 * rmax, "closest_approach: periodic length",
             cell.lengths()[a], ">= twice the largest contact distance (one image per pair)");
     }
-    // Cells no smaller than the largest contact distance: overlapping pairs lie in the same
-    // or neighbouring cells. Along a periodic axis the cells tile the period.
-    const double size = 2 * rmax;
-    std::array<int, 3> n{1, 1, 1};
-    std::array<double, 3> width{size, size, size};
-    std::array<double, 3> low{0, 0, 0};
-    for (int a = 0; a < 3; ++a) {
-        const auto i = static_cast<std::size_t>(a);
-        if (cell.periodic(a)) {
-            n[i] = std::max(1, static_cast<int>(std::floor(cell.lengths()[a] / size)));
-            width[i] = cell.lengths()[a] / n[i];
-            low[i] = cell.origin()[a];
-        } else {
-            double lo = std::numeric_limits<double>::infinity();
-            double hi = -lo;
-            for (const auto& p : samples) {
-                lo = std::min(lo, p.x[a]);
-                hi = std::max(hi, p.x[a]);
-            }
-            low[i] = lo;
-            n[i] = std::max(1, static_cast<int>(std::floor((hi - lo) / size)) + 1);
-        }
-    }
-    auto index = [&](const Vec3<double>& x, int a) {
-        const auto i = static_cast<std::size_t>(a);
-        int k = static_cast<int>(std::floor((x[a] - low[i]) / width[i]));
-        if (cell.periodic(a)) {
-            k %= n[i];
-            k += k < 0 ? n[i] : 0;
-        } else {
-            k = std::clamp(k, 0, n[i] - 1);
-        }
-        return k;
-    };
-    auto key = [&](int i, int j, int k) {
-        return (static_cast<std::int64_t>(i) * n[1] + j) * n[2] + k;
-    };
+    const detail::AuditGrid grid(cell, samples, 2 * rmax);
+    const auto& n = grid.n;
+    auto index = [&](const Vec3<double>& x, int a) { return grid.index(x, a); };
+    auto key = [&](int i, int j, int k) { return grid.key(i, j, k); };
     std::vector<std::pair<std::int64_t, std::size_t>> binned(samples.size());
     for (std::size_t p = 0; p < samples.size(); ++p) {
         binned[p] = {
             key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
     }
     std::sort(binned.begin(), binned.end());
-    // The carriers by their pair of fibres, the smaller first.
-    for (auto& c : carriers) {
-        if (c.fibre_m < c.fibre_l) {
-            std::swap(c.fibre_l, c.fibre_m);
-            std::swap(c.s_l, c.s_m);
-        }
-    }
-    auto by_pair = [](const Carrier& x, const Carrier& y) {
-        return std::pair(x.fibre_l, x.fibre_m) < std::pair(y.fibre_l, y.fibre_m);
-    };
-    std::sort(carriers.begin(), carriers.end(), by_pair);
-    auto beside = [&](const Sample& a, const Sample& b) {
-        const Sample& lo = a.fibre <= b.fibre ? a : b;
-        const Sample& hi = a.fibre <= b.fibre ? b : a;
-        const auto [first, last] = std::equal_range(
-            carriers.begin(), carriers.end(), Carrier{lo.fibre, hi.fibre, 0, 0}, by_pair);
-        return std::any_of(first, last, [&](const Carrier& c) {
-            const bool direct = std::abs(c.s_l - lo.s) <= lo.h && std::abs(c.s_m - hi.s) <= hi.h;
-            // A fibre against itself: either abscissa may be either sample's.
-            const bool swapped = lo.fibre == hi.fibre && std::abs(c.s_l - hi.s) <= hi.h
-                                 && std::abs(c.s_m - lo.s) <= lo.h;
-            return direct || swapped;
-        });
-    };
+    const detail::CarrierIndex carried(std::move(carriers));
     double missed = std::numeric_limits<double>::infinity();
-    // The section's extent along unit direction u: r |G^T u| / |P u|.
-    auto extent = [](const Sample& p, const Vec3<double>& u) {
-        const double b1 = p.g1.dot(u);
-        const double b2 = p.g2.dot(u);
-        const double a11 = p.g1.squaredNorm();
-        const double a12 = p.g1.dot(p.g2);
-        const double a22 = p.g2.squaredNorm();
-        const double det = a11 * a22 - a12 * a12;
-        // |P u|^2 = b^T (G^T G)^-1 b
-        const double pn2 = (a22 * b1 * b1 - 2 * a12 * b1 * b2 + a11 * b2 * b2) / det;
-        const double gn2 = b1 * b1 + b2 * b2;
-        return pn2 > 1e-24 ? p.radius * std::sqrt(gn2 / pn2) : p.radius;
-    };
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t p = 0; p < samples.size(); ++p) {
         const Sample& a = samples[p];
@@ -308,8 +358,9 @@ Approach closest_approach(
                             continue;
                         }
                         out.nominal = std::min(out.nominal, d / nominal);
-                        const double contact =
-                            d > 0 ? extent(a, ab / d) + extent(b, ab / d) : a.radius + b.radius;
+                        const double contact = d > 0 ? detail::section_extent(a, ab / d)
+                                                           + detail::section_extent(b, ab / d)
+                                                     : a.radius + b.radius;
                         if (d >= contact) {
                             continue;
                         }
@@ -321,7 +372,7 @@ Approach closest_approach(
                             out.s_a = a.s;
                             out.s_b = b.s;
                         }
-                        if (d / contact < missed && !beside(a, b)) {
+                        if (d / contact < missed && !carried.beside(a, b)) {
                             missed = d / contact;
                             out.missed_fibre_a = a.fibre;
                             out.missed_fibre_b = b.fibre;
