@@ -104,6 +104,74 @@ double contact_force_scale(P& problem, double floor) {
     return floor;
 }
 
+/// The checks of solve_contact_step() on its options, before any work.
+inline void check_loop_options(const ContactLoopOptions& loop) {
+    require(
+        loop.max_element_updates >= 1, "solve_contact_step: element updates",
+        loop.max_element_updates, ">= 1");
+    require(
+        loop.max_normal_updates >= 1, "solve_contact_step: normal updates", loop.max_normal_updates,
+        ">= 1");
+    require(
+        std::isfinite(loop.inner_tolerance) && loop.inner_tolerance >= 0
+            && loop.inner_tolerance <= 1,
+        "solve_contact_step: inner tolerance", loop.inner_tolerance, "in [0, 1]");
+    require(
+        loop.max_travel_updates >= 0, "solve_contact_step: travel updates", loop.max_travel_updates,
+        ">= 0");
+}
+
+/// One Newton solve of the increment added to its report (the first gives the starting
+/// residual).
+inline void add_solve(NewtonReport& total, const NewtonReport& nr, bool first) {
+    ++total.newton_solves;
+    total.iterations += nr.iterations;
+    total.line_searches += nr.line_searches;
+    total.rejected_steps += nr.rejected_steps;
+    total.descent_steps += nr.descent_steps;
+    total.residual = nr.residual;
+    total.correction_energy = nr.correction_energy;
+    if (first) {
+        total.residual0 = nr.residual0;
+    }
+    total.roundoff = nr.roundoff;
+}
+
+/// How the contact moved over the increment, the largest over the terms that tell
+/// (NewtonReport::contact_slide, contact_change).
+template<class P>
+void add_contact_motion(P& problem, NewtonReport& total) {
+    problem.for_each_term([&](const auto& t) {
+        using T = std::decay_t<decltype(t)>;
+        static_assert(
+            assembly::RoleConsistent<T, assembly::Role::contact_motion, ContactMotionTerm<T>>,
+            "a term that declares assembly::Role::contact_motion needs contact_motion() "
+            "(ContactMotionTerm); one with contact_motion() must declare it");
+        if constexpr (assembly::Declares<T, assembly::Role::contact_motion>) {
+            const auto m = t.contact_motion();
+            total.contact_slide = std::max(total.contact_slide, static_cast<double>(m.slide));
+            total.contact_change = std::max(total.contact_change, static_cast<double>(m.changed));
+        }
+    });
+}
+
+/// Loop A's refresh after a converged solve: new contact elements of every contact term at qf
+/// (the expansion of q); verbose, the residual after each term's refresh.
+template<class P>
+void refresh_each_term(P& problem, const Vector& q, const Vector& qf, double lambda, bool verbose) {
+    if (verbose) {
+        int index = 0;
+        for_each_contact_term(problem, [&](auto& t) {
+            t.refresh_elements(qf, lambda);
+            problem.assemble(q, lambda, false);
+            std::clog << "    term " << index++ << " refreshed: |r| = " << problem.residual().norm()
+                      << '\n';
+        });
+    } else {
+        for_each_contact_term(problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
+    }
+}
+
 } // namespace detail
 
 /// Solves one increment at load factor lambda with the contact loop:
@@ -127,19 +195,7 @@ NewtonReport solve_contact_step(
     Factorization<L>& linear,
     const NewtonOptions& newton,
     const ContactLoopOptions& loop = {}) {
-    require(
-        loop.max_element_updates >= 1, "solve_contact_step: element updates",
-        loop.max_element_updates, ">= 1");
-    require(
-        loop.max_normal_updates >= 1, "solve_contact_step: normal updates", loop.max_normal_updates,
-        ">= 1");
-    require(
-        std::isfinite(loop.inner_tolerance) && loop.inner_tolerance >= 0
-            && loop.inner_tolerance <= 1,
-        "solve_contact_step: inner tolerance", loop.inner_tolerance, "in [0, 1]");
-    require(
-        loop.max_travel_updates >= 0, "solve_contact_step: travel updates", loop.max_travel_updates,
-        ">= 0");
+    detail::check_loop_options(loop);
     NewtonReport total;
     total.newton_solves = 0;
     Vector qf;
@@ -185,19 +241,9 @@ NewtonReport solve_contact_step(
             } else {
                 nr = newton_solve(problem, q, lambda, linear, opt);
             }
-            ++total.newton_solves;
-            total.iterations += nr.iterations;
-            total.line_searches += nr.line_searches;
-            total.rejected_steps += nr.rejected_steps;
-            total.descent_steps += nr.descent_steps;
-            total.residual = nr.residual;
-            total.correction_energy = nr.correction_energy;
-            if (first) {
-                total.residual0 = nr.residual0;
-                first = false;
-            }
+            detail::add_solve(total, nr, first);
+            first = false;
             newton_tol = nr.tolerance;
-            total.roundoff = nr.roundoff;
             // A solve that ran out of iterations while it went down the energy (descent steps
             // along a soft or negative mode, or its residual down tenfold) is unfinished, not
             // wrong: like a travelled one, it goes on from where it stopped, with a new
@@ -276,18 +322,7 @@ NewtonReport solve_contact_step(
         detail::for_each_contact_term(
             problem, [&](auto& t) { raised += static_cast<int>(t.adapt_penalty(qf, lambda)); });
         total.penalty_updates += raised;
-        if (loop.verbose) {
-            int index = 0;
-            detail::for_each_contact_term(problem, [&](auto& t) {
-                t.refresh_elements(qf, lambda);
-                problem.assemble(q, lambda, false);
-                std::clog << "    term " << index++
-                          << " refreshed: |r| = " << problem.residual().norm() << '\n';
-            });
-        } else {
-            detail::for_each_contact_term(
-                problem, [&](auto& t) { t.refresh_elements(qf, lambda); });
-        }
+        detail::refresh_each_term(problem, q, qf, lambda, loop.verbose);
         ++total.contact_sets;
         problem.assemble(q, lambda, false);
         const double ra = problem.residual().norm();
@@ -301,21 +336,7 @@ NewtonReport solve_contact_step(
         if (raised == 0 && ra <= std::max(loop.tolerance * ref, newton_tol)) {
             total.converged = true;
             total.residual = ra;
-            problem.for_each_term([&](const auto& t) {
-                using T = std::decay_t<decltype(t)>;
-                static_assert(
-                    assembly::RoleConsistent<
-                        T, assembly::Role::contact_motion, ContactMotionTerm<T>>,
-                    "a term that declares assembly::Role::contact_motion needs contact_motion() "
-                    "(ContactMotionTerm); one with contact_motion() must declare it");
-                if constexpr (assembly::Declares<T, assembly::Role::contact_motion>) {
-                    const auto m = t.contact_motion();
-                    total.contact_slide =
-                        std::max(total.contact_slide, static_cast<double>(m.slide));
-                    total.contact_change =
-                        std::max(total.contact_change, static_cast<double>(m.changed));
-                }
-            });
+            detail::add_contact_motion(problem, total);
             return total;
         }
         if (a + 1 >= loop.max_element_updates) {
