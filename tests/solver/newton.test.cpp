@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <support/cantilever.hpp>
@@ -267,15 +268,18 @@ double snap_stable_root() {
 
 namespace {
 
-// One unknown x driven by the load to a stop: r(x, lambda) = x - min(lambda, 1), admissible for
-// x <= 1 (an element inverts beyond). The path ends on the boundary of admissibility at
-// lambda = 1 and stays there.
-class Stop {
+// One unknown x driven along a path of the load: r(x, lambda) = x - path(lambda), admissible
+// for x <= bound (an element inverts beyond). commit() keeps the converged x and the largest
+// accepted one.
+class ScalarPath {
   public:
+    explicit ScalarPath(
+        std::function<double(double)> path, double bound = std::numeric_limits<double>::infinity())
+        : m_path(std::move(path)), m_bound(bound) {}
     Index size() const { return 1; }
     void assemble(const Vector& q, double lambda, bool matrix) {
         m_r.resize(1);
-        m_r[0] = q[0] - std::min(lambda, 1.0);
+        m_r[0] = q[0] - m_path(lambda);
         if (matrix) {
             m_k.resize(1, 1);
             m_k.insert(0, 0) = 1.0;
@@ -284,35 +288,65 @@ class Stop {
     }
     const Vector& residual() const { return m_r; }
     const solver::SparseMatrix& matrix() const { return m_k; }
-    void commit(const Vector& q, double /*lambda*/) { max_accepted = std::max(max_accepted, q[0]); }
+    void commit(const Vector& q, double /*lambda*/) {
+        committed = q[0];
+        max_accepted = std::max(max_accepted, q[0]);
+    }
     void revert() {}
     std::string inadmissibility(const Vector& q, double /*lambda*/) const {
-        return q[0] > 1 + 1e-12 ? std::string("x beyond the stop") : std::string();
+        return q[0] > m_bound + 1e-12 ? std::string("x beyond the stop") : std::string();
     }
+    double committed = 0;
     double max_accepted = 0;
 
   private:
+    std::function<double(double)> m_path;
+    double m_bound;
     Vector m_r;
     solver::SparseMatrix m_k;
 };
 
-static_assert(solver::AdmissibleProblem<Stop>);
+static_assert(solver::AdmissibleProblem<ScalarPath>);
+
+// The load drives x to a stop: x = min(lambda, 1), admissible for x <= 1. The path ends on the
+// boundary of admissibility at lambda = 1 and stays there.
+ScalarPath stop() {
+    return ScalarPath([](double lambda) { return std::min(lambda, 1.0); }, 1.0);
+}
+
+// The path jumps at lambda = 1: x = lambda below 1 and lambda + 10 from 1 on (a snap: any
+// increment over lambda = 1 moves x by 10, whatever its length).
+ScalarPath jump() {
+    return ScalarPath([](double lambda) { return lambda < 1 ? lambda : lambda + 10; });
+}
+
+// Steps of h from lambda = 0 to 2, none below 1e-3.
+solver::SteppingOptions steps_to_two(double h) {
+    solver::SteppingOptions so;
+    so.lambda_end = 2.0;
+    so.initial_step = h;
+    so.max_step = h;
+    so.min_step = 1e-3;
+    return so;
+}
+
+// Newton measuring the residual against a force scale of 1.
+solver::NewtonOptions unit_force_scale() {
+    solver::NewtonOptions no;
+    no.force_scale = 1.0;
+    return no;
+}
 
 } // namespace
 
 TEST_CASE("Load stepping: where the secant extrapolation of the last two states inverts an "
           "element (a path that stops on the boundary of admissibility), the increment starts "
           "from the converged state") {
-    Stop p;
+    ScalarPath p = stop();
     Vector q = Vector::Zero(1);
     solver::Factorization<solver::Lu> lin;
-    solver::SteppingOptions so;
-    so.lambda_end = 2.0;
-    so.initial_step = 0.25;
-    so.max_step = 0.25;
-    so.min_step = 1e-3;
-    solver::NewtonOptions no;
-    no.force_scale = 1.0;
+    const solver::SteppingOptions so = steps_to_two(0.25);
+    const solver::NewtonOptions no = unit_force_scale();
     const auto rep =
         solver::solve_incremental(p, q, 0.0, lin, so, no, [](const auto&, const auto&) {});
     MESSAGE("stop: ", rep.increments.size(), " increments, ", rep.message);
@@ -327,53 +361,17 @@ TEST_CASE("Load stepping: where the secant extrapolation of the last two states 
     CHECK(rep.increments.size() == 8);
 }
 
-namespace {
-
-// One unknown x whose equilibrium path jumps at lambda = 1: r(x, lambda) = x - x*(lambda),
-// x*(lambda) = lambda below 1 and lambda + 10 from 1 on (a snap: any increment over lambda = 1
-// moves x by 10, whatever its length). commit() keeps the converged x, from which the step
-// solver below measures the increment's slide.
-class Jump {
-  public:
-    Index size() const { return 1; }
-    void assemble(const Vector& q, double lambda, bool matrix) {
-        m_r.resize(1);
-        m_r[0] = q[0] - (lambda < 1 ? lambda : lambda + 10);
-        if (matrix) {
-            m_k.resize(1, 1);
-            m_k.insert(0, 0) = 1.0;
-            m_k.makeCompressed();
-        }
-    }
-    const Vector& residual() const { return m_r; }
-    const solver::SparseMatrix& matrix() const { return m_k; }
-    void commit(const Vector& q, double /*lambda*/) { committed = q[0]; }
-    void revert() {}
-    double committed = 0;
-
-  private:
-    Vector m_r;
-    solver::SparseMatrix m_k;
-};
-
-} // namespace
-
 TEST_CASE("Load stepping: after a snap (a slide that does not shrink with the step) the next "
           "increment starts from the converged state, not from the secant through the jump") {
-    Jump p;
+    ScalarPath p = jump();
     Vector q = Vector::Zero(1);
     solver::Factorization<solver::Lu> lin;
-    solver::SteppingOptions so;
-    so.lambda_end = 2.0;
-    so.initial_step = 0.3;
-    so.max_step = 0.3;
-    so.min_step = 1e-3;
+    solver::SteppingOptions so = steps_to_two(0.3);
     so.max_slide = 1.0;
-    solver::NewtonOptions no;
-    no.force_scale = 1.0;
+    const solver::NewtonOptions no = unit_force_scale();
     std::vector<double> starts; // x at the start of every attempt
     std::vector<double> from;   // the converged x it starts from
-    const auto step = [&](Jump& pr, Vector& x, double lambda) {
+    const auto step = [&](ScalarPath& pr, Vector& x, double lambda) {
         starts.push_back(x[0]);
         from.push_back(pr.committed);
         solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
