@@ -195,45 +195,7 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
     /// the term itself is left untouched but for its work space: the elements are computed on
     /// the threads (parallel::for_each) and added to the system in their order afterwards, the
     /// same sums for any number of threads. One assembly at a time per object.
-    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const {
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
-        const bool matrix = sys.wants_matrix();
-        const auto n = static_cast<Index>(m_elements.size());
-        const auto add = [&](Index i, const ElementVector& fe, const ElementMatrix& ke) {
-            if (matrix) {
-                sys.add(m_blocks[static_cast<std::size_t>(i)], fe, ke);
-            } else {
-                sys.add_vector(m_blocks[static_cast<std::size_t>(i)], fe);
-            }
-        };
-        if (parallel::threads() == 1 || n < parallel_items) {
-            ElementVector fe;
-            ElementMatrix ke;
-            for (Index i = 0; i < n; ++i) {
-                if (element_response(
-                        q, cell, cell_n, static_cast<std::size_t>(i), matrix, fe, ke)) {
-                    add(i, fe, ke);
-                }
-            }
-            return;
-        }
-        m_work.resize(m_elements.size());
-        parallel::for_each(
-            n,
-            [&](Index i) {
-                auto& w = m_work[static_cast<std::size_t>(i)];
-                w.contributes = element_response(
-                    q, cell, cell_n, static_cast<std::size_t>(i), matrix, w.fe, w.ke);
-            },
-            parallel_items);
-        for (Index i = 0; i < n; ++i) {
-            const auto& w = m_work[static_cast<std::size_t>(i)];
-            if (w.contributes) {
-                add(i, w.fe, w.ke);
-            }
-        }
-    }
+    void add_to(const Vector& q, double lambda, assembly::SparseSystem& sys) const;
 
     /// Potential of the normal reactions, sum of w kc energy(p); friction is dissipative and
     /// not included.

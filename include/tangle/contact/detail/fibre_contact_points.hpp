@@ -13,6 +13,53 @@ template<
     search::BroadPhase Broad,
     class Detect>
     requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::add_to(
+    const Vector& q, double lambda, assembly::SparseSystem& sys) const {
+    const geometry::PeriodicCell cell = m_cell(lambda);
+    const geometry::PeriodicCell cell_n = m_cell(m_lambda_n);
+    const bool matrix = sys.wants_matrix();
+    const auto n = static_cast<Index>(m_elements.size());
+    const auto add = [&](Index i, const ElementVector& fe, const ElementMatrix& ke) {
+        if (matrix) {
+            sys.add(m_blocks[static_cast<std::size_t>(i)], fe, ke);
+        } else {
+            sys.add_vector(m_blocks[static_cast<std::size_t>(i)], fe);
+        }
+    };
+    if (parallel::threads() == 1 || n < parallel_items) {
+        ElementVector fe;
+        ElementMatrix ke;
+        for (Index i = 0; i < n; ++i) {
+            if (element_response(q, cell, cell_n, static_cast<std::size_t>(i), matrix, fe, ke)) {
+                add(i, fe, ke);
+            }
+        }
+        return;
+    }
+    m_work.resize(m_elements.size());
+    parallel::for_each(
+        n,
+        [&](Index i) {
+            auto& w = m_work[static_cast<std::size_t>(i)];
+            w.contributes =
+                element_response(q, cell, cell_n, static_cast<std::size_t>(i), matrix, w.fe, w.ke);
+        },
+        parallel_items);
+    for (Index i = 0; i < n; ++i) {
+        const auto& w = m_work[static_cast<std::size_t>(i)];
+        if (w.contributes) {
+            add(i, w.fe, w.ke);
+        }
+    }
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
 void FibreContact<Element, NL, FL, Broad, Detect>::place_points(const Vector& q, double lambda) {
     if (!m_settings.moving_points) {
         return;
