@@ -7,4 +7,5 @@
 #include <tangle/solver/linear_solvers.hpp>
 #include <tangle/solver/load_stepping.hpp>
 #include <tangle/solver/newton.hpp>
+#include <tangle/solver/newton_options.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
