@@ -223,8 +223,12 @@ struct AuditGrid {
         return k;
     }
 
-    std::int64_t key(int i, int j, int k) const {
-        return (static_cast<std::int64_t>(i) * n[1] + j) * n[2] + k;
+    std::array<int, 3> cell_of(const Vec3<double>& x) const {
+        return {index(x, 0), index(x, 1), index(x, 2)};
+    }
+
+    std::int64_t key(const std::array<int, 3>& c) const {
+        return (static_cast<std::int64_t>(c[0]) * n[1] + c[1]) * n[2] + c[2];
     }
 };
 
@@ -296,12 +300,9 @@ Approach closest_approach(
     }
     const detail::AuditGrid grid(cell, samples, 2 * rmax);
     const auto& n = grid.n;
-    auto index = [&](const Vec3<double>& x, int a) { return grid.index(x, a); };
-    auto key = [&](int i, int j, int k) { return grid.key(i, j, k); };
     std::vector<std::pair<std::int64_t, std::size_t>> binned(samples.size());
     for (std::size_t p = 0; p < samples.size(); ++p) {
-        binned[p] = {
-            key(index(samples[p].x, 0), index(samples[p].x, 1), index(samples[p].x, 2)), p};
+        binned[p] = {grid.key(grid.cell_of(samples[p].x)), p};
     }
     std::sort(binned.begin(), binned.end());
     const detail::CarrierIndex carried(std::move(carriers));
@@ -309,7 +310,7 @@ Approach closest_approach(
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t p = 0; p < samples.size(); ++p) {
         const Sample& a = samples[p];
-        const std::array<int, 3> c{index(a.x, 0), index(a.x, 1), index(a.x, 2)};
+        const std::array<int, 3> c = grid.cell_of(a.x);
         // The neighbouring cells, each once (an axis of fewer than three cells has fewer).
         std::array<std::array<int, 3>, 3> around{};
         std::array<int, 3> count{0, 0, 0};
@@ -334,7 +335,7 @@ Approach closest_approach(
                     const int i = around[0][static_cast<std::size_t>(ii)];
                     const int j = around[1][static_cast<std::size_t>(jj)];
                     const int k = around[2][static_cast<std::size_t>(kk0)];
-                    const std::int64_t kk = key(i, j, k);
+                    const std::int64_t kk = grid.key({i, j, k});
                     auto it = std::lower_bound(
                         binned.begin(), binned.end(), std::pair{kk, std::size_t{0}});
                     for (; it != binned.end() && it->first == kk; ++it) {

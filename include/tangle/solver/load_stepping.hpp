@@ -365,18 +365,14 @@ SteppingReport solve_incremental_with(
             }
             continue;
         }
-        q_prev = q;
-        lambda_prev = lambda;
+        // After a snap the path jumped: a secant through the jump is no tangent of the path
+        // and would predict the jump again at the next step. The next increment starts from
+        // this state, as the one that leaves a turn (the checkpoint keeps it, resume is exact).
+        q_prev = snapped ? trial : q;
+        lambda_prev = snapped ? target : lambda;
         have_prev = true;
         q = trial;
         lambda = target;
-        if (snapped) {
-            // The path jumped: a secant through the jump is no tangent of the path and would
-            // predict the jump again at the next step. The next increment starts from this
-            // state, as the one that leaves a turn (the checkpoint keeps it, resume is exact).
-            q_prev = q;
-            lambda_prev = lambda;
-        }
         problem.commit(q, lambda);
         IncrementRecord rec =
             detail::increment_record(++state.increments, lambda, h, cuts, nr, scale, balance);
