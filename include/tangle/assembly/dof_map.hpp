@@ -49,7 +49,7 @@ class DofMap {
         require_finite("DofMap::fix: rate", rate);
         const auto ui = static_cast<std::size_t>(i);
         if (m_kind[ui] == Kind::tied) {
-            throw InvalidArgument(detail::concat(
+            throw InvalidArgument(tangle::detail::concat(
                 "DofMap::fix: DOF ", i, " is already tied to DOF ", m_master[ui],
                 ": expected a DOF that is free or fixed"));
         }
@@ -92,7 +92,7 @@ class DofMap {
         require_finite("DofMap::tie: rate", rate);
         const auto us = static_cast<std::size_t>(slave);
         if (m_kind[us] != Kind::free) {
-            throw InvalidArgument(detail::concat(
+            throw InvalidArgument(tangle::detail::concat(
                 "DofMap::tie: slave DOF ", slave, " is already ",
                 m_kind[us] == Kind::fixed ? "fixed" : "tied", ": expected a free DOF"));
         }
@@ -129,7 +129,7 @@ class DofMap {
                 rate += m_rate[uj];
                 j = m_master[uj];
                 if (++steps > n) {
-                    throw InvalidArgument(detail::concat(
+                    throw InvalidArgument(tangle::detail::concat(
                         "DofMap: the ties starting at DOF ", i,
                         " form a cycle: expected each chain of ties to end at a free or fixed "
                         "DOF"));
@@ -181,7 +181,7 @@ class DofMap {
             if (const int m = m_root_motion[i]; m >= 0) {
                 const double v = m_motions[static_cast<std::size_t>(m)](lambda);
                 if (!std::isfinite(v)) {
-                    throw InvalidArgument(detail::concat(
+                    throw InvalidArgument(tangle::detail::concat(
                         "DofMap::expand: prescribed motion of DOF ", i, " at lambda = ", lambda,
                         " = ", v, ": expected a finite number"));
                 }
@@ -214,7 +214,7 @@ class DofMap {
   private:
     void check_index(Index i, const char* where) const {
         if (i < 0 || i >= full_size()) {
-            throw InvalidArgument(detail::concat(
+            throw InvalidArgument(tangle::detail::concat(
                 "DofMap::", where, ": DOF index = ", i, ": expected 0 <= index < ", full_size()));
         }
     }

@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <array>
+#include <istream>
+#include <ostream>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -22,9 +24,10 @@ namespace tangle::assembly {
 /// Where the assemblies of a Model spent their time (wall clock, seconds).
 template<std::size_t N>
 struct AssemblyStats {
-    Index tangents = 0;                   ///< assemblies of the residual and the tangent
-    Index residuals = 0;                  ///< assemblies of the residual alone
-    Index patterns = 0;                   ///< sparsity patterns built
+    Index tangents = 0;      ///< assemblies of the residual and the tangent
+    Index residuals = 0;     ///< assemblies of the residual alone
+    Index patterns = 0;      ///< sparsity patterns finalised
+    Index patterns_kept = 0; ///< of those, the previous one kept (SparseSystem::set_pattern_slack)
     double prepare_seconds = 0;           ///< ConfigurationTerm::prepare() (contact points placed)
     double pattern_seconds = 0;           ///< declare() and SparseSystem::finalize_pattern()
     double zero_seconds = 0;              ///< SparseSystem::set_zero()
@@ -173,6 +176,13 @@ class Model {
         return why;
     }
 
+    /// The pattern slack of the system (SparseSystem::set_pattern_slack()).
+    void set_pattern_slack(double slack) { m_system.set_pattern_slack(slack); }
+    /// The pattern the next build keeps or widens to, written and read back
+    /// (SparseSystem::save_pattern(), restore_pattern()).
+    void save_pattern(std::ostream& out) const { m_system.save_pattern(out); }
+    void restore_pattern(std::istream& in) { m_system.restore_pattern(in); }
+
     const SparseSystem::Matrix& matrix() const noexcept { return m_system.matrix(); }
     const Vector& residual() const noexcept { return m_system.residual(); }
     const SparseSystem& system() const noexcept { return m_system; }
@@ -285,6 +295,7 @@ class Model {
             const ScopedTimer timer(m_stats.pattern_seconds);
             ++m_stats.patterns;
             m_system.finalize_pattern();
+            m_stats.patterns_kept = m_system.patterns_kept();
         }
     }
 

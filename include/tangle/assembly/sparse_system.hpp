@@ -3,16 +3,21 @@
 /// @brief Sparse tangent and residual of the reduced problem, assembled through a pattern
 /// built once and reused: every registered block knows where its entries live.
 
+#include <tangle/assembly/detail/pattern_slack.hpp>
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/core/error.hpp>
 #include <tangle/core/types.hpp>
+#include <tangle/io/checkpoint.hpp>
 
 #include <Eigen/SparseCore>
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstddef>
+#include <istream>
 #include <numeric>
+#include <ostream>
 #include <span>
 #include <vector>
 
@@ -30,7 +35,8 @@ using BlockId = Index;
 /// read it; adding a block costs one indexed add per entry (no search, no allocation). Blocks
 /// that never change (the fibres' elements) can be kept: keep_blocks() after registering them,
 /// then for each new set of the others drop_unkept_blocks(), add_block() for each,
-/// finalize_pattern() (which then merges only the new blocks' rows into the kept pattern).
+/// finalize_pattern() (which then merges only the new blocks' rows into the kept pattern, or,
+/// with a pattern slack, keeps the pattern when the new blocks fit in it: set_pattern_slack()).
 class SparseSystem {
   public:
     using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
@@ -50,7 +56,116 @@ class SparseSystem {
         m_rhs = Vector::Zero(m_n);
         m_reaction_slot.assign(static_cast<std::size_t>(dofs.full_size()), -1);
         m_reactions.resize(0);
+        m_memory.forget();
+        m_adopted = m_adopted && m_prev_outer.size() == static_cast<std::size_t>(m_n) + 1;
     }
+
+    /// The pattern slack s: 0, the default, gives every set of blocks its exact pattern, except
+    /// that a set with the same pattern as the current one keeps it (and its version). With
+    /// s > 0 and kept blocks (keep_blocks()), finalize_pattern() keeps the current pattern P
+    /// for a new set of later blocks whose entries all lie in P, while P has at most (1 + s)
+    /// times the entries of their exact pattern E: only the new blocks' slots are computed
+    /// and the pattern version stays. Otherwise it builds E and widens it to its union with P
+    /// when the union has at most (1 + s) times E's entries. These are the rules of
+    /// solver::Factorization for its analysed pattern (Factorization::set_pattern_slack()):
+    /// with the same slack, the system's pattern is the one analysed, so a factorisation
+    /// neither embeds the matrix in it nor scatters its values, and a kept pattern is not
+    /// compared at all; the analyses, and so the factors, are those of exact patterns.
+    void set_pattern_slack(double slack) {
+        require(std::isfinite(slack) && slack >= 0, "SparseSystem: pattern slack", slack, ">= 0");
+        m_slack = slack;
+    }
+    double pattern_slack() const noexcept { return m_slack; }
+
+    /// Takes the pattern (@p outer, @p rows: column pointers and sorted rows, a square
+    /// pattern) as the current one that the next finalize_pattern() widens to (see
+    /// set_pattern_slack()), kept over a reset() to as many unknowns; a run continued from a
+    /// checkpoint adopts the analysed pattern it saved, so that its patterns, and the
+    /// analyses, are those of the run that wrote it. Throws InvalidArgument on a malformed
+    /// pattern.
+    void adopt_pattern(std::span<const int> outer, std::span<const int> rows) {
+        const auto n = outer.size() - (outer.empty() ? 0 : 1);
+        bool ok =
+            !outer.empty() && outer.front() == 0 && outer.back() == static_cast<int>(rows.size());
+        for (std::size_t j = 0; ok && j < n; ++j) {
+            ok = outer[j] <= outer[j + 1];
+            for (int k = outer[j]; ok && k < outer[j + 1]; ++k) {
+                const int r = rows[static_cast<std::size_t>(k)];
+                ok = r >= 0 && static_cast<std::size_t>(r) < n
+                     && (k == outer[j] || rows[static_cast<std::size_t>(k) - 1] < r);
+            }
+        }
+        require(
+            ok, "SparseSystem::adopt_pattern: pattern", "malformed",
+            "column pointers from 0 to the entries, sorted rows below the size in each column");
+        m_prev_outer.assign(outer.begin(), outer.end());
+        m_prev_rows.assign(rows.begin(), rows.end());
+        m_adopted = true;
+        m_memory.forget();
+        m_pattern_ready = false;
+    }
+
+    /// Writes the pattern the next build keeps or widens to (set_pattern_slack(): the current
+    /// one, or one adopted and not built on yet; none before the first build), so that a run
+    /// continued from a checkpoint builds the same patterns, hence the same analyses and
+    /// factors, as the run that wrote it.
+    void save_pattern(std::ostream& out) const {
+        const bool adopted = m_adopted;
+        const bool have = adopted || m_memory.known();
+        const auto& outer = adopted ? m_prev_outer : m_outer;
+        const auto& rows = adopted ? m_prev_rows : m_rows;
+        io::write_section(out, "pattern");
+        out << (have ? 1 : 0) << '\n';
+        if (!have) {
+            return;
+        }
+        out << outer.size() - 1 << ' ' << rows.size() << '\n';
+        for (std::size_t j = 0; j < outer.size(); ++j) {
+            out << outer[j] << (j + 1 == outer.size() ? '\n' : ' ');
+        }
+        for (std::size_t k = 0; k < rows.size(); ++k) {
+            out << rows[k] << (k + 1 == rows.size() ? '\n' : ' ');
+        }
+        if (rows.empty()) {
+            out << '\n';
+        }
+    }
+
+    /// Reads what save_pattern() wrote and adopts it (adopt_pattern(); nothing if it saved
+    /// none). Throws InvalidArgument on a malformed record.
+    void restore_pattern(std::istream& in) {
+        io::read_section(in, "pattern", "SparseSystem::restore_pattern");
+        int have = -1;
+        in >> have;
+        require(
+            static_cast<bool>(in) && (have == 0 || have == 1), "SparseSystem: saved pattern", have,
+            "0 (none) or 1");
+        if (have == 0) {
+            return;
+        }
+        long long n = -1;
+        long long nnz = -1;
+        in >> n >> nnz;
+        require(
+            static_cast<bool>(in) && n > 0 && nnz >= 0, "SparseSystem: saved pattern size",
+            tangle::detail::concat(n, " unknowns, ", nnz, " entries"),
+            "a positive size and a count of entries");
+        std::vector<int> outer(static_cast<std::size_t>(n) + 1);
+        std::vector<int> rows(static_cast<std::size_t>(nnz));
+        for (int& o : outer) {
+            in >> o;
+        }
+        for (int& r : rows) {
+            in >> r;
+        }
+        require(
+            static_cast<bool>(in), "SparseSystem: saved pattern", "truncated",
+            "its column pointers and rows");
+        adopt_pattern(outer, rows);
+    }
+
+    /// Calls of finalize_pattern() that kept the current pattern (set_pattern_slack()).
+    Index patterns_kept() const noexcept { return m_patterns_kept; }
 
     /// Keeps, at every assembly, the residual at these prescribed full DOFs (the reactions of
     /// the supports, with the opposite sign): reactions(). Call after reset(); free DOFs in the
@@ -80,7 +195,7 @@ class SparseSystem {
         const auto& red = m_dofs->reduced_indices();
         for (const Index i : full_dofs) {
             if (i < 0 || i >= m_dofs->full_size()) {
-                throw InvalidArgument(detail::concat(
+                throw InvalidArgument(tangle::detail::concat(
                     "SparseSystem::add_block: DOF index = ", i, ": expected 0 <= index < ",
                     m_dofs->full_size()));
             }
@@ -102,8 +217,24 @@ class SparseSystem {
             if (!m_kept_valid) {
                 build(m_kept, m_kept_outer, m_kept_rows, m_kept_slots);
                 m_kept_valid = true;
+                m_memory.forget();
+            }
+            if (m_memory.known() && place_unkept()) {
+                ++m_patterns_kept;
+                m_pattern_ready = true;
+                return;
+            }
+            const bool widen = m_slack > 0 && (m_memory.known() || m_adopted);
+            if (m_memory.known()) {
+                m_prev_outer.swap(m_outer);
+                m_prev_rows.swap(m_rows);
             }
             merge_unkept();
+            if (widen && m_prev_outer.size() == m_outer.size()) {
+                widen_to_previous();
+            }
+            m_adopted = false;
+            m_memory.record(m_outer, m_rows, m_kept_outer, m_kept_rows);
         }
         const auto nnz = static_cast<Index>(m_rows.size());
         m_matrix.resize(m_n, m_n);
@@ -411,6 +542,43 @@ class SparseSystem {
         }
     }
 
+    /// The slots of the blocks after the kept ones in the current pattern (the kept ones' stay);
+    /// false when an entry is outside it or the pattern has more than (1 + slack) times the
+    /// entries of the exact one (set_pattern_slack()).
+    bool place_unkept() {
+        slot_layout();
+        m_slots.resize(static_cast<std::size_t>(m_slot_start.back()));
+        m_memory.begin();
+        for (Index b = m_kept; b < blocks(); ++b) {
+            int* slot = m_slots.data() + m_slot_start[static_cast<std::size_t>(b)];
+            if (!m_memory.place(block(b), m_outer.data(), m_rows.data(), slot)) {
+                return false;
+            }
+        }
+        return !(
+            static_cast<double>(m_rows.size())
+            > (1 + m_slack) * static_cast<double>(m_memory.exact_entries()));
+    }
+
+    /// The exact pattern just built widened to its union with the previous one (m_prev_outer,
+    /// m_prev_rows) when the union has at most (1 + slack) times its entries; the slots follow.
+    void widen_to_previous() {
+        detail::pattern_union(
+            m_outer, m_rows, m_prev_outer, m_prev_rows, m_union_outer, m_union_rows,
+            m_union_position);
+        if (static_cast<double>(m_union_rows.size())
+            > (1 + m_slack) * static_cast<double>(m_rows.size())) {
+            return;
+        }
+        for (int& s : m_slots) {
+            if (s >= 0) {
+                s = m_union_position[static_cast<std::size_t>(s)];
+            }
+        }
+        m_outer.swap(m_union_outer);
+        m_rows.swap(m_union_rows);
+    }
+
     /// Entry a of block b, a prescribed DOF: into its reaction, if tracked.
     void react(BlockId b, Index a, double value) {
         const Index full =
@@ -478,6 +646,17 @@ class SparseSystem {
     std::vector<int> m_kept_rows;
     std::vector<int> m_kept_slots;
     std::vector<int> m_kept_position; ///< per kept entry: its place in the merged pattern
+    // The pattern slack (set_pattern_slack()): the current pattern's memory, the previous (or
+    // adopted) pattern a build is widened to, and the union's work space.
+    double m_slack = 0;
+    detail::PatternMemory m_memory;
+    bool m_adopted = false;
+    Index m_patterns_kept = 0;
+    std::vector<int> m_prev_outer;
+    std::vector<int> m_prev_rows;
+    std::vector<int> m_union_outer;
+    std::vector<int> m_union_rows;
+    std::vector<int> m_union_position;
 };
 
 } // namespace tangle::assembly

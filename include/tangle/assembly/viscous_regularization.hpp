@@ -61,7 +61,7 @@ class ViscousRegularization {
             time_scale, "> 0");
         for (Index i = 0; i < m_mass.size(); ++i) {
             if (!(std::isfinite(m_mass[i]) && m_mass[i] >= 0)) {
-                throw InvalidArgument(detail::concat(
+                throw InvalidArgument(tangle::detail::concat(
                     "ViscousRegularization: mass of DOF ", i, " = ", m_mass[i],
                     ": expected finite and >= 0"));
             }

@@ -99,12 +99,14 @@ class QuasiStaticRun {
         m_res.dofs = m_model.size();
         // The contact set changes the pattern about every other factorisation (loop A, contact
         // points that move into another element, contacts that open and close), mostly among
-        // pairs of elements met before: a pattern inside the analysed one, or whose union with
-        // it has at most 10 % more entries, reuses or widens the analysis. Seed 1 to 90 %: 401
-        // analyses for 2403 factorisations instead of 1065 for 2396, 118.7 s instead of 139.8
-        // (0.25: 350 analyses, 124.9 s; 0.5: 355, 128.6 s, the zeros' fill costing more than
-        // the analyses saved).
-        m_lin.set_pattern_slack(0.1);
+        // pairs of elements met before. The assembly keeps its pattern for a contact set inside
+        // it, or widens a new one to the union with it, within 10 % more entries than the
+        // exact pattern (SparseSystem::set_pattern_slack()); the factorisation analyses each
+        // new pattern it is given, so that an unchanged one costs neither a new pattern nor a
+        // comparison. Slack 0.1 on seed 1 to 90 %: 401 analyses for 2403 factorisations instead
+        // of 1065 for 2396 (0.25: 350, 0.5: 355, the zeros' fill costing more than the analyses
+        // saved).
+        m_model.set_pattern_slack(0.1);
         m_q = m_model.initial_guess();
     }
     QuasiStaticRun(const QuasiStaticRun&) = delete;

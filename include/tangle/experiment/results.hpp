@@ -223,7 +223,8 @@ struct CompressionResult {
     /// term's forces and tangents, of placing the contact points, of building patterns) and the
     /// contact loop's refreshes (loop A's detections, loop B's normals).
     struct Phases {
-        Index tangents = 0, residuals = 0, patterns = 0, detections = 0, normal_refreshes = 0;
+        Index tangents = 0, residuals = 0, patterns = 0, patterns_kept = 0, detections = 0;
+        Index normal_refreshes = 0;
         double fibres_seconds = 0, contact_seconds = 0, faces_seconds = 0, viscous_seconds = 0;
         double prepare_seconds = 0, pattern_seconds = 0, zero_seconds = 0;
         double detect_seconds = 0, refresh_elements_seconds = 0, refresh_normals_seconds = 0;
@@ -477,7 +478,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
     const auto& ph = r.phases;
     out << ",\n  \"phases\": {\"threads\": " << ph.threads << ", \"tangents\": " << ph.tangents
         << ", \"residuals\": " << ph.residuals << ", \"patterns\": " << ph.patterns
-        << ", \"detections\": " << ph.detections
+        << ", \"patterns_kept\": " << ph.patterns_kept << ", \"detections\": " << ph.detections
         << ", \"normal_refreshes\": " << ph.normal_refreshes
         << ", \"fibres_seconds\": " << json_number(ph.fibres_seconds)
         << ", \"contact_seconds\": " << json_number(ph.contact_seconds)

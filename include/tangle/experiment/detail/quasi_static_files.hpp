@@ -48,7 +48,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::read_checkp
     m_model.template term<Fibres>().load_state(in);
     m_model.template term<Faces>().load_state(in);
     m_model.template term<Fibres>().load_detection_history(in);
-    m_lin.restore_analysis(in);
+    m_model.restore_pattern(in);
     io::read_end(in, file);
     require(
         m_q.size() == m_model.size() && m_state.q_previous.size() == m_model.size(),
@@ -106,7 +106,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::save_checkp
         m_model.template term<Fibres>().save_state(o);
         m_model.template term<Faces>().save_state(o);
         m_model.template term<Fibres>().save_detection_history(o);
-        m_lin.save_analysis(o);
+        m_model.save_pattern(o);
         io::write_end(o);
     });
 }
@@ -163,6 +163,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::write_progr
     ph.tangents = as.tangents;
     ph.residuals = as.residuals;
     ph.patterns = as.patterns;
+    ph.patterns_kept = as.patterns_kept;
     ph.detections = ct.element_refreshes;
     ph.normal_refreshes = ct.normal_refreshes;
     ph.fibres_seconds = as.term_seconds[0];

@@ -348,9 +348,10 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
     out << "sample " << m_s.sample.seed << ": assembly on " << ph.threads
         << " thread(s): " << ph.tangents << " tangents and " << ph.residuals
         << " residuals (fibres " << ph.fibres_seconds << " s, contact " << ph.contact_seconds
-        << " s, points " << ph.prepare_seconds << " s, patterns " << ph.pattern_seconds << " s); "
-        << ph.detections << " detections (" << ph.detect_seconds << " s of "
-        << ph.refresh_elements_seconds << " s)" << std::endl;
+        << " s, points " << ph.prepare_seconds << " s, " << ph.patterns << " patterns, "
+        << ph.patterns_kept << " of them kept, " << ph.pattern_seconds << " s); " << ph.detections
+        << " detections (" << ph.detect_seconds << " s of " << ph.refresh_elements_seconds << " s)"
+        << std::endl;
 }
 
 } // namespace tangle::experiment
