@@ -100,7 +100,7 @@ class SymmetricPatternLu {
         // The value targets of the analysis hold for the same pattern only; a different count of
         // entries is caught here, a different pattern with the same count is the caller's error.
         if (!m_analyzed || a.rows() != m_n || a.cols() != m_n
-            || a.nonZeros() != static_cast<Index>(m_entry_source.size())) {
+            || a.nonZeros() != static_cast<Index>(m_entries)) {
             m_info = Eigen::InvalidInput;
             return;
         }
@@ -323,7 +323,17 @@ class SymmetricPatternLu {
     std::vector<int> m_group_super, m_below_ptr, m_below, m_below_position;
     // The supernodes at the level of the columns.
     std::vector<int> m_super, m_first, m_row_ptr, m_rows;
-    std::vector<std::size_t> m_l_offset, m_entry_ptr, m_entry_target, m_entry_source;
+    /// Consecutive entries of A (from source in its values) that go to target, target + stride,
+    /// ... of the factors' values: the entries of a group block in one column.
+    struct EntryRun {
+        std::size_t target;
+        std::size_t source;
+        int length;
+        int stride;
+    };
+    std::vector<std::size_t> m_l_offset, m_entry_ptr; ///< m_entry_ptr: runs of each supernode
+    std::vector<EntryRun> m_entry_runs;
+    std::size_t m_entries = 0; ///< entries of the analysed pattern
     std::vector<double> m_values, m_scale, m_work;
     Vector m_d;
     // The factorisation's schedule (schedule_subtrees()) and work space.

@@ -408,7 +408,8 @@ inline void SymmetricPatternLu::value_targets(const SparseMatrix& a) {
     // of g's supernode sg, column c - first(sg), at row position(h, sg) + i; otherwise to the
     // U^T block of h's supernode sh, column r - first(sh), at row position(g, sh) + j. The
     // entries of a group block in one column are consecutive (rows sorted) and share their
-    // owner and positions; the entries are listed by owner, ascending within each.
+    // owner and positions, so they are kept as one run (source, target, length, stride); the
+    // runs are listed by owner, ascending within each.
     const std::size_t ns = m_first.size() - 1;
     const auto entries = static_cast<std::size_t>(a.nonZeros());
     const std::size_t u_base = m_l_offset.back();
@@ -431,15 +432,15 @@ inline void SymmetricPatternLu::value_targets(const SparseMatrix& a) {
         const int g = m_label[at(m_group_of[static_cast<std::size_t>(c)])];
         for (int p = op[c], gr = 0, i = 0; p < op[c + 1];) {
             const int length = run(p, gr, i);
-            m_entry_ptr[at(owner(m_label[at(gr)], g)) + 1] += at(length);
+            ++m_entry_ptr[at(owner(m_label[at(gr)], g)) + 1];
             p += length;
         }
     }
     for (std::size_t t = 0; t < ns; ++t) {
         m_entry_ptr[t + 1] += m_entry_ptr[t];
     }
-    m_entry_source.resize(entries);
-    m_entry_target.resize(entries);
+    m_entries = entries;
+    m_entry_runs.resize(m_entry_ptr.back());
     std::vector<std::size_t> next(m_entry_ptr.begin(), m_entry_ptr.end() - 1);
     for (Index c = 0; c < a.outerSize(); ++c) {
         const auto gc = at(m_group_of[static_cast<std::size_t>(c)]);
@@ -461,12 +462,9 @@ inline void SymmetricPatternLu::value_targets(const SparseMatrix& a) {
                 base = u_base + m_l_offset[own] + at(m_offset[at(h)] - m_first[own]) * stride
                        + at(group_position(g, own) + j);
             }
-            const std::size_t k = next[own];
-            next[own] += at(length);
-            for (int q = 0; q < length; ++q) {
-                m_entry_source[k + at(q)] = at(p + q);
-                m_entry_target[k + at(q)] = base + at(i + q) * stride;
-            }
+            m_entry_runs[next[own]++] = {
+                base + at(i) * stride, static_cast<std::size_t>(p), static_cast<int>(length),
+                static_cast<int>(stride)};
             p += length;
         }
     }

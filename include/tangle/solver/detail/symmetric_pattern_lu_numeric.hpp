@@ -105,7 +105,18 @@ SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* he
     ls.setZero();
     us.setZero();
     for (std::size_t p = m_entry_ptr[s]; p < m_entry_ptr[s + 1]; ++p) {
-        m_values[m_entry_target[p]] += ax[m_entry_source[p]];
+        const EntryRun& run = m_entry_runs[p];
+        double* target = m_values.data() + run.target;
+        const double* source = ax + run.source;
+        if (run.stride == 1) {
+            for (int q = 0; q < run.length; ++q) {
+                target[q] += source[q];
+            }
+        } else {
+            for (int q = 0; q < run.length; ++q) {
+                target[static_cast<std::ptrdiff_t>(q) * run.stride] += source[q];
+            }
+        }
     }
     // Updates from the supernodes whose next rows fall in this one's columns.
     int d = head[s];
