@@ -155,6 +155,36 @@ void add_contact_motion(P& problem, NewtonReport& total) {
     });
 }
 
+/// Loop B's Newton solve with the contact elements fixed, the normals refreshed at every
+/// iterate when ContactLoopOptions::normals_in_newton.
+template<class P, LinearSolver L>
+NewtonReport loop_b_newton(
+    P& problem,
+    Vector& q,
+    double lambda,
+    Factorization<L>& linear,
+    const NewtonOptions& opt,
+    const ContactLoopOptions& loop) {
+    if (!loop.normals_in_newton) {
+        return newton_solve(problem, q, lambda, linear, opt);
+    }
+    Vector qs;
+    return newton_solve(problem, q, lambda, linear, opt, [&](const Vector& x) {
+        problem.expand(x, lambda, qs);
+        for_each_contact_term(problem, [&](auto& t) { t.refresh_normals(qs, lambda); });
+    });
+}
+
+/// The increment's failure when Newton left the detection's reach (or ran out of iterations
+/// going down) more often than ContactLoopOptions::max_travel_updates.
+inline void
+fail_travel_budget(NewtonReport& total, const ContactLoopOptions& loop, const NewtonReport& nr) {
+    total.failure = Failure::travel_budget;
+    total.message = tangle::detail::concat(
+        "Newton travelled beyond the detection's reach, or ran out of iterations going down, ",
+        loop.max_travel_updates, " times in one increment (|r| = ", nr.residual, ")");
+}
+
 /// Loop A's refresh after a converged solve: new contact elements of every contact term at qf
 /// (the expansion of q); verbose, the residual after each term's refresh.
 template<class P>
@@ -230,17 +260,7 @@ NewtonReport solve_contact_step(
         double newton_tol = 0;
         bool travelled = false;
         for (int b = 0;; ++b) {
-            NewtonReport nr;
-            if (loop.normals_in_newton) {
-                Vector qs;
-                nr = newton_solve(problem, q, lambda, linear, opt, [&](const Vector& x) {
-                    problem.expand(x, lambda, qs);
-                    detail::for_each_contact_term(
-                        problem, [&](auto& t) { t.refresh_normals(qs, lambda); });
-                });
-            } else {
-                nr = newton_solve(problem, q, lambda, linear, opt);
-            }
+            const NewtonReport nr = detail::loop_b_newton(problem, q, lambda, linear, opt, loop);
             detail::add_solve(total, nr, first);
             first = false;
             newton_tol = nr.tolerance;
@@ -255,12 +275,7 @@ NewtonReport solve_contact_step(
                 // The iterate left the reach of the contact set's detection: a new set from
                 // here, and Newton goes on (not a pass of loop A: nothing has converged).
                 if (++total.travel_updates > loop.max_travel_updates) {
-                    total.failure = Failure::travel_budget;
-                    total.message = tangle::detail::concat(
-                        "Newton travelled beyond the detection's reach, or ran out of iterations "
-                        "going down, ",
-                        loop.max_travel_updates, " times in one increment (|r| = ", nr.residual,
-                        ")");
+                    detail::fail_travel_budget(total, loop, nr);
                     return total;
                 }
                 refresh_elements();
