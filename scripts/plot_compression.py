@@ -164,6 +164,8 @@ def cycles_figure(curves, path):
         ax_energy.plot(inc, c["elastic_energy"] + c["contact_energy"],
                        label="stored (fibres + penalty)", lw=1.2)
         ax_energy.plot(inc, c["friction_dissipation"], label="friction dissipation", lw=1.2)
+        if "penalty_work" in c:
+            ax_energy.plot(inc, c["penalty_work"], label="penalty raises", lw=1.0)
         ax_energy.plot(inc, c["energy_balance"], label="balance (what is left)", lw=1.0)
         ax_energy.set_xlabel("increment")
         ax_energy.set_ylabel("energy / (E length^3)")

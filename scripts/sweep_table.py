@@ -60,9 +60,10 @@ def main():
         return 1
     runs.sort(key=lambda r: r[0])
     lines = ["| mu | reached | peak load | loaded elements (zones) at the peak | residual "
-             "compression | work of the cycle | friction dissipation | balance left / peak "
-             "work | loaded elements at the end | increments, Newton | CPU s |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "compression | work of the cycle | friction dissipation | penalty raises / peak "
+             "work | balance left / peak work | loaded elements at the end | increments, Newton "
+             "| CPU s |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for mu, c, s, sec in runs:
         cyc = (s.get("cycles") or [{}])[0]
         peak_work = float(np.max(c["external_work"]))
@@ -77,6 +78,7 @@ def main():
             f"{'%.3f' % res if res is not None else 'none (load > 0 at the return)'} | "
             f"{cyc.get('external_work', float('nan')):.3e} | "
             f"{cyc.get('friction_dissipation', float('nan')):.3e} | "
+            f"{s.get('penalty_work', float('nan')) / peak_work:.1e} | "
             f"{abs(s['energy_balance']) / peak_work:.1e} | {cyc.get('end_contact_elements', 0)} | "
             f"{s['increments']}, {s['newton_iterations']} | "
             f"{'%.0f' % sec if sec is not None else ''} |")

@@ -353,6 +353,56 @@ TEST_CASE("Crossing beams pressed together at mid-span: contact force = applied 
         ", Newton iterations ", rep.total_iterations);
 }
 
+TEST_CASE("FibreContact: the raises of the zones' penalties in an increment are counted at its "
+          "commit as what the new penalties store beyond the old ones, a revert drops them and a "
+          "checkpoint carries them") {
+    // Fibres crossing at 25 degrees, their centre lines 1.5 r apart (a penetration of 0.5 r,
+    // ten times the target): each adaptation raises the soft penalty.
+    const auto fibres = crossing_at_25_degrees(1.5 * r);
+    ContactSettings cs;
+    cs.penalty = 0.002;
+    cs.penetration_target = 0.05;
+    FrictionlessContact term(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs);
+    const Vector q = fibres.reference();
+    auto same = [](double x) { return doctest::Approx(x).epsilon(1e-9).scale(0); };
+    term.refresh_elements(q, 0.0);
+    REQUIRE(!term.elements().empty());
+    const double e0 = term.energy(q, 0.0);
+    REQUIRE(e0 > 0);
+    // Raised twice, then reverted: nothing counted, the penalties back.
+    REQUIRE(term.adapt_penalty(q, 0.0) >= 1);
+    REQUIRE(term.adapt_penalty(q, 0.0) >= 1);
+    CHECK(term.energy(q, 0.0) > 2 * e0);
+    term.revert();
+    term.refresh_elements(q, 0.0);
+    CHECK(term.energy(q, 0.0) == same(e0));
+    term.commit(q, 0.0);
+    CHECK(term.penalty_work() == 0);
+    // Raised at q, committed at q2 (the fibres 0.2 r apart: less penetration, as after the
+    // solve that follows a raise): counted at q2.
+    REQUIRE(term.adapt_penalty(q, 0.0) >= 1);
+    Vector q2 = q;
+    for (int n = 0; n < fibres.fibre(1).nodes(); ++n) {
+        q2[fibres.dof(1, n, 2)] -= 0.2 * r;
+    }
+    const double raised_at_q2 = term.energy(q2, 0.0);
+    const double kc_raised = term.zones().front().kc;
+    REQUIRE(kc_raised > cs.penalty);
+    term.commit(q2, 0.0);
+    // energy() is linear in kc: the raise stores (kc' - kc) / kc' of the potential at q2.
+    CHECK(term.penalty_work() == same(raised_at_q2 * (kc_raised - cs.penalty) / kc_raised));
+    // A commit with no raise adds nothing; a checkpoint carries the sum.
+    const double work = term.penalty_work();
+    term.refresh_elements(q2, 0.0);
+    term.commit(q2, 0.0);
+    CHECK(term.penalty_work() == work);
+    std::stringstream state;
+    term.save_state(state);
+    FrictionlessContact restored(fibres, box, RegularizedPenalty(0.01 * r), Frictionless{}, cs);
+    restored.load_state(state);
+    CHECK(restored.penalty_work() == work);
+}
+
 namespace {
 
 // A narrow phase composed into FibreContact by a user: Durville's detector, recording the

@@ -126,6 +126,7 @@ struct ZoneState {
     geometry::Shift shift{0, 0, 0};
     double a_l = 0, b_l = 0, a_m = 0, b_m = 0;
     double kc = 0;
+    double kc_n = 0;   ///< kc at the last commit, or the one the zone was found with
     double target = 0; ///< largest penetration allowed (a length)
     double max_penetration = 0;
 };

@@ -138,6 +138,17 @@ class ContactTerm {
     /// the normal force, is not a potential.
     double friction_dissipation() const noexcept { return m_friction_dissipation; }
 
+    /// The energy that the raises of the zones' penalties (adapt_penalty()) put into the
+    /// contact potentials over the committed increments: at each commit, sum over the loaded
+    /// elements of w (kc - kc_n) energy(p) at the committed configuration, kc_n the penalty of
+    /// the element's zone at the last commit (or the one the zone was found with). A raise
+    /// changes the model, not the configuration, so no force works for it: an energy balance
+    /// counts it beside the external work. It is counted at the converged state, the end of
+    /// the path of the face works and the state of the potentials: the raised zone pushes its
+    /// fibres apart before the increment converges, and what it put in is what its new
+    /// penalty stores there beyond the old one.
+    double penalty_work() const noexcept { return m_penalty_work; }
+
   protected:
     /// Checks the settings shared by the terms; @p who names the term in the messages.
     ContactTerm(
@@ -170,6 +181,15 @@ class ContactTerm {
     bool m_has_commit = false;
     bool m_pattern_dirty = true;
     double m_friction_dissipation = 0; ///< since the first commit (friction_dissipation())
+    double m_penalty_work = 0;         ///< since the first commit (penalty_work())
+
+    /// Adds one element's share of a commit to penalty_work(): its penalty @p kc against
+    /// @p kc_n, its zone's at the last commit, at its penetration @p p there.
+    void account_penalty(double weight, double kc, double kc_n, double p) noexcept {
+        if (kc != kc_n) {
+            m_penalty_work += weight * (kc - kc_n) * m_normal.energy(p);
+        }
+    }
 
     /// Adds one element's share of a commit to friction_dissipation(): @p r its kernel result
     /// at the committed configuration, @p t_n its traction at the last commit, computed with

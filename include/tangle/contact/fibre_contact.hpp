@@ -79,6 +79,7 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
     using Base::m_lambda_n;
     using Base::m_normal;
     using Base::m_pattern_dirty;
+    using Base::m_penalty_work;
     using Base::m_q_n;
     using Base::m_settings;
 
@@ -199,20 +200,7 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
 
     /// Potential of the normal reactions, sum of w kc energy(p); friction is dissipative and
     /// not included.
-    double energy(const Vector& q, double lambda) const {
-        const geometry::PeriodicCell cell = m_cell(lambda);
-        double e = 0;
-        for (std::size_t i = 0; i < m_elements.size(); ++i) {
-            const auto& c = m_elements[i];
-            if (c.beyond) {
-                continue;
-            }
-            const auto& [cl, cm] = m_coefficients[i];
-            e += c.weight * c.kc
-                 * m_normal.energy(-c.normal.dot(relative_position(q, cell, c, cl, cm)));
-        }
-        return e;
-    }
+    double energy(const Vector& q, double lambda) const;
 
     // ---- DynamicPatternTerm ----
 
@@ -552,7 +540,9 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
         return std::atan2(std::abs(a[0] * b[1] - a[1] * b[0]), a.dot(b));
     }
 
-    double inherited_penalty(const ZoneState& z) const;
+    /// The penalty of a new zone (and the one it counts its raises from, ZoneState::kc_n):
+    /// the largest of the overlapping zones of the last detection, or the default.
+    void inherit_penalty(ZoneState& z) const;
 
     /// The reversible slip and the traction of the history record nearest to c's material
     /// points within history_reach contact steps (zero beyond).

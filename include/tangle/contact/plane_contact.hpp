@@ -61,6 +61,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     using Base::m_lambda_n;
     using Base::m_normal;
     using Base::m_pattern_dirty;
+    using Base::m_penalty_work;
     using Base::m_q_n;
     using Base::m_settings;
 
@@ -182,14 +183,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         }
     }
 
-    double energy(const Vector& q, double lambda) const {
-        double e = 0;
-        for (const auto& c : m_elements) {
-            const Vec3<double> d = relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi));
-            e += c.weight * c.kc * m_normal.energy(-m_planes[c.plane].normal.dot(d));
-        }
-        return e;
-    }
+    double energy(const Vector& q, double lambda) const { return potential(m_elements, q, lambda); }
 
     void commit(const Vector& q, double lambda) {
         m_history.clear();
@@ -200,6 +194,11 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
             const KernelResult r = contact_kernel(
                 m_normal, m_friction, c.kc, c.weight, normal, d, c.d_n, c.e_n, false);
             account_friction(r, c.t_n, c.weight, normal, d, c.d_n);
+            if (m_has_commit) {
+                this->account_penalty(
+                    c.weight, c.kc, m_committed_kc[static_cast<std::size_t>(c.zone)],
+                    -normal.dot(d));
+            }
             c.d_n = d;
             c.e_n = r.normal_force > 0 ? r.slip : Vec3<double>::Zero();
             c.t_n = r.normal_force > 0 ? r.traction : Vec3<double>::Zero();
@@ -224,7 +223,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         out << std::hexfloat;
         io::write_section(out, "plane_contact");
         out << m_history.size() << ' ' << m_committed_kc.size() << ' ' << m_lambda_n << ' '
-            << m_friction_dissipation << '\n';
+            << m_friction_dissipation << ' ' << m_penalty_work << '\n';
         for (const auto& h : m_history) {
             out << h.plane << ' ' << h.fibre << ' ' << h.s << ' ' << h.e[0] << ' ' << h.e[1] << ' '
                 << h.e[2] << ' ' << h.t[0] << ' ' << h.t[1] << ' ' << h.t[2] << '\n';
@@ -244,6 +243,7 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         in >> nh >> nk;
         m_lambda_n = io::read_double(in);
         m_friction_dissipation = io::read_double(in);
+        m_penalty_work = io::read_double(in);
         require(
             static_cast<bool>(in) && nk == m_zone_kc.size(), "PlaneContact::load_state: zones", nk,
             tangle::detail::concat(m_zone_kc.size(), " (the same planes and fibres)"));
@@ -395,6 +395,16 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     }
 
   private:
+    /// Sum of w kc energy(p) over @p elements at (@p q, @p lambda).
+    double potential(
+        const std::vector<PlaneElementState>& elements, const Vector& q, double lambda) const {
+        double e = 0;
+        for (const auto& c : elements) {
+            const Vec3<double> d = relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi));
+            e += c.weight * c.kc * m_normal.energy(-m_planes[c.plane].normal.dot(d));
+        }
+        return e;
+    }
     struct Exclusion {
         std::size_t plane, fibre;
         double s0, s1;

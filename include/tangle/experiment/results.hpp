@@ -86,14 +86,17 @@ struct IncrementRow {
     /// The energy balance since the start (the relaxed sample): the changes of the strain
     /// energy of the fibres and of the penalty potentials (fibre-fibre and fibre-face
     /// contact), the work the friction forces took (contact::ContactTerm::
-    /// friction_dissipation(), fibre-fibre and fibre-face), and what is left of the external
-    /// work, external_work - elastic_energy - contact_energy - friction_dissipation -
-    /// viscous_work: the error of integrating the works over the increments (trapezoidal for
-    /// the faces, backward Euler for the friction), and the work of the contact forces that
-    /// derive from no potential (docs/compression.md, "Energy balance").
+    /// friction_dissipation(), fibre-fibre and fibre-face), the energy the raises of the
+    /// zones' penalties put into the potentials (contact::ContactTerm::penalty_work()), and
+    /// what is left of the external work, external_work + penalty_work - elastic_energy -
+    /// contact_energy - friction_dissipation - viscous_work: the error of integrating the works
+    /// over the increments (trapezoidal for the faces, backward Euler for the friction), and the
+    /// work of the contact forces that derive from no potential (docs/compression.md, "Energy
+    /// balance").
     double elastic_energy = 0;
     double contact_energy = 0;
     double friction_dissipation = 0;
+    double penalty_work = 0;
     double energy_balance = 0;
 };
 
@@ -102,6 +105,7 @@ struct EnergyState {
     double elastic = 0;     ///< strain energy of the fibres
     double contact = 0;     ///< penalty potentials
     double dissipation = 0; ///< friction dissipation so far
+    double penalty = 0;     ///< penalty raises' work so far
 };
 
 /// One loading cycle of a run (Compression with cycles), from its rows.
@@ -115,6 +119,7 @@ struct CycleSummary {
     double residual_compression = std::numeric_limits<double>::quiet_NaN();
     double dissipation = 0;                      ///< friction dissipation over the cycle
     double external_work = 0;                    ///< work of the faces over the cycle
+    double penalty_work = 0;                     ///< of the penalty raises over the cycle
     std::size_t end_elements = 0, end_zones = 0; ///< at the end of the way back
     bool complete = false;                       ///< the face returned
 };
@@ -124,12 +129,14 @@ inline std::vector<CycleSummary> cycle_summaries(const std::vector<IncrementRow>
     std::vector<CycleSummary> out;
     double d0 = 0;
     double w0 = 0;
+    double p0 = 0;
     const IncrementRow* previous = nullptr;
     for (const IncrementRow& r : rows) {
         if (out.empty() || r.cycle != out.back().cycle) {
             if (previous != nullptr) {
                 d0 = previous->friction_dissipation;
                 w0 = previous->external_work;
+                p0 = previous->penalty_work;
             }
             out.push_back({});
             out.back().cycle = r.cycle;
@@ -152,6 +159,7 @@ inline std::vector<CycleSummary> cycle_summaries(const std::vector<IncrementRow>
         }
         c.dissipation = r.friction_dissipation - d0;
         c.external_work = r.external_work - w0;
+        c.penalty_work = r.penalty_work - p0;
         c.end_elements = r.active_elements;
         c.end_zones = r.active_zones;
         previous = &r;
@@ -303,7 +311,7 @@ inline void write_csv_header(std::ostream& out) {
            "contact_slide,contact_change,closest_approach,closest_approach_nominal,"
            "closest_approach_missed,shear,"
            "shear_load,shear_load_bottom,stretch,cycle,unloading,elastic_energy,contact_energy,"
-           "friction_dissipation,energy_balance,wall_seconds\n";
+           "friction_dissipation,penalty_work,energy_balance,wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -316,7 +324,8 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << r.closest_nominal << ',' << r.closest_missed << ',' << r.shear << ',' << r.shear_load
         << ',' << r.shear_load_bottom << ',' << r.stretch << ',' << r.cycle << ','
         << (r.unloading ? 1 : 0) << ',' << r.elastic_energy << ',' << r.contact_energy << ','
-        << r.friction_dissipation << ',' << r.energy_balance << ',' << r.seconds << '\n';
+        << r.friction_dissipation << ',' << r.penalty_work << ',' << r.energy_balance << ','
+        << r.seconds << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -332,8 +341,8 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
         << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
         << r.energy_balance << ' ' << r.shear << ' ' << r.shear_load << ' ' << r.shear_load_bottom
-        << ' ' << r.stretch << ' ' << r.closest_missed << ' ' << std::dec << r.cycle << ' '
-        << (r.unloading ? 1 : 0) << '\n';
+        << ' ' << r.stretch << ' ' << r.closest_missed << ' ' << r.penalty_work << ' ' << std::dec
+        << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -368,6 +377,7 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.shear_load_bottom = io::read_double(in);
     r.stretch = io::read_double(in);
     r.closest_missed = io::read_double(in);
+    r.penalty_work = io::read_double(in);
     int unloading = 0;
     in >> r.cycle >> unloading;
     r.unloading = unloading != 0;
@@ -460,6 +470,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"elastic_energy\": " << json_number(last.elastic_energy)
         << ",\n  \"contact_energy\": " << json_number(last.contact_energy)
         << ",\n  \"friction_dissipation\": " << json_number(last.friction_dissipation)
+        << ",\n  \"penalty_work\": " << json_number(last.penalty_work)
         << ",\n  \"energy_balance\": " << json_number(last.energy_balance)
         << ",\n  \"largest_out_of_balance\": " << json_number(worst_balance)
         << ",\n  \"travel_updates\": " << travel_updates
@@ -509,6 +520,7 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
             << ", \"residual_compression\": " << json_number(c.residual_compression)
             << ", \"friction_dissipation\": " << json_number(c.dissipation)
             << ", \"external_work\": " << json_number(c.external_work)
+            << ", \"penalty_work\": " << json_number(c.penalty_work)
             << ", \"end_contact_elements\": " << c.end_elements
             << ", \"end_contact_zones\": " << c.end_zones
             << ", \"complete\": " << (c.complete ? "true" : "false") << "}";

@@ -69,7 +69,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::refresh_zones() {
         zs.target =
             m_settings.penetration_target
             * std::min(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
-        zs.kc = inherited_penalty(zs);
+        inherit_penalty(zs);
         zones.push_back(zs);
     }
     m_zones = std::move(zones);
@@ -574,27 +574,6 @@ int FibreContact<Element, NL, FL, Broad, Detect>::adapt_penalty(const Vector& q,
         }
     }
     return raised;
-}
-
-template<
-    beam::BeamElement Element,
-    NormalLaw NL,
-    FrictionLaw FL,
-    search::BroadPhase Broad,
-    class Detect>
-    requires Detector<Detect, Element>
-double FibreContact<Element, NL, FL, Broad, Detect>::inherited_penalty(const ZoneState& z) const {
-    const double pad =
-        2 * std::max(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
-    double kc = 0;
-    for (const auto& o : m_zones) {
-        if (o.fibre_l == z.fibre_l && o.fibre_m == z.fibre_m && o.shift == z.shift
-            && o.a_l <= z.b_l + pad && z.a_l <= o.b_l + pad && o.a_m <= z.b_m + pad
-            && z.a_m <= o.b_m + pad) {
-            kc = std::max(kc, o.kc);
-        }
-    }
-    return kc > 0 ? kc : m_settings.penalty;
 }
 
 } // namespace tangle::contact

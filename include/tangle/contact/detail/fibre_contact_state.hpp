@@ -1,10 +1,34 @@
 #pragma once
 /// @file
-/// @brief FibreContact: the history (commit, revert, the friction history recovered on the material), the state I/O of checkpoints and the contact motion of an increment.
+/// @brief FibreContact: the potentials (energy(), and the one a rebuild replaces), the history
+/// (commit, revert, the friction history recovered on the material, the penalty a new zone
+/// inherits), the state I/O of checkpoints and the contact motion of an increment.
 
 #include <tangle/contact/fibre_contact.hpp>
 
 namespace tangle::contact {
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+double FibreContact<Element, NL, FL, Broad, Detect>::energy(const Vector& q, double lambda) const {
+    const geometry::PeriodicCell cell = m_cell(lambda);
+    double e = 0;
+    for (std::size_t i = 0; i < m_elements.size(); ++i) {
+        const auto& c = m_elements[i];
+        if (c.beyond) {
+            continue;
+        }
+        const auto& [cl, cm] = m_coefficients[i];
+        e +=
+            c.weight * c.kc * m_normal.energy(-c.normal.dot(relative_position(q, cell, c, cl, cm)));
+    }
+    return e;
+}
 
 template<
     beam::BeamElement Element,
@@ -29,6 +53,10 @@ void FibreContact<Element, NL, FL, Broad, Detect>::commit(const Vector& q, doubl
         if (loaded) {
             account_friction(r, c.t_n, c.weight, c.normal, d, c.d_n);
         }
+        if (!c.beyond) {
+            this->account_penalty(
+                c.weight, c.kc, m_zones[static_cast<std::size_t>(c.zone)].kc_n, -c.normal.dot(d));
+        }
         c.d_n = d;
         c.e_n = loaded ? r.slip : Vec3<double>::Zero();
         c.t_n = loaded ? r.traction : Vec3<double>::Zero();
@@ -39,6 +67,9 @@ void FibreContact<Element, NL, FL, Broad, Detect>::commit(const Vector& q, doubl
     std::sort(m_history.begin(), m_history.end(), [](const auto& x, const auto& y) {
         return std::tie(x.fl, x.fm, x.shift, x.s_l) < std::tie(y.fl, y.fm, y.shift, y.s_l);
     });
+    for (auto& z : m_zones) {
+        z.kc_n = z.kc;
+    }
     m_q_n = q;
     m_lambda_n = lambda;
     m_committed_zones = m_zones;
@@ -80,7 +111,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
     out << std::hexfloat;
     io::write_section(out, "fibre_contact");
     out << m_history.size() << ' ' << m_committed_zones.size() << ' ' << m_lambda_n << ' '
-        << m_friction_dissipation << '\n';
+        << m_friction_dissipation << ' ' << m_penalty_work << '\n';
     for (const auto& h : m_history) {
         out << h.fl << ' ' << h.fm << ' ' << h.shift[0] << ' ' << h.shift[1] << ' ' << h.shift[2]
             << ' ' << h.s_l << ' ' << h.s_m << ' ' << h.e[0] << ' ' << h.e[1] << ' ' << h.e[2]
@@ -124,6 +155,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
     in >> nh >> nz;
     m_lambda_n = io::read_double(in);
     m_friction_dissipation = io::read_double(in);
+    m_penalty_work = io::read_double(in);
     require(static_cast<bool>(in), "FibreContact::load_state: counts", "unreadable", "two counts");
     m_history.resize(nh);
     for (auto& h : m_history) {
@@ -143,6 +175,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
         for (double* v : {&z.a_l, &z.b_l, &z.a_m, &z.b_m, &z.kc, &z.target, &z.max_penetration}) {
             *v = io::read_double(in);
         }
+        z.kc_n = z.kc;
     }
     m_q_n = io::read_vector(in);
     std::size_t ne = 0;
@@ -271,6 +304,30 @@ ContactMotion FibreContact<Element, NL, FL, Broad, Detect>::contact_motion() con
     const double total = std::max(now_total, then_total);
     m.changed = total > 0 ? changed / total : 0.0;
     return m;
+}
+
+template<
+    beam::BeamElement Element,
+    NormalLaw NL,
+    FrictionLaw FL,
+    search::BroadPhase Broad,
+    class Detect>
+    requires Detector<Detect, Element>
+void FibreContact<Element, NL, FL, Broad, Detect>::inherit_penalty(ZoneState& z) const {
+    const double pad =
+        2 * std::max(m_fibres.fibre(z.fibre_l).radius(), m_fibres.fibre(z.fibre_m).radius());
+    double kc = 0;
+    double kc_n = 0;
+    for (const auto& o : m_zones) {
+        if (o.fibre_l == z.fibre_l && o.fibre_m == z.fibre_m && o.shift == z.shift
+            && o.a_l <= z.b_l + pad && z.a_l <= o.b_l + pad && o.a_m <= z.b_m + pad
+            && z.a_m <= o.b_m + pad) {
+            kc = std::max(kc, o.kc);
+            kc_n = std::max(kc_n, o.kc_n);
+        }
+    }
+    z.kc = kc > 0 ? kc : m_settings.penalty;
+    z.kc_n = kc > 0 ? kc_n : m_settings.penalty;
 }
 
 } // namespace tangle::contact

@@ -34,6 +34,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::read_checkp
     m_res.energy_start.elastic = io::read_double(in);
     m_res.energy_start.contact = io::read_double(in);
     m_res.energy_start.dissipation = io::read_double(in);
+    m_res.energy_start.penalty = io::read_double(in);
     m_q = io::read_vector(in);
     m_state.q_previous = io::read_vector(in);
     io::read_section(in, "rows", "compression");
@@ -90,7 +91,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::save_checkp
           << m_res.iterations << '\n';
         o << std::hexfloat << std::chrono::duration<double>(clock::now() - m_t0).count() << ' '
           << m_res.energy_start.elastic << ' ' << m_res.energy_start.contact << ' '
-          << m_res.energy_start.dissipation << '\n';
+          << m_res.energy_start.dissipation << ' ' << m_res.energy_start.penalty << '\n';
         o << std::dec;
         io::write_vector(o, qr);
         io::write_vector(o, m_state.have_previous ? m_state.q_previous : qr);

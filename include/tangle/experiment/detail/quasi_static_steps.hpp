@@ -196,8 +196,9 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
         row.elastic_energy = e.elastic - e0.elastic;
         row.contact_energy = e.contact - e0.contact;
         row.friction_dissipation = e.dissipation - e0.dissipation;
-        row.energy_balance = row.external_work - row.elastic_energy - row.contact_energy
-                             - row.friction_dissipation - row.viscous_work;
+        row.penalty_work = e.penalty - e0.penalty;
+        row.energy_balance = row.external_work + row.penalty_work - row.elastic_energy
+                             - row.contact_energy - row.friction_dissipation - row.viscous_work;
     }
     row.residual = rec.residual;
     // The forces present at the accepted state (NewtonOptions: the largest of the contact
@@ -270,6 +271,7 @@ EnergyState QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::ener
     e.elastic = fibres.energy(qf, lambda);
     e.contact = contact.energy(qf, lambda) + faces.energy(qf, lambda);
     e.dissipation = contact.friction_dissipation() + faces.friction_dissipation();
+    e.penalty = contact.penalty_work() + faces.penalty_work();
     return e;
 }
 
@@ -341,8 +343,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::finish(
     const solver::LinearStats& ls = m_res.linear;
     out << "sample " << m_s.sample.seed << ": linear solver: " << ls.factorizations
         << " factorisations (" << ls.factorization_seconds << " s), " << ls.analyses
-        << " symbolic analyses (" << ls.analysis_seconds << " s; " << ls.embedded << " of "
-        << ls.new_patterns << " new patterns on an analysed superset), " << ls.solves << " solves ("
+        << " symbolic analyses (" << ls.analysis_seconds << " s), " << ls.solves << " solves ("
         << ls.solve_seconds << " s)" << std::endl;
     const auto& ph = m_res.phases;
     out << "sample " << m_s.sample.seed << ": assembly on " << ph.threads
