@@ -67,10 +67,10 @@ class SparseSystem {
     /// times the entries of their exact pattern E: only the new blocks' slots are computed
     /// and the pattern version stays. Otherwise it builds E and widens it to its union with P
     /// when the union has at most (1 + s) times E's entries. These are the rules of
-    /// solver::Factorization for its analysed pattern (Factorization::set_pattern_slack()):
-    /// with the same slack, the system's pattern is the one analysed, so a factorisation
-    /// neither embeds the matrix in it nor scatters its values, and a kept pattern is not
-    /// compared at all; the analyses, and so the factors, are those of exact patterns.
+    /// solver::Factorization for its analysed pattern (Factorization::set_pattern_slack()); a
+    /// factorisation without a slack of its own then analyses the system's pattern whenever its
+    /// version changes, neither embeds the matrix in a larger analysis nor scatters its values,
+    /// and compares nothing while the pattern is kept.
     void set_pattern_slack(double slack) {
         require(std::isfinite(slack) && slack >= 0, "SparseSystem: pattern slack", slack, ">= 0");
         m_slack = slack;
@@ -79,10 +79,8 @@ class SparseSystem {
 
     /// Takes the pattern (@p outer, @p rows: column pointers and sorted rows, a square
     /// pattern) as the current one that the next finalize_pattern() widens to (see
-    /// set_pattern_slack()), kept over a reset() to as many unknowns; a run continued from a
-    /// checkpoint adopts the analysed pattern it saved, so that its patterns, and the
-    /// analyses, are those of the run that wrote it. Throws InvalidArgument on a malformed
-    /// pattern.
+    /// set_pattern_slack()), kept over a reset() to as many unknowns (restore_pattern() adopts
+    /// the one a checkpoint saved). Throws InvalidArgument on a malformed pattern.
     void adopt_pattern(std::span<const int> outer, std::span<const int> rows);
 
     /// Writes the pattern the next build keeps or widens to (set_pattern_slack(): the current
