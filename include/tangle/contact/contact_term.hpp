@@ -139,7 +139,7 @@ class ContactTerm {
     double friction_dissipation() const noexcept { return m_friction_dissipation; }
 
     /// The energy that the raises of the zones' penalties (adapt_penalty()) put into the
-    /// contact potentials over the committed increments: at each commit, sum over the loaded
+    /// contact potentials over the committed increments: at each commit, sum over the
     /// elements of w (kc - kc_n) energy(p) at the committed configuration, kc_n the penalty of
     /// the element's zone at the last commit (or the one the zone was found with). A raise
     /// changes the model, not the configuration, so no force works for it: an energy balance

@@ -183,7 +183,14 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         }
     }
 
-    double energy(const Vector& q, double lambda) const { return potential(m_elements, q, lambda); }
+    double energy(const Vector& q, double lambda) const {
+        double e = 0;
+        for (const auto& c : m_elements) {
+            const Vec3<double> d = relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi));
+            e += c.weight * c.kc * m_normal.energy(-m_planes[c.plane].normal.dot(d));
+        }
+        return e;
+    }
 
     void commit(const Vector& q, double lambda) {
         m_history.clear();
@@ -395,16 +402,6 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     }
 
   private:
-    /// Sum of w kc energy(p) over @p elements at (@p q, @p lambda).
-    double potential(
-        const std::vector<PlaneElementState>& elements, const Vector& q, double lambda) const {
-        double e = 0;
-        for (const auto& c : elements) {
-            const Vec3<double> d = relative_position(q, lambda, c, P::coefficients(c.zeta, c.xi));
-            e += c.weight * c.kc * m_normal.energy(-m_planes[c.plane].normal.dot(d));
-        }
-        return e;
-    }
     struct Exclusion {
         std::size_t plane, fibre;
         double s0, s1;

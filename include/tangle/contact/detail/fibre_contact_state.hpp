@@ -1,8 +1,8 @@
 #pragma once
 /// @file
-/// @brief FibreContact: the potentials (energy(), and the one a rebuild replaces), the history
-/// (commit, revert, the friction history recovered on the material, the penalty a new zone
-/// inherits), the state I/O of checkpoints and the contact motion of an increment.
+/// @brief FibreContact: the potential of the normal reactions (energy()), the history (commit,
+/// revert, the friction history recovered on the material, the penalty a new zone inherits),
+/// the state I/O of checkpoints and the contact motion of an increment.
 
 #include <tangle/contact/fibre_contact.hpp>
 
