@@ -204,6 +204,58 @@ TEST_CASE("PlaneContact: a fibre nearly normal to the plane (its facing point so
     }
 }
 
+TEST_CASE("PlaneContact: a fibre's end section is a contact point of the planes it is not held "
+          "on (an end that slides along a wall into another), with its tangent, and an end "
+          "held on a face is none of that face") {
+    // A fibre normal to the plane z = 0, its flat end 0.2 r above it; the plane rises to 0.4 r.
+    // The end face lies 0.2 r under the plane then, while the section at the first midpoint (an
+    // eighth of an element of 1.5 r up, tilted by 0.03) is 0.03 r under it.
+    const Vec3<double> axis(0.03, 0, std::sqrt(1 - 0.03 * 0.03));
+    const Vec3<double> start(0, 0, 0.2 * r);
+    assembly::ElasticFibres<Beam> fibres({straight(start, start + 0.24 * axis, 8)});
+    const ContactSettings cs{.penalty = 2.0};
+    PlaneContactSettings where;
+    where.initial_penetration_free = true;
+    PlaneContact<Beam> term(
+        fibres, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.4 * r}}}, RegularizedPenalty(0.02 * r),
+        RegularizedCoulomb(0.4, 1e-3), cs, where);
+    Vector q = fibres.reference();
+    term.refresh_elements(q, 0.0);
+    term.commit(q, 0.0);
+    term.refresh_elements(q, 1.0);
+    const auto end =
+        std::find_if(term.elements().begin(), term.elements().end(), [](const auto& c) {
+            return c.element == 0 && c.zeta == -1.0;
+        });
+    REQUIRE(end != term.elements().end());
+    CHECK(end->weight == doctest::Approx(fibres.fibre(0).element(0).length() / 8).epsilon(1e-12));
+    // The end face is parallel to the plane within 1.7 degrees: every point of it 0.2 r under.
+    CHECK(end->penetration == doctest::Approx(0.2 * r).epsilon(0.03));
+    for (const auto& c : term.elements()) {
+        if (&c != &*end) {
+            CHECK(c.penetration < 0.2 * end->penetration);
+        }
+    }
+    for (Index i = 0; i < q.size(); ++i) {
+        q[i] += test::uniform(-1e-4, 1e-4) * r;
+    }
+    term.refresh_elements(q, 1.0);
+    const double error = tangent_error(term, q, 1.0, 1e-8 * r);
+    MESSAGE("end section on a plane: relative tangent error ", error);
+    CHECK(error < 1e-6);
+
+    // The same fibre with its end on the plane (held there): no end point on that plane.
+    assembly::ElasticFibres<Beam> held({straight(Vec3<double>::Zero(), 0.24 * axis, 8)});
+    PlaneContact<Beam> on_face(
+        held, {RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0.4 * r}}}, RegularizedPenalty(0.02 * r),
+        RegularizedCoulomb(0.4, 1e-3), cs, where);
+    on_face.refresh_elements(held.reference(), 1.0);
+    REQUIRE(!on_face.elements().empty());
+    for (const auto& c : on_face.elements()) {
+        CHECK(c.zeta != -1.0);
+    }
+}
+
 TEST_CASE("PlaneContact: a section that rolls keeps its particle facing the plane, so a "
           "refresh of the contact elements moves no force") {
     for (const bool follow : {true, false}) {

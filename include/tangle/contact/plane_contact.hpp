@@ -119,6 +119,18 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         exclude_range(p, f, at_start ? -1.0 : l - length, at_start ? length : l + 1.0);
     }
 
+    /// The end of fibre @p previous continues as the start of fibre @p next (a junction of a
+    /// periodic line): neither end section is a contact point (refresh_elements()).
+    void join_ends(std::size_t previous, std::size_t next) {
+        require(
+            previous < m_fibres.fibres() && next < m_fibres.fibres(),
+            "PlaneContact::join_ends: fibres", tangle::detail::concat(previous, ", ", next),
+            tangle::detail::concat("fibres below ", m_fibres.fibres()));
+        m_joined.resize(m_fibres.fibres(), {false, false});
+        m_joined[previous][1] = true;
+        m_joined[next][0] = true;
+    }
+
     /// No contact points on fibre f with material abscissa in (s0, s1) on plane p.
     void exclude_range(std::size_t p, std::size_t f, double s0, double s1) {
         require(
@@ -281,72 +293,11 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     }
 
     /// Loop A: contact points of every element whose centre is within r (1 + margin) of a
-    /// plane (or beyond it).
-    void refresh_elements(const Vector& q, double lambda) {
-        if (!m_has_commit) {
-            commit(q, lambda);
-        }
-        std::vector<PlaneElementState> next;
-        const int np = m_where.points_per_element;
-        for (std::size_t f = 0; f < m_fibres.fibres(); ++f) {
-            const auto& fibre = m_fibres.fibre(f);
-            const double r = fibre.radius();
-            double s0 = 0;
-            for (int e = 0; e < fibre.elements(); ++e) {
-                const auto& el = fibre.element(e);
-                const auto qe = m_fibres.element_vector(q, f, e);
-                for (int j = 0; j < np; ++j) {
-                    const double zeta = -1.0 + (2.0 * j + 1.0) / np;
-                    const Vec3<double> x0 = el.centreline(qe, zeta);
-                    for (std::size_t p = 0; p < m_planes.size(); ++p) {
-                        const auto& pl = m_planes[p];
-                        const double dist = (x0 - pl.point(lambda)).dot(pl.normal);
-                        if (dist >= r * (1 + m_where.margin)
-                            || excluded(p, f, s0 + el.length() * (zeta + 1) / 2)) {
-                            continue;
-                        }
-                        SectionState st;
-                        st.element = e;
-                        st.zeta = zeta;
-                        st.x0 = x0;
-                        st.dx0 = el.centreline_derivative(qe, zeta);
-                        st.g1 = el.section_vector(qe, zeta, 1);
-                        st.g2 = el.section_vector(qe, zeta, 2);
-                        PlaneElementState c;
-                        c.plane = p;
-                        c.fibre = f;
-                        c.zone = static_cast<int>(p * m_fibres.fibres() + f);
-                        c.element = e;
-                        c.zeta = zeta;
-                        c.s = s0 + el.length() * (zeta + 1) / 2;
-                        c.facing = facing_point(st.g1, st.g2, r, pl.normal, c.xi);
-                        if (!c.facing) {
-                            c.xi = outline_point(st, r, -pl.normal, -pl.normal);
-                        }
-                        c.facing = c.facing && m_where.follow_section;
-                        c.weight = el.length() / np;
-                        c.kc = m_zone_kc[static_cast<std::size_t>(c.zone)];
-                        const auto co = P::coefficients(c.zeta, c.xi);
-                        set_offset_and_start(c, co);
-                        std::tie(c.e_n, c.t_n) = recovered_slip(c);
-                        c.penetration = -pl.normal.dot(relative_position(q, lambda, c, co));
-                        next.push_back(c);
-                    }
-                }
-                s0 += el.length();
-            }
-        }
-        const bool same =
-            next.size() == m_elements.size()
-            && std::equal(
-                next.begin(), next.end(), m_elements.begin(), [](const auto& x, const auto& y) {
-                    return x.fibre == y.fibre && x.element == y.element;
-                });
-        m_elements = std::move(next);
-        if (!same) {
-            m_pattern_dirty = true;
-        }
-    }
+    /// plane (or beyond it): the midpoints of the element's equal parts, each standing for a
+    /// part, and the fibre's two end sections, each standing for half a part, on the planes
+    /// their reference centre is not on (an end held on a face has its centre on it; an end
+    /// that slides along one wall into another meets the other with its end section).
+    void refresh_elements(const Vector& q, double lambda);
 
     /// Plane normals are fixed: nothing turns.
     double refresh_normals(const Vector& /*q*/, double /*lambda*/) noexcept { return 0.0; }
@@ -543,6 +494,34 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
         }
     }
 
+    /// The contact element of plane p at the section (e, zeta) of fibre f, standing for the
+    /// length @p weight of fibre, if its centre is within r (1 + margin) of the plane.
+    template<class ElementVector>
+    void add_point(
+        std::vector<PlaneElementState>& next,
+        const Vector& q,
+        double lambda,
+        const ElementVector& qe,
+        std::size_t p,
+        std::size_t f,
+        int e,
+        double zeta,
+        double s0,
+        double weight) const;
+
+    /// The end section zeta = -1 of element 0 or zeta = 1 of the last element of fibre f, on
+    /// every plane its reference centre does not lie on, unless the end is a junction
+    /// (join_ends()).
+    void add_end_point(
+        std::vector<PlaneElementState>& next,
+        const Vector& q,
+        double lambda,
+        std::size_t f,
+        int e,
+        double zeta,
+        double s0,
+        double weight) const;
+
     std::pair<Vec3<double>, Vec3<double>> recovered_slip(const PlaneElementState& c) const {
         const HistoryRecord lo{c.plane, c.fibre, -1e300, {}, {}};
         auto it = std::lower_bound(
@@ -566,7 +545,8 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
 
     std::vector<RigidPlane> m_planes;
     PlaneContactSettings m_where;
-    Vector m_reference; ///< reference configuration (initial penetrations)
+    Vector m_reference;                        ///< reference configuration (initial penetrations)
+    std::vector<std::array<bool, 2>> m_joined; ///< per fibre: start, end a junction
     std::vector<double> m_zone_kc;
     std::vector<double> m_committed_kc;
     std::vector<double> m_zone_max;
@@ -574,3 +554,6 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
 };
 
 } // namespace tangle::contact
+
+// The definitions of the contact points' placing.
+#include <tangle/contact/detail/plane_contact_elements.hpp>

@@ -24,6 +24,7 @@
 #include <tangle/solver/symmetric_pattern_lu.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <ostream>
 #include <string_view>
@@ -31,6 +32,9 @@
 #include <vector>
 
 namespace tangle::experiment {
+
+/// The lateral conditions of a compression: the periodic cell, or four rigid walls.
+enum class Lateral { periodic, walls };
 
 /// The top face z = h0 lowered to h0 (1 - c(lambda)); the bottom face z = 0 fixed; the cell
 /// periodic in x and y with the box's lengths, its height the top face's. Loads: the forces
@@ -46,10 +50,18 @@ namespace tangle::experiment {
 /// returned when friction holds the fibres where the compression took them: that compression
 /// is the cycle's residual compression (cycle_summaries()); above it the held ends pull the
 /// sample up and the load turns negative.
+///
+/// Laterally the cell is periodic (Lateral::periodic, the paper's conditions), or the sample is
+/// the part of the periodic line inside the box, held by four fixed rigid walls x = 0, Lx and
+/// y = 0, Ly (Lateral::walls): no periodic ties, every fibre end on a wall held there in the
+/// wall's normal coordinate (free to slide on it), and contact of the fibres with the walls
+/// (planes 2 to 5, after the bottom and top faces), with friction. The walls take no work;
+/// their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral pressure
+/// that the confinement holds.
 class Compression {
   public:
-    Compression(const Vec3<double>& box, double compression)
-        : m_box(box), m_compression(compression) {
+    Compression(const Vec3<double>& box, double compression, Lateral lateral = Lateral::periodic)
+        : m_box(box), m_compression(compression), m_lateral(lateral) {
         check_box(box);
         require(
             std::isfinite(compression) && compression > 0 && compression < 1,
@@ -57,7 +69,11 @@ class Compression {
     }
 
     /// Cycles to the compressions @p peaks, each followed by the face's return to its start.
-    Compression(const Vec3<double>& box, const std::vector<double>& peaks) : m_box(box) {
+    Compression(
+        const Vec3<double>& box,
+        const std::vector<double>& peaks,
+        Lateral lateral = Lateral::periodic)
+        : m_box(box), m_lateral(lateral) {
         check_box(box);
         require(!peaks.empty(), "Compression: cycles", peaks.size(), "at least one peak");
         std::vector<double> x{0.0};
@@ -116,24 +132,39 @@ class Compression {
         return {x.begin() + 1, x.end() - 1};
     }
 
+    Lateral lateral() const noexcept { return m_lateral; }
+
     geometry::PeriodicCell cell(double lambda) const {
         Vec3<double> l = m_box;
         l.z() = m_box.z() * (1 - compression(lambda));
-        return geometry::PeriodicCell(l, {true, true, false});
+        const bool periodic = m_lateral == Lateral::periodic;
+        return geometry::PeriodicCell(l, {periodic, periodic, false});
     }
 
+    /// The bottom and top faces; with walls, then x = 0, x = Lx, y = 0, y = Ly.
     std::vector<contact::RigidPlane> planes() const {
         const double h0 = m_box.z();
-        contact::RigidPlane bottom{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}};
+        std::vector<contact::RigidPlane> p{contact::RigidPlane{{0, 0, 0}, {0, 0, 1}, {0, 0, 0}}};
         if (!cycling()) {
-            return {
-                bottom, contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, -m_compression * h0}}};
+            p.emplace_back(
+                Vec3<double>(0, 0, h0), Vec3<double>(0, 0, -1),
+                Vec3<double>(0, 0, -m_compression * h0));
+        } else {
+            p.emplace_back(
+                Vec3<double>(0, 0, h0), Vec3<double>(0, 0, -1), Vec3<double>::Zero(),
+                [h0, c = m_path](double l) { return Vec3<double>(0, 0, -h0 * c(l)); });
         }
-        return {
-            bottom,
-            contact::RigidPlane{{0, 0, h0}, {0, 0, -1}, {0, 0, 0}, [h0, c = m_path](double l) {
-                                    return Vec3<double>(0, 0, -h0 * c(l));
-                                }}};
+        if (m_lateral == Lateral::walls) {
+            for (int k = 0; k < 4; ++k) {
+                const int axis = k / 2;
+                Vec3<double> origin = Vec3<double>::Zero();
+                Vec3<double> normal = Vec3<double>::Zero();
+                origin[axis] = k % 2 == 0 ? 0.0 : m_box[axis];
+                normal[axis] = k % 2 == 0 ? 1.0 : -1.0;
+                p.emplace_back(origin, normal);
+            }
+        }
+        return p;
     }
 
     /// The periodic ties and the face conditions (sample::apply_sample_conditions()), the ends
@@ -147,12 +178,19 @@ class Compression {
         const Vector& reference,
         const sample::RandomSample& smp) {
         sample::apply_sample_conditions(
-            dofs, fibres, reference, smp, cycling() ? 0.0 : m_compression);
+            dofs, fibres, reference, smp, cycling() ? 0.0 : m_compression,
+            m_lateral == Lateral::periodic);
         m_bottom_ends.clear();
         m_top_ends.clear();
+        for (auto& w : m_wall_ends) {
+            w.clear();
+        }
         for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
+            const Index i = fibres.dof(f, node, face.axis);
             if (face.axis == 2) {
-                (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(fibres.dof(f, node, 2));
+                (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(i);
+            } else {
+                m_wall_ends[static_cast<std::size_t>(2 * face.axis + face.side)].push_back(i);
             }
         });
         if (cycling()) {
@@ -174,8 +212,8 @@ class Compression {
     }
 
     /// Compression and volume fraction, the cycle and branch; the loads on the top (plane 1)
-    /// and bottom (plane 0) faces, contact plus held ends; the work of the top face,
-    /// trapezoidal in its travel.
+    /// and bottom (plane 0) faces, contact plus held ends, and on the walls; the work of the
+    /// top face, trapezoidal in its travel.
     void measure(const LoadProbe& p, IncrementRow& row) const {
         row.compression = compression(p.lambda);
         row.volume_fraction = p.initial_volume_fraction / (1 - row.compression);
@@ -190,6 +228,18 @@ class Compression {
         }
         for (const Index i : m_bottom_ends) {
             row.load_bottom += rf[i];
+        }
+        if (m_lateral == Lateral::walls) {
+            double* walls[4] = {&row.wall_x0, &row.wall_x1, &row.wall_y0, &row.wall_y1};
+            for (std::size_t k = 0; k < 4; ++k) {
+                // Outwards, the wall's normal reversed: the contact and the held ends' reactions.
+                const double out = k % 2 == 0 ? -1.0 : 1.0;
+                double w = out * p.plane_forces[2 + k][static_cast<Index>(k / 2)];
+                for (const Index i : m_wall_ends[k]) {
+                    w -= out * rf[i];
+                }
+                *walls[k] = w;
+            }
         }
         const IncrementRow& before = *p.before;
         row.external_work =
@@ -208,8 +258,10 @@ class Compression {
     double m_compression = 0;         ///< the target (monotonic), the largest peak (cycles)
     double m_travel = 0;              ///< the path's length in compression (cycles)
     geometry::PiecewiseLinear m_path; ///< c(lambda) of the cycles; empty: monotonic
+    Lateral m_lateral = Lateral::periodic;
     std::vector<Index> m_bottom_ends;
     std::vector<Index> m_top_ends;
+    std::array<std::vector<Index>, 4> m_wall_ends; ///< normal DOFs of the ends on each wall
 };
 
 /// Runs the compression of one sample (Compression, run_quasi_static()): Durville's laws
@@ -231,9 +283,10 @@ CompressionResult run_compression(
     bool resume = false,
     const RunHooks& hooks = {}) {
     s.check(); // before the case is built from it
+    const Lateral lateral = s.lateral_walls ? Lateral::walls : Lateral::periodic;
     return run_with_durville_laws<Element, Linear, Broad>(
-        s.cycles > 0 ? Compression(s.sample.box, s.peaks())
-                     : Compression(s.sample.box, s.compression),
+        s.cycles > 0 ? Compression(s.sample.box, s.peaks(), lateral)
+                     : Compression(s.sample.box, s.compression, lateral),
         s, progress, resume, hooks);
 }
 

@@ -209,6 +209,14 @@ class QuasiStaticRun {
         contact::PlaneContactSettings where;
         where.initial_penetration_free = true;
         Faces faces(m_fibres, m_case.planes(), normal, friction, cs, where);
+        // The fibre ends that the case ties to their continuation are junctions of the line,
+        // not ends: their end sections are no contact points of the planes.
+        for (const auto& link : m_sample.links) {
+            const Index next = m_fibres.dof(link.next, 0, (link.face.axis + 1) % 3);
+            if (dofs.kind(next) == assembly::DofMap::Kind::tied) {
+                faces.join_ends(link.previous, link.next);
+            }
+        }
         // The viscous forces resist the motion relative to the case's affine motion, not the
         // mean flow: the planes then see no systematic viscous force.
         Viscous viscous(

@@ -81,6 +81,10 @@ struct IncrementRow {
     /// Tension (Tension): the stretch of the cell along x (its length over the initial one,
     /// minus 1); 0 otherwise.
     double stretch = 0;
+    /// Compression between rigid lateral walls (Lateral::walls): the outward normal forces of
+    /// the fibres on the walls x = 0, x = Lx, y = 0 and y = Ly, through contact and through
+    /// the fibre ends held on them; 0 with periodic lateral conditions.
+    double wall_x0 = 0, wall_x1 = 0, wall_y0 = 0, wall_y1 = 0;
     int cycle = 1;          ///< the loading cycle (1 for a monotonic path)
     bool unloading = false; ///< on the way back of its cycle
     /// The energy balance since the start (the relaxed sample): the changes of the strain
@@ -311,7 +315,8 @@ inline void write_csv_header(std::ostream& out) {
            "contact_slide,contact_change,closest_approach,closest_approach_nominal,"
            "closest_approach_missed,shear,"
            "shear_load,shear_load_bottom,stretch,cycle,unloading,elastic_energy,contact_energy,"
-           "friction_dissipation,penalty_work,energy_balance,wall_seconds\n";
+           "friction_dissipation,penalty_work,energy_balance,wall_x0,wall_x1,wall_y0,wall_y1,"
+           "wall_seconds\n";
 }
 
 inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
@@ -325,7 +330,8 @@ inline void write_csv_row(std::ostream& out, const IncrementRow& r) {
         << ',' << r.shear_load_bottom << ',' << r.stretch << ',' << r.cycle << ','
         << (r.unloading ? 1 : 0) << ',' << r.elastic_energy << ',' << r.contact_energy << ','
         << r.friction_dissipation << ',' << r.penalty_work << ',' << r.energy_balance << ','
-        << r.seconds << '\n';
+        << r.wall_x0 << ',' << r.wall_x1 << ',' << r.wall_y0 << ',' << r.wall_y1 << ',' << r.seconds
+        << '\n';
 }
 
 /// A row in a checkpoint, every number exact; read back by read_row_exact().
@@ -341,8 +347,9 @@ inline void write_row_exact(std::ostream& out, const IncrementRow& r) {
         << r.closest_approach << ' ' << r.closest_nominal << ' ' << r.lambda << ' '
         << r.elastic_energy << ' ' << r.contact_energy << ' ' << r.friction_dissipation << ' '
         << r.energy_balance << ' ' << r.shear << ' ' << r.shear_load << ' ' << r.shear_load_bottom
-        << ' ' << r.stretch << ' ' << r.closest_missed << ' ' << r.penalty_work << ' ' << std::dec
-        << r.cycle << ' ' << (r.unloading ? 1 : 0) << '\n';
+        << ' ' << r.stretch << ' ' << r.closest_missed << ' ' << r.penalty_work << ' ' << r.wall_x0
+        << ' ' << r.wall_x1 << ' ' << r.wall_y0 << ' ' << r.wall_y1 << ' ' << std::dec << r.cycle
+        << ' ' << (r.unloading ? 1 : 0) << '\n';
     out.flags(flags);
 }
 
@@ -378,6 +385,10 @@ inline IncrementRow read_row_exact(std::istream& in) {
     r.stretch = io::read_double(in);
     r.closest_missed = io::read_double(in);
     r.penalty_work = io::read_double(in);
+    r.wall_x0 = io::read_double(in);
+    r.wall_x1 = io::read_double(in);
+    r.wall_y0 = io::read_double(in);
+    r.wall_y1 = io::read_double(in);
     int unloading = 0;
     in >> r.cycle >> unloading;
     r.unloading = unloading != 0;
@@ -458,7 +469,10 @@ write_summary(std::ostream& out, const CompressionSettings& s, const Compression
         << ",\n  \"final_compression\": " << json_number(last.compression)
         << ",\n  \"final_volume_fraction\": " << json_number(last.volume_fraction)
         << ",\n  \"final_load\": " << json_number(last.load)
-        << ",\n  \"final_load_bottom\": " << json_number(last.load_bottom)
+        << ",\n  \"final_load_bottom\": " << json_number(last.load_bottom) << ",\n  \"lateral\": \""
+        << (s.lateral_walls ? "walls" : "periodic") << '"' << ",\n  \"final_wall_loads\": ["
+        << json_number(last.wall_x0) << ", " << json_number(last.wall_x1) << ", "
+        << json_number(last.wall_y0) << ", " << json_number(last.wall_y1) << ']'
         << ",\n  \"final_contact_elements\": " << last.active_elements
         << ",\n  \"final_contact_zones\": " << last.active_zones
         << ",\n  \"closest_approach\": " << json_number(closest)

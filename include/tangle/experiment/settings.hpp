@@ -84,6 +84,10 @@ struct CompressionSettings {
     /// Simple shear after the compression (0: none; experiment::Shear): the top face, held at
     /// the compression reached, moved along x by shear x its height.
     double shear = 0;
+    /// Rigid lateral walls (experiment::Lateral::walls): the sample is the part of the periodic
+    /// line inside the box, held by four fixed walls x = 0, Lx and y = 0, Ly; false: the
+    /// periodic lateral conditions of the paper.
+    bool lateral_walls = false;
     double initial_step = 0.0025; ///< in compression
     double max_step = 0.01;
     double min_step = 1e-5;
@@ -371,6 +375,11 @@ inline const std::vector<Parameter>& parameters() {
          "simple shear after the compression (0: none): the top face moved along x by this "
          "times the sample's height, the fibre ends held on both faces",
          +[](S& s) -> double& { return s.shear; }, 0, 10, true, true, "in [0, 10]"},
+        {"lateral_walls", "--walls", G::loading, "rigid lateral walls",
+         "1: four fixed rigid walls x = 0, Lx and y = 0, Ly hold the sample (no periodic ties; "
+         "the fibre ends on a wall held in its normal coordinate; contact with friction); 0: "
+         "periodic lateral conditions",
+         +[](S& s) -> bool& { return s.lateral_walls; }},
         {"initial_step", "--step", G::loading, "first step", "first compression increment",
          +[](S& s) -> double& { return s.initial_step; }, 0, inf, false, true,
          "> 0 (a share of the height)"},
@@ -421,6 +430,9 @@ inline void CompressionSettings::check() const {
     require(
         shear == 0 || cycles == 0, "compression: shear", shear,
         "0 with cycles (cycles and shear are two load cases)");
+    require(
+        shear == 0 || !lateral_walls, "compression: shear", shear,
+        "0 with rigid lateral walls (the shear needs the periodic cell)");
     require(
         cycles < 2 || first_peak <= compression, "compression: first peak compression", first_peak,
         tangle::detail::concat("at most the target compression, ", compression));

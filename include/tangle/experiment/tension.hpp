@@ -135,6 +135,9 @@ CompressionResult run_tension(
     std::ostream* progress = nullptr,
     bool resume = false,
     const RunHooks& hooks = {}) {
+    require(
+        !s.lateral_walls, "run_tension: rigid lateral walls", s.lateral_walls,
+        "0 (the tension stretches the periodic cell)");
     return run_with_durville_laws<Element, Linear, Broad>(
         Tension(s.sample.box, stretch), s, progress, resume, hooks);
 }

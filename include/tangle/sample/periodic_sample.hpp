@@ -66,13 +66,18 @@ std::vector<beam::Fibre<Element>> mesh_sample(
 ///  - every fibre end stays on its face: its normal coordinate is frozen, or, on the top face
 ///    z = box.z, follows it down: z = box.z (1 - c lambda), c = `compression` at lambda = 1;
 ///  - the line's two unmatched extremities keep only that face condition.
+///
+/// With @p tie_links false (rigid lateral walls in place of the periodic conditions) no end is
+/// tied: every fibre is the part of the line inside the box, its ends held in the normal
+/// coordinate of their faces and free to slide on them.
 template<class Element>
 void apply_sample_conditions(
     assembly::DofMap& dofs,
     const assembly::ElasticFibres<Element>& fibres,
     const Vector& reference,
     const RandomSample& sample,
-    double compression) {
+    double compression,
+    bool tie_links = true) {
     require(
         std::isfinite(compression) && compression >= 0 && compression < 1,
         "apply_sample_conditions: compression", compression, "in [0, 1)");
@@ -89,6 +94,9 @@ void apply_sample_conditions(
         const int last = fibres.fibre(f).nodes() - 1;
         face_condition(f, 0, sample.fibres[f].start_face);
         face_condition(f, last, sample.fibres[f].end_face);
+    }
+    if (!tie_links) {
+        return;
     }
     for (const auto& link : sample.links) {
         const int last = fibres.fibre(link.previous).nodes() - 1;

@@ -1,0 +1,173 @@
+// The compression of a small sample (box 0.5, about 10 fibres, elements of 0.05) between four
+// rigid lateral walls in place of the periodic conditions: the fibres and the walls in
+// equilibrium (the walls' friction carrying the difference of the top and bottom loads, the
+// x and y walls balancing up to the other planes' friction), the ends on the walls staying on
+// them, no periodic tie left, the fibres inside the box, and the energy balance closed.
+#include <tangle/experiment/compression.hpp>
+#include <tangle/experiment/tension.hpp>
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+namespace TANGLE_TEST_UNIT {
+
+namespace {
+
+using namespace tangle;
+namespace ex = tangle::experiment;
+
+/// The compression between walls, keeping at every increment the forces of the fibres on each
+/// plane (bottom, top, x = 0, x = L, y = 0, y = L) that the rows do not hold.
+struct LoggedWalls {
+    ex::Compression c;
+    std::shared_ptr<std::vector<std::vector<Vec3<double>>>> plane_forces =
+        std::make_shared<std::vector<std::vector<Vec3<double>>>>();
+
+    static constexpr std::string_view name() noexcept { return "compression"; }
+    double target() const noexcept { return c.target(); }
+    geometry::PeriodicCell cell(double lambda) const { return c.cell(lambda); }
+    std::vector<contact::RigidPlane> planes() const { return c.planes(); }
+    template<class Element>
+    void prescribe(
+        assembly::DofMap& dofs,
+        const assembly::ElasticFibres<Element>& fibres,
+        const Vector& reference,
+        const sample::RandomSample& smp) {
+        c.prescribe(dofs, fibres, reference, smp);
+    }
+    void affine(const Vector& qn, double ln, double l, Vector& qref) const {
+        c.affine(qn, ln, l, qref);
+    }
+    void measure(const ex::LoadProbe& p, ex::IncrementRow& row) const {
+        c.measure(p, row);
+        plane_forces->push_back(p.plane_forces);
+    }
+};
+
+} // namespace
+
+TEST_SUITE("experiment") {
+    TEST_CASE("Compression between rigid lateral walls to 70 %: the walls' friction carries the "
+              "difference of the top and bottom loads, opposite walls balance, the ends stay on "
+              "the walls, no periodic tie, the energy balance closes") {
+        ex::CompressionSettings s;
+        s.sample.box = Vec3<double>::Constant(0.5);
+        s.sample.seed = 2;
+        s.element_length = 0.05;
+        s.compression = 0.7;
+        s.initial_step = 0.01;
+        s.max_step = 0.005;
+        s.output_every = 0;
+        s.checkpoint_every = 0;
+        s.lateral_walls = true;
+        const LoggedWalls lc{ex::Compression(s.sample.box, s.compression, ex::Lateral::walls)};
+        REQUIRE(lc.c.planes().size() == 6);
+        CHECK(!lc.c.cell(0.5).periodic(0));
+        CHECK(!lc.c.cell(0.5).periodic(1));
+        const auto r = ex::run_with_durville_laws<
+            beam::QuadraticBeam, solver::SymmetricPatternLu, search::CellSweep>(
+            lc, s, nullptr, false, {});
+        INFO(r.message);
+        REQUIRE(r.completed);
+        const auto& forces = *lc.plane_forces;
+        REQUIRE(forces.size() == r.rows.size());
+
+        double peak = 0;
+        double peak_wall = 0;
+        double work = 0;
+        for (const auto& row : r.rows) {
+            peak = std::max(peak, std::abs(row.load));
+            peak_wall = std::max(
+                {peak_wall, std::abs(row.wall_x0), std::abs(row.wall_x1), std::abs(row.wall_y0),
+                 std::abs(row.wall_y1)});
+            work = std::max(work, row.external_work);
+        }
+        REQUIRE(peak > 0);
+        REQUIRE(peak_wall > 0);
+        double wall_friction = 0;
+        for (std::size_t k = 0; k < r.rows.size(); ++k) {
+            const auto& row = r.rows[k];
+            const auto& f = forces[k];
+            CAPTURE(row.increment);
+            REQUIRE(f.size() == 6);
+            // The fibres' equilibrium along z: top load = bottom load + what the walls' friction
+            // holds (the force of the fibres on the walls, downwards).
+            const double walls_z = f[2].z() + f[3].z() + f[4].z() + f[5].z();
+            CHECK(std::abs(row.load - row.load_bottom + walls_z) <= 0.01 * peak);
+            wall_friction = std::max(wall_friction, std::abs(walls_z));
+            // Along x and y: the two walls balance up to the friction of the other planes.
+            const double other_x = f[0].x() + f[1].x() + f[4].x() + f[5].x();
+            const double other_y = f[0].y() + f[1].y() + f[2].y() + f[3].y();
+            CHECK(std::abs(row.wall_x0 - row.wall_x1 - other_x) <= 0.01 * peak_wall);
+            CHECK(std::abs(row.wall_y0 - row.wall_y1 - other_y) <= 0.01 * peak_wall);
+            // The energy balance over the path: each snap (a fibre slipping off a crossing, a
+            // wall or a face) loses the energy it releases, small against the whole work.
+            CHECK(std::abs(row.energy_balance) <= 0.01 * work);
+        }
+        const auto& last = r.rows.back();
+        // Compressed, the sample pushes on the walls, and the walls' friction holds some of the
+        // load.
+        CHECK(last.wall_x0 + last.wall_x1 + last.wall_y0 + last.wall_y1 > 0);
+        CHECK(wall_friction > 0);
+        MESSAGE(
+            r.rows.size(), " increments; at 40 %: top load ", last.load, ", bottom ",
+            last.load_bottom, ", walls x ", last.wall_x0, " / ", last.wall_x1, ", y ", last.wall_y0,
+            " / ", last.wall_y1, "; balance ", last.energy_balance, " of work ",
+            last.external_work);
+
+        // The ends on the walls stay on them, the links' two ends move apart (no tie), and
+        // every node's centre stays inside the box up to the penetration target.
+        const sample::RandomSample smp = sample::generate_sample(s.sample);
+        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
+            sample::mesh_sample<beam::QuadraticBeam>(
+                smp, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson)));
+        const Vector ref = fibres.reference();
+        const Vector& q = r.configuration;
+        REQUIRE(q.size() == ref.size());
+        ex::for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
+            if (face.axis < 2) {
+                const Index i = fibres.dof(f, node, face.axis);
+                CHECK(q[i] == ref[i]);
+            }
+        });
+        double untied = 0;
+        for (const auto& link : smp.links) {
+            const int lastn = fibres.fibre(link.previous).nodes() - 1;
+            for (int c = 0; c < 3; ++c) {
+                if (c == link.face.axis) {
+                    continue;
+                }
+                const Index m = fibres.dof(link.previous, lastn, c);
+                const Index sl = fibres.dof(link.next, 0, c);
+                untied = std::max(untied, std::abs((q[sl] - q[m]) - (ref[sl] - ref[m])));
+            }
+        }
+        CHECK(untied > 1e-3 * s.sample.radius);
+        const double tol = s.penetration_target * s.sample.radius;
+        for (Index i = 0; i < q.size(); i += 9) {
+            CHECK(q[i] >= -tol);
+            CHECK(q[i] <= s.sample.box.x() + tol);
+            CHECK(q[i + 1] >= -tol);
+            CHECK(q[i + 1] <= s.sample.box.y() + tol);
+        }
+    }
+
+    TEST_CASE("Rigid lateral walls: the shear and the tension, which need the periodic cell, are "
+              "refused") {
+        ex::CompressionSettings s;
+        s.lateral_walls = true;
+        s.shear = 0.1;
+        CHECK_THROWS_WITH_AS(
+            s.check(), doctest::Contains("compression: shear = 0.1"), InvalidArgument);
+        s.shear = 0;
+        CHECK_THROWS_WITH_AS(
+            ex::run_tension(0.1, s), doctest::Contains("run_tension: rigid lateral walls"),
+            InvalidArgument);
+    }
+}
+
+} // namespace TANGLE_TEST_UNIT
