@@ -1058,6 +1058,47 @@ TEST_CASE("share_crossing_steps: two closest approaches of one zone share the co
     CHECK(three[2].weight == doctest::Approx(0.75 * step));
 }
 
+TEST_CASE(
+    "share_crossing_steps: two zones of one pair of fibres whose crossings reach one root "
+    "carry one contact step between them, as one zone would, and other pairs and other images "
+    "do not share") {
+    constexpr double step = 0.0125;
+    auto crossing = [&](int zone, std::size_t l, std::size_t m, geometry::Shift shift, double s_l,
+                        double s_m) {
+        ContactElementState c;
+        c.zone = zone;
+        c.fibre_l = l;
+        c.fibre_m = m;
+        c.shift = shift;
+        c.motion = PointMotion::crossing;
+        c.s_l = s_l;
+        c.s_m = s_m;
+        c.point_share = 1.0;
+        c.step = step;
+        c.weight = step;
+        return c;
+    };
+    const geometry::Shift none{0, 0, 0};
+    // Zones 43 and 44 of fibres 5 and 31 at one root (the detection split one contact in two),
+    // a crossing of another pair and one of the same pair through another image at the same
+    // abscissae, and one zone of the pair farther than a step.
+    std::vector<ContactElementState> elements{
+        crossing(42, 5, 31, none, 0.2848, 0.2513), crossing(43, 5, 31, none, 0.2819, 2.0387),
+        crossing(44, 5, 31, none, 0.2819, 2.0387), crossing(50, 5, 30, none, 0.2819, 2.0387),
+        crossing(51, 5, 31, {1, 0, 0}, 0.2819, 2.0387)};
+    share_crossing_steps(elements);
+    CHECK(elements[1].weight == doctest::Approx(0.5 * step).epsilon(1e-12));
+    CHECK(elements[2].weight == doctest::Approx(0.5 * step).epsilon(1e-12));
+    CHECK(elements[1].weight + elements[2].weight == doctest::Approx(step).epsilon(1e-12));
+    CHECK(elements[0].weight == step); // 1.79 apart along m
+    CHECK(elements[3].weight == step); // another pair
+    CHECK(elements[4].weight == step); // another image
+    // Merged into one zone, the contact carries the same step: the weights do not jump.
+    std::vector<ContactElementState> merged{crossing(43, 5, 31, none, 0.2819, 2.0387)};
+    share_crossing_steps(merged);
+    CHECK(merged[0].weight == doctest::Approx(elements[1].weight + elements[2].weight));
+}
+
 TEST_SUITE_END();
 
 } // namespace TANGLE_TEST_UNIT

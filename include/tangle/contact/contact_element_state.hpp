@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <tuple>
 #include <vector>
 
 namespace tangle::contact {
@@ -73,50 +74,56 @@ struct ContactElementState {
     Vec3<double> force_on_l() const { return weight * (normal_force * normal - traction); }
 };
 
-/// The weights of the closest approaches of each crossing zone in @p elements (a zone's
-/// elements consecutive): each stands for one contact step about its point, its weight
-/// point_share * step, and two less than a step apart share the part of the steps they have
-/// in common.
+/// The weights of the closest approaches of the crossings in @p elements: each stands for one
+/// contact step about its point, its weight point_share * step, and two of one pair of fibres
+/// (and one image) less than a step apart share the part of the steps they have in common,
+/// whether they belong to one zone or to two.
 inline void share_crossing_steps(std::vector<ContactElementState>& elements) {
     // Each weight is point_share * step times the mean over its two sides of the separation
-    // from its neighbour along the zone, in steps, capped at one (a side without a neighbour
+    // from its neighbour along the pair, in steps, capped at one (a side without a neighbour
     // counts one): one step for a lone crossing, half a step each for two at one root, and
     // continuous in the positions between. A zone can hold a second closest approach a
     // fraction of a step from the first (the point load of one flattens the sections beside
     // it and opens a second minimum of the distance there); with a full step each, the two
     // carried that step twice, and their merge when they met made the load jump by a step
     // (the paper sample, mu = 0.4, on the way back from 90 %: loop A alternating between one
-    // and two elements).
-    std::vector<std::size_t> run;
-    for (std::size_t i = 0; i < elements.size();) {
-        run.clear();
-        std::size_t j = i;
-        for (; j < elements.size() && elements[j].zone == elements[i].zone; ++j) {
-            if (elements[j].motion == PointMotion::crossing) {
-                run.push_back(j);
-            }
+    // and two elements). Two zones of one pair can also lead their crossings to one root
+    // (the detection splits a contact where the point load dents the fibres, and merges it
+    // again at the next configuration): counted by zone, that contact was carried twice in
+    // one contact set and once in the next, and loop A alternated between the two (the paper
+    // sample between walls, seed 2 at 86.2 %, fibres 5 and 31).
+    std::vector<std::size_t> crossings;
+    for (std::size_t i = 0; i < elements.size(); ++i) {
+        if (elements[i].motion == PointMotion::crossing) {
+            crossings.push_back(i);
         }
-        i = j;
-        if (run.size() < 2) {
-            for (const std::size_t k : run) {
-                elements[k].weight = elements[k].point_share * elements[k].step;
-            }
-            continue;
+    }
+    auto pair_key = [&](std::size_t x) {
+        const auto& c = elements[x];
+        return std::tuple(c.fibre_l, c.fibre_m, c.shift);
+    };
+    std::stable_sort(crossings.begin(), crossings.end(), [&](std::size_t x, std::size_t y) {
+        const auto kx = pair_key(x);
+        const auto ky = pair_key(y);
+        return kx < ky || (kx == ky && elements[x].s_l < elements[y].s_l);
+    });
+    auto side = [&](std::size_t x, std::size_t y) {
+        const auto& a = elements[x];
+        const auto& b = elements[y];
+        return std::min(1.0, (std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m)) / a.step);
+    };
+    for (std::size_t i = 0; i < crossings.size();) {
+        std::size_t j = i + 1;
+        while (j < crossings.size() && pair_key(crossings[j]) == pair_key(crossings[i])) {
+            ++j;
         }
-        std::sort(run.begin(), run.end(), [&](std::size_t x, std::size_t y) {
-            return elements[x].s_l < elements[y].s_l;
-        });
-        auto side = [&](std::size_t x, std::size_t y) {
-            const auto& a = elements[x];
-            const auto& b = elements[y];
-            return std::min(1.0, (std::abs(a.s_l - b.s_l) + std::abs(a.s_m - b.s_m)) / a.step);
-        };
-        for (std::size_t k = 0; k < run.size(); ++k) {
-            auto& c = elements[run[k]];
-            const double before = k > 0 ? side(run[k], run[k - 1]) : 1.0;
-            const double after = k + 1 < run.size() ? side(run[k], run[k + 1]) : 1.0;
+        for (std::size_t k = i; k < j; ++k) {
+            auto& c = elements[crossings[k]];
+            const double before = k > i ? side(crossings[k], crossings[k - 1]) : 1.0;
+            const double after = k + 1 < j ? side(crossings[k], crossings[k + 1]) : 1.0;
             c.weight = c.point_share * c.step * 0.5 * (before + after);
         }
+        i = j;
     }
 }
 
