@@ -107,6 +107,10 @@ TEST_SUITE("experiment") {
             // The energy balance over the path: each snap (a fibre slipping off a crossing, a
             // wall or a face) loses the energy it releases, small against the whole work.
             CHECK(std::abs(row.energy_balance) <= 0.01 * work);
+            // Every overlap beyond twice the penetration target has a loaded element beside it:
+            // between walls each fibre is a line of its own, and pieces that meet are in contact
+            // even where the periodic line would join them.
+            CHECK(row.closest_missed >= 1 - s.penetration_target);
         }
         const auto& last = r.rows.back();
         // Compressed, the sample pushes on the walls, and the walls' friction holds some of the
@@ -153,6 +157,38 @@ TEST_SUITE("experiment") {
             CHECK(q[i] <= s.sample.box.x() + tol);
             CHECK(q[i + 1] >= -tol);
             CHECK(q[i + 1] <= s.sample.box.y() + tol);
+        }
+    }
+
+    TEST_CASE("The chains of the self-exclusion follow the ties: with periodic conditions the "
+              "line is one chain through its junctions, between walls each fibre is its own") {
+        sample::SampleParameters p;
+        p.box = Vec3<double>::Constant(0.5);
+        p.seed = 2;
+        const sample::RandomSample smp = sample::generate_sample(p);
+        REQUIRE(smp.links.size() >= 3);
+        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
+            sample::mesh_sample<beam::QuadraticBeam>(
+                smp, 0.05, beam::TwoLawKirchhoff<double>(1.0, 0.3)));
+        const Vector ref = fibres.reference();
+        for (const auto lateral : {ex::Lateral::periodic, ex::Lateral::walls}) {
+            CAPTURE(lateral == ex::Lateral::walls);
+            ex::Compression c(p.box, 0.5, lateral);
+            assembly::DofMap dofs(fibres.dofs());
+            c.prescribe(dofs, fibres, ref, smp);
+            const auto chains = sample::line_chains(smp, fibres, dofs);
+            REQUIRE(chains.size() == smp.fibres.size());
+            for (std::size_t f = 0; f < chains.size(); ++f) {
+                CAPTURE(f);
+                if (lateral == ex::Lateral::periodic) {
+                    // Every fibre of the generated line is linked to the next.
+                    CHECK(chains[f].first == 0);
+                    CHECK(chains[f].second == smp.fibres[f].line_offset);
+                } else {
+                    CHECK(chains[f].first == static_cast<int>(f));
+                    CHECK(chains[f].second == 0.0);
+                }
+            }
         }
     }
 

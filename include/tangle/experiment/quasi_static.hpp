@@ -89,7 +89,7 @@ class QuasiStaticRun {
           m_t0(prepare()), m_sample(sample::generate_sample(s.sample)),
           m_fibres(sample::mesh_sample<Element>(
               m_sample, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson))),
-          m_ref(m_fibres.reference()), m_case(std::move(load_case)), m_chains(chains()),
+          m_ref(m_fibres.reference()), m_case(std::move(load_case)),
           m_model(make_model(normal, friction)) {
         m_res.seed = s.sample.seed;
         m_res.fibres = m_fibres.fibres();
@@ -180,19 +180,10 @@ class QuasiStaticRun {
         return clock::now();
     }
 
-    /// All fibres are parts of one line: no contact across the junctions of the line.
-    std::vector<std::pair<int, double>> chains() const {
-        std::vector<std::pair<int, double>> c;
-        c.reserve(m_sample.fibres.size());
-        for (const auto& f : m_sample.fibres) {
-            c.emplace_back(0, f.line_offset);
-        }
-        return c;
-    }
-
     Model make_model(const Normal& normal, const Friction& friction) {
         assembly::DofMap dofs(m_fibres.dofs());
         m_case.prescribe(dofs, m_fibres, m_ref, m_sample);
+        m_chains = sample::line_chains(m_sample, m_fibres, dofs);
         contact::ContactSettings cs;
         cs.penalty = m_s.penalty > 0 ? m_s.penalty : m_s.young;
         cs.penetration_target = m_s.penetration_target;
@@ -209,11 +200,10 @@ class QuasiStaticRun {
         contact::PlaneContactSettings where;
         where.initial_penetration_free = true;
         Faces faces(m_fibres, m_case.planes(), normal, friction, cs, where);
-        // The fibre ends that the case ties to their continuation are junctions of the line,
-        // not ends: their end sections are no contact points of the planes.
+        // The junctions of a chain are no fibre ends: their end sections are no contact points
+        // of the planes.
         for (const auto& link : m_sample.links) {
-            const Index next = m_fibres.dof(link.next, 0, (link.face.axis + 1) % 3);
-            if (dofs.kind(next) == assembly::DofMap::Kind::tied) {
+            if (m_chains[link.next].first == m_chains[link.previous].first) {
                 faces.join_ends(link.previous, link.next);
             }
         }

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace tangle::sample {
@@ -109,6 +110,41 @@ void apply_sample_conditions(
             dofs.tie(slave, master, reference[slave] - reference[master]);
         }
     }
+}
+
+/// The chains of a sample's fibres for the self-exclusion of the contact detection
+/// (contact::FibreContact::set_chains(), contact::closest_approach()): the fibres are parts of
+/// one line, joined at the periodic links whose ends @p dofs ties (every link with periodic
+/// conditions, none between rigid walls). Each run of fibres joined so is one chain, with no
+/// contact across its junctions; each fibre gets its chain and the arc length of its start
+/// along it.
+template<class Element>
+std::vector<std::pair<int, double>> line_chains(
+    const RandomSample& sample,
+    const assembly::ElasticFibres<Element>& fibres,
+    const assembly::DofMap& dofs) {
+    require(
+        fibres.fibres() == sample.fibres.size(), "line_chains: fibres", fibres.fibres(),
+        "one per fibre of the sample");
+    std::vector<char> joined(sample.fibres.size(), 0);
+    for (const auto& link : sample.links) {
+        const Index next = fibres.dof(link.next, 0, (link.face.axis + 1) % 3);
+        if (link.next == link.previous + 1 && dofs.kind(next) == assembly::DofMap::Kind::tied) {
+            joined[link.next] = 1;
+        }
+    }
+    std::vector<std::pair<int, double>> chains;
+    chains.reserve(sample.fibres.size());
+    int chain = -1;
+    double start = 0;
+    for (std::size_t f = 0; f < sample.fibres.size(); ++f) {
+        if (joined[f] == 0) {
+            ++chain;
+            start = sample.fibres[f].line_offset;
+        }
+        chains.emplace_back(chain, sample.fibres[f].line_offset - start);
+    }
+    return chains;
 }
 
 } // namespace tangle::sample
