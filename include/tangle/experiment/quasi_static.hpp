@@ -103,7 +103,7 @@ class QuasiStaticRun {
         // it, or widens a new one to the union with it, within 10 % more entries than the
         // exact pattern (SparseSystem::set_pattern_slack()); the factorisation analyses each
         // new pattern it is given, so that an unchanged one costs neither a new pattern nor a
-        // comparison. Seed 1 to 90 %: 418 analyses for 2799 factorisations, 973 of 1407
+        // comparison. Seed 1 to 90 %: 422 analyses for 2870 factorisations, 976 of 1414
         // patterns kept (with no slack, about one analysis per two factorisations; slacks of
         // 0.25 and 0.5 saved few analyses more, and the zeros' fill cost more than they saved).
         m_model.set_pattern_slack(0.1);
