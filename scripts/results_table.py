@@ -35,10 +35,10 @@ def main():
     if walls:
         out.append("# The five paper samples between rigid lateral walls\n")
         out.append("`scripts/reproduce --walls`: the samples of the periodic campaign "
-                   "([results.md](results.md)), each cut at the faces x = 0, Lx and "
-                   "y = 0, Ly and held there by four fixed rigid walls (`compress_sample --walls "
-                   "1`: no periodic ties, the fibre ends on a wall held in its normal coordinate, "
-                   "contact with friction). The walls' loads are the outward forces of the "
+                   "([results.md](results.md)), each cut at the six faces of the box, tied "
+                   "through none of them and held by four fixed rigid walls x = 0, Lx and y = 0, "
+                   "Ly (`compress_sample --walls 1`: the fibre ends on a wall or face held in its "
+                   "normal coordinate, contact with friction). The walls' loads are the outward forces of the "
                    "fibres on the walls x = 0, x = Lx, y = 0, y = Ly at the end.\n")
     else:
         out.append("# The five paper samples\n")

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <string>
 #include <support/curves.hpp>
+#include <support/meshed_sample.hpp>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -121,11 +122,10 @@ TEST_SUITE("experiment") {
         }
 
         // Periodic ties and face conditions on the final configuration.
-        const auto smp = sample::generate_sample(s.sample);
-        const beam::TwoLawKirchhoff<double> mat(s.young, s.poisson);
-        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
-            sample::mesh_sample<beam::QuadraticBeam>(smp, s.element_length, mat));
-        const Vector ref = fibres.reference();
+        const test::MeshedSample meshed(s);
+        const auto& smp = meshed.smp;
+        const auto& fibres = meshed.fibres;
+        const Vector& ref = meshed.ref;
         const Vector& q = r.configuration;
         REQUIRE(q.size() == ref.size());
         double worst_tie = 0;

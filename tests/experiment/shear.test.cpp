@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <support/meshed_sample.hpp>
 
 namespace TANGLE_TEST_UNIT {
 
@@ -86,11 +87,10 @@ TEST_SUITE("experiment") {
         // The configuration: ties across the periodic faces to 1e-10, ends on the faces where
         // the faces hold them.
         const ex::Shear sc(s.sample.box, s.compression, s.shear);
-        const sample::RandomSample smp = sample::generate_sample(s.sample);
-        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
-            sample::mesh_sample<beam::QuadraticBeam>(
-                smp, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson)));
-        const Vector ref = fibres.reference();
+        const test::MeshedSample meshed(s);
+        const auto& smp = meshed.smp;
+        const auto& fibres = meshed.fibres;
+        const Vector& ref = meshed.ref;
         const Vector& q = r.configuration;
         REQUIRE(q.size() == ref.size());
         const double h = s.sample.box.z() * (1 - s.compression);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <support/meshed_sample.hpp>
 
 namespace TANGLE_TEST_UNIT {
 
@@ -58,11 +59,10 @@ TEST_SUITE("experiment") {
             last.elastic_energy, ", friction dissipation ", last.friction_dissipation, ", balance ",
             last.energy_balance);
 
-        const sample::RandomSample smp = sample::generate_sample(s.sample);
-        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
-            sample::mesh_sample<beam::QuadraticBeam>(
-                smp, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson)));
-        const Vector ref = fibres.reference();
+        const test::MeshedSample meshed(s);
+        const auto& smp = meshed.smp;
+        const auto& fibres = meshed.fibres;
+        const Vector& ref = meshed.ref;
         const Vector& q = r.configuration;
         REQUIRE(q.size() == ref.size());
         for (const auto& link : smp.links) {

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <support/meshed_sample.hpp>
 #include <vector>
 
 namespace TANGLE_TEST_UNIT {
@@ -125,11 +126,10 @@ TEST_SUITE("experiment") {
 
         // The ends on the walls stay on them, the links' two ends move apart (no tie), and
         // every node's centre stays inside the box up to the penetration target.
-        const sample::RandomSample smp = sample::generate_sample(s.sample);
-        const assembly::ElasticFibres<beam::QuadraticBeam> fibres(
-            sample::mesh_sample<beam::QuadraticBeam>(
-                smp, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson)));
-        const Vector ref = fibres.reference();
+        const test::MeshedSample meshed(s);
+        const auto& smp = meshed.smp;
+        const auto& fibres = meshed.fibres;
+        const Vector& ref = meshed.ref;
         const Vector& q = r.configuration;
         REQUIRE(q.size() == ref.size());
         ex::for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {

@@ -53,9 +53,10 @@ enum class Lateral { periodic, walls };
 ///
 /// Laterally the cell is periodic (Lateral::periodic, the paper's conditions), or the sample is
 /// the part of the periodic line inside the box, held by four fixed rigid walls x = 0, Lx and
-/// y = 0, Ly (Lateral::walls): no periodic ties, every fibre end on a wall held there in the
-/// wall's normal coordinate (free to slide on it), and contact of the fibres with the walls
-/// (planes 2 to 5, after the bottom and top faces), with friction. The walls take no work;
+/// y = 0, Ly (Lateral::walls): no periodic ties (through the faces z = 0, h neither: the sample
+/// is a box of separate fibres), every fibre end on a wall held there in the wall's normal
+/// coordinate (free to slide on it), and contact of the fibres with the walls (planes 2 to 5,
+/// after the bottom and top faces), with friction. The walls take no work;
 /// their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral pressure
 /// that the confinement holds.
 class Compression {
@@ -190,7 +191,9 @@ class Compression {
             if (face.axis == 2) {
                 (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(i);
             } else {
-                m_wall_ends[static_cast<std::size_t>(2 * face.axis + face.side)].push_back(i);
+                const auto wall =
+                    2 * static_cast<std::size_t>(face.axis) + static_cast<std::size_t>(face.side);
+                m_wall_ends[wall].push_back(i);
             }
         });
         if (cycling()) {
