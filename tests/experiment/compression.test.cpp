@@ -128,18 +128,7 @@ TEST_SUITE("experiment") {
         const Vector& ref = meshed.ref;
         const Vector& q = r.configuration;
         REQUIRE(q.size() == ref.size());
-        double worst_tie = 0;
-        for (const auto& link : smp.links) {
-            const int last = fibres.fibre(link.previous).nodes() - 1;
-            for (int c = 0; c < 9; ++c) {
-                if (c == link.face.axis) {
-                    continue;
-                }
-                const Index a = fibres.dof(link.previous, last, c);
-                const Index b = fibres.dof(link.next, 0, c);
-                worst_tie = std::max(worst_tie, std::abs((q[b] - ref[b]) - (q[a] - ref[a])));
-            }
-        }
+        const double worst_tie = meshed.largest_tie_gap(q, 9);
         CHECK(worst_tie <= 1e-10);
         const double height = s.sample.box.z() * (1 - s.compression);
         double lowest = 1e300;

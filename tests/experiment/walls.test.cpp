@@ -138,18 +138,7 @@ TEST_SUITE("experiment") {
                 CHECK(q[i] == ref[i]);
             }
         });
-        double untied = 0;
-        for (const auto& link : smp.links) {
-            const int lastn = fibres.fibre(link.previous).nodes() - 1;
-            for (int c = 0; c < 3; ++c) {
-                if (c == link.face.axis) {
-                    continue;
-                }
-                const Index m = fibres.dof(link.previous, lastn, c);
-                const Index sl = fibres.dof(link.next, 0, c);
-                untied = std::max(untied, std::abs((q[sl] - q[m]) - (ref[sl] - ref[m])));
-            }
-        }
+        const double untied = meshed.largest_tie_gap(q, 3);
         CHECK(untied > 1e-3 * s.sample.radius);
         const double tol = s.penetration_target * s.sample.radius;
         for (Index i = 0; i < q.size(); i += 9) {

@@ -512,10 +512,12 @@ class PlaneContact : public ContactTerm<Element, NL, FL, PlaneElementState> {
     /// The end section zeta = -1 of element 0 or zeta = 1 of the last element of fibre f, on
     /// every plane its reference centre does not lie on, unless the end is a junction
     /// (join_ends()).
+    template<class ElementVector>
     void add_end_point(
         std::vector<PlaneElementState>& next,
         const Vector& q,
         double lambda,
+        const ElementVector& qe,
         std::size_t f,
         int e,
         double zeta,

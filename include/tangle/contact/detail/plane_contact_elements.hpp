@@ -23,7 +23,7 @@ void PlaneContact<Element, NL, FL>::refresh_elements(const Vector& q, double lam
             const auto qe = m_fibres.element_vector(q, f, e);
             const double part = el.length() / np;
             if (e == 0) {
-                add_end_point(next, q, lambda, f, e, -1.0, s0, 0.5 * part);
+                add_end_point(next, q, lambda, qe, f, e, -1.0, s0, 0.5 * part);
             }
             for (int j = 0; j < np; ++j) {
                 const double zeta = -1.0 + (2.0 * j + 1.0) / np;
@@ -32,7 +32,7 @@ void PlaneContact<Element, NL, FL>::refresh_elements(const Vector& q, double lam
                 }
             }
             if (e == last) {
-                add_end_point(next, q, lambda, f, e, 1.0, s0, 0.5 * part);
+                add_end_point(next, q, lambda, qe, f, e, 1.0, s0, 0.5 * part);
             }
             s0 += el.length();
         }
@@ -100,10 +100,12 @@ void PlaneContact<Element, NL, FL>::add_point(
 }
 
 template<beam::BeamElement Element, NormalLaw NL, FrictionLaw FL>
+template<class ElementVector>
 void PlaneContact<Element, NL, FL>::add_end_point(
     std::vector<PlaneElementState>& next,
     const Vector& q,
     double lambda,
+    const ElementVector& qe,
     std::size_t f,
     int e,
     double zeta,
@@ -113,7 +115,6 @@ void PlaneContact<Element, NL, FL>::add_end_point(
         return;
     }
     const auto& el = m_fibres.fibre(f).element(e);
-    const auto qe = m_fibres.element_vector(q, f, e);
     const Vec3<double> x_ref = el.centreline(m_fibres.element_vector(m_reference, f, e), zeta);
     const double r = m_fibres.fibre(f).radius();
     for (std::size_t p = 0; p < m_planes.size(); ++p) {
