@@ -8,9 +8,11 @@
 #include <tangle/beam/lagrange_shape.hpp>
 #include <tangle/beam/two_law_kirchhoff.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/symmetric_eigen.hpp>
 #include <tangle/core/types.hpp>
 
-#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <array>
 #include <cmath>
@@ -484,8 +486,8 @@ class EnrichedBeam {
         // K without its null part (eigenvalues below 1e-13 of the largest: round-off of the
         // quadrature), and C on the Gram entries: W = 1/2 vech^T K vech = 1/2 dg^T C dg with dg
         // counting each off-diagonal entry twice, so C = H K H, H halving the off-diagonals.
-        const Eigen::SelfAdjointEigenSolver<Dense> eig(kd);
-        const Vec<S, gram> lambda = eig.eigenvalues();
+        const SymmetricEigen<S> eig = symmetric_eigen(kd);
+        const Vec<S, gram> lambda = eig.values;
         const S lmax = lambda.cwiseAbs().maxCoeff();
         Vec<S, gram> half;
         for (int a = 0; a < blocks; ++a) {
@@ -499,7 +501,7 @@ class EnrichedBeam {
             if (!(std::abs(lambda[r]) > S(1e-13) * lmax)) {
                 continue;
             }
-            const Vec<S, gram> u = half.cwiseProduct(eig.eigenvectors().col(r));
+            const Vec<S, gram> u = half.cwiseProduct(eig.vectors.col(r));
             m_operator.noalias() += lambda[r] * u * u.transpose();
             ++m_rank;
         }
