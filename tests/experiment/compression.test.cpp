@@ -122,7 +122,7 @@ TEST_SUITE("experiment") {
         }
 
         // Periodic ties and face conditions on the final configuration.
-        const test::MeshedSample meshed(s);
+        const test::MeshedSample meshed(s, ex::Compression(s.sample.box, s.compression));
         const auto& smp = meshed.smp;
         const auto& fibres = meshed.fibres;
         const Vector& ref = meshed.ref;

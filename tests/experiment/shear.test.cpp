@@ -87,7 +87,7 @@ TEST_SUITE("experiment") {
         // The configuration: ties across the periodic faces to 1e-10, ends on the faces where
         // the faces hold them.
         const ex::Shear sc(s.sample.box, s.compression, s.shear);
-        const test::MeshedSample meshed(s);
+        const test::MeshedSample meshed(s, sc);
         const auto& smp = meshed.smp;
         const auto& fibres = meshed.fibres;
         const Vector& ref = meshed.ref;

@@ -59,7 +59,7 @@ TEST_SUITE("experiment") {
             last.elastic_energy, ", friction dissipation ", last.friction_dissipation, ", balance ",
             last.energy_balance);
 
-        const test::MeshedSample meshed(s);
+        const test::MeshedSample meshed(s, ex::Tension(s.sample.box, stretch));
         const auto& smp = meshed.smp;
         const auto& fibres = meshed.fibres;
         const Vector& ref = meshed.ref;

@@ -30,6 +30,9 @@ struct LoggedWalls {
 
     static constexpr std::string_view name() noexcept { return "compression"; }
     double target() const noexcept { return c.target(); }
+    sample::RandomSample loaded_sample(const sample::RandomSample& smp) const {
+        return c.loaded_sample(smp);
+    }
     geometry::PeriodicCell cell(double lambda) const { return c.cell(lambda); }
     std::vector<contact::RigidPlane> planes() const { return c.planes(); }
     template<class Element>
@@ -126,7 +129,7 @@ TEST_SUITE("experiment") {
 
         // The ends on the walls stay on them, the links' two ends move apart (no tie), and
         // every node's centre stays inside the box up to the penetration target.
-        const test::MeshedSample meshed(s);
+        const test::MeshedSample meshed(s, lc);
         const auto& smp = meshed.smp;
         const auto& fibres = meshed.fibres;
         const Vector& ref = meshed.ref;
@@ -147,6 +150,24 @@ TEST_SUITE("experiment") {
             CHECK(q[i + 1] >= -tol);
             CHECK(q[i + 1] <= s.sample.box.y() + tol);
         }
+    }
+
+    TEST_CASE("Between walls the corner cuts shorter than a fibre diameter are left out of the "
+              "sample, with periodic conditions every fibre is kept") {
+        ex::CompressionSettings s; // the paper's sample of seed 4: cuts of 0.43 r and 0.59 r
+        s.sample.seed = 4;
+        const sample::RandomSample gen = sample::generate_sample(s.sample);
+        const auto periodic = ex::Compression(s.sample.box, 0.9).loaded_sample(gen);
+        const auto walls =
+            ex::Compression(s.sample.box, 0.9, ex::Lateral::walls).loaded_sample(gen);
+        CHECK(periodic.size() == gen.size());
+        CHECK(periodic.links.size() == gen.links.size());
+        CHECK(walls.size() + 2 == gen.size());
+        for (const auto& f : walls.fibres) {
+            CHECK(f.length() >= 2 * s.sample.radius);
+        }
+        CHECK(walls.volume_fraction < gen.volume_fraction);
+        CHECK(walls.volume_fraction > 0.999 * gen.volume_fraction);
     }
 
     TEST_CASE("The chains of the self-exclusion follow the ties: with periodic conditions the "

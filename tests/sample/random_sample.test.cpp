@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
 // its own namespace.
@@ -182,6 +183,51 @@ TEST_CASE("Random sample: volume fraction reached within one fibre, every end on
             CHECK((a.end_tangent - b.start_tangent).norm() == 0);
         }
     }
+}
+
+TEST_CASE("Random sample: without_short_fibres drops the fibres shorter than the length asked and "
+          "the links that touch them, renumbers the others and counts the fibres kept") {
+    SampleParameters p;
+    p.seed = 4; // the paper's sample of seed 4: corner cuts of 0.43 r and 0.59 r
+    const RandomSample s = generate_sample(p);
+    const double d = 2 * p.radius;
+    std::vector<std::size_t> kept;
+    double kept_length = 0;
+    for (std::size_t f = 0; f < s.size(); ++f) {
+        if (s.fibres[f].length() >= d) {
+            kept.push_back(f);
+            kept_length += s.fibres[f].length();
+        }
+    }
+    REQUIRE(kept.size() + 2 == s.size());
+    const RandomSample t = without_short_fibres(s, d);
+    REQUIRE(t.size() == kept.size());
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+        CHECK(t.fibres[k].points == s.fibres[kept[k]].points);
+        CHECK(t.fibres[k].line_offset == s.fibres[kept[k]].line_offset);
+    }
+    // Each short fibre had a link on each side: four links fewer, and every link left joins
+    // the same two fibres as before.
+    CHECK(t.links.size() + 4 == s.links.size());
+    for (const auto& l : t.links) {
+        const auto& a = t.fibres[l.previous];
+        const auto& b = t.fibres[l.next];
+        Vec3<double> shift = Vec3<double>::Zero();
+        shift[l.face.axis] = (l.face.side == 1 ? 1.0 : -1.0) * p.box[l.face.axis];
+        CHECK((a.points.back() - shift - b.points.front()).norm() < 1e-12);
+        CHECK(a.end_face == l.face);
+    }
+    const double per_length = std::numbers::pi * p.radius * p.radius / p.box.prod();
+    CHECK(t.line_length == doctest::Approx(kept_length).epsilon(1e-12));
+    CHECK(t.volume_fraction == doctest::Approx(kept_length * per_length).epsilon(1e-12));
+    // Nothing shorter than 0: the same sample.
+    const RandomSample same = without_short_fibres(s, 0);
+    CHECK(same.size() == s.size());
+    CHECK(same.links.size() == s.links.size());
+    CHECK(same.volume_fraction == s.volume_fraction);
+    CHECK_THROWS_WITH_AS(
+        without_short_fibres(s, -1), doctest::Contains("without_short_fibres: length = -1"),
+        InvalidArgument);
 }
 
 TEST_CASE("Random sample: meshing keeps every fibre, short corner cuts included, and the periodic "

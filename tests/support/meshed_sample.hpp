@@ -1,7 +1,7 @@
 #pragma once
-// The sample of a run's settings meshed as the quasi-static driver meshes it (quadratic
-// elements), with its reference configuration: what the load cases' test suites check a run's
-// final configuration against.
+// The sample of a run's settings and load case meshed as the quasi-static driver meshes it
+// (quadratic elements), with its reference configuration: what the load cases' test suites
+// check a run's final configuration against.
 
 #include <tangle/assembly/elastic_fibres.hpp>
 #include <tangle/beam/enriched_beam.hpp>
@@ -21,8 +21,9 @@ struct MeshedSample {
     assembly::ElasticFibres<beam::QuadraticBeam> fibres;
     Vector ref;
 
-    explicit MeshedSample(const experiment::CompressionSettings& s)
-        : smp(sample::generate_sample(s.sample)),
+    template<class Case>
+    MeshedSample(const experiment::CompressionSettings& s, const Case& load_case)
+        : smp(load_case.loaded_sample(sample::generate_sample(s.sample))),
           fibres(sample::mesh_sample<beam::QuadraticBeam>(
               smp, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson))),
           ref(fibres.reference()) {}

@@ -56,7 +56,9 @@ enum class Lateral { periodic, walls };
 /// y = 0, Ly (Lateral::walls): no periodic ties (through the faces z = 0, h neither: the sample
 /// is a box of separate fibres), every fibre end on a wall held there in the wall's normal
 /// coordinate (free to slide on it), and contact of the fibres with the walls (planes 2 to 5,
-/// after the bottom and top faces), with friction. The walls take no work;
+/// after the bottom and top faces), with friction. The line's corner cuts shorter than a
+/// fibre diameter, which no beam describes, are left out (loaded_sample()). The walls take no
+/// work;
 /// their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral pressure
 /// that the confinement holds.
 class Compression {
@@ -100,6 +102,17 @@ class Compression {
     }
 
     static constexpr std::string_view name() noexcept { return "compression"; }
+    /// The generated sample with periodic conditions; between walls, without the fibres
+    /// shorter than their diameter (sample::without_short_fibres()): the corner cuts of the
+    /// line, whose ends are held on two or three faces, pieces of a few tenths of a radius in
+    /// the paper's samples that no beam describes and that the contact of their neighbours
+    /// does not see.
+    sample::RandomSample loaded_sample(const sample::RandomSample& generated) const {
+        if (m_lateral == Lateral::walls) {
+            return sample::without_short_fibres(generated, 2 * generated.parameters.radius);
+        }
+        return generated;
+    }
     /// The target compression (monotonic), or the length of the path of the cycles (the sum
     /// of twice their peaks): what the stepping settings' lengths are measured against.
     double target() const noexcept { return cycling() ? m_travel : m_compression; }

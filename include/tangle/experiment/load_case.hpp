@@ -46,6 +46,8 @@ void for_each_end(
 
 /// A loading of a random periodic sample, driven by the load factor lambda from 0 to 1.
 /// - name(): the quantity that lambda drives, as the messages call it ("compression");
+/// - loaded_sample(generated): the sample the case loads, from the generated one (the same, or
+///   without what the case's conditions cannot hold);
 /// - target(): that quantity at lambda = 1; the stepping settings (first, largest, smallest
 ///   step) are in its units, and the viscous regularisation's time scale is it;
 /// - cell(lambda): the periodic cell (its lengths and periodic directions);
@@ -72,6 +74,7 @@ concept LoadCase = beam::BeamElement<Element> && std::copy_constructible<C>
                        IncrementRow& row) {
                           { cc.name() } -> std::convertible_to<std::string_view>;
                           { cc.target() } -> std::convertible_to<double>;
+                          { cc.loaded_sample(smp) } -> std::same_as<sample::RandomSample>;
                           { cc.cell(lambda) } -> std::same_as<geometry::PeriodicCell>;
                           { cc.planes() } -> std::same_as<std::vector<contact::RigidPlane>>;
                           c.prescribe(dofs, fibres, q, smp);

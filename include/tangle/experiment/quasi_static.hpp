@@ -86,7 +86,7 @@ class QuasiStaticRun {
         bool resume = false,
         RunHooks hooks = {})
         : m_s(s), m_progress(progress), m_resume(resume), m_hooks(std::move(hooks)),
-          m_t0(prepare()), m_sample(sample::generate_sample(s.sample)),
+          m_t0(prepare()), m_sample(load_case.loaded_sample(sample::generate_sample(s.sample))),
           m_fibres(sample::mesh_sample<Element>(
               m_sample, s.element_length, beam::TwoLawKirchhoff<double>(s.young, s.poisson))),
           m_ref(m_fibres.reference()), m_case(std::move(load_case)),

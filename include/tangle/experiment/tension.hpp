@@ -48,6 +48,10 @@ class Tension {
     }
 
     static constexpr std::string_view name() noexcept { return "stretch"; }
+    /// The generated sample, as it is.
+    sample::RandomSample loaded_sample(const sample::RandomSample& generated) const {
+        return generated;
+    }
     double target() const noexcept { return m_stretch; }
 
     geometry::PeriodicCell cell(double lambda) const {

@@ -361,6 +361,39 @@ inline RandomSample generate_sample(const SampleParameters& p) {
     }
 }
 
+/// The sample without its fibres shorter than @p min_length, and without the links that join
+/// them to their neighbours (whose ends become free ends on their faces); the line length and
+/// the volume fraction count the fibres kept, each fibre keeps its line offset. For samples
+/// whose links are not tied (a box of separate fibres between rigid walls): the corner cuts
+/// of the line, pieces shorter than their diameter, are no beams.
+inline RandomSample without_short_fibres(const RandomSample& s, double min_length) {
+    require(
+        std::isfinite(min_length) && min_length >= 0, "without_short_fibres: length", min_length,
+        ">= 0");
+    RandomSample out;
+    out.parameters = s.parameters;
+    out.unavoided = s.unavoided;
+    std::vector<std::size_t> index(s.fibres.size(), s.fibres.size());
+    double removed = 0;
+    for (std::size_t f = 0; f < s.fibres.size(); ++f) {
+        const double l = s.fibres[f].length();
+        if (l < min_length) {
+            removed += l;
+            continue;
+        }
+        index[f] = out.fibres.size();
+        out.fibres.push_back(s.fibres[f]);
+    }
+    for (const auto& link : s.links) {
+        if (index[link.previous] < out.fibres.size() && index[link.next] < out.fibres.size()) {
+            out.links.push_back({index[link.previous], index[link.next], link.face});
+        }
+    }
+    out.line_length = s.line_length - removed;
+    out.volume_fraction = s.volume_fraction * (out.line_length / s.line_length);
+    return out;
+}
+
 /// Points at equal arc length along a polyline: n + 1 of them, first and last kept exactly.
 inline std::vector<Vec3<double>> resample(const std::vector<Vec3<double>>& poly, int n) {
     require(poly.size() >= 2, "resample: polyline points", poly.size(), ">= 2");
