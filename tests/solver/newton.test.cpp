@@ -410,6 +410,47 @@ TEST_CASE("Load stepping: after a snap (a slide that does not shrink with the st
     }
 }
 
+TEST_CASE("Load stepping: a slide beyond the bound at a step that cannot be cut is a snap, "
+          "accepted at once, and the next increment starts from the state after it") {
+    ScalarPath p = jump();
+    Vector q = Vector::Zero(1);
+    solver::Factorization<solver::Lu> lin;
+    // The step is the smallest: no attempt can be cut, the jump is taken by the first.
+    solver::SteppingOptions so = steps_to_two(0.3);
+    so.min_step = 0.3;
+    so.max_slide = 1.0;
+    const solver::NewtonOptions no = unit_force_scale();
+    std::vector<double> starts;
+    std::vector<double> from;
+    const auto step = [&](ScalarPath& pr, Vector& x, double lambda) {
+        starts.push_back(x[0]);
+        from.push_back(pr.committed);
+        solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
+        nr.contact_slide = std::abs(x[0] - pr.committed);
+        return nr;
+    };
+    std::vector<solver::IncrementRecord> recs;
+    const auto rep = solver::solve_incremental_with(
+        p, q, 0.0, so, step, [&](const auto& rec, const auto&) { recs.push_back(rec); });
+    REQUIRE(rep.completed);
+    REQUIRE(rep.snaps == 1);
+    const auto snap_at =
+        std::find_if(recs.begin(), recs.end(), [](const auto& r) { return r.snap; });
+    REQUIRE(snap_at != recs.end());
+    CHECK(snap_at->lambda == doctest::Approx(1.2)); // 0.9 to 1.2 at once
+    CHECK(snap_at->cuts == 0);
+    CHECK(rep.discarded_iterations == 0);
+    // The increment after the jump starts where the jump ended, not ten further on.
+    std::size_t after = 0;
+    for (std::size_t i = 0; i < starts.size(); ++i) {
+        if (from[i] > 10 && after == 0) {
+            after = i;
+        }
+    }
+    REQUIRE(after > 0);
+    CHECK(starts[after] == doctest::Approx(from[after]));
+}
+
 TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
           "instead of jumping to the unstable one") {
     solver::Factorization<solver::Lu> lin;

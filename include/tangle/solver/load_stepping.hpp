@@ -45,8 +45,9 @@ struct SteppingOptions {
     ///    history follows the material only within a few contact steps, and the path of the
     ///    friction forces is resolved only by increments that slide less than a contact step.
     ///    A slide that does not shrink with the cut step (a snap: a fibre squeezed out or
-    ///    rolled, as far at any step) is accepted at the second attempt, and the next
-    ///    increment starts from the state after it (IncrementRecord::snap);
+    ///    rolled, as far at any step) is accepted at the second attempt, one at a step that
+    ///    cannot be cut at the first, and the next increment starts from the state after it
+    ///    (IncrementRecord::snap);
     ///  - after an increment in which pairs that carry more than max_contact_change of the
     ///    contact force opened or closed, the step is cut;
     ///  - the step grows only when both stayed below half their bound.
@@ -83,7 +84,8 @@ struct IncrementRecord {
     double out_of_balance = 0; ///< residual / force_scale
     double contact_slide = 0;  ///< NewtonReport::contact_slide
     double contact_change = 0; ///< NewtonReport::contact_change
-    /// A snap: a slide beyond max_slide that did not shrink with a cut step, accepted; the next
+    /// A snap: a slide beyond max_slide that did not shrink with a cut step, or at a step that
+    /// cannot be cut (SteppingOptions::final_failure()), accepted; the next
     /// increment starts from this state, not from the secant through the jump.
     bool snap = false;
     double seconds = 0; ///< wall time of the increment, failed attempts included
@@ -336,9 +338,11 @@ SteppingReport solve_incremental_with(
             ok = detail::acceptable(problem, trial, target, opt, nr, why, scale, balance);
             // A slide beyond the bound that a shorter step would shorten: not a failure, the
             // increment is redone shorter. One that did not shrink with the last cut (to
-            // 3/4 of it or less) is a snap, whose slide no step resolves: accepted.
-            const bool snap = slide_redone > 0 && nr.contact_slide > 0.75 * slide_redone;
-            if (ok && nr.contact_slide > opt.max_slide && !snap && !opt.final_failure(h)) {
+            // 3/4 of it or less), or one at a step that cannot be cut, is a snap, whose slide
+            // no step resolves: accepted.
+            const bool snap = (slide_redone > 0 && nr.contact_slide > 0.75 * slide_redone)
+                              || opt.final_failure(h);
+            if (ok && nr.contact_slide > opt.max_slide && !snap) {
                 problem.revert();
                 rep.discarded_iterations += nr.iterations;
                 ++cuts;
