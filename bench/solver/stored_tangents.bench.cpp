@@ -35,6 +35,11 @@ struct BlockJacobi32 : solver::BlockJacobiBicgstab {
 struct BlockJacobi256 : solver::BlockJacobiBicgstab {
     BlockJacobi256() : solver::BlockJacobiBicgstab(9 * 256) {}
 };
+/// The same blocks of 32 nodes with the coarse space of the slowest errors (18 modes per
+/// block, 20 relaxation sweeps).
+struct TwoLevel32 : solver::TwoLevelBicgstab {
+    TwoLevel32() : solver::TwoLevelBicgstab(9 * 32) {}
+};
 
 template<class Linear>
 void iteration_counters(benchmark::State& state, const Linear& s) {
@@ -140,6 +145,7 @@ int main(int argc, char** argv) {
         register_solver<solver::Lu>("SparseLU", t.get());
         register_solver<BlockJacobi32>("BlockJacobi32-BiCGSTAB", t.get());
         register_solver<BlockJacobi256>("BlockJacobi256-BiCGSTAB", t.get());
+        register_solver<TwoLevel32>("TwoLevel32-BiCGSTAB", t.get());
 #ifdef TANGLE_HAVE_MUMPS
         register_solver<solver::Mumps>("MUMPS", t.get());
 #endif
