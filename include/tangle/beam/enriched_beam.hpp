@@ -409,6 +409,31 @@ class EnrichedBeam {
         }
     }
 
+    /// kk += w a^T m b (a, b: 6 x gram, m: 6 x 6), as plain loops: no matrix-product kernel
+    /// is instantiated for the set-up.
+    static void
+    weighted_product(Dense& kk, const Dense& a, const Mat<S, 6, 6>& m, const Dense& b, S w) {
+        Mat<S, 6, gram> mb;
+        for (int c = 0; c < gram; ++c) {
+            for (int i = 0; i < 6; ++i) {
+                S sum = 0;
+                for (int k = 0; k < 6; ++k) {
+                    sum += m(i, k) * b(k, c);
+                }
+                mb(i, c) = w * sum;
+            }
+        }
+        for (int c = 0; c < gram; ++c) {
+            for (int r = 0; r < gram; ++r) {
+                S sum = 0;
+                for (int i = 0; i < 6; ++i) {
+                    sum += a(i, r) * mb(i, c);
+                }
+                kk(r, c) += sum;
+            }
+        }
+    }
+
     void build(const BeamIntegration& opt) {
         const int na = opt.axial_points > 0 ? opt.axial_points : 2 * order + 2;
         const GaussLegendre<S> axial(na);
@@ -422,14 +447,13 @@ class EnrichedBeam {
         const Mat<S, 3, blocks> v0 = reduce(m_reference);
         m_gram0 = v0.transpose() * v0;
 
-        // The set-up runs once per element: dynamic sizes here, so that its products and the
-        // eigen-solver are compiled once for all element orders (fixed sizes cost tens of
+        // The set-up runs once per element: dynamic sizes and plain loops here
+        // (weighted_product()), so that it instantiates no matrix-product kernel and its
+        // eigen-solver is compiled once for all element orders (fixed sizes cost tens of
         // seconds of compilation per order, for no measurable gain at run time).
         Dense kk = Dense::Zero(gram, gram);
         Dense l0(6, gram);
         Dense l(6, gram);
-        Dense dl(6, gram);
-        Dense cl(6, gram);
         m_mass.setZero();
         m_length = 0;
         using R = BeamIntegration::Reduced;
@@ -451,10 +475,8 @@ class EnrichedBeam {
                 const S w = ap.weight * sp.weight * pm.det;
                 strain_rows(pm.psi, l);
                 // 1/2 E:D:E + 1/2 E0:(C - D):E0 - (the reduced part, added back below).
-                dl.noalias() = w * (d_law * l);
-                cl.noalias() = w * (c_centre * l0);
-                kk.noalias() += l.transpose() * dl;
-                kk.noalias() += l0.transpose() * cl;
+                weighted_product(kk, l, d_law, l, w);
+                weighted_product(kk, l0, c_centre, l0, w);
                 // Mass: x = sum_k N_k (x0_k + xi1 g1_k + xi2 g2_k).
                 Vec<S, 3 * nodes> nu;
                 for (int k = 0; k < nodes; ++k) {
@@ -477,8 +499,7 @@ class EnrichedBeam {
                 for (const auto& sp : disk.points()) {
                     area += sp.weight * point_map(ap.zeta, sp.xi1, sp.xi2).det;
                 }
-                cl.noalias() = (ap.weight * area) * (c_reduced * l0);
-                kk.noalias() += l0.transpose() * cl;
+                weighted_product(kk, l0, c_reduced, l0, ap.weight * area);
             }
         }
         const Dense kd = S(0.5) * (kk + kk.transpose());
@@ -502,7 +523,11 @@ class EnrichedBeam {
                 continue;
             }
             const Vec<S, gram> u = half.cwiseProduct(eig.vectors.col(r));
-            m_operator.noalias() += lambda[r] * u * u.transpose();
+            for (int b = 0; b < gram; ++b) {
+                for (int a = 0; a < gram; ++a) {
+                    m_operator(a, b) += lambda[r] * u[a] * u[b];
+                }
+            }
             ++m_rank;
         }
     }
