@@ -361,94 +361,90 @@ TEST_CASE("Load stepping: where the secant extrapolation of the last two states 
     CHECK(rep.increments.size() == 8);
 }
 
+// The jump() path stepped with `so`, the slide of each attempt the distance x moved from its
+// converged state: the start of every attempt and the converged x it starts from, the records.
+struct JumpRun {
+    solver::SteppingReport rep;
+    std::vector<solver::IncrementRecord> recs;
+    std::vector<double> starts;
+    std::vector<double> from;
+    Vector q = Vector::Zero(1);
+
+    explicit JumpRun(const solver::SteppingOptions& so) {
+        ScalarPath p = jump();
+        solver::Factorization<solver::Lu> lin;
+        const solver::NewtonOptions no = unit_force_scale();
+        const auto step = [&](ScalarPath& pr, Vector& x, double lambda) {
+            starts.push_back(x[0]);
+            from.push_back(pr.committed);
+            solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
+            nr.contact_slide = std::abs(x[0] - pr.committed); // in units of 1
+            return nr;
+        };
+        rep = solver::solve_incremental_with(
+            p, q, 0.0, so, step, [&](const auto& rec, const auto&) { recs.push_back(rec); });
+    }
+    /// The record of the only snap (the end if none).
+    auto snap() const {
+        return std::find_if(recs.begin(), recs.end(), [](const auto& r) { return r.snap; });
+    }
+    /// The first attempt that starts from a state beyond the jump (0 if none).
+    std::size_t first_after_jump() const {
+        for (std::size_t i = 0; i < starts.size(); ++i) {
+            if (from[i] > 10) {
+                return i;
+            }
+        }
+        return 0;
+    }
+};
+
 TEST_CASE("Load stepping: after a snap (a slide that does not shrink with the step) the next "
           "increment starts from the converged state, not from the secant through the jump") {
-    ScalarPath p = jump();
-    Vector q = Vector::Zero(1);
-    solver::Factorization<solver::Lu> lin;
     solver::SteppingOptions so = steps_to_two(0.3);
     so.max_slide = 1.0;
-    const solver::NewtonOptions no = unit_force_scale();
-    std::vector<double> starts; // x at the start of every attempt
-    std::vector<double> from;   // the converged x it starts from
-    const auto step = [&](ScalarPath& pr, Vector& x, double lambda) {
-        starts.push_back(x[0]);
-        from.push_back(pr.committed);
-        solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
-        nr.contact_slide = std::abs(x[0] - pr.committed); // in units of 1
-        return nr;
-    };
-    std::vector<solver::IncrementRecord> recs;
-    const auto rep = solver::solve_incremental_with(
-        p, q, 0.0, so, step, [&](const auto& rec, const auto&) { recs.push_back(rec); });
-    REQUIRE(rep.completed);
-    CHECK(q[0] == doctest::Approx(12.0));
-    REQUIRE(rep.snaps == 1);
-    const auto snap_at =
-        std::find_if(recs.begin(), recs.end(), [](const auto& r) { return r.snap; });
-    REQUIRE(snap_at != recs.end());
+    const JumpRun run(so);
+    REQUIRE(run.rep.completed);
+    CHECK(run.q[0] == doctest::Approx(12.0));
+    REQUIRE(run.rep.snaps == 1);
+    const auto snap_at = run.snap();
+    REQUIRE(snap_at != run.recs.end());
     // 0.9 to 1.2 slides by 10.3, redone with half the step: 1.05, slide 10.15, a snap.
     CHECK(snap_at->lambda == doctest::Approx(1.05));
     CHECK(snap_at->cuts == 1);
-    CHECK(rep.discarded_iterations >= 1); // the attempt of a full step, cut and redone
+    CHECK(run.rep.discarded_iterations >= 1); // the attempt of a full step, cut and redone
     // Every attempt after the snap starts from the state after it, the next from the secant of
     // one smooth increment: x one step ahead, not ten.
-    REQUIRE(starts.size() == from.size());
-    std::size_t after = 0;
-    for (std::size_t i = 0; i < starts.size(); ++i) {
-        if (from[i] > 10 && after == 0) {
-            after = i;
-        }
-    }
+    REQUIRE(run.starts.size() == run.from.size());
+    const std::size_t after = run.first_after_jump();
     REQUIRE(after > 0);
-    REQUIRE(after + 1 < starts.size());
-    CHECK(starts[after] == doctest::Approx(from[after]));
-    CHECK(starts[after + 1] - from[after + 1] > 0.1);
-    CHECK(starts[after + 1] - from[after + 1] < 0.3);
-    for (const auto& r : recs) {
+    REQUIRE(after + 1 < run.starts.size());
+    CHECK(run.starts[after] == doctest::Approx(run.from[after]));
+    CHECK(run.starts[after + 1] - run.from[after + 1] > 0.1);
+    CHECK(run.starts[after + 1] - run.from[after + 1] < 0.3);
+    for (const auto& r : run.recs) {
         CHECK(r.cuts <= 1);
     }
 }
 
 TEST_CASE("Load stepping: a slide beyond the bound at a step that cannot be cut is a snap, "
           "accepted at once, and the next increment starts from the state after it") {
-    ScalarPath p = jump();
-    Vector q = Vector::Zero(1);
-    solver::Factorization<solver::Lu> lin;
     // The step is the smallest: no attempt can be cut, the jump is taken by the first.
     solver::SteppingOptions so = steps_to_two(0.3);
     so.min_step = 0.3;
     so.max_slide = 1.0;
-    const solver::NewtonOptions no = unit_force_scale();
-    std::vector<double> starts;
-    std::vector<double> from;
-    const auto step = [&](ScalarPath& pr, Vector& x, double lambda) {
-        starts.push_back(x[0]);
-        from.push_back(pr.committed);
-        solver::NewtonReport nr = solver::newton_solve(pr, x, lambda, lin, no);
-        nr.contact_slide = std::abs(x[0] - pr.committed);
-        return nr;
-    };
-    std::vector<solver::IncrementRecord> recs;
-    const auto rep = solver::solve_incremental_with(
-        p, q, 0.0, so, step, [&](const auto& rec, const auto&) { recs.push_back(rec); });
-    REQUIRE(rep.completed);
-    REQUIRE(rep.snaps == 1);
-    const auto snap_at =
-        std::find_if(recs.begin(), recs.end(), [](const auto& r) { return r.snap; });
-    REQUIRE(snap_at != recs.end());
+    const JumpRun run(so);
+    REQUIRE(run.rep.completed);
+    REQUIRE(run.rep.snaps == 1);
+    const auto snap_at = run.snap();
+    REQUIRE(snap_at != run.recs.end());
     CHECK(snap_at->lambda == doctest::Approx(1.2)); // 0.9 to 1.2 at once
     CHECK(snap_at->cuts == 0);
-    CHECK(rep.discarded_iterations == 0);
+    CHECK(run.rep.discarded_iterations == 0);
     // The increment after the jump starts where the jump ended, not ten further on.
-    std::size_t after = 0;
-    for (std::size_t i = 0; i < starts.size(); ++i) {
-        if (from[i] > 10 && after == 0) {
-            after = i;
-        }
-    }
+    const std::size_t after = run.first_after_jump();
     REQUIRE(after > 0);
-    CHECK(starts[after] == doctest::Approx(from[after]));
+    CHECK(run.starts[after] == doctest::Approx(run.from[after]));
 }
 
 TEST_CASE("Newton with damping follows a mode of negative stiffness to the stable equilibrium "
