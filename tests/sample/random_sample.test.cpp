@@ -228,6 +228,9 @@ TEST_CASE("Random sample: without_short_fibres drops the fibres shorter than the
     CHECK_THROWS_WITH_AS(
         without_short_fibres(s, -1), doctest::Contains("without_short_fibres: length = -1"),
         InvalidArgument);
+    CHECK_THROWS_WITH_AS(
+        without_short_fibres(s, 10.0), doctest::Contains("without_short_fibres: fibres kept = 0"),
+        InvalidArgument);
 }
 
 TEST_CASE("Random sample: meshing keeps every fibre, short corner cuts included, and the periodic "

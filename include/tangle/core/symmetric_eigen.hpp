@@ -26,10 +26,10 @@ struct SymmetricEigen {
     Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> vectors;
 };
 
-/// Decomposes the symmetric matrix `a` (only its symmetric part a + a^T / 2 is used):
+/// Decomposes the symmetric matrix `a` (only its symmetric part (a + a^T) / 2 is used):
 /// a = V diag(values) V^T. Sweeps of rotations over every off-diagonal entry, until the
-/// off-diagonal part is below round-off of the matrix's norm (convergence is quadratic, 6 to
-/// 10 sweeps for the sizes of the beam operators). Throws if `a` is not square or not finite.
+/// off-diagonal part is below round-off of the matrix's norm (the convergence is quadratic
+/// once it is small; at most 64 sweeps). Throws if `a` is not square or not finite.
 template<class S>
 SymmetricEigen<S> symmetric_eigen(const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& a) {
     using Dense = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;

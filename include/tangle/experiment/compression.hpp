@@ -58,9 +58,8 @@ enum class Lateral { periodic, walls };
 /// coordinate (free to slide on it), and contact of the fibres with the walls (planes 2 to 5,
 /// after the bottom and top faces), with friction. The line's corner cuts shorter than a
 /// fibre diameter, which no beam describes, are left out (loaded_sample()). The walls take no
-/// work;
-/// their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral pressure
-/// that the confinement holds.
+/// work; their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral
+/// pressure that the confinement holds.
 class Compression {
   public:
     Compression(const Vec3<double>& box, double compression, Lateral lateral = Lateral::periodic)

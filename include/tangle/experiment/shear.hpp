@@ -61,11 +61,11 @@ class Shear {
     }
 
     static constexpr std::string_view name() noexcept { return "path (of the height)"; }
-    /// The length of the path over the height: compression plus the shear's displacement.
     /// The generated sample, as it is.
     sample::RandomSample loaded_sample(const sample::RandomSample& generated) const {
         return generated;
     }
+    /// The length of the path over the height: compression plus the shear's displacement.
     double target() const noexcept { return m_c0 + m_gamma * (1 - m_c0); }
 
     /// The compression and the top face's displacement along x at lambda.

@@ -389,8 +389,12 @@ inline RandomSample without_short_fibres(const RandomSample& s, double min_lengt
             out.links.push_back({index[link.previous], index[link.next], link.face});
         }
     }
+    require(
+        !out.fibres.empty(), "without_short_fibres: fibres kept", out.fibres.size(),
+        "at least one (every fibre is shorter than the length asked)");
     out.line_length = s.line_length - removed;
-    out.volume_fraction = s.volume_fraction * (out.line_length / s.line_length);
+    out.volume_fraction =
+        s.line_length > 0 ? s.volume_fraction * (out.line_length / s.line_length) : 0.0;
     return out;
 }
 

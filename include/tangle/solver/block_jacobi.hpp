@@ -4,8 +4,8 @@
 /// preconditioned by the exact LU of the tangent's block diagonal, blocks of consecutive
 /// unknowns (pieces of fibres: the unknowns are numbered fibre by fibre), the couplings
 /// between blocks (the contacts, and the fibres' continuations across the blocks' bounds) left
-/// to the Krylov iterations; alone (BlockJacobiBicgstab) or with a coarse space of the
-/// blocks' softest modes (TwoLevelBicgstab).
+/// to the Krylov iterations; alone (BlockJacobiBicgstab) or with a coarse space of the errors
+/// the blocks reduce slowest (TwoLevelBicgstab).
 
 #include <tangle/core/error.hpp>
 #include <tangle/solver/concepts.hpp>
@@ -101,9 +101,9 @@ class BlockDiagonalLu {
 /// times on A x = 0 by damped block Jacobi, x <- x - 1/2 B^-1 A x, then cut into the blocks and
 /// orthonormalised in each. The result does not depend on the thread count. The coarse problem
 /// has modes x blocks unknowns, coupled where A couples blocks. On the paper sample's tangents
-/// (16 634 unknowns, blocks of 32 nodes, bench/README.md) BiCGSTAB needs 6 to 22 iterations
-/// with the defaults (18 modes, 20 sweeps), against 647 to 3531 with the block diagonal alone
-/// (none converging in 5000 on the uncompressed sample's); the setup costs modes x sweeps
+/// (16 634 unknowns, blocks of 32 nodes, bench/README.md) BiCGSTAB needs 6 to 21 iterations
+/// with the defaults (18 modes, 20 sweeps), against 786 to 2047 with the block diagonal alone,
+/// which does not converge in 5000 at 0 and 50 % compression; the set-up costs modes x sweeps
 /// products by A and block solves.
 class TwoLevelBlockLu {
   public:
@@ -115,7 +115,7 @@ class TwoLevelBlockLu {
         m_modes = modes;
     }
     void set_sweeps(int sweeps) {
-        require(sweeps >= 0, "TwoLevelBlockLu: inverse-iteration sweeps", sweeps, ">= 0");
+        require(sweeps >= 0, "TwoLevelBlockLu: relaxation sweeps", sweeps, ">= 0");
         m_sweeps = sweeps;
     }
     Index block() const noexcept { return m_smoother.block(); }
@@ -308,7 +308,7 @@ class PreconditionedBicgstab {
 
 /// BiCGSTAB with the block-diagonal LU (one level).
 using BlockJacobiBicgstab = PreconditionedBicgstab<BlockDiagonalLu>;
-/// BiCGSTAB with the block-diagonal LU and the coarse space of the blocks' softest modes.
+/// BiCGSTAB with the block-diagonal LU and the coarse space of the slowest errors (two levels).
 using TwoLevelBicgstab = PreconditionedBicgstab<TwoLevelBlockLu>;
 
 static_assert(LinearSolver<BlockJacobiBicgstab>);

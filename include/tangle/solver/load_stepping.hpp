@@ -85,8 +85,8 @@ struct IncrementRecord {
     double contact_slide = 0;  ///< NewtonReport::contact_slide
     double contact_change = 0; ///< NewtonReport::contact_change
     /// A snap: a slide beyond max_slide that did not shrink with a cut step, or at a step that
-    /// cannot be cut (SteppingOptions::final_failure()), accepted; the next
-    /// increment starts from this state, not from the secant through the jump.
+    /// cannot be cut (SteppingOptions::final_failure()), accepted; the next increment starts
+    /// from this state, not from the secant through the jump.
     bool snap = false;
     double seconds = 0; ///< wall time of the increment, failed attempts included
 };
