@@ -56,6 +56,8 @@ class SparseSystem {
         m_rhs = Vector::Zero(m_n);
         m_reaction_slot.assign(static_cast<std::size_t>(dofs.full_size()), -1);
         m_reactions.resize(0);
+        m_row_of_slot.clear();
+        m_reaction_rows.clear();
         m_memory.forget();
         m_adopted = m_adopted && m_prev_outer.size() == static_cast<std::size_t>(m_n) + 1;
     }
@@ -115,6 +117,66 @@ class SparseSystem {
     }
     /// The residual at the tracked prescribed DOFs (track_reactions) of the last assembly.
     const Vector& reactions() const noexcept { return m_reactions; }
+
+    /// The reaction at one tracked prescribed DOF (reactions()): what the terms added so far in
+    /// the current assembly, all of them once it is done. Throws InvalidArgument for a DOF
+    /// whose reaction is not tracked.
+    double reaction(Index full_dof) const { return m_reactions[reaction_slot(full_dof)]; }
+
+    /// One entry of a tangent row: a reduced column and a value (a column may repeat; the
+    /// row is the sum).
+    struct RowEntry {
+        Index column;
+        double value;
+    };
+
+    /// Keeps, at every assembly of the matrix, the tangent's row at these prescribed DOFs, whose
+    /// reactions must be tracked (track_reactions()): the derivatives of their reactions with
+    /// respect to the free unknowns, which the reduced matrix leaves out (reaction_row()). For
+    /// a term whose forces depend on a reaction (friction on a held end, the reaction its
+    /// normal force). Call after track_reactions(); a later reset() forgets the rows.
+    void track_reaction_rows(std::span<const Index> full_dofs) {
+        for (const Index i : full_dofs) {
+            const auto slot = static_cast<std::size_t>(reaction_slot(i));
+            if (m_row_of_slot.size() < static_cast<std::size_t>(m_reactions.size())) {
+                m_row_of_slot.resize(static_cast<std::size_t>(m_reactions.size()), -1);
+            }
+            if (m_row_of_slot[slot] < 0) {
+                m_row_of_slot[slot] = static_cast<int>(m_reaction_rows.size());
+                m_reaction_rows.emplace_back();
+            }
+        }
+    }
+
+    /// The tangent's row at a prescribed DOF of track_reaction_rows(), as the terms added so far
+    /// in the current assembly of the matrix left it. Throws InvalidArgument for a DOF whose
+    /// row is not tracked.
+    std::span<const RowEntry> reaction_row(Index full_dof) const {
+        const auto slot = static_cast<std::size_t>(reaction_slot(full_dof));
+        const int row = slot < m_row_of_slot.size() ? m_row_of_slot[slot] : -1;
+        require(
+            row >= 0, "SparseSystem::reaction_row: prescribed DOF", full_dof,
+            "a DOF of track_reaction_rows()");
+        return m_reaction_rows[static_cast<std::size_t>(row)];
+    }
+
+    /// Adds @p value to the matrix entry (@p row, @p column) of the reduced unknowns, which the
+    /// pattern must hold (a block registered with both). A search in the column: for the few
+    /// entries that couple a term to the rows of reaction_row(), not for element blocks.
+    void add_entry(Index row, Index column, double value) {
+        require(
+            m_pattern_ready && row >= 0 && row < m_n && column >= 0 && column < m_n,
+            "SparseSystem::add_entry: entry", tangle::detail::concat(row, ", ", column),
+            "a reduced entry of a finalized pattern");
+        const int* outer = m_matrix.outerIndexPtr();
+        const int* first = m_matrix.innerIndexPtr() + outer[column];
+        const int* last = m_matrix.innerIndexPtr() + outer[column + 1];
+        const int* at = std::lower_bound(first, last, static_cast<int>(row));
+        require(
+            at != last && *at == row, "SparseSystem::add_entry: entry",
+            tangle::detail::concat(row, ", ", column), "an entry of the pattern");
+        m_matrix.valuePtr()[outer[column] + (at - first)] += value;
+    }
 
     Index size() const noexcept { return m_n; }
 
@@ -196,6 +258,9 @@ class SparseSystem {
                 m_pattern_ready, "SparseSystem::set_zero: pattern", "not finalized",
                 "finalize_pattern() first");
             std::fill_n(m_matrix.valuePtr(), m_matrix.nonZeros(), 0.0);
+            for (auto& row : m_reaction_rows) {
+                row.clear();
+            }
         }
     }
 
@@ -228,6 +293,9 @@ class SparseSystem {
                     values[*slot] += ke(i, j);
                 }
             }
+        }
+        if (!m_reaction_rows.empty()) {
+            keep_rows(b, ke);
         }
     }
 
@@ -317,6 +385,44 @@ class SparseSystem {
     /// m_prev_rows) when the union has at most (1 + slack) times its entries; the slots follow.
     void widen_to_previous();
 
+    /// The slot of a tracked reaction (track_reactions()), or an InvalidArgument.
+    int reaction_slot(Index full_dof) const {
+        const int slot =
+            full_dof >= 0 && static_cast<std::size_t>(full_dof) < m_reaction_slot.size()
+                ? m_reaction_slot[static_cast<std::size_t>(full_dof)]
+                : -1;
+        require(
+            slot >= 0, "SparseSystem: reaction of DOF", full_dof,
+            "a prescribed DOF of track_reactions()");
+        return slot;
+    }
+
+    /// The rows of block b's tangent @p ke at its prescribed DOFs of track_reaction_rows(),
+    /// their free columns, into m_reaction_rows.
+    template<class MatE>
+    void keep_rows(BlockId b, const MatE& ke) {
+        const auto d = block(b);
+        const Index* full = m_block_full.data() + m_block_start[static_cast<std::size_t>(b)];
+        const auto n = static_cast<Index>(d.size());
+        for (Index a = 0; a < n; ++a) {
+            if (d[static_cast<std::size_t>(a)] >= 0) {
+                continue;
+            }
+            const int slot = m_reaction_slot[static_cast<std::size_t>(full[a])];
+            if (slot < 0 || static_cast<std::size_t>(slot) >= m_row_of_slot.size()
+                || m_row_of_slot[static_cast<std::size_t>(slot)] < 0) {
+                continue;
+            }
+            auto& row = m_reaction_rows[static_cast<std::size_t>(
+                m_row_of_slot[static_cast<std::size_t>(slot)])];
+            for (Index j = 0; j < n; ++j) {
+                if (d[static_cast<std::size_t>(j)] >= 0) {
+                    row.push_back({d[static_cast<std::size_t>(j)], ke(a, j)});
+                }
+            }
+        }
+    }
+
     /// Entry a of block b, a prescribed DOF: into its reaction, if tracked.
     void react(BlockId b, Index a, double value) {
         const Index full =
@@ -358,6 +464,8 @@ class SparseSystem {
     Vector m_full;
     std::vector<int> m_reaction_slot; ///< per full DOF: its entry in m_reactions, or -1
     Vector m_reactions;
+    std::vector<int> m_row_of_slot; ///< per reaction: its row in m_reaction_rows, or -1
+    std::vector<std::vector<RowEntry>> m_reaction_rows; ///< track_reaction_rows()
     /// A new pattern identity, unique in the process (never 0): one counter for every
     /// SparseSystem, so that two systems never share an identity for different patterns.
     static std::size_t next_pattern_version() noexcept {

@@ -7,6 +7,7 @@
 
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/bc/held_end_friction.hpp>
 #include <tangle/beam/enriched_beam.hpp>
 #include <tangle/contact/laws/coulomb.hpp>
 #include <tangle/contact/laws/penalty.hpp>
@@ -55,8 +56,14 @@ enum class Lateral { periodic, walls };
 /// the part of the periodic line inside the box, held by four fixed rigid walls x = 0, Lx and
 /// y = 0, Ly (Lateral::walls): no periodic ties (through the faces z = 0, h neither: the sample
 /// is a box of separate fibres), every fibre end on a wall held there in the wall's normal
-/// coordinate (free to slide on it), and contact of the fibres with the walls (planes 2 to 5,
-/// after the bottom and top faces), with friction. The line's corner cuts shorter than a
+/// coordinate, and contact of the fibres with the walls (planes 2 to 5, after the bottom and
+/// top faces), with friction. Every held end, on a wall or a face, slides on it with the same
+/// friction while the plane pushes it, the hold's reaction the normal force (friction_holds(),
+/// bc::HeldEndFriction):
+/// without the periodic junctions, a piece whose two ends are held on two planes would
+/// otherwise be a mechanism (a ladder on a frictionless wall and floor) that only its contacts
+/// hold. With periodic conditions the held ends slide freely, as in the paper: each is tied
+/// to its partner across the cell. The line's corner cuts shorter than a
 /// fibre diameter, which no beam describes, are left out (loaded_sample()). The walls take no
 /// work; their loads (IncrementRow::wall_x0, wall_x1, wall_y0, wall_y1) are the lateral
 /// pressure that the confinement holds.
@@ -198,8 +205,12 @@ class Compression {
         for (auto& w : m_wall_ends) {
             w.clear();
         }
+        m_holds.clear();
         for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
             const Index i = fibres.dof(f, node, face.axis);
+            if (m_lateral == Lateral::walls) {
+                m_holds.push_back({fibres.dof(f, node, 0), face.axis, face.side == 0 ? 1.0 : -1.0});
+            }
             if (face.axis == 2) {
                 (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(i);
             } else {
@@ -216,6 +227,10 @@ class Compression {
             }
         }
     }
+
+    /// The held ends that slide on their plane with friction (after prescribe()): between walls,
+    /// every fibre end; with periodic conditions, none.
+    const std::vector<bc::Hold>& friction_holds() const noexcept { return m_holds; }
 
     /// The state at ln carried to l: every z scaled by the ratio of the heights.
     void affine(const Vector& qn, double ln, double l, Vector& qref) const {
@@ -277,6 +292,7 @@ class Compression {
     std::vector<Index> m_bottom_ends;
     std::vector<Index> m_top_ends;
     std::array<std::vector<Index>, 4> m_wall_ends; ///< normal DOFs of the ends on each wall
+    std::vector<bc::Hold> m_holds;                 ///< friction_holds()
 };
 
 /// Runs the compression of one sample (Compression, run_quasi_static()): Durville's laws

@@ -8,6 +8,7 @@
 #include <tangle/assembly/elastic_fibres.hpp>
 #include <tangle/assembly/model.hpp>
 #include <tangle/assembly/viscous_regularization.hpp>
+#include <tangle/bc/held_end_friction.hpp>
 #include <tangle/beam/two_law_kirchhoff.hpp>
 #include <tangle/contact/closest_approach.hpp>
 #include <tangle/contact/fibre_contact.hpp>
@@ -73,7 +74,10 @@ class QuasiStaticRun {
     using Fibres = contact::FibreContact<Element, Normal, Friction, Broad>;
     using Faces = contact::PlaneContact<Element, Normal, Friction>;
     using Viscous = assembly::ViscousRegularization;
-    using Model = assembly::Model<assembly::ElasticFibres<Element>, Fibres, Faces, Viscous>;
+    /// Last of the terms: it reads the reactions the others put at the held DOFs.
+    using HeldEnds = bc::HeldEndFriction<Friction>;
+    using Model =
+        assembly::Model<assembly::ElasticFibres<Element>, Fibres, Faces, Viscous, HeldEnds>;
 
     /// Checks every value and tries the output folder (and, with @p resume, opens its
     /// checkpoint) before any work; then builds the sample and the model.
@@ -214,9 +218,16 @@ class QuasiStaticRun {
             [lc = m_case](const Vector& qn, double ln, double l, Vector& qref) {
                 lc.affine(qn, ln, l, qref);
             });
+        // The held ends that slide on their plane with friction (the case's friction_holds(),
+        // none for a case without).
+        std::vector<bc::Hold> holds;
+        if constexpr (requires { m_case.friction_holds(); }) {
+            holds = m_case.friction_holds();
+        }
+        HeldEnds held(std::move(holds), friction, m_ref);
         return Model(
             std::move(dofs), m_ref, m_fibres, std::move(between), std::move(faces),
-            std::move(viscous));
+            std::move(viscous), std::move(held));
     }
 
     /// The stepper's, Newton's and the contact loop's options.

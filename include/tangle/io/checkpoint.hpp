@@ -33,9 +33,9 @@
 namespace tangle::io {
 
 /// The version this release writes and reads; raised whenever a section's records change
-/// (19: the loads on the lateral walls in the rows), so that an older file is refused by its
+/// (20: the friction of the held ends), so that an older file is refused by its
 /// version instead of being misread.
-inline constexpr int checkpoint_version = 19;
+inline constexpr int checkpoint_version = 20;
 
 /// What a checkpoint's first line says: what wrote it, for which sample and how many unknowns.
 struct CheckpointHeader {

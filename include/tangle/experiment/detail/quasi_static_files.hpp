@@ -48,6 +48,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::read_checkp
     m_frame_times.assign(frames.begin(), frames.end());
     m_model.template term<Fibres>().load_state(in);
     m_model.template term<Faces>().load_state(in);
+    m_model.template term<HeldEnds>().load_state(in);
     m_model.template term<Fibres>().load_detection_history(in);
     m_model.restore_pattern(in);
     io::read_end(in, file);
@@ -106,6 +107,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::save_checkp
                    m_frame_times.data(), static_cast<Index>(m_frame_times.size())));
         m_model.template term<Fibres>().save_state(o);
         m_model.template term<Faces>().save_state(o);
+        m_model.template term<HeldEnds>().save_state(o);
         m_model.template term<Fibres>().save_detection_history(o);
         m_model.save_pattern(o);
         io::write_end(o);
@@ -169,7 +171,7 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::write_progr
     ph.normal_refreshes = ct.normal_refreshes;
     ph.fibres_seconds = as.term_seconds[0];
     ph.contact_seconds = as.term_seconds[1];
-    ph.faces_seconds = as.term_seconds[2];
+    ph.faces_seconds = as.term_seconds[2] + as.term_seconds[4]; // contact and held ends
     ph.viscous_seconds = as.term_seconds[3];
     ph.prepare_seconds = as.prepare_seconds;
     ph.pattern_seconds = as.pattern_seconds;

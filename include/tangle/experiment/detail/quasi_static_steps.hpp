@@ -270,7 +270,8 @@ EnergyState QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::ener
     EnergyState e;
     e.elastic = fibres.energy(qf, lambda);
     e.contact = contact.energy(qf, lambda) + faces.energy(qf, lambda);
-    e.dissipation = contact.friction_dissipation() + faces.friction_dissipation();
+    e.dissipation = contact.friction_dissipation() + faces.friction_dissipation()
+                    + m_model.template term<HeldEnds>().friction_dissipation();
     e.penalty = contact.penalty_work() + faces.penalty_work();
     return e;
 }
