@@ -38,7 +38,8 @@ def main():
                    "([results.md](results.md)), each cut at the six faces of the box, tied "
                    "through none of them and held by four fixed rigid walls x = 0, Lx and y = 0, "
                    "Ly (`compress_sample --walls 1`: the fibre ends on a wall or face held in its "
-                   "normal coordinate, contact with friction). The walls' loads are the outward forces of the "
+                   "normal coordinate and sliding on it with friction while it pushes them, "
+                   "contact with friction). The walls' loads are the outward forces of the "
                    "fibres on the walls x = 0, x = Lx, y = 0, y = Ly at the end.\n")
     else:
         out.append("# The five paper samples\n")

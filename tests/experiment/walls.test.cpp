@@ -99,15 +99,16 @@ TEST_SUITE("experiment") {
             CAPTURE(row.increment);
             REQUIRE(f.size() == 6);
             // The fibres' equilibrium along z: top load = bottom load + what the walls' friction
-            // holds (the force of the fibres on the walls, downwards).
+            // holds (the force of the fibres on the walls, downwards: their contact and the
+            // friction of the ends held on them), to the Newton tolerance (2e-5 of the peak).
             const double walls_z = f[2].z() + f[3].z() + f[4].z() + f[5].z();
-            CHECK(std::abs(row.load - row.load_bottom + walls_z) <= 0.01 * peak);
+            CHECK(std::abs(row.load - row.load_bottom + walls_z) <= 1e-3 * peak);
             wall_friction = std::max(wall_friction, std::abs(walls_z));
             // Along x and y: the two walls balance up to the friction of the other planes.
             const double other_x = f[0].x() + f[1].x() + f[4].x() + f[5].x();
             const double other_y = f[0].y() + f[1].y() + f[2].y() + f[3].y();
-            CHECK(std::abs(row.wall_x0 - row.wall_x1 - other_x) <= 0.01 * peak_wall);
-            CHECK(std::abs(row.wall_y0 - row.wall_y1 - other_y) <= 0.01 * peak_wall);
+            CHECK(std::abs(row.wall_x0 - row.wall_x1 - other_x) <= 1e-3 * peak_wall);
+            CHECK(std::abs(row.wall_y0 - row.wall_y1 - other_y) <= 1e-3 * peak_wall);
             // The energy balance over the path: each snap (a fibre slipping off a crossing, a
             // wall or a face) loses the energy it releases, small against the whole work.
             CHECK(std::abs(row.energy_balance) <= 0.01 * work);

@@ -28,6 +28,7 @@ struct Hold {
     Index node = 0;      ///< full index of the node's first DOF (the x of its centre)
     int axis = 0;        ///< the plane's normal axis, 0 to 2: the held DOF is node + axis
     double inward = 1.0; ///< the sign of the plane's normal towards the fibre's side: +1 or -1
+    int plane = -1;      ///< the plane's index among a load case's planes (its loads), or -1
 };
 
 /// Friction on held nodes (Hold): the force R the plane exerts on the node along its normal

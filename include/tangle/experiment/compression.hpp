@@ -209,7 +209,11 @@ class Compression {
         for_each_end(fibres, smp, [&](std::size_t f, int node, const sample::Face& face) {
             const Index i = fibres.dof(f, node, face.axis);
             if (m_lateral == Lateral::walls) {
-                m_holds.push_back({fibres.dof(f, node, 0), face.axis, face.side == 0 ? 1.0 : -1.0});
+                // The planes: the bottom and top faces (0, 1), then the walls x = 0, Lx,
+                // y = 0, Ly (2 to 5).
+                const int plane = face.axis == 2 ? face.side : 2 + 2 * face.axis + face.side;
+                m_holds.push_back(
+                    {fibres.dof(f, node, 0), face.axis, face.side == 0 ? 1.0 : -1.0, plane});
             }
             if (face.axis == 2) {
                 (face.side == 0 ? m_bottom_ends : m_top_ends).push_back(i);

@@ -26,7 +26,9 @@ struct LoadProbe {
     /// Residual of every DOF at the converged state: at a prescribed DOF, the force the fibres
     /// exert on their support there.
     const Vector* full_residual = nullptr;
-    /// Force of the fibres on each of the case's planes (LoadCase::planes()), in their order.
+    /// Force of the fibres on each of the case's planes (LoadCase::planes()), in their order:
+    /// their contact, and the friction of the ends held on them (bc::Hold::plane); the held
+    /// ends' reactions are in full_residual.
     std::vector<Vec3<double>> plane_forces;
     /// The previous row (a default row before the first increment): the work done so far.
     const IncrementRow* before = nullptr;

@@ -173,6 +173,15 @@ void QuasiStaticRun<Case, Element, Normal, Friction, Broad, Linear>::record(
         for (std::size_t i = 0; i < f.planes().size(); ++i) {
             probe.plane_forces.push_back(f.force_on_plane(i));
         }
+        // The friction of the held ends on their planes (the fibres' force on the plane, t),
+        // at the state the full residual was just assembled at.
+        const auto& held = m_model.template term<HeldEnds>();
+        for (std::size_t k = 0; k < held.holds().size(); ++k) {
+            const int plane = held.holds()[k].plane;
+            if (plane >= 0 && static_cast<std::size_t>(plane) < probe.plane_forces.size()) {
+                probe.plane_forces[static_cast<std::size_t>(plane)] += held.last_force(k).second;
+            }
+        }
         probe.before = &before;
         probe.initial_volume_fraction = m_sample.volume_fraction;
         m_case.measure(probe, row);
