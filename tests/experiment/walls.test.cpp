@@ -10,7 +10,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
+#include <string>
+#include <support/curves.hpp>
 #include <support/meshed_sample.hpp>
 #include <vector>
 
@@ -50,6 +54,7 @@ struct LoggedWalls {
         c.measure(p, row);
         plane_forces->push_back(p.plane_forces);
     }
+    std::vector<bc::Hold> friction_holds() const { return c.friction_holds(); }
 };
 
 } // namespace
@@ -123,7 +128,7 @@ TEST_SUITE("experiment") {
         CHECK(last.wall_x0 + last.wall_x1 + last.wall_y0 + last.wall_y1 > 0);
         CHECK(wall_friction > 0);
         MESSAGE(
-            r.rows.size(), " increments; at 40 %: top load ", last.load, ", bottom ",
+            r.rows.size(), " increments; at 70 %: top load ", last.load, ", bottom ",
             last.load_bottom, ", walls x ", last.wall_x0, " / ", last.wall_x1, ", y ", last.wall_y0,
             " / ", last.wall_y1, "; balance ", last.energy_balance, " of work ",
             last.external_work);
@@ -151,6 +156,48 @@ TEST_SUITE("experiment") {
             CHECK(q[i + 1] >= -tol);
             CHECK(q[i + 1] <= s.sample.box.y() + tol);
         }
+    }
+
+    TEST_CASE("Between walls, resumed from every checkpoint, the curve is the uninterrupted "
+              "run's bit for bit: the held ends' friction history is in the checkpoint") {
+        auto settings = [](const std::string& folder) {
+            ex::CompressionSettings s;
+            s.sample.box = Vec3<double>::Constant(0.5);
+            s.sample.seed = 2;
+            s.element_length = 0.05;
+            s.compression = 0.4;
+            s.initial_step = 0.05;
+            s.max_step = 0.1;
+            s.output_every = 0;
+            s.checkpoint_every = 1;
+            s.lateral_walls = true;
+            s.output = std::filesystem::path(TANGLE_TEST_OUTPUT_DIR) / folder;
+            std::filesystem::remove_all(s.output);
+            return s;
+        };
+        const auto whole = settings("walls-exact-whole");
+        const auto a = ex::run_compression(whole);
+        REQUIRE(a.completed);
+        auto sliced = settings("walls-exact-sliced");
+        sliced.stop_after = 1;
+        auto r = ex::run_compression(sliced);
+        int runs = 1;
+        while (!r.completed && runs <= 2 * static_cast<int>(a.rows.size())) {
+            std::ifstream in(sliced.output / "settings.txt");
+            REQUIRE(in);
+            auto back = ex::read_settings(in);
+            back.output = sliced.output;
+            back.stop_after = 1;
+            r = ex::run_compression(back, nullptr, true);
+            ++runs;
+        }
+        REQUIRE(r.completed);
+        CHECK(runs == static_cast<int>(a.rows.size()));
+        CHECK(
+            test::curve_without_time(sliced.output / "curves.csv")
+            == test::curve_without_time(whole.output / "curves.csv"));
+        REQUIRE(r.configuration.size() == a.configuration.size());
+        CHECK(r.configuration == a.configuration);
     }
 
     TEST_CASE("Between walls the corner cuts shorter than a fibre diameter are left out of the "

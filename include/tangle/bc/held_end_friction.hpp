@@ -49,6 +49,9 @@ struct Hold {
 /// the free DOFs to every unknown the reaction depends on (entries the pattern holds, since
 /// every block that holds the normal DOF holds the whole node).
 ///
+/// add_to() records each hold's normal force and traction (last_force(), force_scale(), and
+/// the normal forces commit() uses): one assembly at a time on a term, as the model makes them.
+///
 /// Without it, a fibre whose two ends are held on two planes (a piece of the line between two
 /// walls, or between a wall and a face) is a mechanism that only its contacts hold: a ladder
 /// on a frictionless wall and floor.

@@ -7,6 +7,7 @@
 
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/bc/held_end_friction.hpp>
 #include <tangle/beam/concepts.hpp>
 #include <tangle/contact/plane_contact.hpp>
 #include <tangle/core/types.hpp>
@@ -60,7 +61,9 @@ void for_each_end(
 /// - affine(q_previous, lambda_previous, lambda, q_reference): the previous converged state
 ///   carried by the case's affine motion to lambda (the reference of the viscous forces);
 /// - measure(probe, row): the row's quantity (IncrementRow::compression) and volume fraction,
-///   its loads (IncrementRow::load, load_bottom) and the external work since the start.
+///   its loads (IncrementRow::load, load_bottom) and the external work since the start;
+/// - friction_holds(): after prescribe(), the held fibre ends that slide on their plane with
+///   the contacts' friction (bc::HeldEndFriction; none where the ends are tied or clamped).
 template<class C, class Element>
 concept LoadCase = beam::BeamElement<Element> && std::copy_constructible<C>
                    && requires(
@@ -82,6 +85,7 @@ concept LoadCase = beam::BeamElement<Element> && std::copy_constructible<C>
                           c.prescribe(dofs, fibres, q, smp);
                           cc.affine(q, lambda, lambda, out);
                           cc.measure(probe, row);
+                          { cc.friction_holds() } -> std::convertible_to<std::vector<bc::Hold>>;
                       };
 
 /// The quantity that name() calls it at load factor @p lambda: along a path with turns (a

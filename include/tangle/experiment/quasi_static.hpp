@@ -218,13 +218,8 @@ class QuasiStaticRun {
             [lc = m_case](const Vector& qn, double ln, double l, Vector& qref) {
                 lc.affine(qn, ln, l, qref);
             });
-        // The held ends that slide on their plane with friction (the case's friction_holds(),
-        // none for a case without).
-        std::vector<bc::Hold> holds;
-        if constexpr (requires { m_case.friction_holds(); }) {
-            holds = m_case.friction_holds();
-        }
-        HeldEnds held(std::move(holds), friction, m_ref);
+        // The held ends that slide on their plane with friction.
+        HeldEnds held(m_case.friction_holds(), friction, m_ref);
         return Model(
             std::move(dofs), m_ref, m_fibres, std::move(between), std::move(faces),
             std::move(viscous), std::move(held));

@@ -6,6 +6,7 @@
 
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/bc/held_end_friction.hpp>
 #include <tangle/contact/laws/coulomb.hpp>
 #include <tangle/contact/laws/penalty.hpp>
 #include <tangle/contact/plane_contact.hpp>
@@ -65,6 +66,9 @@ class Shear {
     sample::RandomSample loaded_sample(const sample::RandomSample& generated) const {
         return generated;
     }
+    /// No held end slides with friction: the ends on both faces are held there in all three
+    /// directions.
+    std::vector<bc::Hold> friction_holds() const { return {}; }
     /// The length of the path over the height: compression plus the shear's displacement.
     double target() const noexcept { return m_c0 + m_gamma * (1 - m_c0); }
 

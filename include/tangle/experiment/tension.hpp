@@ -6,6 +6,7 @@
 
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/assembly/elastic_fibres.hpp>
+#include <tangle/bc/held_end_friction.hpp>
 #include <tangle/contact/laws/coulomb.hpp>
 #include <tangle/contact/laws/penalty.hpp>
 #include <tangle/contact/plane_contact.hpp>
@@ -52,6 +53,8 @@ class Tension {
     sample::RandomSample loaded_sample(const sample::RandomSample& generated) const {
         return generated;
     }
+    /// No held end slides with friction: the periodic cell ties every end to its partner.
+    std::vector<bc::Hold> friction_holds() const { return {}; }
     double target() const noexcept { return m_stretch; }
 
     geometry::PeriodicCell cell(double lambda) const {
