@@ -16,6 +16,7 @@
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <support/term_only.hpp>
 #include <utility>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -34,23 +35,6 @@ Fibres held_fibre(const Vec3<double>& a, const Vec3<double>& b, double r) {
                                 ? Vec3<double>::UnitY()
                                 : Vec3<double>::UnitZ();
     return Fibres({beam::make_straight_fibre<beam::QuadraticBeam>(a, b, 4, r, mat, g1)});
-}
-
-/// The residual of @p model at @p q, and its tangent by central differences.
-Eigen::MatrixXd fd_tangent(HeldModel& model, const Vector& q, double lambda) {
-    Eigen::MatrixXd k(q.size(), q.size());
-    for (Index i = 0; i < q.size(); ++i) {
-        const double h = 1e-7;
-        Vector qp = q;
-        Vector qm = q;
-        qp[i] += h;
-        qm[i] -= h;
-        model.assemble(qp, lambda, false);
-        const Vector rp = model.residual();
-        model.assemble(qm, lambda, false);
-        k.col(i) = (rp - model.residual()) / (2 * h);
-    }
-    return k;
 }
 
 TEST_SUITE_BEGIN("bc");
@@ -89,7 +73,7 @@ TEST_CASE("HeldEndFriction: the tangent, the reaction's coupling included, equal
         }
         model.assemble(q, 0.0, true);
         const Eigen::MatrixXd k = model.matrix();
-        const Eigen::MatrixXd kfd = fd_tangent(model, q, 0.0);
+        const Eigen::MatrixXd kfd = test::model_tangent_fd(model, q, 0.0, 1e-7);
         CHECK((kfd - k).norm() <= 1e-6 * k.norm());
         model.assemble(q, 0.0, true);
         const auto& fr = model.term<Friction>();

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <support/cantilever.hpp>
 #include <support/random.hpp>
+#include <support/term_only.hpp>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
 // its own namespace.
@@ -28,19 +29,7 @@ TEST_CASE(
     model.assemble(q, lambda, true);
     const Eigen::MatrixXd k = model.matrix();
     const Vector r = model.residual();
-    Eigen::MatrixXd kfd(q.size(), q.size());
-    for (Index i = 0; i < q.size(); ++i) {
-        const double h = 1e-6;
-        Vector qp = q;
-        Vector qm = q;
-        qp[i] += h;
-        qm[i] -= h;
-        model.assemble(qp, lambda, false);
-        const Vector rp = model.residual();
-        model.assemble(qm, lambda, false);
-        const Vector rm = model.residual();
-        kfd.col(i) = (rp - rm) / (2 * h);
-    }
+    const Eigen::MatrixXd kfd = test::model_tangent_fd(model, q, lambda, 1e-6);
     CHECK((kfd - k).norm() <= 1e-6 * k.norm());
     CHECK((k - k.transpose()).norm() <= 1e-12 * k.norm());
     // The energy is the potential of the residual.

@@ -14,6 +14,7 @@
 #include <string>
 #include <support/curves.hpp>
 #include <support/meshed_sample.hpp>
+#include <support/sliced_run.hpp>
 #include <vector>
 
 // The unity build puts several test files in one translation unit: each file's names stay in
@@ -432,26 +433,7 @@ TEST_SUITE("experiment") {
         REQUIRE(cuts >= 2);
         REQUIRE(changes >= 5);
         // One increment per run, each resumed from the checkpoint the last one left.
-        auto sliced = settings("compression-exact-sliced");
-        sliced.stop_after = 1;
-        auto r = ex::run_compression(sliced);
-        int runs = 1;
-        while (!r.completed && runs <= 2 * static_cast<int>(a.rows.size())) {
-            std::ifstream in(sliced.output / "settings.txt");
-            REQUIRE(in);
-            auto back = ex::read_settings(in);
-            back.output = sliced.output;
-            back.stop_after = 1;
-            r = ex::run_compression(back, nullptr, true);
-            ++runs;
-        }
-        REQUIRE(r.completed);
-        CHECK(runs == static_cast<int>(a.rows.size()));
-        CHECK(
-            curve_without_time(sliced.output / "curves.csv")
-            == curve_without_time(whole.output / "curves.csv"));
-        REQUIRE(r.configuration.size() == a.configuration.size());
-        CHECK(r.configuration == a.configuration);
+        test::check_sliced_run(settings("compression-exact-sliced"), whole, a);
     }
 
     TEST_CASE("Compression: bad input is refused before any work, naming the value") {

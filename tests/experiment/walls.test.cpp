@@ -14,8 +14,8 @@
 #include <fstream>
 #include <memory>
 #include <string>
-#include <support/curves.hpp>
 #include <support/meshed_sample.hpp>
+#include <support/sliced_run.hpp>
 #include <vector>
 
 namespace TANGLE_TEST_UNIT {
@@ -178,26 +178,7 @@ TEST_SUITE("experiment") {
         const auto whole = settings("walls-exact-whole");
         const auto a = ex::run_compression(whole);
         REQUIRE(a.completed);
-        auto sliced = settings("walls-exact-sliced");
-        sliced.stop_after = 1;
-        auto r = ex::run_compression(sliced);
-        int runs = 1;
-        while (!r.completed && runs <= 2 * static_cast<int>(a.rows.size())) {
-            std::ifstream in(sliced.output / "settings.txt");
-            REQUIRE(in);
-            auto back = ex::read_settings(in);
-            back.output = sliced.output;
-            back.stop_after = 1;
-            r = ex::run_compression(back, nullptr, true);
-            ++runs;
-        }
-        REQUIRE(r.completed);
-        CHECK(runs == static_cast<int>(a.rows.size()));
-        CHECK(
-            test::curve_without_time(sliced.output / "curves.csv")
-            == test::curve_without_time(whole.output / "curves.csv"));
-        REQUIRE(r.configuration.size() == a.configuration.size());
-        CHECK(r.configuration == a.configuration);
+        test::check_sliced_run(settings("walls-exact-sliced"), whole, a);
     }
 
     TEST_CASE("Between walls the corner cuts shorter than a fibre diameter are left out of the "

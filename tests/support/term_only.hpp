@@ -1,7 +1,8 @@
 #pragma once
 // One assembly term alone over all DOFs (none prescribed), and the check of its tangent against
-// central differences of its residual. A term whose state follows the configuration
-// (assembly::ConfigurationTerm) is prepared at every configuration first, as Model does.
+// central differences of its residual; central differences of a whole model's residual. A term
+// whose state follows the configuration (assembly::ConfigurationTerm) is prepared at every
+// configuration first, as Model does.
 
 #include <tangle/assembly/concepts.hpp>
 #include <tangle/assembly/dof_map.hpp>
@@ -67,6 +68,24 @@ double tangent_error(Term& t, const Vector& q, double lambda, double h) {
     }
     prepare(t, q, lambda);
     return err;
+}
+
+/// The tangent of @p model (an assembly::Model) at the reduced configuration @p q by central
+/// differences of its residual, step @p h.
+template<class Model>
+Eigen::MatrixXd model_tangent_fd(Model& model, const Vector& q, double lambda, double h) {
+    Eigen::MatrixXd k(q.size(), q.size());
+    for (Index i = 0; i < q.size(); ++i) {
+        Vector qp = q;
+        Vector qm = q;
+        qp[i] += h;
+        qm[i] -= h;
+        model.assemble(qp, lambda, false);
+        const Vector rp = model.residual();
+        model.assemble(qm, lambda, false);
+        k.col(i) = (rp - model.residual()) / (2 * h);
+    }
+    return k;
 }
 
 } // namespace tangle::test
