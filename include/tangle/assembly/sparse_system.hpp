@@ -114,6 +114,8 @@ class SparseSystem {
             }
         }
         m_reactions = Vector::Zero(n);
+        m_row_of_slot.assign(static_cast<std::size_t>(n), -1);
+        m_reaction_rows.clear();
     }
     /// The residual at the tracked prescribed DOFs (track_reactions) of the last assembly.
     const Vector& reactions() const noexcept { return m_reactions; }
@@ -138,9 +140,6 @@ class SparseSystem {
     void track_reaction_rows(std::span<const Index> full_dofs) {
         for (const Index i : full_dofs) {
             const auto slot = static_cast<std::size_t>(reaction_slot(i));
-            if (m_row_of_slot.size() < static_cast<std::size_t>(m_reactions.size())) {
-                m_row_of_slot.resize(static_cast<std::size_t>(m_reactions.size()), -1);
-            }
             if (m_row_of_slot[slot] < 0) {
                 m_row_of_slot[slot] = static_cast<int>(m_reaction_rows.size());
                 m_reaction_rows.emplace_back();
@@ -152,8 +151,7 @@ class SparseSystem {
     /// in the current assembly of the matrix left it. Throws InvalidArgument for a DOF whose
     /// row is not tracked.
     std::span<const RowEntry> reaction_row(Index full_dof) const {
-        const auto slot = static_cast<std::size_t>(reaction_slot(full_dof));
-        const int row = slot < m_row_of_slot.size() ? m_row_of_slot[slot] : -1;
+        const int row = m_row_of_slot[static_cast<std::size_t>(reaction_slot(full_dof))];
         require(
             row >= 0, "SparseSystem::reaction_row: prescribed DOF", full_dof,
             "a DOF of track_reaction_rows()");
@@ -409,12 +407,11 @@ class SparseSystem {
                 continue;
             }
             const int slot = m_reaction_slot[static_cast<std::size_t>(full[a])];
-            if (slot < 0 || static_cast<std::size_t>(slot) >= m_row_of_slot.size()
-                || m_row_of_slot[static_cast<std::size_t>(slot)] < 0) {
+            const int k = slot < 0 ? -1 : m_row_of_slot[static_cast<std::size_t>(slot)];
+            if (k < 0) {
                 continue;
             }
-            auto& row = m_reaction_rows[static_cast<std::size_t>(
-                m_row_of_slot[static_cast<std::size_t>(slot)])];
+            auto& row = m_reaction_rows[static_cast<std::size_t>(k)];
             for (Index j = 0; j < n; ++j) {
                 if (d[static_cast<std::size_t>(j)] >= 0) {
                     row.push_back({d[static_cast<std::size_t>(j)], ke(a, j)});

@@ -79,6 +79,7 @@ class HeldEndFriction {
         }
         m_last.assign(m_holds.size(), {});
         m_free.assign(m_holds.size(), Vec3<double>::Zero());
+        m_reduced.assign(m_holds.size(), {-1, -1, -1});
     }
 
     std::span<const Hold> holds() const noexcept { return m_holds; }
@@ -96,7 +97,8 @@ class HeldEndFriction {
                 "a prescribed DOF (the hold's normal coordinate)");
             rows.push_back(n);
             for (int a = 0; a < 3; ++a) {
-                m_free[k][a] = sys.dofs().reduced(h.node + a) >= 0 ? 1.0 : 0.0;
+                m_reduced[k][static_cast<std::size_t>(a)] = sys.dofs().reduced(h.node + a);
+                m_free[k][a] = m_reduced[k][static_cast<std::size_t>(a)] >= 0 ? 1.0 : 0.0;
             }
             const std::array<Index, 3> c{h.node, h.node + 1, h.node + 2};
             m_blocks.push_back(sys.add_block(c));
@@ -105,7 +107,6 @@ class HeldEndFriction {
     }
 
     void add_to(const Vector& q, double /*lambda*/, assembly::SparseSystem& sys) const {
-        const auto& dofs = sys.dofs();
         for (std::size_t k = 0; k < m_holds.size(); ++k) {
             const Hold& h = m_holds[k];
             const double normal = std::max(0.0, h.inward * sys.reaction(h.node + h.axis));
@@ -120,13 +121,14 @@ class HeldEndFriction {
             if (!sys.wants_matrix()) {
                 continue;
             }
+            const auto reaction_row = sys.reaction_row(h.node + h.axis);
             for (int a = 0; a < 3; ++a) {
-                const Index row = dofs.reduced(h.node + a);
+                const Index row = m_reduced[k][static_cast<std::size_t>(a)];
                 const double c = h.inward * r.d_normal[a];
                 if (row < 0 || c == 0) {
                     continue;
                 }
-                for (const auto& e : sys.reaction_row(h.node + h.axis)) {
+                for (const auto& e : reaction_row) {
                     sys.add_entry(row, e.column, c * e.value);
                 }
             }
@@ -230,8 +232,9 @@ class HeldEndFriction {
     FL m_law;
     std::vector<assembly::BlockId> m_blocks;
     std::vector<State> m_committed;
-    /// Per hold, 1 on the node's free (or tied) position DOFs and 0 on the prescribed ones
-    /// (declare()).
+    /// Per hold (declare()): the reduced indices of the node's position DOFs (-1 where
+    /// prescribed), and 1 on the free (or tied) ones, 0 on the prescribed ones, for the slip.
+    std::vector<std::array<Index, 3>> m_reduced;
     std::vector<Vec3<double>> m_free;
     double m_dissipation = 0;
     mutable std::vector<Last> m_last; ///< the last assembly's forces (force_scale(), commit())
