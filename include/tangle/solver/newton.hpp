@@ -70,7 +70,7 @@ NewtonReport newton_solve(
     // A damped step not taken: counted, the damping ten times stiffer (at least its start).
     // With opt.verbose, the line says why (reason writes it to the stream).
     auto reject = [&](int it, auto&& reason) { detail::reject_step(rep, mu, opt, it, reason); };
-    SparseMatrix damped;
+    detail::DampedTangent damped;
     Vector du;
     Vector trial;
     for (int it = 0;; ++it) {

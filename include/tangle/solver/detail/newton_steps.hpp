@@ -12,10 +12,12 @@
 #include <cmath>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 namespace tangle::solver {
 
@@ -30,6 +32,26 @@ inline double largest_diagonal(const SparseMatrix& k) {
     return kmax;
 }
 
+/// The damped tangent of damped_solve(): a copy of K whose diagonal is damped, kept with the
+/// pattern version it was copied at and the positions of its diagonal entries, so that later
+/// iterates on the same pattern copy only the values.
+struct DampedTangent {
+    SparseMatrix matrix;
+    std::size_t version = 0;     ///< the pattern the copy holds (0: none, or an untracked one)
+    std::vector<Index> diagonal; ///< positions of (i, i) in matrix's values
+};
+
+/// The position of (i, i) in the values of the compressed matrix @p a, if it is in its pattern.
+inline std::optional<Index> diagonal_position(const SparseMatrix& a, Index i) {
+    const int* first = a.innerIndexPtr() + a.outerIndexPtr()[i];
+    const int* last = a.innerIndexPtr() + a.outerIndexPtr()[i + 1];
+    const int* at = std::lower_bound(first, last, static_cast<int>(i));
+    if (at == last || *at != i) {
+        return std::nullopt;
+    }
+    return static_cast<Index>(at - a.innerIndexPtr());
+}
+
 /// du = -K^-1 r, K damped by mu diag|K| (NewtonOptions::damping) when mu > 1e-10. False when the
 /// damped tangent is singular and a stiffer damping may help; a singular tangent without
 /// damping, or at the largest damping, throws SingularSystem.
@@ -41,16 +63,46 @@ bool damped_solve(
     const NewtonOptions& opt,
     std::size_t pattern_version,
     const Vector& r,
-    SparseMatrix& damped,
+    DampedTangent& damped,
     Vector& du) {
     try {
         if (mu > 1e-10) {
-            damped = k;
-            for (Index i = 0; i < damped.outerSize(); ++i) {
-                double& kii = damped.coeffRef(i, i);
+            SparseMatrix& d = damped.matrix;
+            const bool same = pattern_version != 0 && damped.version == pattern_version
+                              && k.isCompressed() && d.nonZeros() == k.nonZeros()
+                              && d.rows() == k.rows();
+            if (same) {
+                std::copy(k.valuePtr(), k.valuePtr() + k.nonZeros(), d.valuePtr());
+            } else {
+                d = k;
+                d.makeCompressed();
+                // Every diagonal entry in K's pattern (a SparseSystem's blocks hold them) lets
+                // later copies keep the pattern; a missing one is inserted, and the copy's
+                // pattern, no longer K's, is fingerprinted by the factorisation.
+                damped.version = pattern_version;
+                for (Index i = 0; i < d.outerSize(); ++i) {
+                    if (!diagonal_position(d, i)) {
+                        damped.version = 0;
+                        break;
+                    }
+                }
+                if (damped.version == 0) {
+                    for (Index i = 0; i < d.outerSize(); ++i) {
+                        d.coeffRef(i, i);
+                    }
+                    d.makeCompressed();
+                }
+                damped.diagonal.resize(static_cast<std::size_t>(d.outerSize()));
+                for (Index i = 0; i < d.outerSize(); ++i) {
+                    damped.diagonal[static_cast<std::size_t>(i)] = *diagonal_position(d, i);
+                }
+            }
+            double* v = d.valuePtr();
+            for (const Index at : damped.diagonal) {
+                double& kii = v[at];
                 kii += mu * std::max(std::abs(kii), 1e-300);
             }
-            linear.factorize(damped, pattern_version);
+            linear.factorize(d, damped.version);
         } else {
             linear.factorize(k, pattern_version);
         }
