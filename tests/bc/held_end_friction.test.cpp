@@ -111,6 +111,57 @@ TEST_CASE("HeldEndFriction: the tangent, the reaction's coupling included, equal
     CHECK(pushed[1] == 4);
 }
 
+TEST_CASE("HeldEndFriction: at the committed configuration, a zero trial slip, the tangent "
+          "holds the stick stiffness") {
+    // The ladder of the case above, its ends where they were committed (the reference) and the
+    // rest of the fibre moved: the trial slips are zero, so are the tractions, and the tangent
+    // is the stick stiffness mu R_N / slip on the free DOFs of each pushed end (the reaction's
+    // coupling is zero there).
+    const Fibres fibres = held_fibre(Vec3<double>::Zero(), Vec3<double>(1.0, 0.0, 0.8), 0.05);
+    const Vector ref = fibres.reference();
+    const std::array<std::array<double, 2>, 4> sides{{{1, -1}, {1, 1}, {-1, -1}, {-1, 1}}};
+    int pushed = 0;
+    for (const auto& side : sides) {
+        CAPTURE(side[0]);
+        CAPTURE(side[1]);
+        assembly::DofMap dofs(fibres.dofs());
+        bc::fix_components(dofs, fibres, ref, 0, 0, {bc::z});
+        bc::fix_components(dofs, fibres, ref, 0, 8, {bc::x});
+        const std::vector<bc::Hold> holds{
+            {fibres.dof(0, 0, 0), 2, side[0]},
+            {fibres.dof(0, 8, 0), 0, side[1]},
+        };
+        HeldModel model(
+            std::move(dofs), ref, fibres,
+            Friction(holds, contact::RegularizedCoulomb(0.3, 1e-3), ref));
+        const Vector q0 = model.initial_guess();
+        Vector q = q0;
+        std::mt19937_64 g(11);
+        std::uniform_real_distribution<double> u(-0.02, 0.02);
+        for (Index i = 0; i < q.size(); ++i) {
+            q[i] += u(g);
+        }
+        for (const bc::Hold& h : holds) {
+            for (Index a = 0; a < 3; ++a) {
+                if (const Index r = model.dofs().reduced(h.node + a); r >= 0) {
+                    q[r] = q0[r];
+                }
+            }
+        }
+        model.assemble(q, 0.0, true);
+        const Eigen::MatrixXd k = model.matrix();
+        const Eigen::MatrixXd kfd = test::model_tangent_fd(model, q, 0.0, 1e-7);
+        CHECK((kfd - k).norm() <= 1e-6 * k.norm());
+        const auto& fr = model.term<Friction>();
+        for (std::size_t h = 0; h < 2; ++h) {
+            const auto [normal, traction] = fr.last_force(h);
+            CHECK(traction.norm() == 0.0);
+            pushed += normal > 0 ? 1 : 0;
+        }
+    }
+    CHECK(pushed == 4);
+}
+
 /// A column along z from (0, 0, 0) to (0, 0, 1) between the plates z = 0 and z = 1, its
 /// ends held on them with friction mu: pressed by the top plate (down by 1e-3 over lambda in
 /// [0, 0.2]), then dragged along x by its middle node (held in x and y, its section vectors

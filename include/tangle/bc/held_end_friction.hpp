@@ -113,7 +113,9 @@ class HeldEndFriction {
             const Vec3<double>& p = m_free[k];
             const contact::FrictionResponse r = response(k, q, p, normal);
             m_last[k] = {normal, r.traction};
-            if (!(normal > 0) || (r.traction.isZero(0.0) && r.d_normal.isZero(0.0))) {
+            // At a zero trial slip the traction is zero but the stick stiffness is not.
+            if (!(normal > 0)
+                || (r.traction.isZero(0.0) && r.d_normal.isZero(0.0) && r.d_slip.isZero(0.0))) {
                 continue;
             }
             const Mat3<double> ke = p.asDiagonal() * r.d_slip * p.asDiagonal();
