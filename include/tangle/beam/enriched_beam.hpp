@@ -138,7 +138,8 @@ class EnrichedBeam {
     /// Strain energy W(q).
     S energy(const NodalVector& q) const noexcept {
         const Vec<S, gram> dg = gram_change(reduce(q));
-        return S(0.5) * dg.dot(m_operator * dg);
+        const Vec<S, gram_pad> sigma = apply_operator(dg);
+        return S(0.5) * dg.dot(sigma.template head<gram>());
     }
 
     /// Internal forces f = dW/dq.
@@ -156,33 +157,69 @@ class EnrichedBeam {
         const Mat<S, 3, blocks> fv = S(2) * v * s;
         expand_forces(fv, f);
 
-        // Material part, block (a, c): 4 sum_{b,d} v_b v_d^T C[(b,a)][(d,c)], through
-        // Y_a = sum_b v_b C[(b,a)][.] (3 x gram); the blocks c < a by symmetry.
-        Mat<S, 3 * blocks, 3 * blocks> kr;
+        // The vectors padded to 4 lanes, for the products along a block's columns.
+        std::array<Packet, blocks> vp;
+        for (int d = 0; d < blocks; ++d) {
+            vp[static_cast<std::size_t>(d)] << v.col(d), S(0);
+        }
+        // Block row a of the reduced matrix, a Gram entry (c, d) at a time:
+        //   X_a[i][(c, d)] = sum_b v_b[i] C[(c, d)][(b, a)]                  (material_rows),
+        //   K_r[(a, i), (c, j)] = 4 sum_d X_a[i][(c, d)] v_d[j] + 2 S_ac delta_ij,
+        // for c >= a only (K_r is symmetric), written scaled straight into k at the blocks of
+        // the full vector (T^T K_r T: the centre-line differences carry 1 / chord each); the
+        // rows and columns of x0 of the first node are filled from them at the end.
+        alignas(32) S x[3][gram_pad];
         for (int a = 0; a < blocks; ++a) {
-            Mat<S, 3, gram> y;
-            y.noalias() = v.col(0) * m_operator.col(gram_at(0, a)).transpose();
-            for (int b = 1; b < blocks; ++b) {
-                y.noalias() += v.col(b) * m_operator.col(gram_at(b, a)).transpose();
+            // Gram entries (c, d) with c, d < a are not needed for c >= a: the first
+            // a (a + 1) / 2 of the order (gram_index_table()).
+            const int first = (a * (a + 1) / 2) / 4 * 4;
+            int r = first;
+            for (; r + 12 <= gram_pad; r += 12) {
+                material_rows<12>(a, r, v, x);
             }
+            for (; r < gram_pad; r += 4) {
+                material_rows<4>(a, r, v, x);
+            }
+            const int fa = 3 * full_block(a);
+            const S sa = scale(a);
             for (int c = a; c < blocks; ++c) {
-                Mat3<S> blk = y.col(gram_at(0, c)) * v.col(0).transpose();
-                for (int d = 1; d < blocks; ++d) {
-                    blk.noalias() += y.col(gram_at(d, c)) * v.col(d).transpose();
+                Packet o0 = Packet::Zero();
+                Packet o1 = Packet::Zero();
+                Packet o2 = Packet::Zero();
+                for (int d = 0; d < blocks; ++d) {
+                    const int g = gram_at(c, d);
+                    const Packet& w = vp[static_cast<std::size_t>(d)];
+                    o0 += x[0][g] * w;
+                    o1 += x[1][g] * w;
+                    o2 += x[2][g] * w;
                 }
-                kr.template block<3, 3>(3 * a, 3 * c) = S(4) * blk;
+                const S sac = sa * scale(c);
+                const S geo = S(2) * s(a, c);
+                Mat<S, 3, 3> blk;
+                blk.col(0) = (S(4) * o0.template head<3>()) * sac;
+                blk.col(1) = (S(4) * o1.template head<3>()) * sac;
+                blk.col(2) = (S(4) * o2.template head<3>()) * sac;
+                blk.diagonal().array() += geo * sac;
+                // blk(j, i) = k(fc + j, fa + i).
+                const int fc = 3 * full_block(c);
+                k.template block<3, 3>(fc, fa) = blk;
                 if (c != a) {
-                    kr.template block<3, 3>(3 * c, 3 * a) = S(4) * blk.transpose();
+                    k.template block<3, 3>(fa, fc) = blk.transpose();
                 }
             }
         }
-        // Geometric part: 2 S (x) I3.
-        for (int a = 0; a < blocks; ++a) {
-            for (int c = 0; c < blocks; ++c) {
-                kr.template block<3, 3>(3 * a, 3 * c).diagonal().array() += S(2) * s(a, c);
-            }
+        // x0 of the first node: minus the sum of the difference blocks, in its columns (rows
+        // of the other blocks), then its rows by symmetry, then the corner.
+        k.template block<dofs - 3, 3>(3, 0) = -k.template block<dofs - 3, 3>(3, 9);
+        for (int c = 1; c < nodes - 1; ++c) {
+            k.template block<dofs - 3, 3>(3, 0) -= k.template block<dofs - 3, 3>(3, 9 * (c + 1));
         }
-        expand_matrix(kr, k);
+        k.template block<3, dofs - 3>(0, 3) = k.template block<dofs - 3, 3>(3, 0).transpose();
+        Mat3<S> corner = -k.template block<3, 3>(9, 0);
+        for (int c = 1; c < nodes - 1; ++c) {
+            corner -= k.template block<3, 3>(9 * (c + 1), 0);
+        }
+        k.template block<3, 3>(0, 0) = corner;
     }
 
     /// Consistent mass matrix \f$ \int \rho N^T N \, dV \f$ (constant).
@@ -212,7 +249,78 @@ class EnrichedBeam {
         S det;                 ///< det A (reference volume per d zeta d xi1 d xi2)
     };
 
-    using GramRow = Vec<S, gram>;
+    /// Gram entries padded to a multiple of 4 (the rows of the stored operator).
+    static constexpr int gram_pad = (gram + 3) / 4 * 4;
+    using Packet = Vec<S, 4>;
+
+    S scale(int c) const noexcept { return is_difference(c) ? m_inv_chord : S(1); }
+
+    /// Rows [r0, r0 + R) of x[i][g] = sum_b v_b[i] C[g][(b, a)] (C symmetric: the columns
+    /// (b, a) of the stored operator), accumulated in registers, 4 rows a packet.
+    template<int R>
+    void
+    material_rows(int a, int r0, const Mat<S, 3, blocks>& v, S (&x)[3][gram_pad]) const noexcept {
+        constexpr int np = R / 4;
+        std::array<Packet, np> acc0;
+        std::array<Packet, np> acc1;
+        std::array<Packet, np> acc2;
+        for (int t = 0; t < np; ++t) {
+            acc0[t].setZero();
+            acc1[t].setZero();
+            acc2[t].setZero();
+        }
+        for (int b = 0; b < blocks; ++b) {
+            const S* col = m_operator.data() + gram_pad * gram_at(b, a) + r0;
+            const S w0 = v(0, b);
+            const S w1 = v(1, b);
+            const S w2 = v(2, b);
+            for (int t = 0; t < np; ++t) {
+                const Packet c = Eigen::Map<const Packet>(col + 4 * t);
+                acc0[t] += w0 * c;
+                acc1[t] += w1 * c;
+                acc2[t] += w2 * c;
+            }
+        }
+        for (int t = 0; t < np; ++t) {
+            Eigen::Map<Packet> x0(&x[0][r0 + 4 * t]);
+            Eigen::Map<Packet> x1(&x[1][r0 + 4 * t]);
+            Eigen::Map<Packet> x2(&x[2][r0 + 4 * t]);
+            x0 = acc0[t];
+            x1 = acc1[t];
+            x2 = acc2[t];
+        }
+    }
+
+    /// C dg (the padding rows are zero).
+    Vec<S, gram_pad> apply_operator(const Vec<S, gram>& dg) const noexcept {
+        Vec<S, gram_pad> out;
+        operator_rows<gram_pad>(dg, out.data());
+        return out;
+    }
+    /// The last R rows of C dg, at most 16 at a time in registers.
+    template<int R>
+    void operator_rows(const Vec<S, gram>& dg, S* out) const noexcept {
+        constexpr int np = (R > 16 ? 16 : R) / 4;
+        const int r0 = gram_pad - R;
+        std::array<Packet, np> acc;
+        for (int t = 0; t < np; ++t) {
+            acc[t].setZero();
+        }
+        for (int g = 0; g < gram; ++g) {
+            const S* col = m_operator.data() + gram_pad * g + r0;
+            const S w = dg[g];
+            for (int t = 0; t < np; ++t) {
+                acc[t] += w * Eigen::Map<const Packet>(col + 4 * t);
+            }
+        }
+        for (int t = 0; t < np; ++t) {
+            Eigen::Map<Packet> o(out + r0 + 4 * t);
+            o = acc[t];
+        }
+        if constexpr (R > 4 * np) {
+            operator_rows<R - 4 * np>(dg, out);
+        }
+    }
 
     static constexpr int full_block(int c) noexcept {
         // Reduced block -> full block index (3 k + component).
@@ -303,7 +411,7 @@ class EnrichedBeam {
 
     /// S = dW/dGamma = C dg (symmetric).
     Mat<S, blocks, blocks> stress_matrix(const Mat<S, 3, blocks>& v) const noexcept {
-        const Vec<S, gram> sigma = m_operator * gram_change(v);
+        const Vec<S, gram_pad> sigma = apply_operator(gram_change(v));
         Mat<S, blocks, blocks> s;
         for (int a = 0; a < blocks; ++a) {
             for (int c = 0; c < blocks; ++c) {
@@ -314,10 +422,11 @@ class EnrichedBeam {
     }
 
     static constexpr std::array<std::array<int, blocks>, blocks> gram_index_table() noexcept {
+        // Column by column of the upper triangle: the entries (a, c) with a, c < m come first.
         std::array<std::array<int, blocks>, blocks> idx{};
         int n = 0;
-        for (int a = 0; a < blocks; ++a) {
-            for (int c = a; c < blocks; ++c) {
+        for (int c = 0; c < blocks; ++c) {
+            for (int a = 0; a <= c; ++a) {
                 idx[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)] = n;
                 idx[static_cast<std::size_t>(c)][static_cast<std::size_t>(a)] = n;
                 ++n;
@@ -540,8 +649,9 @@ class EnrichedBeam {
     S m_inv_chord = 1;
     int m_rank = 0;
     Mat<S, blocks, blocks> m_gram0;
-    /// C, the second derivative of W in the Gram entries (gram_change()), symmetric.
-    Mat<S, gram, gram> m_operator;
+    /// C, the second derivative of W in the Gram entries (gram_change()), symmetric; its
+    /// columns padded with zero rows to gram_pad.
+    Mat<S, gram_pad, gram> m_operator;
     Mat<S, 3 * nodes, 3 * nodes> m_mass;
 };
 
