@@ -169,6 +169,9 @@ class EnrichedBeam {
         // the full vector (T^T K_r T: the centre-line differences carry 1 / chord each); the
         // rows and columns of x0 of the first node are filled from them at the end.
         alignas(32) S x[3][gram_pad];
+        const Packet e0 = Packet::Unit(0);
+        const Packet e1 = Packet::Unit(1);
+        const Packet e2 = Packet::Unit(2);
         for (int a = 0; a < blocks; ++a) {
             // Gram entries (c, d) with c, d < a are not needed for c >= a: the first
             // a (a + 1) / 2 of the order (gram_index_table()).
@@ -177,15 +180,19 @@ class EnrichedBeam {
             for (; r + 12 <= gram_pad; r += 12) {
                 material_rows<12>(a, r, v, x);
             }
-            for (; r < gram_pad; r += 4) {
+            if (gram_pad - r == 8) {
+                material_rows<8>(a, r, v, x);
+            } else if (gram_pad - r == 4) {
                 material_rows<4>(a, r, v, x);
             }
             const int fa = 3 * full_block(a);
             const S sa = scale(a);
             for (int c = a; c < blocks; ++c) {
-                Packet o0 = Packet::Zero();
-                Packet o1 = Packet::Zero();
-                Packet o2 = Packet::Zero();
+                // The geometric part, 2 S_ac delta_ij, as the starting values (over 4).
+                const S geo = S(0.5) * s(a, c);
+                Packet o0 = geo * e0;
+                Packet o1 = geo * e1;
+                Packet o2 = geo * e2;
                 for (int d = 0; d < blocks; ++d) {
                     const int g = gram_at(c, d);
                     const Packet& w = vp[static_cast<std::size_t>(d)];
@@ -193,13 +200,11 @@ class EnrichedBeam {
                     o1 += x[1][g] * w;
                     o2 += x[2][g] * w;
                 }
-                const S sac = sa * scale(c);
-                const S geo = S(2) * s(a, c);
+                const S sac = S(4) * sa * scale(c);
                 Mat<S, 3, 3> blk;
-                blk.col(0) = (S(4) * o0.template head<3>()) * sac;
-                blk.col(1) = (S(4) * o1.template head<3>()) * sac;
-                blk.col(2) = (S(4) * o2.template head<3>()) * sac;
-                blk.diagonal().array() += geo * sac;
+                blk.col(0) = sac * o0.template head<3>();
+                blk.col(1) = sac * o1.template head<3>();
+                blk.col(2) = sac * o2.template head<3>();
                 // blk(j, i) = k(fc + j, fa + i).
                 const int fc = 3 * full_block(c);
                 k.template block<3, 3>(fc, fa) = blk;
@@ -297,10 +302,10 @@ class EnrichedBeam {
         operator_rows<gram_pad>(dg, out.data());
         return out;
     }
-    /// The last R rows of C dg, at most 16 at a time in registers.
+    /// The last R rows of C dg, at most 36 at a time in registers.
     template<int R>
     void operator_rows(const Vec<S, gram>& dg, S* out) const noexcept {
-        constexpr int np = (R > 16 ? 16 : R) / 4;
+        constexpr int np = (R > 36 ? 32 : R) / 4;
         const int r0 = gram_pad - R;
         std::array<Packet, np> acc;
         for (int t = 0; t < np; ++t) {
