@@ -266,9 +266,9 @@ class EnrichedBeam {
     void
     material_rows(int a, int r0, const Mat<S, 3, blocks>& v, S (&x)[3][gram_pad]) const noexcept {
         constexpr int np = R / 4;
-        std::array<Packet, np> acc0;
-        std::array<Packet, np> acc1;
-        std::array<Packet, np> acc2;
+        Packet acc0[np];
+        Packet acc1[np];
+        Packet acc2[np];
         for (int t = 0; t < np; ++t) {
             acc0[t].setZero();
             acc1[t].setZero();
@@ -305,25 +305,26 @@ class EnrichedBeam {
     /// The last R rows of C dg, at most 36 at a time in registers.
     template<int R>
     void operator_rows(const Vec<S, gram>& dg, S* out) const noexcept {
-        constexpr int np = (R > 36 ? 32 : R) / 4;
+        constexpr std::size_t np = (R > 36 ? 32 : R) / 4;
+        constexpr int rest = R - static_cast<int>(4 * np);
         const int r0 = gram_pad - R;
         std::array<Packet, np> acc;
-        for (int t = 0; t < np; ++t) {
+        for (std::size_t t = 0; t < np; ++t) {
             acc[t].setZero();
         }
         for (int g = 0; g < gram; ++g) {
             const S* col = m_operator.data() + gram_pad * g + r0;
             const S w = dg[g];
-            for (int t = 0; t < np; ++t) {
+            for (std::size_t t = 0; t < np; ++t) {
                 acc[t] += w * Eigen::Map<const Packet>(col + 4 * t);
             }
         }
-        for (int t = 0; t < np; ++t) {
+        for (std::size_t t = 0; t < np; ++t) {
             Eigen::Map<Packet> o(out + r0 + 4 * t);
             o = acc[t];
         }
-        if constexpr (R > 4 * np) {
-            operator_rows<R - 4 * np>(dg, out);
+        if constexpr (rest > 0) {
+            operator_rows<rest>(dg, out);
         }
     }
 
@@ -376,31 +377,6 @@ class EnrichedBeam {
         }
     }
 
-    /// k = T^T k_V T.
-    void expand_matrix(const Mat<S, 3 * blocks, 3 * blocks>& kr, NodalMatrix& k) const noexcept {
-        k.setZero();
-        for (int a = 0; a < blocks; ++a) {
-            const int fa = 3 * full_block(a);
-            const bool da = is_difference(a);
-            for (int c = 0; c < blocks; ++c) {
-                const int fc = 3 * full_block(c);
-                const bool dc = is_difference(c);
-                const S scale = (da ? m_inv_chord : S(1)) * (dc ? m_inv_chord : S(1));
-                const Mat3<S> blk = scale * kr.template block<3, 3>(3 * a, 3 * c);
-                k.template block<3, 3>(fa, fc) += blk;
-                if (da) {
-                    k.template block<3, 3>(0, fc) -= blk;
-                }
-                if (dc) {
-                    k.template block<3, 3>(fa, 0) -= blk;
-                }
-                if (da && dc) {
-                    k.template block<3, 3>(0, 0) += blk;
-                }
-            }
-        }
-    }
-
     /// The change of the Gram matrix, Gamma - Gamma0, by its entries (a <= c), each
     /// off-diagonal one counted twice (once for (a, c), once for (c, a)): W = 1/2 dg^T C dg.
     Vec<S, gram> gram_change(const Mat<S, 3, blocks>& v) const noexcept {
@@ -427,7 +403,8 @@ class EnrichedBeam {
     }
 
     static constexpr std::array<std::array<int, blocks>, blocks> gram_index_table() noexcept {
-        // Column by column of the upper triangle: the entries (a, c) with a, c < m come first.
+        // Column by column of the upper triangle: for every m, the m (m + 1) / 2 entries (a, c)
+        // with a, c < m come first.
         std::array<std::array<int, blocks>, blocks> idx{};
         int n = 0;
         for (int c = 0; c < blocks; ++c) {
