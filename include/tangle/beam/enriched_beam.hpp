@@ -420,6 +420,25 @@ class EnrichedBeam {
     static constexpr int gram_at(int a, int c) noexcept {
         return gram_index[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)];
     }
+    /// The order of the Gram entries in the set-up (build()): row by row of the upper
+    /// triangle. The operator is integrated and decomposed in it, then stored in the kernels'
+    /// order (gram_at()).
+    static constexpr std::array<std::array<int, blocks>, blocks> setup_index_table() noexcept {
+        std::array<std::array<int, blocks>, blocks> idx{};
+        int n = 0;
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = a; c < blocks; ++c) {
+                idx[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)] = n;
+                idx[static_cast<std::size_t>(c)][static_cast<std::size_t>(a)] = n;
+                ++n;
+            }
+        }
+        return idx;
+    }
+    static constexpr auto setup_index = setup_index_table();
+    static constexpr int setup_at(int a, int c) noexcept {
+        return setup_index[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)];
+    }
 
     /// Coefficient vectors phi_i (i = 1, 2, 3) of a_i = V phi_i at (zeta, xi1, xi2).
     Mat<S, blocks, 3> phi(S zeta, S xi1, S xi2) const noexcept {
@@ -494,7 +513,7 @@ class EnrichedBeam {
                     // Symmetric L = scale (psi_i psi_j^T + psi_j psi_i^T) / 2 ... in vech form the
                     // off-diagonal entry counts twice.
                     const S sym = S(0.5) * (psi(a, i) * psi(c, j) + psi(a, j) * psi(c, i));
-                    l(row, gram_at(a, c)) += scale * ((a == c) ? sym : S(2) * sym);
+                    l(row, setup_at(a, c)) += scale * ((a == c) ? sym : S(2) * sym);
                 }
             }
         }
@@ -604,10 +623,10 @@ class EnrichedBeam {
         Vec<S, gram> half;
         for (int a = 0; a < blocks; ++a) {
             for (int c = a; c < blocks; ++c) {
-                half[gram_at(a, c)] = a == c ? S(1) : S(0.5);
+                half[setup_at(a, c)] = a == c ? S(1) : S(0.5);
             }
         }
-        m_operator.setZero();
+        Dense op = Dense::Zero(gram, gram);
         m_rank = 0;
         for (int r = 0; r < gram; ++r) {
             if (!(std::abs(lambda[r]) > S(1e-13) * lmax)) {
@@ -616,10 +635,26 @@ class EnrichedBeam {
             const Vec<S, gram> u = half.cwiseProduct(eig.vectors.col(r));
             for (int b = 0; b < gram; ++b) {
                 for (int a = 0; a < gram; ++a) {
-                    m_operator(a, b) += lambda[r] * u[a] * u[b];
+                    op(a, b) += lambda[r] * u[a] * u[b];
                 }
             }
             ++m_rank;
+        }
+        // Stored in the kernels' order of the Gram entries (gram_index_table()), an exact
+        // permutation.
+        std::array<int, gram> to_kernel{};
+        for (int a = 0; a < blocks; ++a) {
+            for (int c = a; c < blocks; ++c) {
+                to_kernel[static_cast<std::size_t>(setup_at(a, c))] = gram_at(a, c);
+            }
+        }
+        m_operator.setZero();
+        for (int b = 0; b < gram; ++b) {
+            for (int a = 0; a < gram; ++a) {
+                m_operator(
+                    to_kernel[static_cast<std::size_t>(a)],
+                    to_kernel[static_cast<std::size_t>(b)]) = op(a, b);
+            }
         }
     }
 
