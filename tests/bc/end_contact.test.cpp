@@ -16,7 +16,6 @@
 #include <cmath>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <support/term_only.hpp>
 #include <utility>
 #include <vector>
@@ -152,6 +151,16 @@ struct PressedColumn {
     }
 };
 
+/// Steps of 0.05 to @p lambda_end, each from the last converged state (no secant predictor).
+solver::SteppingOptions column_steps(double lambda_end) {
+    solver::SteppingOptions so;
+    so.lambda_end = lambda_end;
+    so.initial_step = 0.05;
+    so.max_step = 0.05;
+    so.extrapolate = false;
+    return so;
+}
+
 TEST_CASE("EndContact: a column pressed between two plates and dragged along them takes mu "
           "times the plates' normal forces, its penetrations within the target, and the work "
           "is the stored energy and the dissipation") {
@@ -162,10 +171,7 @@ TEST_CASE("EndContact: a column pressed between two plates and dragged along the
         const auto& ends = model.term<Ends>();
         Vector q = model.initial_guess();
         solver::Factorization<solver::Lu> lin;
-        solver::SteppingOptions so;
-        so.initial_step = 0.05;
-        so.max_step = 0.05;
-        so.extrapolate = false;
+        const solver::SteppingOptions so = column_steps(1.0);
         solver::NewtonOptions no;
         no.residual_tolerance = 1e-12;
         // The work on the column of the middle node's support and of the top plate, by the
@@ -248,10 +254,7 @@ TEST_CASE("EndContact: a plate that goes back beyond its start lets the end go, 
     const auto& ends = model.term<Ends>();
     Vector q = model.initial_guess();
     solver::Factorization<solver::Lu> lin;
-    solver::SteppingOptions so;
-    so.initial_step = 0.05;
-    so.max_step = 0.05;
-    so.extrapolate = false;
+    const solver::SteppingOptions so = column_steps(1.0);
     // Once free, the column is held by nothing along z: the damping keeps the steps finite.
     solver::NewtonOptions no;
     no.damping = 1e-3;
@@ -280,23 +283,13 @@ TEST_CASE("EndContact: the saved state restores the same forces and penalties") 
     EndModel model = col.model(0.2);
     Vector q = model.initial_guess();
     solver::Factorization<solver::Lu> lin;
-    solver::SteppingOptions so;
-    so.lambda_end = 0.5;
-    so.initial_step = 0.05;
-    so.max_step = 0.05;
-    so.extrapolate = false;
+    const solver::SteppingOptions so = column_steps(0.5);
     const auto rep = solver::solve_contact_incremental(
         model, q, 0.0, lin, so, {}, {}, [](const auto&, const auto&) {});
     REQUIRE(rep.completed);
-    std::stringstream saved;
-    model.term<Ends>().save_state(saved);
     EndModel other = col.model(0.2);
-    other.term<Ends>().load_state(saved);
-    Vector trial = q;
-    trial[0] += 1e-4;
-    model.assemble(trial, 0.6, false);
-    other.assemble(trial, 0.6, false);
-    CHECK((model.residual() - other.residual()).norm() == 0.0);
+    const auto [saved, restored] = test::restored_residuals<Ends>(model, other, q, 0.6);
+    CHECK((saved - restored).norm() == 0.0);
     for (std::size_t k = 0; k < 2; ++k) {
         CHECK(other.term<Ends>().penalty(k) == model.term<Ends>().penalty(k));
     }

@@ -15,7 +15,6 @@
 #include <cmath>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <support/term_only.hpp>
 #include <utility>
 
@@ -37,6 +36,22 @@ Fibres held_fibre(const Vec3<double>& a, const Vec3<double>& b, double r) {
     return Fibres({beam::make_straight_fibre<beam::QuadraticBeam>(a, b, 4, r, mat, g1)});
 }
 
+/// The holds of a ladder (held_fibre() from the floor z = 0 to the wall x = 1): node 0 on the
+/// floor, node 8 on the wall, each plane on the side @p side says (+1: the fibre's side).
+std::vector<bc::Hold> ladder_holds(const Fibres& fibres, const std::array<double, 2>& side) {
+    return {{fibres.dof(0, 0, 0), 2, side[0]}, {fibres.dof(0, 8, 0), 0, side[1]}};
+}
+
+/// The ladder's model: the held DOFs prescribed, friction 0.3 with the reversible slip @p slip.
+HeldModel ladder(const Fibres& fibres, const std::vector<bc::Hold>& holds, double slip) {
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    bc::fix_components(dofs, fibres, ref, 0, 0, {bc::z});
+    bc::fix_components(dofs, fibres, ref, 0, 8, {bc::x});
+    return HeldModel(
+        std::move(dofs), ref, fibres, Friction(holds, contact::RegularizedCoulomb(0.3, slip), ref));
+}
+
 TEST_SUITE_BEGIN("bc");
 
 TEST_CASE("HeldEndFriction: the tangent, the reaction's coupling included, equals central "
@@ -45,7 +60,6 @@ TEST_CASE("HeldEndFriction: the tangent, the reaction's coupling included, equal
     // in x), at a random configuration near its reference: the elastic forces make both
     // reactions, the ends' motions on the planes their slips.
     const Fibres fibres = held_fibre(Vec3<double>::Zero(), Vec3<double>(1.0, 0.0, 0.8), 0.05);
-    const Vector ref = fibres.reference();
     // Each plane on either side of the fibre: a hold that pushes the end or one that pulls.
     const std::array<std::array<double, 2>, 4> sides{{{1, -1}, {1, 1}, {-1, -1}, {-1, 1}}};
     std::array<int, 2> pushed{0, 0}; // per slip: ends pushed over the four sides
@@ -55,16 +69,8 @@ TEST_CASE("HeldEndFriction: the tangent, the reaction's coupling included, equal
         CAPTURE(slip);
         CAPTURE(side[0]);
         CAPTURE(side[1]);
-        assembly::DofMap dofs(fibres.dofs());
-        bc::fix_components(dofs, fibres, ref, 0, 0, {bc::z});
-        bc::fix_components(dofs, fibres, ref, 0, 8, {bc::x});
-        const std::vector<bc::Hold> holds{
-            {fibres.dof(0, 0, 0), 2, side[0]},
-            {fibres.dof(0, 8, 0), 0, side[1]},
-        };
-        HeldModel model(
-            std::move(dofs), ref, fibres,
-            Friction(holds, contact::RegularizedCoulomb(0.3, slip), ref));
+        const std::vector<bc::Hold> holds = ladder_holds(fibres, side);
+        HeldModel model = ladder(fibres, holds, slip);
         Vector q = model.initial_guess();
         std::mt19937_64 g(7); // the same configuration for every case
         std::uniform_real_distribution<double> u(-0.02, 0.02);
@@ -118,22 +124,13 @@ TEST_CASE("HeldEndFriction: at the committed configuration, a zero trial slip, t
     // is the stick stiffness mu R_N / slip on the free DOFs of each pushed end (the reaction's
     // coupling is zero there).
     const Fibres fibres = held_fibre(Vec3<double>::Zero(), Vec3<double>(1.0, 0.0, 0.8), 0.05);
-    const Vector ref = fibres.reference();
     const std::array<std::array<double, 2>, 4> sides{{{1, -1}, {1, 1}, {-1, -1}, {-1, 1}}};
     int pushed = 0;
     for (const auto& side : sides) {
         CAPTURE(side[0]);
         CAPTURE(side[1]);
-        assembly::DofMap dofs(fibres.dofs());
-        bc::fix_components(dofs, fibres, ref, 0, 0, {bc::z});
-        bc::fix_components(dofs, fibres, ref, 0, 8, {bc::x});
-        const std::vector<bc::Hold> holds{
-            {fibres.dof(0, 0, 0), 2, side[0]},
-            {fibres.dof(0, 8, 0), 0, side[1]},
-        };
-        HeldModel model(
-            std::move(dofs), ref, fibres,
-            Friction(holds, contact::RegularizedCoulomb(0.3, 1e-3), ref));
+        const std::vector<bc::Hold> holds = ladder_holds(fibres, side);
+        HeldModel model = ladder(fibres, holds, 1e-3);
         const Vector q0 = model.initial_guess();
         Vector q = q0;
         std::mt19937_64 g(11);
@@ -270,15 +267,9 @@ TEST_CASE("HeldEndFriction: the saved state restores the same forces") {
     const auto rep =
         solver::solve_incremental(model, q, 0.0, lin, so, {}, [](const auto&, const auto&) {});
     REQUIRE(rep.completed);
-    std::stringstream saved;
-    model.term<Friction>().save_state(saved);
     HeldModel other = col.model(0.2);
-    other.term<Friction>().load_state(saved);
-    Vector trial = q;
-    trial[0] += 1e-4;
-    model.assemble(trial, 0.6, false);
-    other.assemble(trial, 0.6, false);
-    CHECK((model.residual() - other.residual()).norm() == 0.0);
+    const auto [saved, restored] = test::restored_residuals<Friction>(model, other, q, 0.6);
+    CHECK((saved - restored).norm() == 0.0);
     CHECK(
         other.term<Friction>().friction_dissipation()
         == model.term<Friction>().friction_dissipation());

@@ -1,6 +1,7 @@
 #pragma once
 // One assembly term alone over all DOFs (none prescribed), and the check of its tangent against
-// central differences of its residual; central differences of a whole model's residual. A term
+// central differences of its residual; central differences of a whole model's residual; a term's
+// saved state loaded into another model. A term
 // whose state follows the configuration (assembly::ConfigurationTerm) is prepared at every
 // configuration first, as Model does.
 
@@ -12,6 +13,8 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <sstream>
+#include <utility>
 
 namespace tangle::test {
 
@@ -68,6 +71,22 @@ double tangent_error(Term& t, const Vector& q, double lambda, double h) {
     }
     prepare(t, q, lambda);
     return err;
+}
+
+/// The state of the term @p Term of @p model (save_state()) loaded into the same term of @p other
+/// (load_state()); both then assembled at @p q moved by 1e-4 in its first unknown: the residual
+/// of @p other, with that of @p model beside it to compare.
+template<class Term, class Model>
+std::pair<Vector, Vector>
+restored_residuals(Model& model, Model& other, const Vector& q, double lambda) {
+    std::stringstream saved;
+    model.template term<Term>().save_state(saved);
+    other.template term<Term>().load_state(saved);
+    Vector trial = q;
+    trial[0] += 1e-4;
+    model.assemble(trial, lambda, false);
+    other.assemble(trial, lambda, false);
+    return {model.residual(), other.residual()};
 }
 
 /// The tangent of @p model (an assembly::Model) at the reduced configuration @p q by central
