@@ -74,6 +74,48 @@ TEST_CASE_TEMPLATE(
     CHECK(full[fibres.dof(0, tip, bc::y)] == doctest::Approx(0.49346).epsilon(3e-3));
 }
 
+TEST_CASE("Newton's damped solve: K + mu diag|K| solved, the copy's values alone refreshed on "
+          "the same pattern, a diagonal entry missing from K's pattern inserted") {
+    auto sparse = [](const Eigen::MatrixXd& a) {
+        solver::SparseMatrix m = a.sparseView();
+        m.makeCompressed();
+        return m;
+    };
+    auto damped_dense = [](Eigen::MatrixXd a, double mu) {
+        for (Index i = 0; i < a.rows(); ++i) {
+            a(i, i) += mu * std::abs(a(i, i));
+        }
+        return a;
+    };
+    const double mu = 0.1;
+    solver::NewtonOptions opt;
+    opt.damping = mu;
+    const Vector r = Vector::LinSpaced(4, 1.0, 4.0);
+    solver::Factorization<solver::Lu> lin;
+    solver::detail::DampedTangent damped;
+    Vector du;
+    Eigen::MatrixXd a(4, 4);
+    a << 4, 1, 0, 0, 1, 3, 1, 0, 0, 1, 5, 2, 0, 0, 2, 6;
+    // Two iterates on one pattern (version 7), then a pattern without the entry (3, 3).
+    for (const double scale : {1.0, 2.5}) {
+        CAPTURE(scale);
+        const Eigen::MatrixXd k = scale * a;
+        REQUIRE(solver::detail::damped_solve(lin, sparse(k), mu, opt, 7, r, damped, du));
+        const Vector expected = damped_dense(k, mu).lu().solve(-r);
+        CHECK((du - expected).norm() <= 1e-12 * expected.norm());
+        CHECK(damped.version == 7);
+        CHECK(damped.matrix.nonZeros() == sparse(k).nonZeros());
+    }
+    Eigen::MatrixXd b = a;
+    b(3, 3) = 0;
+    REQUIRE(solver::detail::damped_solve(lin, sparse(b), mu, opt, 8, r, damped, du));
+    const Vector expected = damped_dense(b, mu).lu().solve(-r);
+    CHECK((du - expected).norm() <= 1e-12 * expected.norm());
+    // The copy's pattern is not K's: the factorisation fingerprints it.
+    CHECK(damped.version == 0);
+    CHECK(damped.matrix.nonZeros() == sparse(b).nonZeros() + 1);
+}
+
 TEST_CASE("Newton: the Levenberg-Marquardt damping converges to the undamped equilibrium") {
     const beam::TwoLawKirchhoff<double> mat(1.0, 0.3);
     const double r = 0.01;
