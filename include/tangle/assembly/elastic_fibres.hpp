@@ -14,6 +14,8 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstdint>
 #include <memory>
 #include <numeric>
 #include <string>
@@ -42,6 +44,20 @@ class ElasticFibres {
             n += f.nodes();
         }
         data->first_node.push_back(n);
+        // The reference frames' orientations at the samples of inadmissibility().
+        data->first_sample.reserve(data->fibres.size() + 1);
+        for (const auto& f : data->fibres) {
+            data->first_sample.push_back(data->reference_frame.size());
+            for (int e = 0; e < f.elements(); ++e) {
+                const auto& ref =
+                    f.reference().template segment<Element::dofs>(9 * FibreType::first_node(e));
+                for (int k = 0; k < frame_samples; ++k) {
+                    data->reference_frame.push_back(
+                        frame_determinant(f.element(e), ref, frame_sample(k)));
+                }
+            }
+        }
+        data->first_sample.push_back(data->reference_frame.size());
         m_data = std::move(data);
     }
 
@@ -117,25 +133,39 @@ class ElasticFibres {
     /// its ends included. The energy of such a configuration is finite, so Newton can
     /// converge to it; it is no state of a fibre.
     std::string inadmissibility(const Vector& q) const {
-        constexpr int samples = 4 * Element::order + 1;
-        for (std::size_t f = 0; f < fibres(); ++f) {
-            const auto& fib = fibre(f);
-            for (int e = 0; e < fib.elements(); ++e) {
-                const auto qe = element_vector(q, f, e);
-                const auto& ref =
-                    fib.reference().template segment<Element::dofs>(9 * FibreType::first_node(e));
-                const auto& el = fib.element(e);
-                for (int k = 0; k < samples; ++k) {
-                    const double zeta = -1.0 + 2.0 * k / (samples - 1);
-                    const double d = frame_determinant(el, qe, zeta);
-                    const double d0 = frame_determinant(el, ref, zeta);
-                    if (!(d * d0 > 0)) {
-                        return tangle::detail::concat(
-                            "fibre ", f, ", element ", e, " inverted at zeta = ", zeta,
-                            ": det[g1, g2, x0'] = ", d, " (", d0, " in the reference)");
+        // Each fibre on the threads (its first inverted sample, if any), the first in the
+        // fibres' order reported.
+        m_inverted.assign(fibres(), -1);
+        parallel::for_each(
+            static_cast<Index>(fibres()),
+            [&](Index fi) {
+                const auto f = static_cast<std::size_t>(fi);
+                const auto& fib = fibre(f);
+                const double* d0 = m_data->reference_frame.data() + m_data->first_sample[f];
+                for (int e = 0; e < fib.elements(); ++e) {
+                    const auto qe = element_vector(q, f, e);
+                    for (int k = 0; k < frame_samples; ++k, ++d0) {
+                        if (!(frame_determinant(fib.element(e), qe, frame_sample(k)) * *d0 > 0)) {
+                            m_inverted[f] = static_cast<std::ptrdiff_t>(e) * frame_samples + k;
+                            return;
+                        }
                     }
                 }
+            },
+            4);
+        for (std::size_t f = 0; f < fibres(); ++f) {
+            const std::ptrdiff_t at = m_inverted[f];
+            if (at < 0) {
+                continue;
             }
+            const auto e = static_cast<int>(at / frame_samples);
+            const double zeta = frame_sample(static_cast<int>(at % frame_samples));
+            const double d = frame_determinant(fibre(f).element(e), element_vector(q, f, e), zeta);
+            const double d0 =
+                m_data->reference_frame[m_data->first_sample[f] + static_cast<std::size_t>(at)];
+            return tangle::detail::concat(
+                "fibre ", f, ", element ", e, " inverted at zeta = ", zeta,
+                ": det[g1, g2, x0'] = ", d, " (", d0, " in the reference)");
         }
         return {};
     }
@@ -154,49 +184,94 @@ class ElasticFibres {
         return q.segment<Element::dofs>(dof(f, FibreType::first_node(e), 0));
     }
 
+    /// Registers one block per element, and cuts each fibre into runs of at most run_length
+    /// consecutive elements coloured for add_to(): greedily, in the fibres' order, each run the
+    /// first colour that no run met before with a DOF of its own (full or, through ties,
+    /// reduced) has.
     void declare(SparseSystem& sys) {
         m_blocks.clear();
         m_items.clear();
         std::array<Index, Element::dofs> d{};
+        const DofMap& map = sys.dofs();
+        std::vector<std::uint64_t> used_full(static_cast<std::size_t>(dofs()), 0);
+        std::vector<std::uint64_t> used_reduced(static_cast<std::size_t>(map.free_size()), 0);
+        std::vector<int> colour;   // of each run
+        std::vector<Index> starts; // first block of each run, then the block count
+        auto each_dof = [&](Index first, Index last, auto&& f) {
+            for (Index b = first; b < last; ++b) {
+                const auto [fb, e] = m_items[static_cast<std::size_t>(b)];
+                for (int i = 0; i < Element::dofs; ++i) {
+                    const Index full = dof(fb, FibreType::first_node(e), 0) + i;
+                    f(used_full[static_cast<std::size_t>(full)]);
+                    if (const Index r = map.reduced(full); r >= 0) {
+                        f(used_reduced[static_cast<std::size_t>(r)]);
+                    }
+                }
+            }
+        };
         for (std::size_t f = 0; f < fibres(); ++f) {
             for (int e = 0; e < fibre(f).elements(); ++e) {
                 std::iota(d.begin(), d.end(), dof(f, FibreType::first_node(e), 0));
                 m_blocks.push_back(sys.add_block(d));
                 m_items.push_back({f, e});
             }
+            const auto end = static_cast<Index>(m_items.size());
+            for (Index first = end - fibre(f).elements(); first < end; first += run_length) {
+                const Index last = std::min(first + run_length, end);
+                std::uint64_t taken = 0;
+                each_dof(first, last, [&](std::uint64_t m) { taken |= m; });
+                const int c = std::countr_one(taken);
+                const std::uint64_t bit = c < 64 ? std::uint64_t{1} << static_cast<unsigned>(c) : 0;
+                each_dof(first, last, [&](std::uint64_t& m) { m |= bit; });
+                colour.push_back(c);
+                starts.push_back(first);
+            }
+        }
+        starts.push_back(static_cast<Index>(m_items.size()));
+        // The runs colour by colour, each colour's in the fibres' order (a counting sort).
+        const int colours =
+            colour.empty() ? 0 : *std::max_element(colour.begin(), colour.end()) + 1;
+        m_colour_conflict = colours > 64;
+        m_colour_start.assign(static_cast<std::size_t>(colours) + 1, 0);
+        for (const int c : colour) {
+            ++m_colour_start[static_cast<std::size_t>(c) + 1];
+        }
+        std::partial_sum(m_colour_start.begin(), m_colour_start.end(), m_colour_start.begin());
+        std::vector<Index> fill(m_colour_start.begin(), m_colour_start.end() - 1);
+        m_runs.resize(colour.size());
+        for (std::size_t k = 0; k < colour.size(); ++k) {
+            const auto at = fill[static_cast<std::size_t>(colour[k])]++;
+            m_runs[static_cast<std::size_t>(at)] = {starts[k], starts[k + 1]};
         }
     }
 
-    /// Forces (and tangents) of the elements, computed on the threads (parallel::for_each) into
-    /// the term's work space, then added to the system in the elements' order: the same sums
-    /// for any number of threads. One assembly at a time per object (the work space is its own).
+    /// Forces (and tangents) of the elements, added to the system run by run (declare()),
+    /// colour by colour: the runs of one colour share no DOF, so they go on the threads at once
+    /// (parallel::for_each), each run's elements computed and added in their order into entries
+    /// of its own. Every entry of the system then sums its elements in the same order for any
+    /// number of threads (for entries that two elements share, in the same bits as the
+    /// elements' order), and the elements along a run keep the locality of that order. With
+    /// tracked reaction rows (SparseSystem::track_reaction_rows(), lists that add() appends
+    /// to), or when 64 colours do not suffice, the elements' order on the calling thread.
     void add_to(const Vector& q, double /*lambda*/, SparseSystem& sys) const {
         const bool matrix = sys.wants_matrix();
-        const auto n = static_cast<Index>(m_items.size());
-        if (parallel::threads() == 1 || n < parallel_items) {
+        auto run = [&](const Run& r) {
             typename Element::NodalVector fe;
             typename Element::NodalMatrix ke;
-            for (Index b = 0; b < n; ++b) {
+            for (Index b = r.first; b < r.last; ++b) {
                 compute(q, b, matrix, fe, ke);
                 add(sys, b, matrix, fe, ke);
             }
+        };
+        if (sys.tracks_reaction_rows() || m_colour_conflict) {
+            run({0, static_cast<Index>(m_items.size())});
             return;
         }
-        m_fe.resize(m_items.size());
-        if (matrix) {
-            m_ke.resize(m_items.size());
-        }
-        typename Element::NodalMatrix unused;
-        parallel::for_each(
-            n,
-            [&](Index b) {
-                const auto ub = static_cast<std::size_t>(b);
-                compute(q, b, matrix, m_fe[ub], matrix ? m_ke[ub] : unused);
-            },
-            parallel_items);
-        for (Index b = 0; b < n; ++b) {
-            const auto ub = static_cast<std::size_t>(b);
-            add(sys, b, matrix, m_fe[ub], matrix ? m_ke[ub] : unused);
+        for (std::size_t c = 0; c + 1 < m_colour_start.size(); ++c) {
+            const Index first = m_colour_start[c];
+            parallel::for_each(
+                m_colour_start[c + 1] - first,
+                [&](Index k) { run(m_runs[static_cast<std::size_t>(first + k)]); }, 2, 1);
         }
     }
 
@@ -236,9 +311,6 @@ class ElasticFibres {
     }
 
   private:
-    /// Elements below which add_to() stays on the calling thread.
-    static constexpr Index parallel_items = 16;
-
     void compute(
         const Vector& q,
         Index b,
@@ -267,6 +339,12 @@ class ElasticFibres {
         }
     }
 
+    /// The samples of inadmissibility() in an element: 4 P + 1 evenly spaced, its ends included.
+    static constexpr int frame_samples = 4 * Element::order + 1;
+    static constexpr double frame_sample(int k) noexcept {
+        return -1.0 + 2.0 * k / (frame_samples - 1);
+    }
+
     template<class Nodal>
     static double frame_determinant(const Element& el, const Nodal& qe, double zeta) {
         const Vec3<double> t = el.centreline_derivative(qe, zeta);
@@ -278,6 +356,10 @@ class ElasticFibres {
     struct Data {
         std::vector<FibreType> fibres;
         std::vector<Index> first_node;
+        /// det[g1, g2, x0'] of the reference at each sample of inadmissibility(), fibre by
+        /// fibre (fibre f's from first_sample[f]).
+        std::vector<double> reference_frame;
+        std::vector<std::size_t> first_sample;
     };
     std::shared_ptr<const Data> m_data;
     std::vector<BlockId> m_blocks;
@@ -286,9 +368,22 @@ class ElasticFibres {
         int element;
     };
     std::vector<Item> m_items; ///< (fibre, element) of each block, in the blocks' order
-    // Work space of add_to() on threads.
-    mutable std::vector<typename Element::NodalVector> m_fe;
-    mutable std::vector<typename Element::NodalMatrix> m_ke;
+    /// Consecutive elements of one fibre (blocks first to last - 1) that add_to() computes and
+    /// adds on one thread, in their order.
+    struct Run {
+        Index first;
+        Index last;
+    };
+    /// The most elements in a run: enough for the elements' order to keep its locality (two
+    /// neighbours share a node's entries), few enough for a sample's fibres to give the threads
+    /// many runs.
+    static constexpr Index run_length = 16;
+    // The runs by colour (declare()): colour c's are m_runs[m_colour_start[c]] to
+    // m_runs[m_colour_start[c + 1] - 1].
+    std::vector<Run> m_runs;
+    std::vector<Index> m_colour_start;
+    bool m_colour_conflict = false;                 ///< more than 64 colours needed
+    mutable std::vector<std::ptrdiff_t> m_inverted; ///< inadmissibility(): per fibre, or -1
 };
 
 } // namespace tangle::assembly

@@ -6,6 +6,7 @@
 #include <tangle/assembly/detail/pattern_slack.hpp>
 #include <tangle/assembly/dof_map.hpp>
 #include <tangle/core/error.hpp>
+#include <tangle/core/parallel.hpp>
 #include <tangle/core/types.hpp>
 #include <tangle/io/checkpoint.hpp>
 
@@ -147,6 +148,10 @@ class SparseSystem {
         }
     }
 
+    /// Whether track_reaction_rows() keeps any row (add() then appends to shared lists: one
+    /// thread at a time).
+    bool tracks_reaction_rows() const noexcept { return !m_reaction_rows.empty(); }
+
     /// The tangent's row at a prescribed DOF of track_reaction_rows(), as the terms added so far
     /// in the current assembly of the matrix left it. Throws InvalidArgument for a DOF whose
     /// row is not tracked.
@@ -255,7 +260,13 @@ class SparseSystem {
             require(
                 m_pattern_ready, "SparseSystem::set_zero: pattern", "not finalized",
                 "finalize_pattern() first");
-            std::fill_n(m_matrix.valuePtr(), m_matrix.nonZeros(), 0.0);
+            double* values = m_matrix.valuePtr();
+            const Index entries = m_matrix.nonZeros();
+            parallel::for_each_part([&](Index part, Index parts) {
+                const Index lo = entries * part / parts;
+                const Index hi = entries * (part + 1) / parts;
+                std::fill(values + lo, values + hi, 0.0);
+            });
             for (auto& row : m_reaction_rows) {
                 row.clear();
             }
@@ -266,6 +277,8 @@ class SparseSystem {
     bool wants_matrix() const noexcept { return m_want_matrix; }
 
     /// Adds a block's residual contribution fe (and its tangent ke when the matrix is wanted).
+    /// Blocks that share no DOF (full or reduced) may be added from several threads at once,
+    /// unless reaction rows are tracked (tracks_reaction_rows()).
     template<class VecE, class MatE>
     void add(BlockId b, const VecE& fe, const MatE& ke) {
         const auto d = block(b);
@@ -295,6 +308,66 @@ class SparseSystem {
         if (!m_reaction_rows.empty()) {
             keep_rows(b, ke);
         }
+    }
+
+    /// What add_blocks() reads of one block: its handle (negative: nothing to add), its
+    /// residual contribution and, when the matrix is wanted, its tangent.
+    template<class VecE, class MatE>
+    struct BlockTerms {
+        BlockId block = -1;
+        const VecE* fe = nullptr;
+        const MatE* ke = nullptr;
+    };
+
+    /// Adds the contributions of many blocks, as add() would one by one in their order:
+    /// item(k) for k in [0, count) gives a BlockTerms. The residual and the reactions are
+    /// summed on the calling thread; the matrix entries on the threads, each thread the
+    /// columns of its own share of the matrix (parallel::for_each_part), reading every block in
+    /// order and adding its entries in those columns. Every entry therefore sums the blocks in
+    /// the order add() does, and the matrix is the same bit for bit for any number of threads.
+    /// item must be callable from several threads at once.
+    template<class Item>
+    void add_blocks(Index count, Item&& item) {
+        for (Index k = 0; k < count; ++k) {
+            const auto t = item(k);
+            if (t.block < 0) {
+                continue;
+            }
+            add_vector(t.block, *t.fe);
+            if (m_want_matrix && !m_reaction_rows.empty()) {
+                keep_rows(t.block, *t.ke);
+            }
+        }
+        if (!m_want_matrix) {
+            return;
+        }
+        double* values = m_matrix.valuePtr();
+        const Index columns = m_n;
+        parallel::for_each_part([&](Index part, Index parts) {
+            const Index lo = columns * part / parts;
+            const Index hi = columns * (part + 1) / parts;
+            for (Index k = 0; k < count; ++k) {
+                const auto t = item(k);
+                if (t.block < 0) {
+                    continue;
+                }
+                const auto d = block(t.block);
+                const auto n = static_cast<Index>(d.size());
+                const int* slot = m_slots.data() + m_slot_start[static_cast<std::size_t>(t.block)];
+                const auto& ke = *t.ke;
+                for (Index j = 0; j < n; ++j, slot += n) {
+                    const Index c = d[static_cast<std::size_t>(j)];
+                    if (c < lo || c >= hi) {
+                        continue;
+                    }
+                    for (Index i = 0; i < n; ++i) {
+                        if (slot[i] >= 0) {
+                            values[slot[i]] += ke(i, j);
+                        }
+                    }
+                }
+            }
+        });
     }
 
     /// Adds a residual contribution only.

@@ -73,16 +73,18 @@ class ScopedThreads {
 
 /// Calls f(i) for every i in [0, n), on the threads when there are at least @p min_items of
 /// them (a parallel region costs a microsecond or two, an element's tangent a few), in chunks
-/// of 4 handed out as threads come free. Iterations must be independent: each writes only its
-/// own items. An exception thrown by f is rethrown on the calling thread after the loop (the
-/// first one caught, when several threads throw).
+/// of @p chunk (4: items of a few microseconds; 1: items of uneven, larger work) handed out as
+/// threads come free. Iterations must be independent: each writes only its own items. An
+/// exception thrown by f is rethrown on the calling thread after the loop (the first one
+/// caught, when several threads throw).
 template<class F>
-void for_each(Index n, F&& f, Index min_items = 16) {
+void for_each(Index n, F&& f, Index min_items = 16, int chunk = 4) {
 #if defined(_OPENMP)
     if (n >= min_items && omp_get_max_threads() > 1 && omp_in_parallel() == 0) {
         std::exception_ptr error;
         std::mutex error_mutex;
-        _Pragma("omp parallel for schedule(dynamic, 4)") for (Index i = 0; i < n; ++i) {
+        const int c = chunk > 0 ? chunk : 1;
+        _Pragma("omp parallel for schedule(dynamic, c)") for (Index i = 0; i < n; ++i) {
             try {
                 f(i);
             } catch (...) {
@@ -99,10 +101,41 @@ void for_each(Index n, F&& f, Index min_items = 16) {
     }
 #else
     static_cast<void>(min_items);
+    static_cast<void>(chunk);
 #endif
     for (Index i = 0; i < n; ++i) {
         f(i);
     }
+}
+
+/// Calls f(part, parts) once on each thread of one parallel region, parts the region's threads
+/// (once, f(0, 1), without OpenMP, inside a parallel region or with one thread): for work split
+/// into fixed shares, each thread its own (the columns of a matrix). An exception thrown by f
+/// is rethrown on the calling thread after the region (the first one caught).
+template<class F>
+void for_each_part(F&& f) {
+#if defined(_OPENMP)
+    if (omp_get_max_threads() > 1 && omp_in_parallel() == 0) {
+        std::exception_ptr error;
+        std::mutex error_mutex;
+        _Pragma("omp parallel") {
+            try {
+                f(static_cast<Index>(omp_get_thread_num()),
+                  static_cast<Index>(omp_get_num_threads()));
+            } catch (...) {
+                const std::lock_guard<std::mutex> lock(error_mutex);
+                if (!error) {
+                    error = std::current_exception();
+                }
+            }
+        }
+        if (error) {
+            std::rethrow_exception(error);
+        }
+        return;
+    }
+#endif
+    f(Index{0}, Index{1});
 }
 
 } // namespace tangle::parallel

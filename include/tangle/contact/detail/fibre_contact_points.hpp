@@ -45,12 +45,12 @@ void FibreContact<Element, NL, FL, Broad, Detect>::add_to(
                 element_response(q, cell, cell_n, static_cast<std::size_t>(i), matrix, w.fe, w.ke);
         },
         parallel_items);
-    for (Index i = 0; i < n; ++i) {
-        const auto& w = m_work[static_cast<std::size_t>(i)];
-        if (w.contributes) {
-            add(i, w.fe, w.ke);
-        }
-    }
+    using Terms = assembly::SparseSystem::BlockTerms<ElementVector, ElementMatrix>;
+    sys.add_blocks(n, [&](Index i) {
+        const auto ui = static_cast<std::size_t>(i);
+        const auto& w = m_work[ui];
+        return w.contributes ? Terms{m_blocks[ui], &w.fe, matrix ? &w.ke : nullptr} : Terms{};
+    });
 }
 
 template<
