@@ -131,8 +131,8 @@ TEST_CASE("SymmetricPatternLu: a nearly symmetric network tangent solved as Spar
     CHECK(lu.perturbed_pivots() == 0);
 }
 
-TEST_CASE("SymmetricPatternLu: independent subtrees on the threads, the same factors on one "
-          "thread and on two") {
+TEST_CASE("SymmetricPatternLu: independent subtrees and the halves of wide separators on the "
+          "threads, the same factors on one thread and on two") {
     // Indefinite, for perturbed pivots too.
     const SparseMatrix a = network(12, 60, 0.01, 3, 7, true);
     const Vector b = random_vector(a.rows(), 8);
@@ -154,8 +154,10 @@ TEST_CASE("SymmetricPatternLu: independent subtrees on the threads, the same fac
     }
     MESSAGE(
         one.supernodes(), " supernodes, ", one.subtrees(), " subtrees, separators ",
-        one.separator_share(), " of the work, ", one.perturbed_pivots(), " perturbed pivots");
+        one.separator_share(), " of the work (", one.halved_separators(), " in two halves), ",
+        one.perturbed_pivots(), " perturbed pivots");
     CHECK(one.subtrees() >= 4);
+    CHECK(one.halved_separators() >= 1);
     CHECK(one.separator_share() < 1.0);
     CHECK(one.perturbed_pivots() == two.perturbed_pivots());
     CHECK(x1 == x2); // bit for bit

@@ -196,8 +196,14 @@ class SymmetricPatternLu {
     /// Independent subtrees of the analysed elimination tree, factorised on the threads.
     Index subtrees() const noexcept { return static_cast<Index>(m_subtree_root.size()); }
     /// Share of the factorisation's work (by its flop estimate) in the separators above the
-    /// subtrees, factorised on one thread.
+    /// subtrees, factorised after them, the wider ones in two halves on two threads.
     double separator_share() const noexcept { return m_separator_share; }
+    /// Separators factorised in two halves (at least halves_width columns).
+    Index halved_separators() const noexcept {
+        return std::count_if(m_separators.begin(), m_separators.end(), [&](int t) {
+            return m_first[at(t) + 1] - m_first[at(t)] >= halves_width;
+        });
+    }
 
   private:
     using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>;
@@ -298,7 +304,44 @@ class SymmetricPatternLu {
     /// diagonal block factorised and its off-diagonal blocks solved for; it then joins the list
     /// of the supernode its next rows fall in. False when a pivot is not finite or a row and
     /// column are empty.
-    bool factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws);
+    bool factorize_supernode(
+        const double* ax, std::size_t s, int* head, Workspace& ws, bool separator = false);
+
+    /// A separator at least this wide is factorised in two halves (halved()).
+    static constexpr int halves_width = 16;
+
+    /// Calls part(h, workspace) for the halves h = 0, 1 of a separator's work: on two threads
+    /// when there are (parallel::for_each_part), one after the other otherwise. The halves are
+    /// cut by the pattern alone (the separator's columns for its updates, the rows below its
+    /// diagonal block for its solves), each with its own dense products, so that the factors
+    /// are the same bit for bit for any number of threads.
+    template<class Part>
+    void halved(Part&& part) {
+        Workspace& second = m_half_workspace;
+        second.perturbed = 0;
+        parallel::for_each_part([&](Index p, Index parts) {
+            if (parts == 1) {
+                part(0, m_workspaces.front());
+                part(1, second);
+            } else if (p < 2) {
+                part(static_cast<int>(p), p == 0 ? m_workspaces.front() : second);
+            }
+        });
+    }
+
+    /// The updates of separator s (its list, head[s]) in two halves of its columns, on the
+    /// threads (halved()), each update's product cut at the halves' boundary and summed in the
+    /// list's order; the updates then join their next supernodes' lists, in that order.
+    void update_in_halves(std::size_t s, int* head, Workspace& ws);
+
+    /// An update on a separator's list (update_in_halves()): its supernode d, and its rows that
+    /// fall in the separator's columns, p1 to p_middle in the first half, to p2 in the second.
+    struct Pending {
+        int d;
+        int p1;
+        int p_middle;
+        int p2;
+    };
 
     Vector solve_once(const Vector& b) const;
 
@@ -342,6 +385,8 @@ class SymmetricPatternLu {
     std::vector<int> m_heads, m_next, m_next_row, m_tail;
     std::vector<char> m_subtree_ok;
     std::vector<Workspace> m_workspaces;
+    Workspace m_half_workspace;     ///< the second half's (halved())
+    std::vector<Pending> m_pending; ///< update_in_halves()
 };
 
 static_assert(LinearSolver<SymmetricPatternLu>);

@@ -82,7 +82,7 @@ inline bool SymmetricPatternLu::factorize_without_exchanges(const SparseMatrix& 
         }
     }
     for (std::size_t k = 0; ok && k < m_separators.size(); ++k) {
-        ok = factorize_supernode(ax, at(m_separators[k]), head, m_workspaces.front());
+        ok = factorize_supernode(ax, at(m_separators[k]), head, m_workspaces.front(), true);
     }
     for (const auto& w : m_workspaces) {
         m_perturbed += w.perturbed;
@@ -90,8 +90,8 @@ inline bool SymmetricPatternLu::factorize_without_exchanges(const SparseMatrix& 
     return ok;
 }
 
-inline bool
-SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* head, Workspace& ws) {
+inline bool SymmetricPatternLu::factorize_supernode(
+    const double* ax, std::size_t s, int* head, Workspace& ws, bool separator) {
     const std::size_t u_base = m_l_offset.back();
     const int f = m_first[s];
     const int w = m_first[s + 1] - f;
@@ -118,8 +118,13 @@ SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* he
             }
         }
     }
+    // A separator wide enough is done in two halves (halved()).
+    const bool halves = separator && w >= halves_width;
     // Updates from the supernodes whose next rows fall in this one's columns.
-    int d = head[s];
+    int d = halves ? -1 : head[s];
+    if (halves) {
+        update_in_halves(s, head, ws);
+    }
     head[s] = -1;
     while (d != -1) {
         const auto dd = at(d);
@@ -200,18 +205,125 @@ SymmetricPatternLu::factorize_supernode(const double* ax, std::size_t s, int* he
     }
     if (m > w) {
         const Vector inverse = m_d.segment(f, w).cwiseInverse();
-        auto l21 = ls.bottomRows(m - w);
-        diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
-        l21 = l21 * inverse.asDiagonal();
-        auto u21 = us.bottomRows(m - w);
-        diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(u21);
-        u21 = u21 * inverse.asDiagonal();
+        // The rows below the diagonal block, from @p first, @p count of them.
+        auto solve_rows = [&](int first, int count) {
+            auto l21 = ls.middleRows(w + first, count);
+            diag.triangularView<Eigen::UnitUpper>().solveInPlace<Eigen::OnTheRight>(l21);
+            l21 = l21 * inverse.asDiagonal();
+            auto u21 = us.middleRows(w + first, count);
+            diag.triangularView<Eigen::UnitLower>().transpose().solveInPlace<Eigen::OnTheRight>(
+                u21);
+            u21 = u21 * inverse.asDiagonal();
+        };
+        if (halves) {
+            const int upper = (m - w) / 2;
+            halved([&](int h, Workspace&) {
+                if (h == 0) {
+                    solve_rows(0, upper);
+                } else {
+                    solve_rows(upper, m - w - upper);
+                }
+            });
+        } else {
+            solve_rows(0, m - w);
+        }
         m_next_row[s] = w;
         const auto t = at(m_super[at(rows[w])]);
         m_next[s] = head[t];
         head[t] = static_cast<int>(s);
     }
     return true;
+}
+
+inline void SymmetricPatternLu::update_in_halves(std::size_t s, int* head, Workspace& ws) {
+    const std::size_t u_base = m_l_offset.back();
+    const int f = m_first[s];
+    const int w = m_first[s + 1] - f;
+    const int m = m_row_ptr[s + 1] - m_row_ptr[s];
+    const int middle = f + w / 2; // the second half's first column
+    // The list in its order, with where each update's rows enter and leave the two halves.
+    m_pending.clear();
+    for (int d = head[s]; d != -1; d = m_next[at(d)]) {
+        const auto dd = at(d);
+        const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+        const int* rows_d = m_rows.data() + m_row_ptr[dd];
+        Pending u{d, m_next_row[dd], 0, 0};
+        u.p_middle = u.p1;
+        while (u.p_middle < md && rows_d[u.p_middle] < middle) {
+            ++u.p_middle;
+        }
+        u.p2 = u.p_middle;
+        while (u.p2 < md && rows_d[u.p2] < f + w) {
+            ++u.p2;
+        }
+        m_pending.push_back(u);
+    }
+    Block ls(m_values.data() + m_l_offset[s], m, w);
+    Block us(m_values.data() + u_base + m_l_offset[s], m, w);
+    halved([&](int h, Workspace& own) {
+        for (const Pending& u : m_pending) {
+            const int c0 = h == 0 ? u.p1 : u.p_middle;
+            const int c1 = h == 0 ? u.p_middle : u.p2;
+            const int k = c1 - c0;
+            if (k == 0) {
+                continue;
+            }
+            const auto dd = at(u.d);
+            const int fd = m_first[dd];
+            const int wd = m_first[dd + 1] - fd;
+            const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+            const int* rows_d = m_rows.data() + m_row_ptr[dd];
+            const int r = md - u.p1;
+            ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
+            ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
+            const auto dv = m_d.segment(fd, wd);
+            own.relative.resize(at(r));
+            for (int i = 0; i < r; ++i) {
+                own.relative[at(i)] = ws.map[at(rows_d[u.p1 + i])];
+            }
+            const int* relative = own.relative.data();
+            const int* columns = relative + (c0 - u.p1);
+            // L part: C(rows_d[p1..], rows_d[c0..c1]) -= L_d D_d U_d.
+            Block scaled = own.scaled.view(k, wd);
+            scaled.noalias() = ud.middleRows(c0, k) * dv.asDiagonal();
+            Block product = own.product.view(r, k);
+            product.noalias() = ld.bottomRows(r) * scaled.transpose();
+            for (int c = 0; c < k; ++c) {
+                double* column = ls.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
+                const double* update = product.data() + static_cast<std::ptrdiff_t>(c) * r;
+                for (int i = 0; i < r; ++i) {
+                    column[relative[i]] -= update[i];
+                }
+            }
+            if (u.p2 < md) {
+                // U part: C(rows_d[c0..c1], rows_d[p2..]) -= L_d D_d U_d, transposed.
+                const int below = md - u.p2;
+                const int* rows_below = relative + (u.p2 - u.p1);
+                scaled.noalias() = ld.middleRows(c0, k) * dv.asDiagonal();
+                Block product_u = own.product.view(below, k);
+                product_u.noalias() = ud.bottomRows(below) * scaled.transpose();
+                for (int c = 0; c < k; ++c) {
+                    double* column = us.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
+                    const double* update =
+                        product_u.data() + static_cast<std::ptrdiff_t>(c) * below;
+                    for (int i = 0; i < below; ++i) {
+                        column[rows_below[i]] -= update[i];
+                    }
+                }
+            }
+        }
+    });
+    // Each update on to the list of the supernode its next rows fall in, in the list's order.
+    for (const Pending& u : m_pending) {
+        const auto dd = at(u.d);
+        const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+        if (u.p2 < md) {
+            m_next_row[dd] = u.p2;
+            const auto t = at(m_super[at(m_rows[at(m_row_ptr[dd] + u.p2)])]);
+            m_next[dd] = head[t];
+            head[t] = u.d;
+        }
+    }
 }
 
 inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
