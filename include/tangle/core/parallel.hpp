@@ -4,10 +4,13 @@
 /// when the translation unit is compiled with OpenMP (-fopenmp; the CMake option
 /// TANGLE_WITH_OPENMP), and serially otherwise, with the same results.
 ///
-/// The library's threaded loops compute independent items (an element's forces and tangent, a
-/// contact element's response) into storage of their own, and everything that sums over items
-/// (the scatter into the global system, a total) runs afterwards in the items' order. The
-/// results are therefore the same bit for bit for any number of threads.
+/// The library's threaded loops split their work by the data, never by the threads: items
+/// computed into storage of their own and summed afterwards in the items' order (a contact
+/// element's response, a total), items that share no entry of the global system added to it at
+/// once (the fibres' elements, in runs coloured by the DOFs they share), a matrix's columns
+/// shared out (SparseSystem::add_blocks), a factorisation's independent subtrees and the halves
+/// of its wide separators cut by the pattern. Every sum therefore runs in the same order, and
+/// the results are the same bit for bit for any number of threads.
 
 #include <tangle/core/types.hpp>
 

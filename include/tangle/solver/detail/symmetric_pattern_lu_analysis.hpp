@@ -544,11 +544,17 @@ inline void SymmetricPatternLu::schedule_subtrees() {
         return subtree[at(roots[at(x)])] > subtree[at(roots[at(y)])];
     });
     m_separators.clear();
+    m_separator_columns.clear();
+    m_separator_slot.assign(static_cast<std::size_t>(m_n), -1);
     double top = 0;
     for (std::size_t s = 0; s < ns; ++s) {
         if (separator[s] != 0) {
             m_separators.push_back(static_cast<int>(s));
             top += cost[s];
+            for (int c = m_first[s]; c < m_first[s + 1]; ++c) {
+                m_separator_slot[at(c)] = static_cast<int>(m_separator_columns.size());
+                m_separator_columns.push_back(c);
+            }
         }
     }
     m_separator_share = total > 0 ? top / total : 0.0;

@@ -328,15 +328,25 @@ inline void SymmetricPatternLu::update_in_halves(std::size_t s, int* head, Works
 
 inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
     const auto nn = static_cast<std::size_t>(m_n);
-    const std::size_t ns = m_first.size() - 1;
     const std::size_t u_base = m_l_offset.back();
     Vector w(m_n);
     for (std::size_t r = 0; r < nn; ++r) {
         w[m_new_of_old[r]] = b[static_cast<Index>(r)];
     }
-    Vector t;
-    // L w = y, supernode by supernode.
-    for (std::size_t s = 0; s < ns; ++s) {
+    // L w = y, supernode s's columns solved, its rows below them updated: into w, or, for a
+    // separator's row updated from a subtree, into that subtree's own accumulator (added to w
+    // after the subtrees, in their order).
+    const std::size_t subtrees = m_subtree_root.size();
+    const std::size_t nsep = m_separator_columns.size();
+    // The heaviest subtrees first on the threads, in their order on one (the subtrees write
+    // apart: the same bits either way).
+    const bool threaded = parallel::threads() > 1 && subtrees >= 2;
+    auto subtree = [&](Index k) {
+        return threaded ? at(m_subtree_order[static_cast<std::size_t>(k)])
+                        : static_cast<std::size_t>(k);
+    };
+    m_solve_sums.assign(subtrees * nsep, 0.0);
+    auto forward = [&](std::size_t s, double* sums, int last, Vector& t) {
         const int f = m_first[s];
         const int ws = m_first[s + 1] - f;
         const int m = m_row_ptr[s + 1] - m_row_ptr[s];
@@ -347,13 +357,44 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
             t.noalias() = ls.bottomRows(m - ws) * x;
             const int* rows = m_rows.data() + m_row_ptr[s] + ws;
             for (int i = 0; i < m - ws; ++i) {
-                w[rows[i]] -= t[i];
+                const int row = rows[i];
+                if (m_super[at(row)] <= last) {
+                    w[row] -= t[i];
+                } else {
+                    sums[m_separator_slot[at(row)]] -= t[i];
+                }
             }
+        }
+    };
+    parallel::for_each(
+        static_cast<Index>(subtrees),
+        [&](Index k) {
+            const auto i = subtree(k);
+            double* sums = m_solve_sums.data() + i * nsep;
+            Vector t;
+            for (int s = m_subtree_first[i]; s <= m_subtree_root[i]; ++s) {
+                forward(at(s), sums, m_subtree_root[i], t);
+            }
+        },
+        2, 1);
+    for (std::size_t i = 0; i < subtrees; ++i) {
+        const double* sums = m_solve_sums.data() + i * nsep;
+        for (std::size_t k = 0; k < nsep; ++k) {
+            w[m_separator_columns[k]] += sums[k];
+        }
+    }
+    {
+        Vector t;
+        const int every = static_cast<int>(m_first.size()); // every row goes into w
+        for (const int s : m_separators) {
+            forward(at(s), nullptr, every, t);
         }
     }
     w.array() /= m_d.array();
-    // U w = ..., the off-diagonal rows of U being the columns of the U^T blocks.
-    for (std::size_t s = ns; s-- > 0;) {
+    // U w = ..., the off-diagonal rows of U being the columns of the U^T blocks: the separators
+    // first (their rows are separators' too), then the subtrees on the threads (each reads
+    // rows of its own and of the separators, and writes its own).
+    auto backward = [&](std::size_t s, Vector& t) {
         const int f = m_first[s];
         const int ws = m_first[s + 1] - f;
         const int m = m_row_ptr[s + 1] - m_row_ptr[s];
@@ -369,7 +410,23 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
             x.noalias() -= us.bottomRows(m - ws).transpose() * t;
         }
         ls.topRows(ws).triangularView<Eigen::UnitUpper>().solveInPlace(x);
+    };
+    {
+        Vector t;
+        for (std::size_t k = m_separators.size(); k-- > 0;) {
+            backward(at(m_separators[k]), t);
+        }
     }
+    parallel::for_each(
+        static_cast<Index>(subtrees),
+        [&](Index k) {
+            const auto i = subtree(k);
+            Vector t;
+            for (int s = m_subtree_root[i]; s >= m_subtree_first[i]; --s) {
+                backward(at(s), t);
+            }
+        },
+        2, 1);
     Vector x(m_n);
     for (std::size_t r = 0; r < nn; ++r) {
         x[static_cast<Index>(r)] = w[m_new_of_old[r]];
