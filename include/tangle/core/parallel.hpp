@@ -74,6 +74,36 @@ class ScopedThreads {
     int m_before;
 };
 
+namespace detail {
+
+/// The first exception thrown by the calls run() makes on the threads of a parallel region,
+/// rethrown on the calling thread after the region (rethrow()).
+class FirstError {
+  public:
+    template<class F>
+    void run(F&& f) noexcept {
+        try {
+            f();
+        } catch (...) {
+            const std::lock_guard<std::mutex> lock(m_mutex);
+            if (!m_error) {
+                m_error = std::current_exception();
+            }
+        }
+    }
+    void rethrow() const {
+        if (m_error) {
+            std::rethrow_exception(m_error);
+        }
+    }
+
+  private:
+    std::exception_ptr m_error;
+    std::mutex m_mutex;
+};
+
+} // namespace detail
+
 /// Calls f(i) for every i in [0, n), on the threads when there are at least @p min_items of
 /// them (a parallel region costs a microsecond or two, an element's tangent a few), in chunks
 /// of @p chunk (4: items of a few microseconds; 1: items of uneven, larger work) handed out as
@@ -84,22 +114,12 @@ template<class F>
 void for_each(Index n, F&& f, Index min_items = 16, int chunk = 4) {
 #if defined(_OPENMP)
     if (n >= min_items && omp_get_max_threads() > 1 && omp_in_parallel() == 0) {
-        std::exception_ptr error;
-        std::mutex error_mutex;
+        detail::FirstError error;
         const int c = chunk > 0 ? chunk : 1;
         _Pragma("omp parallel for schedule(dynamic, c)") for (Index i = 0; i < n; ++i) {
-            try {
-                f(i);
-            } catch (...) {
-                const std::lock_guard<std::mutex> lock(error_mutex);
-                if (!error) {
-                    error = std::current_exception();
-                }
-            }
+            error.run([&] { f(i); });
         }
-        if (error) {
-            std::rethrow_exception(error);
-        }
+        error.rethrow();
         return;
     }
 #else
@@ -119,22 +139,14 @@ template<class F>
 void for_each_part(F&& f) {
 #if defined(_OPENMP)
     if (omp_get_max_threads() > 1 && omp_in_parallel() == 0) {
-        std::exception_ptr error;
-        std::mutex error_mutex;
+        detail::FirstError error;
         _Pragma("omp parallel") {
-            try {
+            error.run([&] {
                 f(static_cast<Index>(omp_get_thread_num()),
                   static_cast<Index>(omp_get_num_threads()));
-            } catch (...) {
-                const std::lock_guard<std::mutex> lock(error_mutex);
-                if (!error) {
-                    error = std::current_exception();
-                }
-            }
+            });
         }
-        if (error) {
-            std::rethrow_exception(error);
-        }
+        error.rethrow();
         return;
     }
 #endif

@@ -296,8 +296,8 @@ class SymmetricPatternLu {
     /// T. A. Davis, W. W. Hager and S. Rajamanickam, ACM TOMS 35(3), 2008), as dense products,
     /// then factorises its diagonal block and solves for its off-diagonal blocks. The subtrees
     /// of schedule_subtrees() go on the threads (parallel::for_each), each with lists of its
-    /// own; the separators follow on the calling thread, with the subtrees' pending updates
-    /// joined in the subtrees' order.
+    /// own; the separators follow, with the subtrees' pending updates joined in the subtrees'
+    /// order, the wide ones in two halves on two threads (halved()).
     bool factorize_without_exchanges(const SparseMatrix& a);
 
     /// Supernode s: A's entries, the updates of the supernodes on its list (head[s]), then its
