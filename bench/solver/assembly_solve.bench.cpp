@@ -1,6 +1,8 @@
-// Assembly (residual + tangent into the reused pattern) and sparse LDLT solve per DOF, and the
-// full roll-up of an 80-element cantilever to a closed circle (compare: Project Chrono's ANCF
-// 3333 static solver, about 0.56 s for 80 elements at a tip error of 1e-3 L).
+// Assembly (residual + tangent into the reused pattern, on one thread and on two) and sparse
+// LDLT solve per DOF, and the full roll-up of an 80-element cantilever to a closed circle
+// (compare: Project Chrono's ANCF 3333 static solver, about 0.56 s for 80 elements at a tip
+// error of 1e-3 L).
+#include <tangle/core/parallel.hpp>
 #include <tangle/solver/load_stepping.hpp>
 
 #include <benchmark/benchmark.h>
@@ -20,6 +22,7 @@ test::CantileverModel<Element> make(int n_el) {
 }
 
 void BM_assemble(benchmark::State& state) {
+    const parallel::ScopedThreads threads(static_cast<int>(state.range(1)));
     auto model = make(static_cast<int>(state.range(0)));
     Vector q = model.initial_guess();
     q.array() += 1e-4;
@@ -75,7 +78,10 @@ void BM_rollup(benchmark::State& state) {
 
 } // namespace
 
-BENCHMARK(BM_assemble)->RangeMultiplier(4)->Range(16, 4096)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_assemble)
+    ->ArgsProduct({{16, 64, 256, 1024, 4096}, {1, 2}})
+    ->ArgNames({"elements", "threads"})
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_factorize_solve)->RangeMultiplier(4)->Range(16, 4096)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_rollup)->Arg(10)->Arg(20)->Arg(40)->Arg(80)->Unit(benchmark::kMillisecond);
 

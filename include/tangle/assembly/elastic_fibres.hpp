@@ -375,9 +375,10 @@ class ElasticFibres {
         Index last;
     };
     /// The most elements in a run: enough for the elements' order to keep its locality (two
-    /// neighbours share a node's entries), few enough for a sample's fibres to give the threads
-    /// many runs.
-    static constexpr Index run_length = 16;
+    /// neighbours share a node's entries; the paper sample's fibres, of about 23 elements, are
+    /// one run each, and one thread takes as long as in the elements' order, where runs of 16
+    /// took 10 % longer), few enough for a long fibre to give the threads several runs.
+    static constexpr Index run_length = 64;
     // The runs by colour (declare()): colour c's are m_runs[m_colour_start[c]] to
     // m_runs[m_colour_start[c + 1] - 1].
     std::vector<Run> m_runs;

@@ -262,11 +262,15 @@ class SparseSystem {
                 "finalize_pattern() first");
             double* values = m_matrix.valuePtr();
             const Index entries = m_matrix.nonZeros();
-            parallel::for_each_part([&](Index part, Index parts) {
-                const Index lo = entries * part / parts;
-                const Index hi = entries * (part + 1) / parts;
-                std::fill(values + lo, values + hi, 0.0);
-            });
+            if (entries < parallel_entries) {
+                std::fill_n(values, entries, 0.0);
+            } else {
+                parallel::for_each_part([&](Index part, Index parts) {
+                    const Index lo = entries * part / parts;
+                    const Index hi = entries * (part + 1) / parts;
+                    std::fill(values + lo, values + hi, 0.0);
+                });
+            }
             for (auto& row : m_reaction_rows) {
                 row.clear();
             }
@@ -343,7 +347,7 @@ class SparseSystem {
         }
         double* values = m_matrix.valuePtr();
         const Index columns = m_n;
-        parallel::for_each_part([&](Index part, Index parts) {
+        auto scatter = [&](Index part, Index parts) {
             const Index lo = columns * part / parts;
             const Index hi = columns * (part + 1) / parts;
             for (Index k = 0; k < count; ++k) {
@@ -367,7 +371,12 @@ class SparseSystem {
                     }
                 }
             }
-        });
+        };
+        if (m_matrix.nonZeros() < parallel_entries) {
+            scatter(0, 1);
+        } else {
+            parallel::for_each_part(scatter);
+        }
     }
 
     /// Adds a residual contribution only.
@@ -414,6 +423,10 @@ class SparseSystem {
     const Vector& full_residual() const noexcept { return m_full; }
 
   private:
+    /// Matrix entries below which set_zero() and add_blocks() stay on the calling thread (a
+    /// parallel region costs a few microseconds, zeroing 2^16 entries about ten).
+    static constexpr Index parallel_entries = Index{1} << 16;
+
     /// The pattern of blocks [0, last): column pointers @p outer, sorted rows @p rows (the
     /// diagonal in every column, kept even for unknowns no block touches: a solver then reports
     /// them as singular instead of reading out of the pattern), and the slots of those blocks

@@ -344,7 +344,7 @@ class SymmetricPatternLu {
     };
 
     /// One solve with the factors: forward by supernodes, the subtrees on the threads (the
-    /// updates they send to separators' rows summed apart, subtree by subtree, and added in
+    /// updates they send to rows outside them summed apart, subtree by subtree, and added in
     /// the subtrees' order), then the separators; backward, the separators, then the subtrees on
     /// the threads. The same bits for any number of threads.
     Vector solve_once(const Vector& b) const;
@@ -389,9 +389,9 @@ class SymmetricPatternLu {
     std::vector<int> m_heads, m_next, m_next_row, m_tail;
     std::vector<char> m_subtree_ok;
     std::vector<Workspace> m_workspaces;
-    // The separators' columns (schedule_subtrees()) and each column's place among them (or -1),
-    // for the subtrees' sums of solve_once().
-    std::vector<int> m_separator_columns, m_separator_slot;
+    // The forward solve's sums (schedule_subtrees(), solve_once()): per entry of m_rows, the
+    // sum its update goes to (-1: into the solution), and the first sum of each subtree.
+    std::vector<int> m_row_sum, m_sum_first;
     mutable std::vector<double> m_solve_sums;
     Workspace m_half_workspace;     ///< the second half's (halved())
     std::vector<Pending> m_pending; ///< update_in_halves()

@@ -544,18 +544,40 @@ inline void SymmetricPatternLu::schedule_subtrees() {
         return subtree[at(roots[at(x)])] > subtree[at(roots[at(y)])];
     });
     m_separators.clear();
-    m_separator_columns.clear();
-    m_separator_slot.assign(static_cast<std::size_t>(m_n), -1);
     double top = 0;
     for (std::size_t s = 0; s < ns; ++s) {
         if (separator[s] != 0) {
             m_separators.push_back(static_cast<int>(s));
             top += cost[s];
-            for (int c = m_first[s]; c < m_first[s + 1]; ++c) {
-                m_separator_slot[at(c)] = static_cast<int>(m_separator_columns.size());
-                m_separator_columns.push_back(c);
+        }
+    }
+    // The forward solve's sums (solve_once()): a subtree's updates of rows outside it go to rows
+    // of its root's below the root's diagonal block (the structure of a column holds those of
+    // its descendants beyond them), each to its own sum, subtree k's from m_sum_first[k].
+    m_row_sum.assign(m_rows.size(), -1);
+    m_sum_first.assign(roots.size() + 1, 0);
+    std::vector<int> place(static_cast<std::size_t>(m_n), -1);
+    for (std::size_t k = 0; k < roots.size(); ++k) {
+        const auto root = at(roots[k]);
+        const int w_root = m_first[root + 1] - m_first[root];
+        const int* rows_root = m_rows.data() + m_row_ptr[root];
+        const int m_root = m_row_ptr[root + 1] - m_row_ptr[root];
+        for (int p = w_root; p < m_root; ++p) {
+            place[at(rows_root[p])] = m_sum_first[k] + p - w_root;
+        }
+        for (int s = m_subtree_first[k]; s <= roots[k]; ++s) {
+            const int w = m_first[at(s) + 1] - m_first[at(s)];
+            for (int p = m_row_ptr[at(s)] + w; p < m_row_ptr[at(s) + 1]; ++p) {
+                const int row = m_rows[at(p)];
+                if (m_super[at(row)] > roots[k]) {
+                    m_row_sum[at(p)] = place[at(row)];
+                }
             }
         }
+        for (int p = w_root; p < m_root; ++p) {
+            place[at(rows_root[p])] = -1;
+        }
+        m_sum_first[k + 1] = m_sum_first[k] + m_root - w_root;
     }
     m_separator_share = total > 0 ? top / total : 0.0;
 }

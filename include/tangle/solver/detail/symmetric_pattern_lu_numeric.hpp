@@ -334,10 +334,10 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
         w[m_new_of_old[r]] = b[static_cast<Index>(r)];
     }
     // L w = y, supernode s's columns solved, its rows below them updated: into w, or, for a
-    // separator's row updated from a subtree, into that subtree's own accumulator (added to w
+    // subtree's update of a row outside it, into that row's sum for the subtree (added to w
     // after the subtrees, in their order).
     const std::size_t subtrees = m_subtree_root.size();
-    const std::size_t nsep = m_separator_columns.size();
+    m_solve_sums.assign(static_cast<std::size_t>(m_sum_first.back()), 0.0);
     // The heaviest subtrees first on the threads, in their order on one (the subtrees write
     // apart: the same bits either way).
     const bool threaded = parallel::threads() > 1 && subtrees >= 2;
@@ -345,8 +345,7 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
         return threaded ? at(m_subtree_order[static_cast<std::size_t>(k)])
                         : static_cast<std::size_t>(k);
     };
-    m_solve_sums.assign(subtrees * nsep, 0.0);
-    auto forward = [&](std::size_t s, double* sums, int last, Vector& t) {
+    auto forward = [&](std::size_t s, Vector& t) {
         const int f = m_first[s];
         const int ws = m_first[s + 1] - f;
         const int m = m_row_ptr[s + 1] - m_row_ptr[s];
@@ -355,13 +354,14 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
         ls.topRows(ws).triangularView<Eigen::UnitLower>().solveInPlace(x);
         if (m > ws) {
             t.noalias() = ls.bottomRows(m - ws) * x;
-            const int* rows = m_rows.data() + m_row_ptr[s] + ws;
+            const auto below = static_cast<std::size_t>(m_row_ptr[s]) + at(ws);
+            const int* rows = m_rows.data() + below;
+            const int* sum = m_row_sum.data() + below;
             for (int i = 0; i < m - ws; ++i) {
-                const int row = rows[i];
-                if (m_super[at(row)] <= last) {
-                    w[row] -= t[i];
+                if (sum[i] < 0) {
+                    w[rows[i]] -= t[i];
                 } else {
-                    sums[m_separator_slot[at(row)]] -= t[i];
+                    m_solve_sums[at(sum[i])] -= t[i];
                 }
             }
         }
@@ -370,24 +370,25 @@ inline Vector SymmetricPatternLu::solve_once(const Vector& b) const {
         static_cast<Index>(subtrees),
         [&](Index k) {
             const auto i = subtree(k);
-            double* sums = m_solve_sums.data() + i * nsep;
             Vector t;
             for (int s = m_subtree_first[i]; s <= m_subtree_root[i]; ++s) {
-                forward(at(s), sums, m_subtree_root[i], t);
+                forward(at(s), t);
             }
         },
         2, 1);
     for (std::size_t i = 0; i < subtrees; ++i) {
-        const double* sums = m_solve_sums.data() + i * nsep;
-        for (std::size_t k = 0; k < nsep; ++k) {
-            w[m_separator_columns[k]] += sums[k];
+        const auto root = at(m_subtree_root[i]);
+        const int w_root = m_first[root + 1] - m_first[root];
+        const int* rows = m_rows.data() + m_row_ptr[root] + w_root;
+        const double* sums = m_solve_sums.data() + m_sum_first[i];
+        for (int p = 0; p < m_sum_first[i + 1] - m_sum_first[i]; ++p) {
+            w[rows[p]] += sums[p];
         }
     }
     {
         Vector t;
-        const int every = static_cast<int>(m_first.size()); // every row goes into w
         for (const int s : m_separators) {
-            forward(at(s), nullptr, every, t);
+            forward(at(s), t);
         }
     }
     w.array() /= m_d.array();
