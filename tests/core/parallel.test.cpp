@@ -47,8 +47,8 @@ TEST_CASE("parallel::for_each: every item once for chunks of 1 and 4, on one thr
     }
 }
 
-TEST_CASE("parallel::for_each_part: each part of the region once, the threads' count of them; "
-          "one part inside a parallel region; an exception rethrown on the caller") {
+TEST_CASE("parallel::for_each_part: each part of the region once, the threads' count of them, "
+          "one part inside a parallel region, an exception rethrown on the caller") {
     for (const int threads : {1, 2}) {
         CAPTURE(threads);
         const parallel::ScopedThreads scope(threads);
