@@ -4,7 +4,10 @@
 /// columns, their graph, its ordering, elimination tree and postorder, the column counts, the
 /// supernodes, the value targets, the schedule of independent subtrees).
 
+#include <tangle/core/error.hpp>
 #include <tangle/solver/symmetric_pattern_lu.hpp>
+
+#include <stdexcept>
 
 namespace tangle::solver {
 
@@ -570,6 +573,13 @@ inline void SymmetricPatternLu::schedule_subtrees() {
             for (int p = m_row_ptr[at(s)] + w; p < m_row_ptr[at(s) + 1]; ++p) {
                 const int row = m_rows[at(p)];
                 if (m_super[at(row)] > roots[k]) {
+                    // The root's structure holds its descendants' beyond it (find_supernodes():
+                    // a supernode's rows below take in its children's).
+                    if (place[at(row)] < 0) {
+                        throw std::logic_error(tangle::detail::concat(
+                            "SymmetricPatternLu: row ", row, " of supernode ", s,
+                            " is not among its subtree root's rows"));
+                    }
                     m_row_sum[at(p)] = place[at(row)];
                 }
             }
