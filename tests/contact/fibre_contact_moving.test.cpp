@@ -7,6 +7,7 @@
 #include <tangle/bc/loads.hpp>
 #include <tangle/bc/supports.hpp>
 #include <tangle/beam/fibre.hpp>
+#include <tangle/contact/closest_approach.hpp>
 #include <tangle/contact/fibre_contact.hpp>
 #include <tangle/solver/contact_loop.hpp>
 
@@ -1009,6 +1010,105 @@ TEST_CASE("Moving contact points: a fibre that crosses another twice within one 
     const double err = tangent_error(term, q, 0.0, 1e-6 * r);
     CHECK(err < 1e-6);
     MESSAGE("two crossings in one zone at s_l = ", at[0], ", ", at[1], "; tangent error ", err);
+}
+
+namespace {
+
+struct PatchRun {
+    bool completed = false;
+    std::string message;
+    Approach audit;
+    double deepest = 0; ///< the contact elements' largest penetration / r
+    int loaded_patch = 0;
+};
+
+/// Fibre l crossing fibre m (along x) at @p angle_deg, 2 r above it, 20 elements of 1.5 r each,
+/// the centre lines held straight (every node's centre held) while l's is lowered by @p depth_r
+/// radii in four increments: only the sections deform, and the outlines overlap over a patch
+/// 2 sqrt(4 r^2 - d^2) / sin(angle) long on each fibre about the crossing (d = 2 r - depth the
+/// distance of the centre lines), longer than an element at 60 degrees and 0.8 r.
+PatchRun press_into_patch(bool patch, double depth_r, double angle_deg) {
+    constexpr double r = 0.01;
+    constexpr double len = 0.3;
+    const double a = angle_deg * std::numbers::pi / 180;
+    const Vec3<double> u(0.5 * len * std::cos(a), 0.5 * len * std::sin(a), 0);
+    const Vec3<double> c(0.0013, 0.0007, 2 * r);
+    assembly::ElasticFibres<Beam> fibres(
+        {straight(c - u, c + u, 20, r), straight({-0.5 * len, 0, 0}, {0.5 * len, 0, 0}, 20, r)});
+    const Vector ref = fibres.reference();
+    assembly::DofMap dofs(fibres.dofs());
+    for (int f = 0; f < 2; ++f) {
+        for (int n = 0; n < fibres.fibre(f).nodes(); ++n) {
+            bc::fix_components(dofs, fibres, ref, f, n, {bc::x, bc::y});
+            const Index iz = fibres.dof(f, n, bc::z);
+            const double zr = ref[iz];
+            const double dz = f == 0 ? -depth_r * r : 0.0;
+            dofs.fix_motion(iz, [zr, dz](double l) { return zr + dz * l; });
+        }
+    }
+    using Term = CrossingContact;
+    ContactSettings cs{.penalty = 1.0, .penetration_target = 0.1, .moving_points = true};
+    cs.crossing_patch = patch;
+    Term contact(
+        fibres, geometry::PeriodicCell::open(Vec3<double>::Constant(10)),
+        RegularizedPenalty(0.01 * r), RegularizedCoulomb(0.0, 1e-3 * r), cs, anchored());
+    assembly::Model<assembly::ElasticFibres<Beam>, Term> model(
+        std::move(dofs), ref, fibres, contact);
+    Vector q = model.initial_guess();
+    solver::Factorization<solver::Lu> lin;
+    solver::SteppingOptions so;
+    so.initial_step = 0.25;
+    so.max_step = 0.25;
+    so.lambda_end = 1.0;
+    solver::NewtonOptions no;
+    no.damping = 1e-3;
+    PatchRun out;
+    const auto rep = solver::solve_contact_incremental(
+        model, q, 0.0, lin, so, no, solver::ContactLoopOptions{.tolerance = 1e-8},
+        [&](const solver::IncrementRecord& rec, const Vector& qr) {
+            Vector qf;
+            model.expand(qr, rec.lambda, qf);
+            const auto& t = model.template term<Term>();
+            std::vector<Carrier> carriers;
+            out.loaded_patch = 0;
+            for (const auto& e : t.elements()) {
+                if (e.normal_force > 0) {
+                    carriers.push_back({e.fibre_l, e.fibre_m, e.s_l, e.s_m});
+                    out.loaded_patch += e.patch ? 1 : 0;
+                }
+            }
+            out.audit = closest_approach(fibres, qf, t.cell(rec.lambda), {}, 2 * r, 8, carriers);
+            out.deepest = contact_load(t).second / r;
+        });
+    out.completed = rep.completed;
+    out.message = rep.message;
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("Moving contact points: a crossing pressed into a patch longer than an element is "
+          "carried there by its patch elements, within the penetration target") {
+    const PatchRun point = press_into_patch(false, 0.8, 60);
+    const PatchRun patch = press_into_patch(true, 0.8, 60);
+    INFO(point.message, " / ", patch.message);
+    REQUIRE(point.completed);
+    REQUIRE(patch.completed);
+    // The point alone: the outlines overlap by more than twice the target (0.1 r) more than an
+    // element from any loaded element.
+    CHECK(point.audit.missed < 0.95);
+    CHECK(point.loaded_patch == 0);
+    // With the patch elements every overlap has a loaded element beside it, each element
+    // within the target, and the deepest overlap anywhere is half as deep.
+    CHECK(patch.loaded_patch >= 2);
+    CHECK(patch.audit.missed >= 0.95);
+    CHECK(patch.deepest <= 0.1 * (1 + 1e-6));
+    CHECK(1 - patch.audit.ratio < 0.6 * (1 - point.audit.ratio));
+    MESSAGE(
+        "crossing pressed 0.8 r into a patch at 60 degrees: the point alone leaves an overlap of ",
+        2 * (1 - point.audit.missed), " r uncarried (deepest overlap ", 2 * (1 - point.audit.ratio),
+        " r); with ", patch.loaded_patch, " loaded patch elements none (deepest overlap ",
+        2 * (1 - patch.audit.ratio), " r, elements within ", patch.deepest, " r)");
 }
 
 TEST_CASE("share_crossing_steps: two closest approaches of one zone share the contact step they "

@@ -39,6 +39,8 @@ struct ContactElementState {
     /// point_angle_blend_deg): its crossing elements weigh point_share of a contact step, its
     /// line elements 1 - point_share of their arcs.
     double point_share = 0;
+    /// A patch element of a crossing (ContactSettings::crossing_patch).
+    bool patch = false;
     /// A line element's lattice: the contact step over this (ContactSettings::line_resolution).
     int substeps = 1;
     /// A moving abscissa held at an element boundary or a fibre end by the last placement.

@@ -533,6 +533,11 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
         const geometry::PeriodicCell& cell,
         const geometry::PeriodicCell& cell_n);
     void merge_coincident(std::vector<ContactElementState>& elements);
+    void add_patch_elements(
+        std::vector<ContactElementState>& elements,
+        const Vector& q,
+        const geometry::PeriodicCell& cell,
+        const geometry::PeriodicCell& cell_n);
     /// Two closest approaches of one zone closer than this many contact steps are one root.
     static constexpr double coincident_roots = 0.01;
 

@@ -194,6 +194,7 @@ class QuasiStaticRun {
         cs.keep_reach = m_s.keep_reach;
         cs.keep_angle = m_s.keep_angle;
         cs.moving_points = m_s.moving_points;
+        cs.crossing_patch = m_s.crossing_patch;
         m_detection.anchor_crossings = true;
         Fibres between(
             m_fibres, [lc = m_case](double lambda) { return lc.cell(lambda); }, normal, friction,

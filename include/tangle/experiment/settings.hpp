@@ -62,6 +62,8 @@ struct CompressionSettings {
     /// on one fibre with their projections on the other, the normals following the points.
     /// false: Durville's fixed particles.
     bool moving_points = true;
+    /// Patch elements beside each loaded crossing (contact::ContactSettings::crossing_patch).
+    bool crossing_patch = true;
     /// Loop A keeps a contact element's particles while the new detection moves them by less
     /// than keep_reach contact steps and turns them by less than keep_angle radians
     /// (contact::ContactSettings::keep_reach, keep_angle, whose defaults these are).
@@ -405,6 +407,11 @@ inline const std::vector<Parameter>& parameters() {
          "approach of the centre lines, contacts along a length by projection); 0: Durville's "
          "fixed particles",
          +[](S& s) -> bool& { return s.moving_points; }},
+        {"crossing_patch", "--crossing-patch", G::numerics, "crossing patch",
+         "1: beside each crossing's point, elements one, two, ... contact steps from it on both "
+         "fibres carry the overlap of a patch the crossing presses the fibres into; 0: the "
+         "point alone",
+         +[](S& s) -> bool& { return s.crossing_patch; }},
         {"stop_after", "--stop-after", G::output, "stop after",
          "stop cleanly after k increments, leaving a checkpoint (0: never)",
          +[](S& s) -> int& { return s.stop_after; }, 0, inf, true, true, ">= 0", false},

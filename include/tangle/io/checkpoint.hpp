@@ -35,7 +35,7 @@ namespace tangle::io {
 /// The version this release writes and reads; raised whenever a section's records change
 /// (20: the friction of the held ends), so that an older file is refused by its
 /// version instead of being misread.
-inline constexpr int checkpoint_version = 20;
+inline constexpr int checkpoint_version = 21;
 
 /// What a checkpoint's first line says: what wrote it, for which sample and how many unknowns.
 struct CheckpointHeader {

@@ -128,7 +128,8 @@ void FibreContact<Element, NL, FL, Broad, Detect>::save_state(std::ostream& out)
     for (const auto& c : m_committed_elements) {
         out << c.fibre_l << ' ' << c.fibre_m << ' ' << c.shift[0] << ' ' << c.shift[1] << ' '
             << c.shift[2] << ' ' << c.zone << ' ' << c.element_l << ' ' << c.element_m << ' '
-            << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion);
+            << static_cast<int>(c.rule) << ' ' << static_cast<int>(c.motion) << ' '
+            << static_cast<int>(c.patch);
         for (const double v :
              {c.zeta_l,  c.zeta_m,  c.s_l,       c.s_m,       c.xi_l[0],   c.xi_l[1],
               c.xi_m[0], c.xi_m[1], c.normal[0], c.normal[1], c.normal[2], c.weight,
@@ -188,8 +189,10 @@ void FibreContact<Element, NL, FL, Broad, Detect>::load_state(std::istream& in) 
     for (auto& c : m_committed_elements) {
         int rule = 0;
         int motion = 0;
+        int patch = 0;
         in >> c.fibre_l >> c.fibre_m >> c.shift[0] >> c.shift[1] >> c.shift[2] >> c.zone
-            >> c.element_l >> c.element_m >> rule >> motion;
+            >> c.element_l >> c.element_m >> rule >> motion >> patch;
+        c.patch = patch != 0;
         c.rule = static_cast<NormalRule>(rule);
         c.motion = static_cast<PointMotion>(motion);
         for (double* v :
