@@ -595,6 +595,9 @@ std::vector<Treatment> treatments(const std::vector<double>& angles, bool commit
         tr.extent = t.zones().front().b_l - t.zones().front().a_l;
         for (const auto& c : t.elements()) {
             CHECK(c.point_share == tr.share); // one share per zone
+            if (c.patch) {
+                continue; // beside the crossing's point (ContactSettings::crossing_patch)
+            }
             if (c.motion == PointMotion::crossing) {
                 ++tr.points;
                 tr.point_w += c.weight;
@@ -985,9 +988,19 @@ TEST_CASE("Moving contact points: a fibre that crosses another twice within one 
     const Vector q = fibres.reference();
     term.refresh_elements(q, 0.0);
     REQUIRE(term.zones().size() == 1);
-    REQUIRE(term.elements().size() == 2);
+    // The two crossings, and the patch elements beside them (ContactSettings::crossing_patch).
+    auto crossings = [&term]() {
+        std::vector<ContactElementState> out;
+        for (const auto& e : term.elements()) {
+            if (!e.patch) {
+                out.push_back(e);
+            }
+        }
+        return out;
+    };
+    REQUIRE(crossings().size() == 2);
     std::vector<double> at;
-    for (const auto& e : term.elements()) {
+    for (const auto& e : crossings()) {
         CHECK(e.motion == PointMotion::crossing);
         CHECK(!e.pinned_l);
         CHECK(!e.pinned_m);
@@ -1001,9 +1014,12 @@ TEST_CASE("Moving contact points: a fibre that crosses another twice within one 
     std::sort(at.begin(), at.end());
     CHECK(at[0] == doctest::Approx(0.3 - xc).epsilon(1e-9));
     CHECK(at[1] == doctest::Approx(0.3 + xc).epsilon(1e-9));
-    // A refresh at the same configuration returns the same two elements.
+    // A refresh at the same configuration returns the same two crossings, and only they are
+    // loaded.
+    const std::size_t all = term.elements().size();
     term.refresh_elements(q, 0.0);
-    CHECK(term.elements().size() == 2);
+    CHECK(crossings().size() == 2);
+    CHECK(term.elements().size() == all);
     TermOnly<FibreContact<Beam>> sys(q.size(), term);
     sys.residual(term, q, 0.0);
     CHECK(term.active_elements() == 2);
