@@ -94,11 +94,12 @@ struct ContactSettings {
     /// approach; beyond it, where a loaded crossing presses the fibres into a patch (the
     /// sections flattened under the point, the fibres wrapped about each other), the overlap
     /// is carried by patch elements: material points of each fibre one, two, ... contact steps
-    /// from the crossing's point, within the zone, each paired with its projection on the
+    /// from the crossing's point, within the zone and two steps beyond it (a zone stops at a
+    /// fibre end, and a patch can reach past the cut), each paired with its projection on the
     /// other fibre's centre line (a line contact's element), weighing half a step of the
     /// crossing's share (the two fibres' arcs averaged). Placed at every refresh about the
     /// crossing's point (kept within keep_reach like any element); only those whose outlines
-    /// are within a quarter of the radii's sum at their placement. false: the point alone.
+    /// are within a tenth of the radii's sum at their placement. false: the point alone.
     bool crossing_patch = true;
     /// Softening of the support points (particles on the deformed outlines along the normal)
     /// of sections nearly normal to the contact normal (contact::support_scale(): exact where

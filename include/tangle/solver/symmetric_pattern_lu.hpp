@@ -318,7 +318,6 @@ class SymmetricPatternLu {
     template<class Part>
     void halved(Part&& part) {
         Workspace& second = m_half_workspace;
-        second.perturbed = 0;
         parallel::for_each_part([&](Index p, Index parts) {
             if (parts == 1) {
                 part(0, m_workspaces.front());
@@ -333,6 +332,22 @@ class SymmetricPatternLu {
     /// threads (halved()), each update's product cut at the halves' boundary and summed in the
     /// list's order; the updates then join their next supernodes' lists, in that order.
     void update_in_halves(std::size_t s, int* head, Workspace& ws);
+
+    /// One update of a supernode's columns by supernode dd: the product L_d D_d U_d over dd's
+    /// rows from p1 (those in the supernode's columns run to p2) for the columns of its rows
+    /// c0 to c1 (p1 to p2: all of them; a half's, update_in_halves()), subtracted from the
+    /// supernode's L (all the rows from p1) and U blocks (the rows from p2), @p map taking a row
+    /// to its position there; @p own holds the products.
+    void apply_update(
+        std::size_t dd,
+        int p1,
+        int c0,
+        int c1,
+        int p2,
+        Block& ls,
+        Block& us,
+        const std::vector<int>& map,
+        Workspace& own);
 
     /// An update on a separator's list (update_in_halves()): its supernode d, and its rows that
     /// fall in the separator's columns, p1 to p_middle in the first half, to p2 in the second.

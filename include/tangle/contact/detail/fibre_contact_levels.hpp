@@ -305,7 +305,11 @@ void FibreContact<Element, NL, FL, Broad, Detect>::add_patch_elements(
     place_elements(patch, q, cell, cell_n);
     std::vector<std::pair<Coefficients, Coefficients>> patch_coefficients =
         std::move(m_coefficients);
-    // Only points whose outlines are near: the others carry nothing in this Newton solve.
+    // Only points whose outlines are within a tenth of the radii's sum: the others carry
+    // nothing in this Newton solve (the late increments move the fibres far less), and each
+    // one costs its projections and, when it moves to another beam element, a new pattern
+    // (within a quarter: the five paper samples took 617 CPU s to 90 % against 584 s, with
+    // the same audit).
     std::vector<ContactElementState> out;
     out.reserve(elements.size() + patch.size());
     m_coefficients.clear();
@@ -317,7 +321,7 @@ void FibreContact<Element, NL, FL, Broad, Detect>::add_patch_elements(
         for (; next < patch.size() && root[next] == i; ++next) {
             const auto& p = patch[next];
             const double reach =
-                0.25 * (m_fibres.fibre(p.fibre_l).radius() + m_fibres.fibre(p.fibre_m).radius());
+                0.1 * (m_fibres.fibre(p.fibre_l).radius() + m_fibres.fibre(p.fibre_m).radius());
             // The centres on the normal's side, as at the crossing: where the fibres have
             // crossed over each other again beyond it (a fibre bent around the other), the
             // point measures the other side's distance as a penetration (5.4 r, seed 1 at

@@ -80,21 +80,23 @@ bool damped_solve(
                 // later copies keep the pattern; a missing one is inserted, and the copy's
                 // pattern, no longer K's, is fingerprinted by the factorisation.
                 damped.version = pattern_version;
+                damped.diagonal.resize(static_cast<std::size_t>(d.outerSize()));
                 for (Index i = 0; i < d.outerSize(); ++i) {
-                    if (!diagonal_position(d, i)) {
+                    const std::optional<Index> at = diagonal_position(d, i);
+                    if (!at) {
                         damped.version = 0;
                         break;
                     }
+                    damped.diagonal[static_cast<std::size_t>(i)] = *at;
                 }
                 if (damped.version == 0) {
                     for (Index i = 0; i < d.outerSize(); ++i) {
                         d.coeffRef(i, i);
                     }
                     d.makeCompressed();
-                }
-                damped.diagonal.resize(static_cast<std::size_t>(d.outerSize()));
-                for (Index i = 0; i < d.outerSize(); ++i) {
-                    damped.diagonal[static_cast<std::size_t>(i)] = *diagonal_position(d, i);
+                    for (Index i = 0; i < d.outerSize(); ++i) {
+                        damped.diagonal[static_cast<std::size_t>(i)] = *diagonal_position(d, i);
+                    }
                 }
             }
             double* v = d.valuePtr();

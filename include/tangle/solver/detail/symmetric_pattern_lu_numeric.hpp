@@ -129,8 +129,6 @@ inline bool SymmetricPatternLu::factorize_supernode(
     while (d != -1) {
         const auto dd = at(d);
         const int d_next = m_next[dd];
-        const int fd = m_first[dd];
-        const int wd = m_first[dd + 1] - fd;
         const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
         const int* rows_d = m_rows.data() + m_row_ptr[dd];
         const int p1 = m_next_row[dd];
@@ -138,41 +136,8 @@ inline bool SymmetricPatternLu::factorize_supernode(
         while (p2 < md && rows_d[p2] < f + w) {
             ++p2;
         }
-        const int k = p2 - p1;
-        const int r = md - p1;
-        ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
-        ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
-        const auto dv = m_d.segment(fd, wd);
-        // L part: C(rows_d[p1..], rows_d[p1..p2]) -= L_d D_d U_d.
-        Block scaled = ws.scaled.view(k, wd);
-        scaled.noalias() = ud.middleRows(p1, k) * dv.asDiagonal();
-        Block product = ws.product.view(r, k);
-        product.noalias() = ld.bottomRows(r) * scaled.transpose();
-        ws.relative.resize(at(r));
-        for (int i = 0; i < r; ++i) {
-            ws.relative[at(i)] = ws.map[at(rows_d[p1 + i])];
-        }
-        const int* relative = ws.relative.data();
-        for (int c = 0; c < k; ++c) {
-            double* column = ls.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-            const double* update = product.data() + static_cast<std::ptrdiff_t>(c) * r;
-            for (int i = 0; i < r; ++i) {
-                column[relative[i]] -= update[i];
-            }
-        }
+        apply_update(dd, p1, p1, p2, p2, ls, us, ws.map, ws);
         if (p2 < md) {
-            // U part: C(rows_d[p1..p2], rows_d[p2..]) -= L_d D_d U_d, transposed.
-            const int below = md - p2;
-            scaled.noalias() = ld.middleRows(p1, k) * dv.asDiagonal();
-            Block product_u = ws.product.view(below, k);
-            product_u.noalias() = ud.bottomRows(below) * scaled.transpose();
-            for (int c = 0; c < k; ++c) {
-                double* column = us.data() + static_cast<std::ptrdiff_t>(relative[c]) * m;
-                const double* update = product_u.data() + static_cast<std::ptrdiff_t>(c) * below;
-                for (int i = 0; i < below; ++i) {
-                    column[relative[k + i]] -= update[i];
-                }
-            }
             m_next_row[dd] = p2;
             const auto t = at(m_super[at(rows_d[p2])]);
             m_next[dd] = head[t];
@@ -235,6 +200,62 @@ inline bool SymmetricPatternLu::factorize_supernode(
     return true;
 }
 
+inline void SymmetricPatternLu::apply_update(
+    std::size_t dd,
+    int p1,
+    int c0,
+    int c1,
+    int p2,
+    Block& ls,
+    Block& us,
+    const std::vector<int>& map,
+    Workspace& own) {
+    const std::size_t u_base = m_l_offset.back();
+    const auto m = static_cast<std::ptrdiff_t>(ls.rows());
+    const int fd = m_first[dd];
+    const int wd = m_first[dd + 1] - fd;
+    const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
+    const int* rows_d = m_rows.data() + m_row_ptr[dd];
+    const int k = c1 - c0;
+    const int r = md - p1;
+    ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
+    ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
+    const auto dv = m_d.segment(fd, wd);
+    own.relative.resize(at(r));
+    for (int i = 0; i < r; ++i) {
+        own.relative[at(i)] = map[at(rows_d[p1 + i])];
+    }
+    const int* relative = own.relative.data();
+    const int* columns = relative + (c0 - p1);
+    // L part: C(rows_d[p1..], rows_d[c0..c1]) -= L_d D_d U_d.
+    Block scaled = own.scaled.view(k, wd);
+    scaled.noalias() = ud.middleRows(c0, k) * dv.asDiagonal();
+    Block product = own.product.view(r, k);
+    product.noalias() = ld.bottomRows(r) * scaled.transpose();
+    for (int c = 0; c < k; ++c) {
+        double* column = ls.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
+        const double* update = product.data() + static_cast<std::ptrdiff_t>(c) * r;
+        for (int i = 0; i < r; ++i) {
+            column[relative[i]] -= update[i];
+        }
+    }
+    if (p2 < md) {
+        // U part: C(rows_d[c0..c1], rows_d[p2..]) -= L_d D_d U_d, transposed.
+        const int below = md - p2;
+        const int* rows_below = relative + (p2 - p1);
+        scaled.noalias() = ld.middleRows(c0, k) * dv.asDiagonal();
+        Block product_u = own.product.view(below, k);
+        product_u.noalias() = ud.bottomRows(below) * scaled.transpose();
+        for (int c = 0; c < k; ++c) {
+            double* column = us.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
+            const double* update = product_u.data() + static_cast<std::ptrdiff_t>(c) * below;
+            for (int i = 0; i < below; ++i) {
+                column[rows_below[i]] -= update[i];
+            }
+        }
+    }
+}
+
 inline void SymmetricPatternLu::update_in_halves(std::size_t s, int* head, Workspace& ws) {
     const std::size_t u_base = m_l_offset.back();
     const int f = m_first[s];
@@ -264,52 +285,8 @@ inline void SymmetricPatternLu::update_in_halves(std::size_t s, int* head, Works
         for (const Pending& u : m_pending) {
             const int c0 = h == 0 ? u.p1 : u.p_middle;
             const int c1 = h == 0 ? u.p_middle : u.p2;
-            const int k = c1 - c0;
-            if (k == 0) {
-                continue;
-            }
-            const auto dd = at(u.d);
-            const int fd = m_first[dd];
-            const int wd = m_first[dd + 1] - fd;
-            const int md = m_row_ptr[dd + 1] - m_row_ptr[dd];
-            const int* rows_d = m_rows.data() + m_row_ptr[dd];
-            const int r = md - u.p1;
-            ConstBlock ld(m_values.data() + m_l_offset[dd], md, wd);
-            ConstBlock ud(m_values.data() + u_base + m_l_offset[dd], md, wd);
-            const auto dv = m_d.segment(fd, wd);
-            own.relative.resize(at(r));
-            for (int i = 0; i < r; ++i) {
-                own.relative[at(i)] = ws.map[at(rows_d[u.p1 + i])];
-            }
-            const int* relative = own.relative.data();
-            const int* columns = relative + (c0 - u.p1);
-            // L part: C(rows_d[p1..], rows_d[c0..c1]) -= L_d D_d U_d.
-            Block scaled = own.scaled.view(k, wd);
-            scaled.noalias() = ud.middleRows(c0, k) * dv.asDiagonal();
-            Block product = own.product.view(r, k);
-            product.noalias() = ld.bottomRows(r) * scaled.transpose();
-            for (int c = 0; c < k; ++c) {
-                double* column = ls.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
-                const double* update = product.data() + static_cast<std::ptrdiff_t>(c) * r;
-                for (int i = 0; i < r; ++i) {
-                    column[relative[i]] -= update[i];
-                }
-            }
-            if (u.p2 < md) {
-                // U part: C(rows_d[c0..c1], rows_d[p2..]) -= L_d D_d U_d, transposed.
-                const int below = md - u.p2;
-                const int* rows_below = relative + (u.p2 - u.p1);
-                scaled.noalias() = ld.middleRows(c0, k) * dv.asDiagonal();
-                Block product_u = own.product.view(below, k);
-                product_u.noalias() = ud.bottomRows(below) * scaled.transpose();
-                for (int c = 0; c < k; ++c) {
-                    double* column = us.data() + static_cast<std::ptrdiff_t>(columns[c]) * m;
-                    const double* update =
-                        product_u.data() + static_cast<std::ptrdiff_t>(c) * below;
-                    for (int i = 0; i < below; ++i) {
-                        column[rows_below[i]] -= update[i];
-                    }
-                }
+            if (c1 > c0) {
+                apply_update(at(u.d), u.p1, c0, c1, u.p2, ls, us, ws.map, own);
             }
         }
     });
