@@ -531,7 +531,8 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
         std::vector<ContactElementState>& elements,
         const Vector& q,
         const geometry::PeriodicCell& cell,
-        const geometry::PeriodicCell& cell_n);
+        const geometry::PeriodicCell& cell_n,
+        std::vector<std::pair<Coefficients, Coefficients>>& placed);
     void merge_coincident(std::vector<ContactElementState>& elements);
     void add_patch_elements(
         std::vector<ContactElementState>& elements,
@@ -585,5 +586,6 @@ class FibreContact : public ContactTerm<Element, NL, FL, ContactElementState> {
 
 // The definitions of the larger member functions.
 #include <tangle/contact/detail/fibre_contact_levels.hpp>
+#include <tangle/contact/detail/fibre_contact_patch.hpp>
 #include <tangle/contact/detail/fibre_contact_points.hpp>
 #include <tangle/contact/detail/fibre_contact_state.hpp>
